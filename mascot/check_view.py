@@ -1,0 +1,129 @@
+"""Rendering a :class:`~mascot.verify.check.CheckReport` as rich tables."""
+
+from __future__ import annotations
+
+
+from rich.console import Console
+from rich.table import Table
+
+from .design import Design
+from .verify.check import CheckReport
+from .verify.theorem1 import Term
+
+__all__ = ["print_check", "MAX_ROWS_PER_AGENT_TABLE"]
+
+#: Above this many agents the term table shows, per term, only the worst agent.
+MAX_ROWS_PER_AGENT_TABLE = 12
+
+_PAIR = {"k": "consensus"}
+
+
+def _fmt(x: float | None, digits: int = 6) -> str:
+    if x is None:
+        return "—"
+    return f"{x:.{digits}g}".replace("-", "−")
+
+
+def _ok(flag: bool) -> str:
+    return "[green]pass[/green]" if flag else "[red]FAIL[/red]"
+
+
+def print_check(report: CheckReport, design: Design, console: Console | None = None) -> None:
+    """Print the check verdict: Lemma 4, observers, C1, κ terms, claims, reasons."""
+    con = console or Console()
+    lem = report.lemma4
+    con.print(f"[bold]mascot check[/bold]  {report.design}  ({report.source})")
+    con.print(
+        f"N = {design.system.agents}, n = {design.system.order}, m = {design.system.dim}, "
+        f"s = {design.system.inputs}, model = {design.system.model}"
+    )
+
+    t = Table(title="Lemma 4: L(L̃) = (L + H) ⊗ I_m", show_header=True)
+    for col in ("quantity", "value", ""):
+        t.add_column(col)
+    t.add_row("positive definite", str(lem.positive_definite), _ok(lem.positive_definite))
+    t.add_row("λ_min(L(L̃))", _fmt(lem.lambda_min), "")
+    t.add_row("λ_max(L(L̃))", _fmt(lem.lambda_max), "")
+    t.add_row("λ_max(Δ) = 1/λ_min", _fmt(lem.lambda_max_delta), "")
+    t.add_row("identity (20), symbolic", f"residual {_fmt(lem.identity_residual, 3)}", _ok(lem.identity_verified))
+    con.print(t)
+
+    if report.observers:
+        t = Table(title="Observers: K_i^q of (14), Kᵀ P + P K = −Q of (15)")
+        for col in ("agent", "q", "max Re λ(K)", "λ(P) min … max", "residual", "scipy vs control", ""):
+            t.add_column(col, justify="right")
+        rows = report.observers
+        if len(design.agents) > MAX_ROWS_PER_AGENT_TABLE:
+            rows = [min(rows, key=lambda o: (o.check.hurwitz, -(o.check.max_real_eig)))]
+        for o in rows:
+            c = o.check
+            t.add_row(
+                str(o.agent), str(o.subsystem), _fmt(c.max_real_eig),
+                f"{_fmt(c.P_min_eig, 4)} … {_fmt(c.P_max_eig, 4)}", _fmt(c.residual, 2),
+                _fmt(c.backend_difference, 2), _ok(c.hurwitz and c.positive_definite),
+            )
+        con.print(t)
+
+    if report.conditions:
+        t = Table(title="Condition C1: λ_min(C_i^1) ≥ (k_i/2) λ_max(Δ) + (λ̄_i^1 + 1)/2")
+        for col in ("agent", "lhs", "rhs", "margin", ""):
+            t.add_column(col, justify="right")
+        for c in _worst_conditions(report, len(design.agents)):
+            t.add_row(str(c.agent), _fmt(c.lhs), _fmt(c.rhs), _fmt(c.lhs - c.rhs), _ok(c.holds))
+        con.print(t)
+
+    if report.terms:
+        t = Table(title="κ of (77): printed term, and the rate that follows from V (68)")
+        for col in ("term", "agent", "q", "printed", "rigorous", "formula (printed)"):
+            t.add_column(col, justify="right" if col in ("agent", "q", "printed", "rigorous") else "left")
+        rig = {(_PAIR.get(x.term, x.term), x.agent, x.subsystem): x for x in report.terms_rigorous}
+        for term in _term_rows(report.terms, len(design.agents)):
+            other = rig.get((_PAIR.get(term.term, term.term), term.agent, term.subsystem))
+            style = "red" if term.value <= 0 else ""
+            t.add_row(
+                term.term, str(term.agent), "" if term.subsystem is None else str(term.subsystem),
+                f"[{style}]{_fmt(term.value)}[/{style}]" if style else _fmt(term.value),
+                _fmt(other.value if other else None), term.formula,
+            )
+        con.print(t)
+
+    if report.claims:
+        t = Table(title="Claims: stated vs computed")
+        for col in ("claim", "claimed", "computed", ""):
+            t.add_column(col)
+        for c in report.claims:
+            t.add_row(c.name, _fmt(c.claimed), _fmt(c.computed), "[green]agrees[/green]" if c.agrees else "[red]disagrees[/red]")
+        con.print(t)
+
+    if report.bounds is not None:
+        b = report.bounds
+        con.print(f"M = {_fmt(b.M)}; ultimate bounds (79)-(81): ‖X¹‖ ≤ {_fmt(b.X_radius)}, "
+                  f"‖z‖, ‖W̃‖ ≤ {_fmt(b.z_radius)}")
+    kap = _fmt(report.kappa)
+    kap_r = _fmt(report.kappa_rigorous)
+    bind = report.binding
+    where = f" (binding: {bind.term}, agent {bind.agent}" + (f", q = {bind.subsystem})" if bind.subsystem else ")") if bind else ""
+    con.print(f"κ printed = {kap}{where}; κ rigorous = {kap_r}")
+    for r in report.reasons:
+        con.print(f"  • {r}")
+    verdict = "[bold green]FEASIBLE[/bold green]" if report.feasible else "[bold red]NOT FEASIBLE[/bold red]"
+    con.print(f"Verdict: {verdict} as printed; rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}.")
+
+
+def _worst_conditions(report: CheckReport, n_agents: int):
+    if n_agents <= MAX_ROWS_PER_AGENT_TABLE:
+        return report.conditions
+    return [min(report.conditions, key=lambda c: c.lhs - c.rhs)]
+
+
+def _term_rows(terms: list[Term], n_agents: int) -> list[Term]:
+    if n_agents <= MAX_ROWS_PER_AGENT_TABLE:
+        return terms
+    worst: dict[tuple, Term] = {}
+    for t in terms:
+        k = (t.term, t.subsystem)
+        if k not in worst or t.value < worst[k].value:
+            worst[k] = t
+    return list(worst.values())
+
+

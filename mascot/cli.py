@@ -1,0 +1,90 @@
+"""The ``mascot`` command line.
+
+Exit codes (every command): 0 success / feasible, 1 a negative answer (not
+feasible, diverged), 2 bad input (one line on stderr, no traceback), 3 a solver
+failure, 4 an internal error (set ``MASCOT_DEBUG=1`` for the traceback).
+Heavy modules are imported inside the commands so ``--help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .errors import DesignError, SolverError
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    name="mascot",
+    help="Design and verification of distributed adaptive NN / HODO consensus controllers "
+    "(Jin et al., IEEE Access 2023). With no DESIGN, commands use the embedded paper example.",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+
+DesignArg = Annotated[
+    Optional[Path],
+    typer.Argument(help="Design file (TOML). Default: the embedded Section IV example.", show_default=False),
+]
+
+
+@app.callback()
+def _root() -> None:
+    """Design and verification of distributed adaptive NN / HODO consensus controllers."""
+
+
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
+
+
+@app.command()
+def check(design: DesignArg = None, json_out: JsonOpt = False) -> None:
+    """Check Lemma 4, the observer Lyapunov equations (15) and Theorem 1's κ > 0.
+
+    Exit 0 when the design is feasible as printed, 1 when not, 2 on bad input.
+    """
+    from .loader import load_design
+    from .verify.check import check_design
+
+    d = load_design(design)
+    report = check_design(d)
+    if json_out:
+        typer.echo(json.dumps(report.to_json(), indent=2, ensure_ascii=False))
+    else:
+        from .check_view import print_check
+
+        print_check(report, d)
+    raise typer.Exit(0 if report.feasible else 1)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the console script: run the app and map errors to exit codes."""
+    try:
+        app(args=argv, standalone_mode=True)
+    except DesignError as exc:
+        _fail(2, f"error: {exc}")
+    except SolverError as exc:
+        _fail(3, f"solver error: {exc}")
+    except KeyboardInterrupt:
+        _fail(130, "interrupted")
+    except SystemExit:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the top level maps every failure to a code
+        if os.environ.get("MASCOT_DEBUG"):
+            raise
+        _fail(4, f"internal error: {type(exc).__name__}: {exc} (set MASCOT_DEBUG=1 for a traceback)")
+
+
+def _fail(code: int, message: str) -> None:
+    print(" ".join(message.split()), file=sys.stderr)
+    sys.exit(code)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,271 @@
+"""The design-file format, version 1, as pydantic models.
+
+These models fix the *structure* of a design file: which tables and keys exist and
+the type of each simple value. Unknown keys are errors (a typo must never be
+ignored). Values whose shape depends on the dimensions (gains, expressions, initial
+states) are typed loosely here and checked against N, n, m, s, r by
+:mod:`mascot.loader`, which knows the dimensions. Every section that may be
+overridden per agent (``controller``, ``observer``, ``network``, ``analysis``) has all
+keys optional here; the loader reports a key that is missing after the overrides are
+merged.
+
+The key names are a contract: keys may be added, never renamed.
+"""
+
+from __future__ import annotations
+
+import difflib
+import typing
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .errors import DesignError
+
+__all__ = [
+    "DesignModel",
+    "SystemModel",
+    "GraphModel",
+    "LeaderModel",
+    "ControllerModel",
+    "ObserverModel",
+    "NetworkModel",
+    "CentersModel",
+    "AnalysisModel",
+    "BoundsModel",
+    "AgentModel",
+    "SimulationModel",
+    "VARIANTS",
+    "validate_document",
+    "format_key",
+]
+
+VARIANTS = ("as-printed", "tracking")
+
+#: A finite number (TOML integers are accepted where floats are expected).
+Number = Annotated[float, Field(allow_inf_nan=False, strict=False)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class SystemModel(_Section):
+    """``[system]``: dimensions and agent model (1)."""
+
+    agents: Annotated[int, Field(ge=2)]
+    order: Annotated[int, Field(ge=1)]
+    dim: Annotated[int, Field(ge=1)]
+    inputs: Annotated[int, Field(ge=1)] | None = None
+    model: str
+    parameters: dict[str, Number] = Field(default_factory=dict)
+    F: dict[str, Any] | None = None
+    G: dict[str, Any] | None = None
+
+
+class GraphModel(_Section):
+    """``[graph]``: undirected adjacency a_ij and pinning gains h_i."""
+
+    adjacency: list[list[Number]]
+    pinning: list[Number]
+
+
+class LeaderModel(_Section):
+    """``[leader]``: the virtual leader's output y^d(t), m expressions in t."""
+
+    output: list[Any]
+
+
+class ControllerModel(_Section):
+    """``[controller]``: the gains of (36), (45), (54), (63) and the DSC filters (19)."""
+
+    variant: Literal["as-printed", "tracking"] | None = None
+    k: Number | None = None
+    C: Any = None
+    filter_time_constants: Any = None
+    g_bounds: list[Number] | None = None
+
+
+class ObserverModel(_Section):
+    """``[observer]``: the HODO (9)-(12)."""
+
+    order: Annotated[int, Field(ge=1)] | None = None
+    subsystems: list[int] | None = None
+    gains: list[list[Any]] | None = None
+
+
+class CentersModel(_Section):
+    """Evenly spaced RBF centres: ``count`` values from ``low`` to ``high``."""
+
+    low: Number
+    high: Number
+    count: Annotated[int, Field(ge=1)]
+
+
+class NetworkModel(_Section):
+    """``[network]``: the RBF network (2)-(6) and its update law."""
+
+    subsystems: list[int] | None = None
+    centers: CentersModel | list[Number] | None = None
+    width: Number | None = None
+    learning_gain: Any = None
+    leakage: Any = None
+
+
+class BoundsModel(_Section):
+    """``[analysis.bounds]``: bounds on the proof's unknown constants, for M."""
+
+    filter: Any = None
+    disturbance: Any = None
+    weight: Any = None
+
+
+class AnalysisModel(_Section):
+    """``[analysis]``: the free constants of the proof (15), (74), (76)."""
+
+    Q: Any = None
+    a: Any = None
+    b: Any = None
+    pi: Any = None
+    bounds: BoundsModel | None = None
+
+
+class AgentModel(_Section):
+    """One ``[[agents]]`` entry."""
+
+    initial_state: list[Number]
+    uncertainty: dict[str, list[Any]] = Field(default_factory=dict)
+    disturbance: dict[str, list[Any]] = Field(default_factory=dict)
+    parameters: dict[str, Number] = Field(default_factory=dict)
+    controller: ControllerModel | None = None
+    observer: ObserverModel | None = None
+    network: NetworkModel | None = None
+    analysis: AnalysisModel | None = None
+
+
+class SimulationModel(_Section):
+    """``[simulation]``: horizon and fixed step."""
+
+    t_final: Annotated[float, Field(gt=0, allow_inf_nan=False, strict=False)] = 20.0
+    step: Annotated[float, Field(gt=0, allow_inf_nan=False, strict=False)] = 1e-4
+
+
+class DesignModel(_Section):
+    """A whole design file."""
+
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    format: Literal[1] = 1
+    system: SystemModel
+    graph: GraphModel
+    leader: LeaderModel
+    controller: ControllerModel
+    observer: ObserverModel | None = None
+    network: NetworkModel | None = None
+    analysis: AnalysisModel | None = None
+    claims: dict[str, Number | bool] = Field(default_factory=dict)
+    agents: list[AgentModel]
+    simulation: SimulationModel = Field(default_factory=SimulationModel)
+
+
+def format_key(loc: typing.Sequence[Any]) -> str:
+    """Format a location as a key path; list items are counted from 1.
+
+    >>> format_key(("agents", 2, "initial_state"))
+    'agents[3].initial_state'
+    """
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part + 1}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _model_at(loc: typing.Sequence[Any]) -> type[BaseModel] | None:
+    """The model class that holds the key at ``loc`` (for unknown-key messages)."""
+    model: Any = DesignModel
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return None
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return None
+        model = _unwrap(field.annotation)
+    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+
+
+def _unwrap(annotation: Any) -> Any:
+    """Strip Optional/list/Annotated down to a BaseModel subclass if there is one."""
+    for arg in (annotation, *typing.get_args(annotation)):
+        if isinstance(arg, type) and issubclass(arg, BaseModel):
+            return arg
+        inner = _unwrap(arg) if typing.get_args(arg) else None
+        if inner is not None:
+            return inner
+    return None
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _message(err: dict[str, Any]) -> str:
+    kind = err["type"]
+    loc = err["loc"]
+    if kind == "extra_forbidden":
+        name = str(loc[-1])
+        model = _model_at(loc)
+        allowed = sorted(model.model_fields) if model else []
+        hint = difflib.get_close_matches(name, allowed, n=1)
+        msg = f"unknown key '{name}'"
+        if hint:
+            msg += f" (did you mean '{hint[0]}'?)"
+        if allowed:
+            msg += f"; allowed here: {', '.join(allowed)}"
+        return msg
+    if kind == "missing":
+        return "missing required key"
+    if kind == "finite_number":
+        return f"expected a finite number, found {_describe(err.get('input'))}"
+    text = err["msg"]
+    if text.startswith("Input should be"):
+        text = "expected" + text[len("Input should be"):]
+    if "input" in err and kind not in ("model_type", "dict_type"):
+        text += f", found {_describe(err['input'])}"
+    elif kind in ("model_type", "dict_type"):
+        text = "expected a table, found " + _describe(err.get("input"))
+    return text
+
+
+def validate_document(document: dict[str, Any]) -> DesignModel:
+    """Validate a parsed TOML document against format v1.
+
+    Parameters
+    ----------
+    document : dict
+        The output of :func:`tomllib.loads`.
+
+    Returns
+    -------
+    DesignModel
+
+    Raises
+    ------
+    DesignError
+        For the first structural problem, naming its key path.
+    """
+    try:
+        return DesignModel.model_validate(document)
+    except ValidationError as exc:
+        errors = exc.errors()
+        # Prefer the shallowest, most specific error: unions report one error per branch.
+        err = min(errors, key=lambda e: (len(e["loc"]), e["type"] != "extra_forbidden"))
+        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS))
+        raise DesignError(_message(err), key=format_key(loc) or None) from None
+
+
+_UNION_TAGS = {"CentersModel", "list[float]", "float", "bool", "list[constrained-float]"}

@@ -1,0 +1,156 @@
+"""Checking and expanding the values of a design file against its dimensions.
+
+One place turns what a user wrote (a scalar, a list, a nested list, a table keyed by
+subsystem) into numbers and matrices of the right size, and says what was expected
+when it cannot. Every function takes the key path of the value so its error names it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import DesignError
+
+__all__ = ["as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe"]
+
+
+def describe(value: Any) -> str:
+    """A short repr of a user value for an error message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def as_number(
+    value: Any,
+    key: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    below: float | None = None,
+) -> float:
+    """A finite real number, optionally > 0 or >= 0 (and < ``below``).
+
+    Raises
+    ------
+    DesignError
+        Naming ``key`` when the value is not such a number.
+    """
+    if not _is_number(value):
+        raise DesignError(f"expected a number, found {describe(value)}", key=key)
+    x = float(value)
+    if not math.isfinite(x):
+        raise DesignError(f"expected a finite number, found {describe(value)}", key=key)
+    if positive and not x > 0:
+        raise DesignError(f"expected a number > 0, found {describe(value)}", key=key)
+    if nonnegative and not x >= 0:
+        raise DesignError(f"expected a number >= 0, found {describe(value)}", key=key)
+    if below is not None and not x < below:
+        raise DesignError(f"expected a number < {below:g}, found {describe(value)}", key=key)
+    return x
+
+
+def as_gain(
+    value: Any,
+    size: int,
+    key: str,
+    *,
+    spd: bool = False,
+    cols: int | None = None,
+) -> np.ndarray:
+    """Expand a gain to a ``size x cols`` matrix.
+
+    A gain is a scalar (times the identity), a list of ``size`` numbers (the
+    diagonal) or a full matrix (a list of ``size`` rows).
+
+    Parameters
+    ----------
+    value : number, list of numbers or list of lists of numbers
+    size : int
+        Number of rows (and columns unless ``cols`` is given).
+    key : str
+        Key path for errors.
+    spd : bool
+        Require a symmetric positive definite matrix (the paper's ``C = C^T > 0``).
+    cols : int, optional
+        Number of columns of a full matrix (scalar and diagonal forms need a square).
+    """
+    cols = size if cols is None else cols
+    if _is_number(value):
+        if cols != size:
+            raise DesignError(f"expected a {size} x {cols} matrix, found the scalar {describe(value)}", key=key)
+        out = as_number(value, key) * np.eye(size)
+    elif isinstance(value, Sequence) and not isinstance(value, str) and value and all(_is_number(v) for v in value):
+        if len(value) != size or cols != size:
+            raise DesignError(
+                f"expected a scalar, {size} diagonal entries or a {size} x {cols} matrix, "
+                f"found a list of {len(value)} numbers",
+                key=key,
+            )
+        out = np.diag([as_number(v, f"{key}[{j + 1}]") for j, v in enumerate(value)])
+    elif isinstance(value, Sequence) and not isinstance(value, str) and value and all(
+        isinstance(r, Sequence) and not isinstance(r, str) for r in value
+    ):
+        if len(value) != size or any(len(r) != cols for r in value):
+            found = f"{len(value)} rows of lengths {sorted({len(r) for r in value})}"
+            raise DesignError(f"expected a {size} x {cols} matrix, found {found}", key=key)
+        out = np.array(
+            [[as_number(v, f"{key}[{r + 1}][{c + 1}]") for c, v in enumerate(row)] for r, row in enumerate(value)],
+            dtype=float,
+        )
+    else:
+        raise DesignError(
+            f"expected a scalar, a list of {size} numbers or a {size} x {cols} matrix, found {describe(value)}",
+            key=key,
+        )
+    if spd:
+        if not np.allclose(out, out.T, rtol=0, atol=1e-12 * max(1.0, np.abs(out).max())):
+            raise DesignError("expected a symmetric matrix (the paper requires it symmetric positive definite)", key=key)
+        lam = float(np.linalg.eigvalsh(0.5 * (out + out.T)).min())
+        if not lam > 0:
+            raise DesignError(f"expected a positive definite matrix, found smallest eigenvalue {lam:.6g}", key=key)
+    return out
+
+
+def as_subsystem_list(value: Any, n: int, key: str) -> tuple[int, ...]:
+    """A list of distinct subsystem numbers in 1..n."""
+    if not isinstance(value, Sequence) or isinstance(value, str):
+        raise DesignError(f"expected a list of subsystem numbers in 1..{n}, found {describe(value)}", key=key)
+    out: list[int] = []
+    for j, q in enumerate(value):
+        if not isinstance(q, int) or isinstance(q, bool) or not 1 <= q <= n:
+            raise DesignError(f"expected a subsystem number in 1..{n}, found {describe(q)}", key=f"{key}[{j + 1}]")
+        if q in out:
+            raise DesignError(f"subsystem {q} is listed twice", key=f"{key}[{j + 1}]")
+        out.append(q)
+    return tuple(out)
+
+
+def per_subsystem(value: Any, subsystems: Sequence[int], key: str) -> dict[int, Any]:
+    """Spread a per-subsystem value over ``subsystems``.
+
+    A table keyed by subsystem number (``{ 2 = ... }``) gives each listed subsystem
+    its own value and must cover exactly ``subsystems``; anything else applies to all.
+    """
+    if isinstance(value, Mapping):
+        out: dict[int, Any] = {}
+        for name, v in value.items():
+            try:
+                q = int(name)
+            except ValueError:
+                raise DesignError(f"expected a subsystem number as key, found {describe(name)}", key=key) from None
+            if q not in subsystems:
+                raise DesignError(f"subsystem {q} is not one of {list(subsystems)}", key=f"{key}.{name}")
+            out[q] = v
+        missing = [q for q in subsystems if q not in out]
+        if missing:
+            raise DesignError(f"no value for subsystem(s) {missing}", key=key)
+        return out
+    return {q: value for q in subsystems}

@@ -1,0 +1,1 @@
+"""PDF stability reports (not yet implemented; see issue 6)."""

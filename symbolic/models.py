@@ -1,0 +1,141 @@
+"""Agent models of (1): the known functions F_i^q and G_i^q in CasADi SX.
+
+A model is built per agent (its parameters may differ) on fresh state symbols
+x^1..x^n (each m x 1). Built-in models are registered in :data:`BUILTIN_MODELS`;
+``model = "expressions"`` reads F^q and G^q from the design file through the
+whitelisting parser of :mod:`mascot.symbolic.expressions`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..errors import DesignError
+from .expressions import parse_matrix, parse_vector
+
+__all__ = ["AgentModelSX", "BUILTIN_MODELS", "build_model", "state_symbols", "expression_names"]
+
+
+@dataclass(frozen=True)
+class AgentModelSX:
+    """The known part of one agent's dynamics (1).
+
+    Attributes
+    ----------
+    x : tuple of SX
+        State symbols x^1..x^n, each m x 1.
+    F : tuple of SX
+        F^q(x-bar^q), each m x 1.
+    G : tuple of SX
+        G^q(x-bar^q): m x m for q < n, m x s for q = n.
+    """
+
+    x: tuple[ca.SX, ...]
+    F: tuple[ca.SX, ...]
+    G: tuple[ca.SX, ...]
+
+
+def state_symbols(n: int, m: int) -> tuple[ca.SX, ...]:
+    """Fresh symbols x1..xn, each an m x 1 SX column."""
+    return tuple(ca.SX.sym(f"x{q}", m) for q in range(1, n + 1))
+
+
+def expression_names(x: tuple[ca.SX, ...], q: int) -> dict[str, ca.SX]:
+    """The state vectors an expression of subsystem q may use: x1..xq (x-bar^q)."""
+    return {f"x{j}": x[j - 1] for j in range(1, q + 1)}
+
+
+def _quadrotor_attitude(x: tuple[ca.SX, ...], p: Mapping[str, float]) -> tuple[list[ca.SX], list[ca.SX]]:
+    """Section IV: quadrotor attitude, x^1 = (phi, theta, psi), x^2 their rates."""
+    Ix, Iy, Iz, arm = p["I_phi"], p["I_theta"], p["I_psi"], p["arm"]
+    dphi, dtheta, dpsi = x[1][0], x[1][1], x[1][2]
+    F2 = ca.vertcat(
+        dtheta * dpsi * (Iy - Iz) / Ix,
+        dphi * dpsi * (Iz - Ix) / Iy,
+        dtheta * dphi * (Ix - Iy) / Iz,
+    )
+    G2 = ca.SX(ca.diag(ca.DM([arm / Ix, arm / Iy, arm / Iz])))
+    return [ca.SX.zeros(3, 1), F2], [ca.SX.eye(3), G2]
+
+
+@dataclass(frozen=True)
+class _Builtin:
+    order: int
+    dim: int
+    inputs: int
+    parameters: tuple[str, ...]
+    build: Callable[[tuple[ca.SX, ...], Mapping[str, float]], tuple[list[ca.SX], list[ca.SX]]]
+    doc: str
+
+
+#: Built-in models: name -> dimensions, required (positive) parameters, builder.
+BUILTIN_MODELS: dict[str, _Builtin] = {
+    "quadrotor_attitude": _Builtin(
+        2, 3, 3, ("I_phi", "I_theta", "I_psi", "arm"), _quadrotor_attitude,
+        "Jin et al. (2023), Section IV: x1' = x2, x2' = F2(x2) + G2 u with "
+        "F2 = [x2[1]x2[2](I_theta-I_psi)/I_phi, x2[0]x2[2](I_psi-I_phi)/I_theta, "
+        "x2[1]x2[0](I_phi-I_theta)/I_psi], G2 = diag(arm/I_phi, arm/I_theta, arm/I_psi)",
+    ),
+}
+
+
+def build_model(
+    model: str,
+    n: int,
+    m: int,
+    s: int,
+    parameters: Mapping[str, float],
+    F: tuple[tuple[str, ...], ...] = (),
+    G: tuple[tuple[tuple[str, ...], ...], ...] = (),
+    key: str = "system",
+) -> AgentModelSX:
+    """Build F^q and G^q for one agent.
+
+    Parameters
+    ----------
+    model : str
+        A name in :data:`BUILTIN_MODELS` or ``"expressions"``.
+    n, m, s : int
+        Order, dimension of x^q, number of inputs.
+    parameters : mapping
+        Model parameters (numbers), usable by name in expressions.
+    F, G : tuples of str
+        The expressions of ``model = "expressions"``.
+    key : str
+        Key path prefix for errors.
+
+    Raises
+    ------
+    DesignError
+        Unknown model, dimensions that do not match a built-in model, missing or
+        non-positive parameters, bad expressions.
+    """
+    x = state_symbols(n, m)
+    if model == "expressions":
+        Fq, Gq = [], []
+        for q in range(1, n + 1):
+            names = expression_names(x, q)
+            Fq.append(parse_vector(F[q - 1], scalars=parameters, vectors=names, key=f"{key}.F.{q}", length=m))
+            cols = s if q == n else m
+            Gq.append(parse_matrix(G[q - 1], scalars=parameters, vectors=names, key=f"{key}.G.{q}", shape=(m, cols)))
+        return AgentModelSX(x, tuple(Fq), tuple(Gq))
+    spec = BUILTIN_MODELS.get(model)
+    if spec is None:
+        allowed = ", ".join(sorted([*BUILTIN_MODELS, "expressions"]))
+        raise DesignError(f"unknown model {model!r} (allowed: {allowed})", key=f"{key}.model")
+    for name, want, have in (("order", spec.order, n), ("dim", spec.dim, m), ("inputs", spec.inputs, s)):
+        if want != have:
+            raise DesignError(f"model {model!r} has {name} = {want}, found {have}", key=f"{key}.{name}")
+    for name in spec.parameters:
+        if name not in parameters:
+            raise DesignError(
+                f"model {model!r} needs parameter {name!r} (needs: {', '.join(spec.parameters)})",
+                key=f"{key}.parameters",
+            )
+        if not parameters[name] > 0:
+            raise DesignError(f"expected a number > 0, found {parameters[name]!r}", key=f"{key}.parameters.{name}")
+    Fq, Gq = spec.build(x, parameters)
+    return AgentModelSX(x, tuple(Fq), tuple(Gq))

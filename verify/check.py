@@ -1,0 +1,260 @@
+"""`mascot check`: does a design satisfy Theorem 1 as printed, and how much follows?
+
+Runs, for a resolved :class:`~mascot.design.Design`:
+
+1. Lemma 4 on the graph (:mod:`.lemma4`);
+2. for every agent and observer subsystem, K_i^q of (14) derived from the HODO
+   equations (:func:`mascot.symbolic.hodo.observer_matrix`) and the Lyapunov
+   equation (15) (:mod:`.observer_lyapunov`); identical blocks are solved once;
+3. the printed κ of (77) term by term and condition C1, and the rigorous rate
+   that actually follows from V of (68) (:mod:`.theorem1`);
+4. the design's ``[claims]`` that a check can compute (:mod:`.claims`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..design import Design
+from ..symbolic.hodo import observer_matrix
+from .claims import KNOWN_CLAIMS, Claim, compare_claim
+from .lemma4 import Lemma4Result, check_lemma4
+from .observer_lyapunov import ObserverCheck, check_observer
+from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
+
+__all__ = ["ObserverEntry", "CheckReport", "check_design"]
+
+
+@dataclass(frozen=True)
+class ObserverEntry:
+    """The observer check of one agent and subsystem."""
+
+    agent: int
+    subsystem: int
+    check: ObserverCheck
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Everything `mascot check` computed for one design.
+
+    Attributes
+    ----------
+    feasible : bool
+        Every condition holds, every K_i^q is Hurwitz with P_i^q ≻ 0, L(L̃) ≻ 0, the
+        identity (20) is verified and the printed κ > 0.
+    kappa, kappa_rigorous : float or None
+        The printed κ of (77) and the rate that follows from V (68); None where a
+        term is undefined (no P for a non-Hurwitz K).
+    """
+
+    design: str
+    source: str
+    feasible: bool
+    feasible_rigorous: bool
+    kappa: float | None
+    kappa_rigorous: float | None
+    binding: Term | None
+    binding_rigorous: Term | None
+    lemma4: Lemma4Result
+    conditions: list[Condition]
+    terms: list[Term]
+    terms_rigorous: list[Term]
+    observers: list[ObserverEntry]
+    claims: list[Claim]
+    bounds: Any = None
+    bounds_rigorous: Any = None
+    reasons: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """The documented ``mascot check --json`` object."""
+        lem = self.lemma4
+        return {
+            "design": self.design,
+            "source": self.source,
+            "feasible": self.feasible,
+            "feasible_rigorous": self.feasible_rigorous,
+            "kappa": _num(self.kappa),
+            "kappa_rigorous": _num(self.kappa_rigorous),
+            "binding": _term(self.binding),
+            "binding_rigorous": _term(self.binding_rigorous),
+            "reasons": list(self.reasons),
+            "lemma4": {
+                "positive_definite": bool(lem.positive_definite),
+                "lambda_min": _num(lem.lambda_min),
+                "lambda_max": _num(lem.lambda_max),
+                "lambda_max_delta": _num(lem.lambda_max_delta),
+                "identity_verified": bool(lem.identity_verified),
+                "identity_residual": _num(lem.identity_residual),
+                "components": int(lem.components),
+            },
+            "conditions": [
+                {"name": c.name, "agent": c.agent, "lhs": _num(c.lhs), "rhs": _num(c.rhs), "holds": bool(c.holds)}
+                for c in self.conditions
+            ],
+            "kappa_terms": [_term(t) for t in self.terms],
+            "kappa_terms_rigorous": [_term(t) for t in self.terms_rigorous],
+            "observers": [
+                {
+                    "agent": o.agent,
+                    "subsystem": o.subsystem,
+                    "hurwitz": bool(o.check.hurwitz),
+                    "max_real_eig": _num(o.check.max_real_eig),
+                    "P_min_eig": _num(o.check.P_min_eig),
+                    "P_max_eig": _num(o.check.P_max_eig),
+                    "residual": _num(o.check.residual),
+                    "backend_difference": _num(o.check.backend_difference),
+                }
+                for o in self.observers
+            ],
+            "claims": [
+                {"name": c.name, "claimed": c.claimed, "computed": _num(c.computed), "agrees": bool(c.agrees)}
+                for c in self.claims
+            ],
+            "bounds": _bounds(self.bounds),
+            "bounds_rigorous": _bounds(self.bounds_rigorous),
+        }
+
+
+def _num(x: Any) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _term(t: Term | None) -> dict[str, Any] | None:
+    if t is None:
+        return None
+    return {"term": t.term, "agent": t.agent, "subsystem": t.subsystem, "value": _num(t.value), "formula": t.formula}
+
+
+def _bounds(b: Any) -> dict[str, Any] | None:
+    if b is None:
+        return None
+    out: dict[str, Any] = {}
+    for name, value in vars(b).items():
+        if isinstance(value, dict):
+            out[name] = [{"agent": k[0], "subsystem": k[1], "value": _num(v)} for k, v in value.items()]
+        else:
+            out[name] = _num(value)
+    return out
+
+
+def _key(*arrays: np.ndarray) -> tuple:
+    return tuple((a.shape, a.tobytes()) for a in arrays)
+
+
+def check_design(design: Design) -> CheckReport:
+    """Check a design against Lemma 4 and Theorem 1.
+
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    CheckReport
+    """
+    m = design.system.dim
+    lem = check_lemma4(design.graph.adjacency, design.graph.pinning, m)
+    lmd = lem.lambda_max_delta
+    reasons: list[str] = []
+    if not lem.positive_definite:
+        reasons.append("L(L̃) = (L + H) ⊗ I_m is not positive definite (Lemma 4 fails)")
+    if lem.positive_definite and not lem.identity_verified:
+        reasons.append(f"identity (20) not verified (residual {lem.identity_residual:.3g})")
+
+    cache: dict[tuple, tuple[np.ndarray, ObserverCheck]] = {}
+    observers: list[ObserverEntry] = []
+    conditions: list[Condition] = []
+    terms: list[Term] = []
+    terms_rig: list[Term] = []
+    undefined = False
+    P_all: dict[tuple[int, int], np.ndarray] = {}
+    for agent in design.agents:
+        P: dict[int, np.ndarray] = {}
+        if agent.observer is not None:
+            for q in agent.observer.subsystems:
+                gains = agent.observer.gains[q]
+                Q = agent.analysis.Q[q]
+                key = _key(*gains, Q)
+                if key not in cache:
+                    K = observer_matrix(gains)
+                    cache[key] = (K, check_observer(K, Q))
+                _, chk = cache[key]
+                observers.append(ObserverEntry(agent.index, q, chk))
+                if chk.P is not None and chk.positive_definite:
+                    P[q] = chk.P
+                    P_all[(agent.index, q)] = chk.P
+                else:
+                    undefined = True
+                    why = "is not Hurwitz" if not chk.hurwitz else "has no positive definite P"
+                    reasons.append(f"K_{agent.index}^{q} {why} (max Re λ = {chk.max_real_eig:.6g})")
+        if lmd is not None:
+            conditions.append(c1_condition(agent, lmd))
+        if len(P) == (len(agent.observer.subsystems) if agent.observer else 0):
+            terms.extend(printed_terms(agent, P))
+            if lmd is not None:
+                terms_rig.extend(rigorous_terms(agent, P, lmd))
+    for c in conditions:
+        if not c.holds:
+            reasons.append(f"{c.name} fails for agent {c.agent}: {c.lhs:.6g} < {c.rhs:.6g}")
+
+    kap, bind = kappa(terms) if terms and not undefined else (None, None)
+    kap_r, bind_r = kappa(terms_rig) if terms_rig and not undefined and lmd is not None else (None, None)
+    if kap is not None and not kap > 0:
+        reasons.append(f"κ = {kap:.6g} <= 0, bound by the {bind.term} term of agent {bind.agent}"
+                       + (f", subsystem {bind.subsystem}" if bind.subsystem else ""))
+    base_ok = lem.positive_definite and lem.identity_verified and not undefined and all(c.holds for c in conditions)
+    feasible = bool(base_ok and kap is not None and kap > 0)
+    feasible_rig = bool(base_ok and kap_r is not None and kap_r > 0)
+
+    bounds = bounds_rig = None
+    if lem.positive_definite and not undefined:
+        if kap is not None and kap > 0:
+            bounds = ultimate_bounds(design.agents, P_all, kap, lem.lambda_min, lem.lambda_max, rigorous=False)
+        if kap_r is not None and kap_r > 0:
+            bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, lem.lambda_min, lem.lambda_max, rigorous=True)
+
+    claims = _claims(design, lem, conditions, kap)
+    return CheckReport(
+        design=design.name,
+        source=design.source,
+        feasible=feasible,
+        feasible_rigorous=feasible_rig,
+        kappa=kap,
+        kappa_rigorous=kap_r,
+        binding=bind,
+        binding_rigorous=bind_r,
+        lemma4=lem,
+        conditions=conditions,
+        terms=terms,
+        terms_rigorous=terms_rig,
+        observers=observers,
+        claims=claims,
+        bounds=bounds,
+        bounds_rigorous=bounds_rig,
+        reasons=reasons,
+    )
+
+
+def _claims(design: Design, lem: Lemma4Result, conditions: list[Condition], kap: float | None) -> list[Claim]:
+    computed: dict[str, Any] = {
+        "lambda_max_delta": lem.lambda_max_delta,
+        "C1_holds": bool(conditions) and all(c.holds for c in conditions),
+        "kappa_positive": kap is not None and kap > 0,
+    }
+    out = []
+    for name, claimed in design.claims.items():
+        if KNOWN_CLAIMS[name].computed_by != "check":
+            continue
+        value = computed[name]
+        if value is None:
+            value = float("nan")
+        out.append(compare_claim(name, claimed, value))
+    return out

@@ -1,0 +1,295 @@
+"""Lemma 4 of Jin et al. (2023): the augmented graph matrix and the identity (20).
+
+For an undirected graph with adjacency :math:`\\mathcal A`, Laplacian
+:math:`L = \\mathcal B - \\mathcal A` and pinning gains :math:`H = \\mathrm{diag}(h_i)`,
+Lemma 4 claims :math:`\\mathcal L(\\tilde L) = (L + H) \\otimes I_m \\succ 0` and the identity
+(20). Positive definiteness needs a pinned agent in every connected component;
+:func:`check_lemma4` computes it rather than assumes it.
+
+References
+----------
+F. Jin, L. Chen, W. Sun, Y. Wang, "Distributed Adaptive Neural Anti-Disturbance
+Cooperative Control of High-Order MIMO Nonlinear Multi-Agent Systems", IEEE Access 11
+(2023) 104393-104404, eqs. (16), (20)-(29) and Section IV.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from mascot.errors import DesignError
+
+__all__ = ["Lemma4Result", "laplacian", "validate_graph", "check_lemma4", "PD_RTOL", "IDENTITY_TOL"]
+
+PD_RTOL = 1e-12
+"""L(L~) counts as positive definite when lambda_min > PD_RTOL * lambda_max."""
+
+IDENTITY_TOL = 1e-9
+"""Largest coefficient of the differences in (20), relative to max(1, ||L~||_2)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Lemma4Result:
+    """Outcome of :func:`check_lemma4` (arrays are read-only)."""
+
+    laplacian: np.ndarray
+    """L = B - A, N x N."""
+    L_tilde: np.ndarray
+    """L~ = L + H, N x N."""
+    augmented: np.ndarray
+    """L(L~) = (L + H) kron I_m, Nm x Nm."""
+    eigenvalues: np.ndarray
+    """Eigenvalues of L(L~), ascending (those of L~, each repeated m times)."""
+    positive_definite: bool
+    """lambda_min > PD_RTOL * lambda_max."""
+    lambda_min: float
+    """Smallest eigenvalue of L(L~)."""
+    lambda_max: float
+    """Largest eigenvalue of L(L~)."""
+    lambda_max_delta: float | None
+    """lambda_max(Delta) = 1 / lambda_min; None when L(L~) is not positive definite."""
+    identity_verified: bool
+    """(20) holds symbolically (both equalities); False when Delta does not exist."""
+    identity_residual: float
+    """Largest coefficient of the checked differences, relative to max(1, ||L~||_2)."""
+    components: int
+    """Number of connected components of the graph."""
+
+
+def _entry(name: str, i: int, j: int, n: int) -> str:
+    """Name of entry (i, j) (0-based in, 1-based out): ``a_12``, or ``a_1,12`` if n >= 10."""
+    return f"{name}_{i + 1}{j + 1}" if n < 10 else f"{name}_{i + 1},{j + 1}"
+
+
+def _square(matrix: ArrayLike, key: str | None, what: str) -> np.ndarray:
+    """``matrix`` as a finite square float array, or DesignError naming ``what``."""
+    try:
+        a = np.array(matrix, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"expected {what} as a square matrix of numbers; found {matrix!r}", key=key) from None
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise DesignError(f"expected {what} as a square N x N matrix; found shape {a.shape}", key=key)
+    if (bad := np.argwhere(~np.isfinite(a))).size:
+        i, j = bad[0]
+        raise DesignError(f"expected finite entries in {what}; found {_entry('a', i, j, len(a))} = {a[i, j]}", key=key)
+    return a
+
+
+def _structure(adjacency: ArrayLike, pinning: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Validate everything but leader reachability; return (A, h) as float arrays."""
+    adj, pin = "graph.adjacency", "graph.pinning"
+    a = _square(adjacency, adj, "the adjacency matrix")
+    try:
+        h = np.array(pinning, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"expected a vector of pinning gains h_i; found {pinning!r}", key=pin) from None
+    if h.ndim != 1:
+        raise DesignError(f"expected a vector of N pinning gains h_i; found shape {h.shape}", key=pin)
+    n = h.shape[0]
+    if a.shape != (n, n):
+        raise DesignError(
+            f"expected N x N with N = {n} (the number of pinning gains); found {a.shape[0]} x {a.shape[1]}", key=adj
+        )
+
+    def e(i: int, j: int) -> str:
+        return f"{_entry('a', i, j, n)} = {a[i, j]:g}"
+
+    if (bad := np.argwhere(np.triu(a != a.T))).size:
+        raise DesignError(f"expected a symmetric (undirected) graph; found {e(*bad[0])} but {e(*bad[0][::-1])}",
+                          key=adj)
+    if (bad := np.argwhere(a < 0)).size:
+        raise DesignError(f"expected non-negative edge weights; found {e(*bad[0])}", key=adj)
+    if (bad := np.flatnonzero(np.diag(a))).size:
+        raise DesignError(f"expected a zero diagonal; found {e(bad[0], bad[0])} (self-loop at agent {bad[0] + 1})",
+                          key=adj)
+    if (bad := np.flatnonzero(~np.isfinite(h) | (h < 0))).size:
+        raise DesignError(f"expected finite pinning gains h_i >= 0; found h_{bad[0] + 1} = {h[bad[0]]:g}",
+                          key=pin)
+    if n < 2:
+        raise DesignError(f"expected at least 2 agents; found {n}", key=adj)
+    return a, h
+
+
+def _components(a: np.ndarray) -> tuple[int, np.ndarray]:
+    """Number of connected components and the label of each agent."""
+    return connected_components(csr_matrix(a > 0), directed=False)
+
+
+def laplacian(adjacency: ArrayLike) -> np.ndarray:
+    """Graph Laplacian.
+
+    .. math:: L = \\mathcal B - \\mathcal A, \\qquad \\mathcal B = \\mathrm{diag}\\Big(\\sum_j a_{ij}\\Big)
+
+    Parameters
+    ----------
+    adjacency : array_like
+        Square adjacency matrix :math:`\\mathcal A`, finite entries.
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`L`, same shape as ``adjacency``.
+
+    Raises
+    ------
+    DesignError
+        If ``adjacency`` is not a finite square matrix (key ``"graph.adjacency"``).
+
+    References
+    ----------
+    Jin et al. (2023), Section II and eq. (22).
+    """
+    a = _square(adjacency, "graph.adjacency", "the adjacency matrix")
+    return np.diag(a.sum(axis=1)) - a
+
+
+def validate_graph(adjacency: ArrayLike, pinning: ArrayLike) -> None:
+    """Check that a graph and its pinning gains fit Lemma 4.
+
+    Requires a finite, symmetric, non-negative N x N adjacency matrix with zero diagonal
+    (symmetry is checked exactly), N = ``len(pinning)`` >= 2 finite gains
+    :math:`h_i \\ge 0`, and a pinned agent in every connected component, so that
+    :math:`\\tilde L = L + H \\succ 0`.
+
+    Parameters
+    ----------
+    adjacency : array_like
+        Adjacency matrix :math:`\\mathcal A`, N x N.
+    pinning : array_like
+        Pinning gains :math:`h_1, \\dots, h_N` (the diagonal of H).
+
+    Raises
+    ------
+    DesignError
+        With key ``"graph.adjacency"`` or ``"graph.pinning"``; the message says what was
+        expected and what was found (entries and agents counted from 1).
+
+    References
+    ----------
+    Jin et al. (2023), Lemma 4 and eq. (16).
+    """
+    a, h = _structure(adjacency, pinning)
+    count, labels = _components(a)
+    for c in range(count):
+        members = np.flatnonzero(labels == c)
+        if not np.any(h[members] > 0):
+            names = ", ".join(str(i + 1) for i in members)
+            who = f"agents {names} form" if members.size > 1 else f"agent {names} forms"
+            raise DesignError(
+                f"expected every connected component to contain a pinned agent (h_i > 0); "
+                f"found {who} a component with no link to the leader (every h_i = 0)",
+                key="graph.pinning",
+            )
+
+
+def _identity_residual(a: np.ndarray, h: np.ndarray, m: int, augmented: np.ndarray, delta: np.ndarray | None) -> float:
+    """Largest coefficient of e1 - e3 (and e1 - e2 if ``delta`` is given), unscaled.
+
+    Each difference is a quadratic polynomial in w = [X; y^d]: it vanishes identically iff
+    its value and gradient at w = 0 and its Hessian (constant: checked structurally) do.
+    """
+    n = h.shape[0]
+    big_x, y_d = ca.SX.sym("X", n * m), ca.SX.sym("yd", m)
+    w = ca.vertcat(big_x, y_d)
+    x = [big_x[i * m:(i + 1) * m] for i in range(n)]
+    s = []  # z_i^1 + varpi_i, built agent by agent from the graph, not from L
+    for i in range(n):
+        z_i = ca.SX.zeros(m, 1)
+        for j in range(n):
+            if a[i, j] != 0:
+                z_i = z_i + a[i, j] * (x[i] - x[j])  # (16)
+        z_i = z_i + h[i] * (x[i] - y_d)  # (16)
+        s.append(z_i + h[i] * y_d)  # varpi_i = h_i y^d
+    s = ca.vertcat(*s)
+    e1 = 0.5 * ca.bilin(ca.DM(augmented), big_x, big_x)  # (20), left
+    diffs = [e1 - 0.5 * ca.dot(s, big_x)]  # (29)
+    if delta is not None:
+        diffs.append(e1 - 0.5 * ca.bilin(ca.DM(delta), s, s))  # (28)
+    worst = 0.0
+    for d in diffs:
+        hess, grad = ca.hessian(d, w)
+        if ca.jacobian(ca.vec(hess), w).nnz() != 0:
+            return float("inf")  # not a quadratic: cannot happen for (20)
+        coeffs = ca.Function("coeffs", [w], [d, grad, ca.vec(hess)])(np.zeros(w.shape[0]))
+        worst = max(worst, *(float(np.max(np.abs(np.array(c)), initial=0.0)) for c in coeffs))
+    return worst
+
+
+def check_lemma4(adjacency: ArrayLike, pinning: ArrayLike, m: int) -> Lemma4Result:
+    """Check Lemma 4 for a graph: positive definiteness of (21) and the identity (20).
+
+    .. math::
+
+        \\mathcal L(\\tilde L) = (L + H) \\otimes I_m \\succ 0, \\qquad
+        \\tfrac12 X^{1T}\\mathcal L(\\tilde L)X^1
+        = \\tfrac12 (Z^1+\\varpi)^T \\Delta (Z^1+\\varpi) = \\tfrac12 (Z^1+\\varpi)^T X^1
+
+    The spectrum of :math:`\\tilde L \\otimes I_m` is that of :math:`\\tilde L`
+    (``numpy.linalg.eigh``), each eigenvalue repeated m times. Positive definite means
+    :math:`\\lambda_{\\min} > 10^{-12}\\lambda_{\\max}` (``PD_RTOL``: scale-invariant, far
+    above the eigensolver's :math:`O(N\\epsilon\\lambda_{\\max})` error); then
+    :math:`\\Delta = \\xi^T\\Lambda^{-1}\\xi \\otimes I_m` (28), :math:`\\lambda_{\\max}(\\Delta) = 1/\\lambda_{\\min}`.
+
+    The identity is checked in CasADi with :math:`z_i^1` summed over each agent's
+    neighbours as in (16), not taken from L. Each difference is quadratic in
+    :math:`w = [X^1; y^d]`, so zero iff its value and gradient at 0 and its constant
+    Hessian are; ``identity_residual`` is the largest such coefficient over
+    :math:`\\max(1, \\|\\tilde L\\|_2)`, verified when :math:`\\le 10^{-9}` (``IDENTITY_TOL``).
+    Without positive definiteness :math:`\\Delta` does not exist: only (29) is checked
+    and ``identity_verified`` is False.
+
+    Parameters
+    ----------
+    adjacency : array_like
+        Symmetric, non-negative adjacency matrix :math:`\\mathcal A`, N x N, zero diagonal.
+    pinning : array_like
+        Pinning gains :math:`h_i \\ge 0`, length N.
+    m : int
+        Dimension of each agent's output :math:`y_i \\in \\mathbb R^m`.
+
+    Returns
+    -------
+    Lemma4Result
+
+    Raises
+    ------
+    DesignError
+        As :func:`validate_graph`, except that a component without a pinned agent is
+        reported (``positive_definite`` False) instead of raised; and if ``m`` is not a
+        positive integer.
+
+    References
+    ----------
+    Jin et al. (2023), Lemma 4, eqs. (16) and (20)-(29).
+    """
+    a, h = _structure(adjacency, pinning)
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
+        raise DesignError(f"expected the output dimension m as a positive integer; found {m!r}")
+    m = int(m)
+    lap = np.diag(a.sum(axis=1)) - a  # L = B - A
+    l_tilde = lap + np.diag(h)  # (21)
+    augmented = np.kron(l_tilde, np.eye(m)) + 0.0  # (21); + 0.0 turns -0.0 into 0.0
+    lam, xi = np.linalg.eigh(l_tilde)
+    lam_min, lam_max = float(lam[0]), float(lam[-1])
+    pd = lam_max > 0 and lam_min > PD_RTOL * lam_max
+    delta = np.kron(xi @ np.diag(1.0 / lam) @ xi.T, np.eye(m)) if pd else None  # (28)
+    residual = _identity_residual(a, h, m, augmented, delta) / max(1.0, float(np.linalg.norm(l_tilde, 2)))
+    arrays = [lap, l_tilde, augmented, np.repeat(lam, m)]
+    for arr in arrays:
+        arr.setflags(write=False)
+    return Lemma4Result(
+        *arrays,
+        positive_definite=bool(pd),
+        lambda_min=lam_min,
+        lambda_max=lam_max,
+        lambda_max_delta=1.0 / lam_min if pd else None,
+        identity_verified=bool(pd and residual <= IDENTITY_TOL),
+        identity_residual=residual,
+        components=int(_components(a)[0]),
+    )
