@@ -8,12 +8,10 @@ from rich.table import Table
 
 from .design import Design
 from .verify.check import CheckReport
+from .verify.claims import KNOWN_CLAIMS
 from .verify.theorem1 import Term
 
-__all__ = ["print_check", "MAX_ROWS_PER_AGENT_TABLE"]
-
-#: Above this many agents the term table shows, per term, only the worst agent.
-MAX_ROWS_PER_AGENT_TABLE = 12
+__all__ = ["print_check", "group_terms"]
 
 _PAIR = {"k": "consensus"}
 
@@ -50,15 +48,15 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
 
     if report.observers:
         t = Table(title="Observers: K_i^q of (14), Kᵀ P + P K = −Q of (15)")
-        for col in ("agent", "q", "max Re λ(K)", "λ(P) min … max", "residual", "scipy vs control", ""):
+        for col in ("agents", "q", "max Re λ(K)", "λ(P) min … max", "residual", "scipy vs control", ""):
             t.add_column(col, justify="right")
-        rows = report.observers
-        if len(design.agents) > MAX_ROWS_PER_AGENT_TABLE:
-            rows = [min(rows, key=lambda o: (o.check.hurwitz, -(o.check.max_real_eig)))]
-        for o in rows:
-            c = o.check
+        groups: dict[tuple, list] = {}
+        for o in report.observers:
+            groups.setdefault((id(o.check), o.subsystem), []).append(o)
+        for rows in groups.values():
+            o, c = rows[0], rows[0].check
             t.add_row(
-                str(o.agent), str(o.subsystem), _fmt(c.max_real_eig),
+                _agents([r.agent for r in rows]), str(o.subsystem), _fmt(c.max_real_eig),
                 f"{_fmt(c.P_min_eig, 4)} … {_fmt(c.P_max_eig, 4)}", _fmt(c.residual, 2),
                 _fmt(c.backend_difference, 2), _ok(c.hurwitz and c.positive_definite),
             )
@@ -66,24 +64,27 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
 
     if report.conditions:
         t = Table(title="Condition C1: λ_min(C_i^1) ≥ (k_i/2) λ_max(Δ) + (λ̄_i^1 + 1)/2")
-        for col in ("agent", "lhs", "rhs", "margin", ""):
+        for col in ("agents", "lhs", "rhs", "margin", ""):
             t.add_column(col, justify="right")
-        for c in _worst_conditions(report, len(design.agents)):
-            t.add_row(str(c.agent), _fmt(c.lhs), _fmt(c.rhs), _fmt(c.lhs - c.rhs), _ok(c.holds))
+        cgroups: dict[tuple, list] = {}
+        for c in report.conditions:
+            cgroups.setdefault((c.name, f"{c.lhs:.12g}", f"{c.rhs:.12g}"), []).append(c)
+        for rows in cgroups.values():
+            c = rows[0]
+            t.add_row(_agents([r.agent for r in rows]), _fmt(c.lhs), _fmt(c.rhs), _fmt(c.lhs - c.rhs), _ok(c.holds))
         con.print(t)
 
     if report.terms:
-        t = Table(title="κ of (77): printed term, and the rate that follows from V (68)")
-        for col in ("term", "agent", "q", "printed", "rigorous", "formula (printed)"):
-            t.add_column(col, justify="right" if col in ("agent", "q", "printed", "rigorous") else "left")
-        rig = {(_PAIR.get(x.term, x.term), x.agent, x.subsystem): x for x in report.terms_rigorous}
-        for term in _term_rows(report.terms, len(design.agents)):
-            other = rig.get((_PAIR.get(term.term, term.term), term.agent, term.subsystem))
-            style = "red" if term.value <= 0 else ""
+        t = Table(title="κ of (77): each term as printed, and the rate that follows from V (68)")
+        for col in ("term", "agents", "q", "printed", "rigorous", "formula (printed)"):
+            t.add_column(col, justify="right" if col in ("q", "printed", "rigorous") else "left", overflow="fold")
+        for row in group_terms(report.terms, report.terms_rigorous):
+            term, agents, other = row
+            value = _fmt(term.value)
             t.add_row(
-                term.term, str(term.agent), "" if term.subsystem is None else str(term.subsystem),
-                f"[{style}]{_fmt(term.value)}[/{style}]" if style else _fmt(term.value),
-                _fmt(other.value if other else None), term.formula,
+                term.term, _agents(agents), "" if term.subsystem is None else str(term.subsystem),
+                f"[red]{value}[/red]" if term.value <= 0 else value,
+                _fmt(other.value if other else None), _generic(term.formula, term.agent),
             )
         con.print(t)
 
@@ -92,7 +93,9 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
         for col in ("claim", "claimed", "computed", ""):
             t.add_column(col)
         for c in report.claims:
-            t.add_row(c.name, _fmt(c.claimed), _fmt(c.computed), "[green]agrees[/green]" if c.agrees else "[red]disagrees[/red]")
+            boolean = KNOWN_CLAIMS.get(c.name) is not None and KNOWN_CLAIMS[c.name].kind == "bool"
+            show = (lambda v: str(bool(v)).lower()) if boolean else _fmt
+            t.add_row(c.name, show(c.claimed), show(c.computed), "[green]agrees[/green]" if c.agrees else "[red]disagrees[/red]")
         con.print(t)
 
     if report.bounds is not None:
@@ -110,20 +113,47 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
     con.print(f"Verdict: {verdict} as printed; rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}.")
 
 
+def group_terms(terms: list[Term], rigorous: list[Term]) -> list[tuple[Term, list[int], Term | None]]:
+    """Pair each printed term with its rigorous counterpart and merge agents with equal values.
+
+    The printed ``k`` pairs with the rigorous ``consensus`` rate. Rows are merged when
+    the term, subsystem, printed and rigorous values agree to 12 significant digits.
+    """
+    rig = {(_PAIR.get(x.term, x.term), x.agent, x.subsystem if x.term != "consensus" else None): x for x in rigorous}
+    rows: dict[tuple, tuple[Term, list[int], Term | None]] = {}
+    for term in terms:
+        other = rig.get((_PAIR.get(term.term, term.term), term.agent, term.subsystem))
+        key = (term.term, term.subsystem, f"{term.value:.12g}", None if other is None else f"{other.value:.12g}")
+        if key in rows:
+            rows[key][1].append(term.agent)
+        else:
+            rows[key] = (term, [term.agent], other)
+    return list(rows.values())
+
+
+def _agents(agents: list[int]) -> str:
+    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
+        return f"{agents[0]}–{agents[-1]}"
+    return ", ".join(map(str, agents))
+
+
+def _generic(formula: str, agent: int) -> str:
+    """Write a per-agent formula with i in place of the agent number."""
+    return formula.replace(f"_{agent}^", "_i^").replace(f"_{agent} ", "_i ").replace(f"k_{agent}", "k_i")
+
+
+def _agents(agents: list[int]) -> str:
+    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
+        return f"{agents[0]}–{agents[-1]}"
+    return ", ".join(map(str, agents))
+
+
+def _generic(formula: str, agent: int) -> str:
+    """Write a per-agent formula with i in place of the agent number."""
+    return formula.replace(f"_{agent}^", "_i^").replace(f"_{agent} ", "_i ").replace(f"k_{agent}", "k_i")
+
+
 def _worst_conditions(report: CheckReport, n_agents: int):
     if n_agents <= MAX_ROWS_PER_AGENT_TABLE:
         return report.conditions
     return [min(report.conditions, key=lambda c: c.lhs - c.rhs)]
-
-
-def _term_rows(terms: list[Term], n_agents: int) -> list[Term]:
-    if n_agents <= MAX_ROWS_PER_AGENT_TABLE:
-        return terms
-    worst: dict[tuple, Term] = {}
-    for t in terms:
-        k = (t.term, t.subsystem)
-        if k not in worst or t.value < worst[k].value:
-            worst[k] = t
-    return list(worst.values())
-
-

@@ -30,7 +30,11 @@ from .design import (
 )
 from .errors import DesignError
 from .schema import DesignModel, validate_document
+from .symbolic.expressions import parse_vector
+from .symbolic.models import build_model, expression_names
 from .values import as_gain, as_number, as_subsystem_list, describe, per_subsystem
+from .verify.claims import KNOWN_CLAIMS
+from .verify.lemma4 import validate_graph
 
 __all__ = ["load_design", "loads_design", "DEFAULT_DESIGN", "MAX_FILE_BYTES", "default_design_text"]
 
@@ -185,7 +189,9 @@ class _Resolver:
                 if getattr(sysm, name) is not None:
                     raise DesignError(f"only used with model = \"expressions\", found model = {sysm.model!r}",
                                       key=f"system.{name}")
-        return SystemSpec(self.N, self.n, self.m, self.s, sysm.model, dict(sysm.parameters), F, G)
+        spec = SystemSpec(self.N, self.n, self.m, self.s, sysm.model, dict(sysm.parameters), F, G)
+        build_model(spec.model, self.n, self.m, self.s, spec.parameters, F, G, key="system")
+        return spec
 
     def _by_q(self, table: Mapping[str, Any] | None, key: str) -> list[tuple[int, Any]]:
         if table is None:
@@ -221,8 +227,6 @@ class _Resolver:
         return out
 
     def _graph(self) -> GraphSpec:
-        from .verify.lemma4 import validate_graph  # noqa: PLC0415 (the layer owns the rule)
-
         g = self.m_.graph
         rows = g.adjacency
         if len(rows) != self.N or any(len(r) != self.N for r in rows):
@@ -239,8 +243,6 @@ class _Resolver:
         return GraphSpec(A, h)
 
     def _leader(self, system: SystemSpec) -> tuple[str, ...]:
-        from .symbolic.expressions import parse_vector  # noqa: PLC0415
-
         texts = self._texts(self.m_.leader.output, self.m, "leader.output")
         t = ca.SX.sym("t")
         parse_vector(texts, scalars={"t": t, **system.parameters}, vectors={}, key="leader.output", length=self.m)
@@ -248,9 +250,6 @@ class _Resolver:
 
     # -- one agent ----------------------------------------------------------------
     def _agent(self, i: int, system: SystemSpec) -> AgentSpec:
-        from .symbolic.expressions import parse_vector  # noqa: PLC0415
-        from .symbolic.models import build_model, expression_names  # noqa: PLC0415
-
         a = self.m_.agents[i - 1]
         at = f"agents[{i}]"
         n, m = self.n, self.m
@@ -453,8 +452,6 @@ class _Resolver:
         return {q: as_number(v, key, nonnegative=True) for q, v in per_subsystem(value, subs, key).items()}
 
     def _claims(self) -> dict[str, float]:
-        from .verify.claims import KNOWN_CLAIMS  # noqa: PLC0415
-
         for name in self.m_.claims:
             if name not in KNOWN_CLAIMS:
                 raise DesignError(f"unknown claim {name!r} (known: {', '.join(sorted(KNOWN_CLAIMS))})",

@@ -43,7 +43,7 @@ __all__ = [
 VARIANTS = ("as-printed", "tracking")
 
 #: A finite number (TOML integers are accepted where floats are expected).
-Number = Annotated[float, Field(allow_inf_nan=False, strict=False)]
+Number = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class _Section(BaseModel):
@@ -146,8 +146,8 @@ class AgentModel(_Section):
 class SimulationModel(_Section):
     """``[simulation]``: horizon and fixed step."""
 
-    t_final: Annotated[float, Field(gt=0, allow_inf_nan=False, strict=False)] = 20.0
-    step: Annotated[float, Field(gt=0, allow_inf_nan=False, strict=False)] = 1e-4
+    t_final: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 20.0
+    step: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1e-4
 
 
 class DesignModel(_Section):

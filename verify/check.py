@@ -140,6 +140,8 @@ def _bounds(b: Any) -> dict[str, Any] | None:
     for name, value in vars(b).items():
         if isinstance(value, dict):
             out[name] = [{"agent": k[0], "subsystem": k[1], "value": _num(v)} for k, v in value.items()]
+        elif isinstance(value, bool):
+            out[name] = value
         else:
             out[name] = _num(value)
     return out
@@ -210,6 +212,12 @@ def check_design(design: Design) -> CheckReport:
     if kap is not None and not kap > 0:
         reasons.append(f"κ = {kap:.6g} <= 0, bound by the {bind.term} term of agent {bind.agent}"
                        + (f", subsystem {bind.subsystem}" if bind.subsystem else ""))
+        worst: dict[str, Term] = {}
+        for t in terms:
+            if t.value <= 0 and (t.term not in worst or t.value < worst[t.term].value):
+                worst[t.term] = t
+        if len(worst) > 1:
+            reasons.append("terms <= 0: " + ", ".join(f"{t.term} ({t.value:.6g}, agent {t.agent})" for t in worst.values()))
     base_ok = lem.positive_definite and lem.identity_verified and not undefined and all(c.holds for c in conditions)
     feasible = bool(base_ok and kap is not None and kap > 0)
     feasible_rig = bool(base_ok and kap_r is not None and kap_r > 0)

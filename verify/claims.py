@@ -1,9 +1,10 @@
 """Numbers a paper states, compared with the numbers mascot computes.
 
 A design's ``[claims]`` table holds values a paper prints. Each known claim name says
-what it means and which command computes it. A claim *agrees* when the computed
+what it means and which command computes it. A value claim *agrees* when the computed
 value, rounded to the number of decimals the claim was written with, equals the
-claim (``4.4142`` is compared to 4 decimals); boolean claims agree when equal.
+claim (``4.4142`` is compared to 4 decimals); a bound claim ("within ±0.5 %")
+agrees when the computed value is at most the claim; boolean claims when equal.
 """
 
 from __future__ import annotations
@@ -20,15 +21,19 @@ class ClaimSpec:
 
     meaning: str
     computed_by: str  # "check" | "simulate"
+    kind: str = "value"  # "value": equal at the claim's precision; "bound": computed <= claimed; "bool"
 
 
 KNOWN_CLAIMS: dict[str, ClaimSpec] = {
     "lambda_max_delta": ClaimSpec("λ_max(Δ), Δ = L(L̃)⁻¹ of Lemma 4 (28)", "check"),
-    "C1_holds": ClaimSpec("λ_min(C_i^1) ≥ (k_i/2) λ_max(Δ) + (λ̄_i^1 + 1)/2 holds for every agent", "check"),
-    "kappa_positive": ClaimSpec("κ of (77) is positive for the design's constants", "check"),
-    "tracking_error_percent": ClaimSpec("final-window tracking error, % of the leader's amplitude", "simulate"),
-    "consensus_error_percent": ClaimSpec("final-window consensus error, % of the leader's amplitude", "simulate"),
-    "network_only_error_percent": ClaimSpec("final-window error without the observer, %", "simulate"),
+    "C1_holds": ClaimSpec("λ_min(C_i^1) ≥ (k_i/2) λ_max(Δ) + (λ̄_i^1 + 1)/2 holds for every agent", "check", "bool"),
+    "kappa_positive": ClaimSpec("κ of (77) is positive for the design's constants", "check", "bool"),
+    "tracking_error_percent": ClaimSpec(
+        "final-window tracking error |y_i − y^d| within ± this % of the leader's amplitude", "simulate", "bound"),
+    "consensus_error_percent": ClaimSpec(
+        "final-window consensus error |z_i^1| within ± this % of the leader's amplitude", "simulate", "bound"),
+    "network_only_error_percent": ClaimSpec(
+        "final-window tracking error without the observer within ± this %", "simulate", "bound"),
 }
 
 
@@ -56,7 +61,10 @@ def decimals_of(value: float) -> int:
 
 def compare_claim(name: str, claimed: float | bool, computed: float | bool) -> Claim:
     """Compare a claim with its computed value at the claim's own precision."""
-    meaning = KNOWN_CLAIMS[name].meaning if name in KNOWN_CLAIMS else name
+    spec = KNOWN_CLAIMS.get(name)
+    meaning = spec.meaning if spec else name
+    if spec is not None and spec.kind == "bound":
+        return Claim(name, float(claimed), float(computed), bool(float(computed) <= float(claimed)), meaning)
     if isinstance(claimed, bool) or isinstance(computed, bool):
         c, v = float(bool(claimed)), float(bool(computed))
         return Claim(name, c, v, c == v, meaning)
