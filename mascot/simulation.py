@@ -1,20 +1,20 @@
-"""Simulating a :class:`~mascot.symbolic.closed_loop.ClosedLoop` and storing the result.
+"""Simulating a :class:`~mascot.symbolic.closed_loop.ClosedLoop`.
 
 :func:`simulate` integrates ``rhs(t, w)`` from ``w0`` on a uniform output grid and
-evaluates the loop's signals (y, y^d, z^1, u) on it. Three methods:
+evaluates the loop's signals (y, y^d, z^1, u) on it with ``signals.map(K)``. Methods:
 
 - ``"rk4"`` (default): classical RK4 with the fixed ``step``, run in chunks of
   ``chunk_steps`` steps; the steps of a chunk run inside one CasADi Function
   (:func:`~mascot.symbolic.integrators.rk4_chunk`), Python only loops over chunks;
-- ``"cvodes"``: ``casadi.integrator`` with CVODES (BDF, Newton), reltol 1e-8,
-  abstol 1e-10, one call per chunk of the output grid;
+- ``"cvodes"``: ``casadi.integrator`` with CVODES, reltol 1e-8, abstol 1e-10, one
+  call per chunk of the output grid;
 - ``"bdf"``: scipy's BDF (the method of ``solve_ivp(method="BDF")``) with the CasADi
   rhs and its exact Jacobian, rtol 1e-8, atol 1e-10, sampled by its dense output.
 
 Between chunks the run stops cleanly, keeping every sample before the first bad one,
 when a sample is not finite or ``max |w| > state_limit`` (default 1e6: far above any
-state of a converging loop, far below overflow), when a solver fails (both marked
-``diverged``), or on Ctrl-C (marked ``interrupted``).
+state of a converging loop, far below overflow) or the solver fails (both marked
+``diverged``), and on Ctrl-C (marked ``interrupted``). Storage: :mod:`mascot.trajectory`.
 """
 
 from __future__ import annotations
@@ -22,112 +22,64 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import DesignError
-from .trajectory_io import load_npz, save_npz
+from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz
 
 __all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP"]
 
 METHODS = ("rk4", "cvodes", "bdf")
-#: Default spacing of the output grid, s (the step itself when the step is longer).
-DEFAULT_OUTPUT_STEP = 1e-3
+_TOL = {"rtol": 1e-8, "atol": 1e-10}
 
 
-@dataclass(frozen=True)
-class SimulationResult:
-    """Samples of one closed-loop run on the output grid.
-
-    Attributes
-    ----------
-    t : ndarray (K,)
-        Sample times, t[k] = k * output_step.
-    w : ndarray (K, size)
-        The closed-loop state (layout: ``ClosedLoop.layout``).
-    y, z1 : ndarray (K, N, m)
-        Outputs y_i = x_i^1 and consensus errors z_i^1 of (16).
-    yd : ndarray (K, m)
-        The leader's output y^d(t).
-    u : ndarray (K, N, s)
-        Control inputs u_i.
-    diverged : bool
-        A sample was not finite or beyond ``state_limit``, or the solver failed.
-    diverged_at : float or None
-        Time of the first bad sample (for a solver failure: the first output time the
-        solver did not reach). ``t[-1]`` is the last good sample.
-    diverged_agent : int or None
-        The agent (1-based) whose state holds the first bad component, if any does.
-    method : str
-    step : float
-        The RK4 step (for cvodes/bdf: the output step).
-    steps : int
-        Integration steps taken (RK4: whole chunks run; cvodes/bdf: the solver's steps).
-    wall_time : float
-        Seconds spent integrating and evaluating the signals.
-    interrupted : bool
-        The run was stopped by Ctrl-C; the result holds the samples before it.
-    output_step : float
-    message : str
-        Why the run stopped early, empty otherwise.
-    """
-
-    t: np.ndarray
-    w: np.ndarray
-    y: np.ndarray
-    yd: np.ndarray
-    z1: np.ndarray
-    u: np.ndarray
-    diverged: bool
-    diverged_at: float | None
-    diverged_agent: int | None
-    method: str
-    step: float
-    steps: int
-    wall_time: float
-    interrupted: bool = False
-    output_step: float = DEFAULT_OUTPUT_STEP
+@dataclass
+class _Run:
+    blocks: list = field(default_factory=list)  # arrays (k, size) of samples after w0
+    steps: int = 0
+    failed_at: float | None = None
     message: str = ""
+    interrupted: bool = False
 
 
 def _grid(t_final: float, step: float, output_step: float | None) -> tuple[float, int, int]:
-    """Validate the times; return (output_step, every, number of output intervals)."""
+    """Validate the times; return (output_step, steps per sample, number of samples after t = 0)."""
     for key, v in (("t_final", t_final), ("step", step)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
             raise DesignError(f"must be a finite number > 0, found {v!r}", key=key)
     if step > t_final:
-        raise DesignError(f"step {step} is longer than t_final {t_final}", key="step")
+        raise DesignError(f"{step} is longer than t_final = {t_final}", key="step")
     if output_step is None:
-        output_step = DEFAULT_OUTPUT_STEP if step <= DEFAULT_OUTPUT_STEP else step
+        output_step = max(DEFAULT_OUTPUT_STEP, step)
     if not (math.isfinite(output_step) and output_step > 0):
         raise DesignError(f"must be a finite number > 0, found {output_step!r}", key="output_step")
     every = round(output_step / step)
     if every < 1 or abs(every * step - output_step) > 1e-9 * output_step:
         raise DesignError(f"{output_step} is not a multiple of the step {step}", key="output_step")
-    intervals = math.floor(t_final / output_step + 1e-9)
-    if intervals < 1:
-        raise DesignError(f"output_step {output_step} is longer than t_final {t_final}", key="output_step")
-    return float(output_step), every, intervals
+    samples = math.floor(t_final / output_step + 1e-9)
+    if samples < 1:
+        raise DesignError(f"{output_step} is longer than t_final = {t_final}", key="output_step")
+    return float(output_step), every, samples
 
 
 def _first_bad(W: np.ndarray, limit: float) -> tuple[int, int] | None:
-    """(sample, component) of the first non-finite or over-limit sample of W (K, n)."""
-    bad = ~np.isfinite(W) | (np.abs(W) > limit)
-    rows = np.flatnonzero(bad.any(axis=1))
+    """(sample, component) of the first non-finite or over-limit row of W (K, n)."""
+    finite = np.isfinite(W)
+    rows = np.flatnonzero((~finite | (np.abs(np.where(finite, W, 0.0)) > limit)).any(axis=1))
     if rows.size == 0:
         return None
     k = int(rows[0])
-    nonfinite = np.flatnonzero(~np.isfinite(W[k]))
-    comp = int(nonfinite[0]) if nonfinite.size else int(np.argmax(np.abs(W[k])))
-    return k, comp
+    nonfinite = np.flatnonzero(~finite[k])
+    return k, int(nonfinite[0]) if nonfinite.size else int(np.argmax(np.abs(W[k])))
 
 
-def _agent_of(layout, comp: int) -> int | None:
-    for i, lay in enumerate(layout, start=1):
-        slices = [lay.x, *lay.eta.values(), *lay.W.values(), *lay.alpha_bar.values()]
-        if any(comp in range(*s.indices(comp + 1 if s.stop is None else max(s.stop, comp + 1))) for s in slices):
-            return i
+def _agent_of(loop, comp: int) -> int | None:
+    for i, lay in enumerate(loop.layout, start=1):
+        for s in (lay.x, *lay.eta.values(), *lay.W.values(), *lay.alpha_bar.values()):
+            if comp in range(*s.indices(loop.size)):
+                return i
     return None
 
 
@@ -140,41 +92,43 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
     ----------
     loop : ClosedLoop
     t_final, step : float
-        Horizon and integration step, s (0 < step <= t_final). The horizon is cut to
+        Horizon and integration step, s, 0 < step <= t_final. The horizon is cut to
         the last whole output step.
     method : {"rk4", "cvodes", "bdf"}
     output_step : float, optional
-        Spacing of the samples, a multiple of ``step``. Default 1e-3 s (or ``step``
-        when that is longer).
+        Spacing of the samples, a multiple of ``step``. Default 1e-3 s (``step`` when
+        that is longer).
     progress : callable, optional
         Called with the simulated time after every chunk.
     state_limit : float
         A sample with ``max |w|`` above this counts as diverged.
     chunk_steps : int
-        RK4 steps per chunk (rounded to whole output steps); cvodes/bdf use the same
-        chunk length in time.
+        RK4 steps per chunk (rounded down to whole output steps, at least one);
+        cvodes/bdf report progress and check divergence at the same times.
 
     Raises
     ------
     DesignError
-        Invalid times or method.
+        Invalid times (key ``t_final``, ``step``, ``output_step``) or method.
     """
-    from .sim_backends import run_bdf, run_cvodes, run_rk4
-
     if method not in METHODS:
         raise DesignError(f"unknown method {method!r}, expected one of {', '.join(METHODS)}", key="method")
-    output_step, every, intervals = _grid(t_final, step, output_step)
+    output_step, every, samples = _grid(t_final, step, output_step)
     per_chunk = max(1, int(chunk_steps) // every)
     start = time.perf_counter()
-    backend = {"rk4": run_rk4, "cvodes": run_cvodes, "bdf": run_bdf}[method]
-    run = backend(loop, step, output_step, every, intervals, per_chunk, progress)
-
-    W = np.concatenate([np.asarray(loop.w0, dtype=float).reshape(1, -1), *run.blocks], axis=0)
-    diverged, diverged_at, agent, message = run.failed, run.failed_at, None, run.message
+    w0 = np.asarray(loop.w0, dtype=float).reshape(1, -1)
+    backend = {"rk4": _run_rk4, "cvodes": _run_cvodes, "bdf": _run_bdf}[method]
+    run = _Run()
+    try:
+        backend(run, loop, w0[0], step, output_step, every, samples, per_chunk, progress, state_limit)
+    except KeyboardInterrupt:
+        run.interrupted = True
+    W = np.concatenate([w0, *run.blocks], axis=0)
+    diverged, diverged_at, agent, message = run.failed_at is not None, run.failed_at, None, run.message
     bad = _first_bad(W, state_limit)
     if bad is not None:
         k, comp = bad
-        diverged, diverged_at, agent = True, k * output_step, _agent_of(loop.layout, comp)
+        diverged, diverged_at, agent = True, k * output_step, _agent_of(loop, comp)
         message = f"w[{comp}] = {W[k, comp]:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
         W = W[:k]
     t = np.arange(W.shape[0]) * output_step
@@ -185,18 +139,91 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
                             output_step=output_step, message=message)
 
 
+def _run_rk4(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
+    from .symbolic.integrators import rk4_chunk
+
+    chunks: dict[int, object] = {}
+    k = 0
+    while k < samples:
+        n = min(per_chunk, samples - k)
+        if n not in chunks:
+            chunks[n] = rk4_chunk(loop.rhs, step, n * every, every)
+        block = np.asarray(chunks[n](k * output_step, w)[1]).T
+        run.blocks.append(block)
+        run.steps += n * every
+        k += n
+        if _first_bad(block, limit) is not None:
+            return
+        w = block[-1]
+        if progress is not None:
+            progress(k * output_step)
+
+
+def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
+    import casadi as ca
+
+    t, x, p = ca.MX.sym("t"), ca.MX.sym("w", loop.size), ca.MX.sym("t0")
+    dae = {"t": t, "x": x, "p": p, "ode": loop.rhs(t + p, x)}
+    opts = {"reltol": _TOL["rtol"], "abstol": _TOL["atol"], "max_num_steps": 100000,
+            "show_eval_warnings": False, "disable_internal_warnings": True}
+    integrators: dict[int, object] = {}
+    k = 0
+    while k < samples:
+        n = min(per_chunk, samples - k)
+        if n not in integrators:
+            grid = [j * output_step for j in range(1, n + 1)]
+            integrators[n] = ca.integrator("mascot_cvodes", "cvodes", dae, 0.0, grid, opts)
+        F = integrators[n]
+        try:
+            block = np.asarray(F(x0=w, p=k * output_step)["xf"]).T
+        except RuntimeError as exc:
+            run.failed_at, run.message = (k + 1) * output_step, "cvodes: " + str(exc).strip().splitlines()[-1]
+            return
+        finally:
+            run.steps += int(F.stats().get("nsteps", 0))
+        run.blocks.append(block)
+        k += n
+        if _first_bad(block, limit) is not None:
+            return
+        w = block[-1]
+        if progress is not None:
+            progress(k * output_step)
+
+
+def _run_bdf(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
+    import casadi as ca
+    from scipy.integrate import BDF
+
+    t, x = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
+    jac = ca.Function("mascot_rhs_jac", [t, x], [ca.jacobian(loop.rhs(t, x), x)])
+    solver = BDF(lambda tt, ww: np.asarray(loop.rhs(tt, ww)).ravel(), 0.0, w, samples * output_step,
+                 jac=lambda tt, ww: np.asarray(jac(tt, ww)), **_TOL)
+    j, next_report = 1, per_chunk
+    while j <= samples:
+        msg = solver.step()
+        run.steps += 1
+        if solver.status == "failed":
+            run.failed_at, run.message = j * output_step, f"bdf: {msg}"
+            return
+        last = samples if solver.status == "finished" else min(samples, math.floor(solver.t / output_step + 1e-9))
+        if last >= j:
+            ts = np.arange(j, last + 1) * output_step
+            run.blocks.append(np.asarray(solver.dense_output()(ts)).T)
+            j = last + 1
+        if _first_bad(solver.y.reshape(1, -1), limit) is not None:
+            run.failed_at, run.message = j * output_step, f"bdf: state beyond state_limit at t = {solver.t:.6g} s"
+            return
+        if progress is not None and j > next_report:
+            progress((j - 1) * output_step)
+            next_report += per_chunk
+
+
 def _signals(loop, t: np.ndarray, W: np.ndarray):
     N = max(1, len(loop.layout))
     m = loop.signals.size1_out(1)
     s = loop.signals.size1_out(3) // N
     K = t.size
-    if K == 0:
+    if K == 0:  # pragma: no cover - w0 itself was bad
         return np.zeros((0, N, m)), np.zeros((0, m)), np.zeros((0, N, m)), np.zeros((0, N, s))
-    out = loop.signals.map(K)(t.reshape(1, -1), W.T)
-    y, yd, z1, u = (np.asarray(o.full() if hasattr(o, "full") else o, dtype=float).T for o in out)
+    y, yd, z1, u = (np.asarray(o, dtype=float).T for o in loop.signals.map(K)(t.reshape(1, -1), W.T))
     return y.reshape(K, N, m), yd.reshape(K, m), z1.reshape(K, N, m), u.reshape(K, N, s)
-
-
-def with_wall_time(result: SimulationResult, wall_time: float) -> SimulationResult:
-    """A copy of ``result`` with another ``wall_time`` (used by loaders)."""
-    return replace(result, wall_time=float(wall_time))

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["AgentLayout", "ClosedLoop", "build_closed_loop"]
+__all__ = ["AgentLayout", "ClosedLoop", "build_closed_loop", "leader_function"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,91 @@ class ClosedLoop:
     network: bool
 
 
+def leader_function(design) -> ca.Function:
+    """``mascot_leader(t) -> (yd[m])``: the leader output y^d(t) of the design."""
+    from .expressions import parse_vector  # noqa: PLC0415
+
+    t = ca.SX.sym("t")
+    yd = parse_vector(design.leader, scalars={**design.system.parameters, "t": t}, vectors={},
+                      key="leader.output", length=design.system.dim)
+    return ca.Function("mascot_leader", [t], [yd], ["t"], ["yd"])
+
+
 def build_closed_loop(design, variant: str | None = None, *, observer: bool = True, network: bool = True) -> ClosedLoop:
-    """Build the closed loop of ``design`` (see :class:`ClosedLoop`)."""
-    raise NotImplementedError("being written")
+    """Build the closed loop of ``design`` (see :class:`ClosedLoop`).
+
+    Parameters
+    ----------
+    design : mascot.design.Design
+    variant : {"as-printed", "tracking"}, optional
+        The controller variant for every agent. ``None`` uses each agent's
+        ``controller.variant`` from the design; ``ClosedLoop.variant`` is then that
+        variant, or ``"per-agent"`` if the agents differ.
+    observer, network : bool
+        Switch the HODO / the RBF network on or off for every agent (see :mod:`.agent`).
+
+    Returns
+    -------
+    ClosedLoop
+        ``w = [x_1; ξ_1; x_2; ξ_2; ...]`` with ξ_i = [η_i; Ŵ_i; ᾱ_i] (AgentLayout slices
+        are absolute in w). ``rhs`` and ``signals`` are MX Functions calling the shared
+        per-agent controller Functions and the per-agent plant Functions.
+
+    Raises
+    ------
+    DesignError
+        An unknown variant (key ``controller.variant``).
+    """
+    from .agent import controller_function  # noqa: PLC0415
+    from .consensus import consensus_error  # noqa: PLC0415
+    from .laws import check_variant  # noqa: PLC0415
+    from .plant import plant_function  # noqa: PLC0415
+
+    if variant is not None:
+        variants = [check_variant(variant)] * len(design.agents)
+    else:
+        variants = [check_variant(a.variant, key=f"agents[{a.index}].controller.variant") for a in design.agents]
+    m, n = design.system.dim, design.system.order
+    ctrls = [controller_function(design, a, variant=v, observer=observer, network=network)
+             for a, v in zip(design.agents, variants)]
+    plants = [plant_function(design, a) for a in design.agents]
+    leader = leader_function(design)
+
+    layouts, at = [], 0
+    for c in ctrls:
+        xs = slice(at, at + n * m)
+        off = xs.stop
+        shift = lambda d: {q: slice(off + sl.start, off + sl.stop) for q, sl in d.items()}  # noqa: E731
+        layouts.append(AgentLayout(xs, shift(c.layout.eta), shift(c.layout.W), shift(c.layout.alpha_bar)))
+        at = off + c.layout.size
+    size = at
+
+    t, w = ca.MX.sym("t"), ca.MX.sym("w", size)
+    yd = leader(t)
+    y = [w[lay.x.start:lay.x.start + m] for lay in layouts]
+    dw, us, z1 = [], [], []
+    for i, (c, p, lay) in enumerate(zip(ctrls, plants, layouts)):
+        x_i = w[lay.x]
+        xi_i = w[lay.x.stop:lay.x.stop + c.layout.size]
+        xn = ca.vertcat(*[y[j - 1] for j in c.neighbours]) if c.neighbours else ca.MX(0, 1)
+        args = [x_i, xn, yd, xi_i] if c.pinned else [x_i, xn, xi_i]
+        u_i, dxi_i = c.function(*args)
+        dw += [p(t, x_i, u_i), dxi_i]
+        us.append(u_i)
+        h = float(design.graph.pinning[i])
+        z1.append(consensus_error(y[i], [y[j - 1] for j in c.neighbours], c.weights, h, yd))  # (16)
+    rhs = ca.Function("mascot_closed_loop_rhs", [t, w], [ca.vertcat(*dw)], ["t", "w"], ["dw"])
+    signals = ca.Function("mascot_closed_loop_signals", [t, w],
+                          [ca.vertcat(*y), yd, ca.vertcat(*z1), ca.vertcat(*us)],
+                          ["t", "w"], ["y", "yd", "z1", "u"])
+
+    w0 = np.zeros(size)
+    yd0 = np.array(leader(0.0)).ravel()
+    x0 = [np.asarray(a.initial_state, dtype=float) for a in design.agents]
+    for c, lay, xi0_x in zip(ctrls, layouts, x0):
+        w0[lay.x] = xi0_x
+        xn0 = np.concatenate([x0[j - 1][:m] for j in c.neighbours]) if c.neighbours else np.zeros(0)
+        args = [xi0_x, xn0, yd0] if c.pinned else [xi0_x, xn0]
+        w0[lay.x.stop:lay.x.stop + c.layout.size] = np.array(c.init(*args)).ravel()
+    common = variants[0] if len(set(variants)) == 1 else "per-agent"
+    return ClosedLoop(rhs, signals, w0, size, tuple(layouts), common, observer, network)
