@@ -40,6 +40,7 @@ class _Run:
     blocks: list = field(default_factory=list)  # arrays (k, size) of samples after w0
     steps: int = 0
     failed_at: float | None = None
+    failed_comp: int | None = None
     message: str = ""
     interrupted: bool = False
 
@@ -124,7 +125,8 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
     except KeyboardInterrupt:
         run.interrupted = True
     W = np.concatenate([w0, *run.blocks], axis=0)
-    diverged, diverged_at, agent, message = run.failed_at is not None, run.failed_at, None, run.message
+    diverged, diverged_at, message = run.failed_at is not None, run.failed_at, run.message
+    agent = None if run.failed_comp is None else _agent_of(loop, run.failed_comp)
     bad = _first_bad(W, state_limit)
     if bad is not None:
         k, comp = bad
@@ -167,20 +169,32 @@ def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, prog
     opts = {"reltol": _TOL["rtol"], "abstol": _TOL["atol"], "max_num_steps": 100000,
             "show_eval_warnings": False, "disable_internal_warnings": True}
     integrators: dict[int, object] = {}
-    k = 0
-    while k < samples:
-        n = min(per_chunk, samples - k)
+
+    def advance(k: int, n: int, w: np.ndarray) -> np.ndarray:  # samples k+1 .. k+n, RuntimeError on failure
         if n not in integrators:
             grid = [j * output_step for j in range(1, n + 1)]
             integrators[n] = ca.integrator("mascot_cvodes", "cvodes", dae, 0.0, grid, opts)
         F = integrators[n]
         try:
-            block = np.asarray(F(x0=w, p=k * output_step)["xf"]).T
-        except RuntimeError as exc:
-            run.failed_at, run.message = (k + 1) * output_step, "cvodes: " + str(exc).strip().splitlines()[-1]
-            return
+            return np.asarray(F(x0=w, p=k * output_step)["xf"]).T
         finally:
             run.steps += int(F.stats().get("nsteps", 0))
+
+    k = 0
+    while k < samples:
+        n = min(per_chunk, samples - k)
+        try:
+            block = advance(k, n, w)
+        except RuntimeError as exc:  # locate the failure: redo the chunk one sample at a time
+            for j in range(n):
+                try:
+                    w = advance(k + j, 1, w)[0]
+                except RuntimeError:
+                    run.failed_at, run.message = (k + j + 1) * output_step, "cvodes: " + str(exc).splitlines()[-1]
+                    run.failed_comp = int(np.argmax(np.abs(w)))
+                    return
+                run.blocks.append(w.reshape(1, -1))
+            block = run.blocks.pop()  # the chunk passed one sample at a time
         run.blocks.append(block)
         k += n
         if _first_bad(block, limit) is not None:
@@ -204,14 +218,17 @@ def _run_bdf(run, loop, w, step, output_step, every, samples, per_chunk, progres
         run.steps += 1
         if solver.status == "failed":
             run.failed_at, run.message = j * output_step, f"bdf: {msg}"
+            run.failed_comp = int(np.argmax(np.abs(solver.y)))
             return
         last = samples if solver.status == "finished" else min(samples, math.floor(solver.t / output_step + 1e-9))
         if last >= j:
             ts = np.arange(j, last + 1) * output_step
             run.blocks.append(np.asarray(solver.dense_output()(ts)).T)
             j = last + 1
-        if _first_bad(solver.y.reshape(1, -1), limit) is not None:
-            run.failed_at, run.message = j * output_step, f"bdf: state beyond state_limit at t = {solver.t:.6g} s"
+        bad = _first_bad(solver.y.reshape(1, -1), limit)
+        if bad is not None:
+            run.failed_at, run.failed_comp = j * output_step, bad[1]
+            run.message = f"bdf: w[{bad[1]}] beyond state_limit at t = {solver.t:.6g} s"
             return
         if progress is not None and j > next_report:
             progress((j - 1) * output_step)

@@ -68,7 +68,8 @@ class SimulationResult:
         Time of the first bad sample (for a solver failure: the first output time not
         reached). ``t[-1]`` is the last good sample.
     diverged_agent : int or None
-        The agent (1-based) whose state holds the first bad component, if one does.
+        The agent (1-based) whose state holds the first bad component, if one does
+        (for a solver failure: the largest |w| component when the solver stopped).
     method : str
     step : float
         The RK4 step (cvodes/bdf: the output step; their steps are adaptive).
