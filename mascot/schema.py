@@ -198,11 +198,11 @@ def _model_at(loc: typing.Sequence[Any]) -> type[BaseModel] | None:
 
 
 def _unwrap(annotation: Any) -> Any:
-    """Strip Optional/list/Annotated down to a BaseModel subclass if there is one."""
-    for arg in (annotation, *typing.get_args(annotation)):
-        if isinstance(arg, type) and issubclass(arg, BaseModel):
-            return arg
-        inner = _unwrap(arg) if typing.get_args(arg) else None
+    """Strip Optional/list/dict/Annotated down to a BaseModel subclass if there is one."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        inner = _unwrap(arg)
         if inner is not None:
             return inner
     return None

@@ -14,6 +14,14 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from mascot.design import Design
+
+from .agent import controller_function
+from .consensus import consensus_error
+from .expressions import parse_vector
+from .laws import check_variant
+from .plant import plant_function
+
 __all__ = ["AgentLayout", "ClosedLoop", "build_closed_loop", "leader_function"]
 
 
@@ -72,17 +80,19 @@ class ClosedLoop:
     network: bool
 
 
-def leader_function(design) -> ca.Function:
-    """``mascot_leader(t) -> (yd[m])``: the leader output y^d(t) of the design."""
-    from .expressions import parse_vector  # noqa: PLC0415
+def _shift(slices: dict[int, slice], offset: int) -> dict[int, slice]:
+    return {q: slice(offset + sl.start, offset + sl.stop) for q, sl in slices.items()}
 
+
+def leader_function(design: Design) -> ca.Function:
+    """``mascot_leader(t) -> (yd[m])``: the leader output y^d(t) of the design."""
     t = ca.SX.sym("t")
     yd = parse_vector(design.leader, scalars={**design.system.parameters, "t": t}, vectors={},
                       key="leader.output", length=design.system.dim)
     return ca.Function("mascot_leader", [t], [yd], ["t"], ["yd"])
 
 
-def build_closed_loop(design, variant: str | None = None, *, observer: bool = True, network: bool = True) -> ClosedLoop:
+def build_closed_loop(design: Design, variant: str | None = None, *, observer: bool = True, network: bool = True) -> ClosedLoop:
     """Build the closed loop of ``design`` (see :class:`ClosedLoop`).
 
     Parameters
@@ -100,18 +110,14 @@ def build_closed_loop(design, variant: str | None = None, *, observer: bool = Tr
     ClosedLoop
         ``w = [x_1; ξ_1; x_2; ξ_2; ...]`` with ξ_i = [η_i; Ŵ_i; ᾱ_i] (AgentLayout slices
         are absolute in w). ``rhs`` and ``signals`` are MX Functions calling the shared
-        per-agent controller Functions and the per-agent plant Functions.
+        per-agent controller and plant Functions; ``w0`` holds x_i(0) and ξ_i(0) from
+        each controller's ``init`` at y^d(0).
 
     Raises
     ------
     DesignError
         An unknown variant (key ``controller.variant``).
     """
-    from .agent import controller_function  # noqa: PLC0415
-    from .consensus import consensus_error  # noqa: PLC0415
-    from .laws import check_variant  # noqa: PLC0415
-    from .plant import plant_function  # noqa: PLC0415
-
     if variant is not None:
         variants = [check_variant(variant)] * len(design.agents)
     else:
@@ -123,11 +129,10 @@ def build_closed_loop(design, variant: str | None = None, *, observer: bool = Tr
     leader = leader_function(design)
 
     layouts, at = [], 0
-    for c in ctrls:
-        xs = slice(at, at + n * m)
-        off = xs.stop
-        shift = lambda d: {q: slice(off + sl.start, off + sl.stop) for q, sl in d.items()}  # noqa: E731
-        layouts.append(AgentLayout(xs, shift(c.layout.eta), shift(c.layout.W), shift(c.layout.alpha_bar)))
+    for c in ctrls:  # w = [x_1; ξ_1; x_2; ξ_2; ...]
+        off = at + n * m
+        layouts.append(AgentLayout(slice(at, off), _shift(c.layout.eta, off), _shift(c.layout.W, off),
+                                   _shift(c.layout.alpha_bar, off)))
         at = off + c.layout.size
     size = at
 
@@ -153,10 +158,10 @@ def build_closed_loop(design, variant: str | None = None, *, observer: bool = Tr
     w0 = np.zeros(size)
     yd0 = np.array(leader(0.0)).ravel()
     x0 = [np.asarray(a.initial_state, dtype=float) for a in design.agents]
-    for c, lay, xi0_x in zip(ctrls, layouts, x0):
-        w0[lay.x] = xi0_x
+    for c, lay, x_i0 in zip(ctrls, layouts, x0):
+        w0[lay.x] = x_i0
         xn0 = np.concatenate([x0[j - 1][:m] for j in c.neighbours]) if c.neighbours else np.zeros(0)
-        args = [xi0_x, xn0, yd0] if c.pinned else [xi0_x, xn0]
+        args = [x_i0, xn0, yd0] if c.pinned else [x_i0, xn0]
         w0[lay.x.stop:lay.x.stop + c.layout.size] = np.array(c.init(*args)).ravel()
     common = variants[0] if len(set(variants)) == 1 else "per-agent"
     return ClosedLoop(rhs, signals, w0, size, tuple(layouts), common, observer, network)

@@ -17,6 +17,8 @@ F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eq. (1).
 
 from __future__ import annotations
 
+import hashlib
+
 import casadi as ca
 
 from mascot.design import AgentSpec, Design
@@ -25,6 +27,9 @@ from .expressions import parse_vector
 from .models import build_model, expression_names
 
 __all__ = ["plant_function"]
+
+_CACHE: dict[tuple, ca.Function] = {}
+_CACHE_SIZE = 256
 
 
 def plant_function(design: Design, agent: AgentSpec) -> ca.Function:
@@ -39,7 +44,8 @@ def plant_function(design: Design, agent: AgentSpec) -> ca.Function:
     Returns
     -------
     casadi.Function
-        ``mascot_plant_<i>(t[1], x[n m], u[s]) -> (xdot[n m])``, x = [x^1; ...; x^n].
+        ``mascot_plant_<hash>(t[1], x[n m], u[s]) -> (xdot[n m])``, x = [x^1; ...; x^n].
+        Agents with the same model, parameters, Δf and d share one Function object.
 
     Raises
     ------
@@ -47,6 +53,10 @@ def plant_function(design: Design, agent: AgentSpec) -> ca.Function:
         From the model or the expressions (already validated by the loader).
     """
     sysm = design.system
+    key = (sysm.model, sysm.order, sysm.dim, sysm.inputs, sysm.F, sysm.G, tuple(sorted(agent.parameters.items())),
+           tuple(sorted(agent.uncertainty.items())), tuple(sorted(agent.disturbance.items())))
+    if key in _CACHE:
+        return _CACHE[key]
     n, m, s = sysm.order, sysm.dim, sysm.inputs
     model = build_model(sysm.model, n, m, s, agent.parameters, sysm.F, sysm.G, key="system")
     t, u = ca.SX.sym("t"), ca.SX.sym("u", s)
@@ -63,5 +73,8 @@ def plant_function(design: Design, agent: AgentSpec) -> ca.Function:
         drive = u if q == n else model.x[q]
         rows.append(model.F[q - 1] + ca.mtimes(model.G[q - 1], drive) + extra)  # (1)
     x = ca.vertcat(*model.x)
-    return ca.Function(f"mascot_plant_{agent.index}", [t, x, u], [ca.vertcat(*rows)],
-                       ["t", "x", "u"], ["xdot"])
+    name = "mascot_plant_" + hashlib.sha1(repr(key).encode()).hexdigest()[:12]
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = ca.Function(name, [t, x, u], [ca.vertcat(*rows)], ["t", "x", "u"], ["xdot"])
+    return _CACHE[key]
