@@ -63,6 +63,42 @@ def check(design: DesignArg = None, json_out: JsonOpt = False) -> None:
     raise typer.Exit(0 if report.feasible else 1)
 
 
+@app.command()
+def simulate(
+    design: DesignArg = None,
+    variant: Annotated[Optional[str], typer.Option("--variant", help="Controller variant (default: the design's).")] = None,
+    no_observer: Annotated[bool, typer.Option("--no-observer", help="Simulate without the HODO only.")] = False,
+    no_network: Annotated[bool, typer.Option("--no-network", help="Switch the RBF networks off.")] = False,
+    t_final: Annotated[Optional[float], typer.Option("--t-final", help="Horizon, s (default: the design's).")] = None,
+    step: Annotated[Optional[float], typer.Option("--step", help="Integration step, s (default: the design's).")] = None,
+    method: Annotated[str, typer.Option("--method", help="rk4 (fixed step), cvodes or bdf (adaptive).")] = "rk4",
+    json_out: JsonOpt = False,
+    out: Annotated[Optional[Path], typer.Option(
+        "--out", help="Output directory (default: mascot-out/<design>/<variant>).", show_default=False)] = None,
+    force: Annotated[bool, typer.Option("--force", help="Write into a non-empty output directory.")] = False,
+) -> None:
+    """Simulate the closed loop: trajectories, Figs. 3-15, metrics, claims.
+
+    Unless --no-observer is given, the same variant is ALSO simulated
+    without the observer: the comparison Figs. 8-15 and the claim
+    network_only_error_percent come from that second run. Samples every
+    1e-3 s (the largest multiple of the step not above it). Writes
+    trajectory.npz (trajectory_no_observer.npz), PNG figures and
+    metrics.json into --out, which must be new or empty unless --force.
+    Exit 0, 1 when a run diverged, 2 on bad input, 130 after Ctrl-C
+    (the samples before it are written).
+    """
+    from .simulate_cmd import print_simulate, run_simulate
+
+    summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
+                                 t_final=t_final, step=step, method=method, out=out, force=force, quiet=json_out)
+    if json_out:
+        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
+    else:
+        print_simulate(summary)
+    raise typer.Exit(code)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the console script: run the app and map errors to exit codes."""
     try:

@@ -12,7 +12,9 @@ Definitions (these are the ones the claims ``tracking_error_percent``,
 - *percent* means 100 times a value divided by the leader's amplitude
   A = max over the whole run and the m components of |y^d(t)|
   (Section IV: y^d has amplitude 1, so ±0.5 % is an error of 0.005). A = 0 gives NaN;
-- a claim's computed value is the largest percent over the agents.
+- a claim's computed value is the largest percent over the agents; a run that diverged
+  counts as +inf (the claim disagrees, reported as null in JSON), an interrupted run
+  decides nothing (its claims are skipped).
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ class Metrics:
     tracking_error_final, consensus_error_final, peak_input : ndarray (N,)
     tracking_error_final_percent, consensus_error_final_percent : ndarray (N,)
         100 times the errors over A.
+    diverged, interrupted : bool
+        Copied from the run: the metrics then describe the samples before the stop.
     """
 
     window: tuple[float, float]
@@ -58,6 +62,8 @@ class Metrics:
     peak_input: np.ndarray
     tracking_error_final_percent: np.ndarray
     consensus_error_final_percent: np.ndarray
+    diverged: bool = False
+    interrupted: bool = False
 
     @property
     def tracking_error_percent(self) -> float:
@@ -97,11 +103,11 @@ def compute_metrics(result: SimulationResult, window: float = FINAL_WINDOW) -> M
     cons = np.abs(result.z1[sel]).max(axis=(0, 2))
     peak = np.abs(result.u).max(axis=(0, 2))
     A = float(np.abs(result.yd).max())
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = 100.0 / A if A > 0 else np.nan
+    scale = 100.0 / A if A > 0 else np.nan
     return Metrics(window=(float(start), float(t[-1])), amplitude=A, tracking_error_final=track,
                    consensus_error_final=cons, peak_input=peak, tracking_error_final_percent=track * scale,
-                   consensus_error_final_percent=cons * scale)
+                   consensus_error_final_percent=cons * scale, diverged=bool(result.diverged),
+                   interrupted=bool(result.interrupted))
 
 
 def claims_audit(metrics_with: Metrics | None, metrics_without: Metrics | None,
@@ -110,14 +116,18 @@ def claims_audit(metrics_with: Metrics | None, metrics_without: Metrics | None,
 
     ``tracking_error_percent`` and ``consensus_error_percent`` are computed on the run
     with the observer, ``network_only_error_percent`` (the tracking error) on the run
-    without it. Claims absent from ``claims``, and claims whose run is ``None``, are
-    skipped. Every claim here is a bound: it agrees when computed <= claimed.
+    without it. Claims absent from ``claims``, and claims whose run is ``None`` or was
+    interrupted, are skipped; a diverged run computes +inf. Every claim here is a
+    bound: it agrees when computed <= claimed.
     """
+    def value(m: Metrics, v: float) -> float:
+        return float("inf") if m.diverged else v
+
     computed = {}
-    if metrics_with is not None:
-        computed["tracking_error_percent"] = metrics_with.tracking_error_percent
-        computed["consensus_error_percent"] = metrics_with.consensus_error_percent
-    if metrics_without is not None:
-        computed["network_only_error_percent"] = metrics_without.tracking_error_percent
+    if metrics_with is not None and not metrics_with.interrupted:
+        computed["tracking_error_percent"] = value(metrics_with, metrics_with.tracking_error_percent)
+        computed["consensus_error_percent"] = value(metrics_with, metrics_with.consensus_error_percent)
+    if metrics_without is not None and not metrics_without.interrupted:
+        computed["network_only_error_percent"] = value(metrics_without, metrics_without.tracking_error_percent)
     return [compare_claim(name, claims[name], computed[name])
             for name in SIMULATION_CLAIMS if name in claims and name in computed]

@@ -1,8 +1,9 @@
 """The result of a simulation and its file layout (``trajectory.npz``).
 
-Layout (written by :func:`save_npz`, and by any other backend, e.g. the C one): an
-uncompressed zip (``ZIP_STORED``, zip64 entries, fixed timestamp 1980-01-01) of ``.npy``
-files in NPY format 1.0, little-endian, C order, in this order:
+Layout (written by :func:`save_npz`, and by any other backend, e.g. the C one): a zip
+of ``.npy`` files in NPY format 1.0, float64 little-endian, C order, in this order
+(:func:`save_npz` writes them uncompressed, with zip64 entries and the fixed timestamp
+1980-01-01 so that equal results give equal bytes; any zip numpy reads is accepted):
 
 =========  ================  ===========================================================
 entry      dtype, shape      content

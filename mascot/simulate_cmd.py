@@ -1,0 +1,201 @@
+"""The work behind ``mascot simulate``: options -> runs -> files and one summary object.
+
+:func:`run_simulate` validates the options, simulates the design's closed loop
+(with the observer unless ``observer=False``; then, unless ``observer=False``, the same
+variant without it, for Figs. 8-15 and the claim ``network_only_error_percent``),
+writes ``trajectory.npz`` (``trajectory_no_observer.npz``), the PNG figures and
+``metrics.json`` to the output directory, and returns the summary that ``--json``
+prints and its exit code (0, 1 when a run diverged, 130 when interrupted).
+Claims are decided only on the configuration they describe: with ``network=False``
+none is.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+from .errors import DesignError
+from .trajectory import DEFAULT_OUTPUT_STEP, json_safe
+
+__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "output_step_for"]
+
+_BANDS = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
+          "network_only_error_percent": "network_only"}
+
+
+def sanitise(name: str) -> str:
+    """``name`` with every character outside [A-Za-z0-9._-] replaced by ``_`` (never '', '.', '..')."""
+    out = re.sub(r"[^A-Za-z0-9._-]", "_", str(name))
+    return "_" if out in ("", ".", "..") else out
+
+
+def default_out_dir(design_name: str, variant: str) -> Path:
+    """``mascot-out/<design>/<variant>``, both sanitised."""
+    return Path("mascot-out") / sanitise(design_name) / sanitise(variant)
+
+
+def output_step_for(t_final: float, step: float) -> float:
+    """The CLI's sample spacing: the largest multiple of ``step`` not above 1e-3 s (and t_final), at least ``step``."""
+    every = max(1, math.floor(min(DEFAULT_OUTPUT_STEP, t_final) / step + 1e-9))
+    return every * step
+
+
+def _times(design, t_final: float | None, step: float | None) -> tuple[float, float]:
+    T = design.simulation.t_final if t_final is None else t_final
+    h = design.simulation.step if step is None else step
+    for v, given, key in ((T, t_final, "--t-final"), (h, step, "--step")):
+        if not (math.isfinite(v) and v > 0):
+            raise DesignError(f"must be a finite number > 0, found {v}", key=key if given is not None else
+                              "simulation." + key[2:].replace("-", "_"))
+    if h > T:
+        key = "--step" if step is not None else "--t-final" if t_final is not None else "simulation.step"
+        raise DesignError(f"the step {h} is longer than the horizon t_final = {T}", key=key)
+    return float(T), float(h)
+
+
+def _check_out(out: Path, force: bool) -> None:
+    if out.exists():
+        if not out.is_dir():
+            raise DesignError(f"{out} exists and is not a directory", key="--out")
+        if any(out.iterdir()) and not force:
+            raise DesignError(f"{out} is not empty; use --force to write into it", key="--out")
+
+
+def _layout_json(loop) -> list[dict]:
+    def sl(s):
+        return [s.start, s.stop]
+    return [{"x": sl(a.x), "eta": {str(q): sl(s) for q, s in a.eta.items()},
+             "W": {str(q): sl(s) for q, s in a.W.items()},
+             "alpha_bar": {str(q): sl(s) for q, s in a.alpha_bar.items()}} for a in loop.layout]
+
+
+def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
+    return json_safe({
+        "design": design.name, "variant": loop.variant, "observer": bool(loop.observer),
+        "network": bool(loop.network), "method": res.method, "t_final": t_final,
+        "t_end": float(res.t[-1]), "step": res.step, "output_step": res.output_step, "steps": res.steps,
+        "diverged": res.diverged, "diverged_at": res.diverged_at, "diverged_agent": res.diverged_agent,
+        "interrupted": res.interrupted, "message": res.message, "wall_time": round(res.wall_time, 3),
+        "metrics": metrics.to_json(),
+        "claims": [{"name": c.name, "claimed": c.claimed, "computed": c.computed, "agrees": c.agrees,
+                    "meaning": c.meaning} for c in claims],
+    })
+
+
+def run_simulate(design_path, *, variant: str | None, observer: bool, network: bool, t_final: float | None,
+                 step: float | None, method: str, out: Path | None, force: bool, quiet: bool) -> tuple[dict, int]:
+    """Run ``mascot simulate``; return (summary, exit code). See the module docstring."""
+    from .loader import load_design
+    from .metrics import claims_audit, compute_metrics
+    from .simulation import METHODS, simulate
+    from .symbolic.closed_loop import build_closed_loop
+
+    if method not in METHODS:
+        raise DesignError(f"unknown method {method!r}, expected one of {', '.join(METHODS)}", key="--method")
+    design = load_design(design_path)
+    T, h = _times(design, t_final, step)
+    names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
+    name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
+    out = Path(out) if out is not None else default_out_dir(design.name, name)
+    _check_out(out, force)
+    configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
+    runs = []
+    for obs, fname in configs:
+        loop = build_closed_loop(design, variant, observer=obs, network=network)
+        label = f"simulating ({'with' if obs else 'without'} observer)"
+        res = _with_progress(lambda cb, lp=loop: simulate(lp, T, h, method=method, output_step=output_step_for(T, h),
+                                                            progress=cb), T, label, quiet)
+        runs.append((loop, res, compute_metrics(res), fname))
+        if res.interrupted:
+            break
+    main, comp = runs[0], (runs[1] if len(runs) > 1 else None)
+    with_obs = main[2] if observer else None
+    without = comp[2] if comp else (main[2] if not observer else None)
+    claims = claims_audit(with_obs, without, design.claims) if network else []
+    summary = _run_summary(design, main[0], main[1], main[2], claims, T)
+    summary["comparison"] = None if comp is None else _run_summary(
+        design, comp[0], comp[1], comp[2], [c for c in claims if c.name == "network_only_error_percent"], T)
+    summary["out"] = str(out)
+    _write(out, design, runs, claims, summary)
+    code = 130 if any(r[1].interrupted for r in runs) else 1 if any(r[1].diverged for r in runs) else 0
+    return summary, code
+
+
+def _with_progress(fn, total: float, label: str, quiet: bool):
+    if quiet:
+        return fn(None)
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("t = {task.completed:.3f} s"),
+                  TimeElapsedColumn(), console=Console(stderr=True), transient=False) as bar:
+        task = bar.add_task(label, total=total)
+        res = fn(lambda t: bar.update(task, completed=t))
+        bar.update(task, completed=float(res.t[-1]))
+    return res
+
+
+def _write(out: Path, design, runs, claims, summary: dict) -> None:
+    from .reports.figures import write_figures
+    from .simulation import save_npz
+
+    out.mkdir(parents=True, exist_ok=True)
+    for loop, res, _, fname in runs:
+        meta = {"design": design.name, "source": design.source, "design_sha256": design.text_sha256,
+                "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
+                "layout": _layout_json(loop)}
+        save_npz(res, out / fname, meta)
+    loop, res, metrics, _ = runs[0]
+    A = metrics.amplitude
+    bands = {_BANDS[c.name]: c.claimed / 100.0 * A for c in claims}
+    comparison = runs[1][1] if len(runs) > 1 else None
+    title = f"{design.name}, variant {loop.variant}" + ("" if loop.network else ", no network") + (
+        "" if loop.observer else ", no observer")
+    write_figures(out, res, title=title, comparison=comparison, model=design.system.model, bands=bands,
+                  window=metrics.window)
+    (out / "metrics.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def _fmt(x, digits: int = 4) -> str:
+    return "—" if x is None else f"{x:.{digits}g}".replace("-", "−")
+
+
+def print_simulate(summary: dict, console=None) -> None:
+    """Print the summary of ``mascot simulate`` as rich tables."""
+    from rich.console import Console
+    from rich.table import Table
+
+    con = console or Console()
+    for run in [summary, summary.get("comparison")]:
+        if run is None:
+            continue
+        flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
+        con.print(f"[bold]{run['design']}[/bold], variant {run['variant']} ({flags}): {run['method']}, "
+                  f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
+        if run["diverged"]:
+            agent = f", agent {run['diverged_agent']}" if run["diverged_agent"] else ""
+            con.print(f"[red]diverged at t = {_fmt(run['diverged_at'], 6)} s{agent}[/red]: {run['message']}")
+        if run["interrupted"]:
+            con.print("[yellow]interrupted: the files hold the samples before Ctrl-C[/yellow]")
+        m = run["metrics"]
+        t = Table(title=f"final window t ∈ [{_fmt(m['window'][0])}, {_fmt(m['window'][1])}] s, "
+                        f"leader amplitude A = {_fmt(m['amplitude'])}")
+        for col in ("agent", "|y − y^d| max", "% of A", "|z¹| max", "% of A", "peak |u| (whole run)"):
+            t.add_column(col, justify="right")
+        for i, row in enumerate(zip(m["tracking_error_final"], m["tracking_error_final_percent"],
+                                    m["consensus_error_final"], m["consensus_error_final_percent"],
+                                    m["peak_input"]), start=1):
+            t.add_row(str(i), *(_fmt(v) for v in row))
+        con.print(t)
+    if summary["claims"]:
+        t = Table(title="claims (bounds: computed ≤ claimed)")
+        for col in ("claim", "claimed %", "computed %", ""):
+            t.add_column(col, justify="right")
+        for c in summary["claims"]:
+            t.add_row(c["name"], _fmt(c["claimed"]), _fmt(c["computed"]),
+                      "[green]agrees[/green]" if c["agrees"] else "[red]DISAGREES[/red]")
+        con.print(t)
+    con.print(f"wrote {summary['out']}")

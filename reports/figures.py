@@ -1,0 +1,179 @@
+"""Figures of a closed-loop run, matching Figs. 3-15 of Jin et al. (2023), Section IV.
+
+=====================================  ==========  ======================================
+file                                   paper       content
+=====================================  ==========  ======================================
+``outputs.png``                        Fig. 3      y_i and the leader y^d, one panel per component
+``tracking_error.png``                 Fig. 4      y_i - y^d
+``consensus_error.png``                Fig. 5      z_i^1 of (16)
+``control_input.png``                  Fig. 6      u_i, one panel per input
+``compare_tracking_agent<i>.png``      Figs. 8-11  y_i - y^d with (red, solid) and without
+                                                   (blue, dashed) the observer
+``compare_consensus_agent<i>.png``     Figs. 12-15 z_i^1 with and without the observer
+=====================================  ==========  ======================================
+
+(Fig. 7 of the paper has no caption in the extracted text and is not reproduced.)
+Error figures can carry the claimed bound ± (claim % x A) as dotted lines over the
+final window. Rendering is deterministic: Agg canvas, fixed sizes and 150 dpi, no
+software/date metadata, a fixed ``svg.hashsalt``; the same run gives the same bytes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_figures", "MODEL_LABELS", "DPI"]
+
+DPI = 150
+#: Per built-in model: names of the output components, unit of y, unit of u.
+MODEL_LABELS = {"quadrotor_attitude": (("φ", "θ", "ψ"), "rad", "N·m")}
+_MAX_POINTS = 20000
+_RC = {"svg.hashsalt": "mascot", "svg.fonttype": "path", "font.size": 9, "axes.grid": True,
+       "grid.alpha": 0.3, "legend.fontsize": 8, "path.simplify": True}
+
+
+def _save(fig, path: Path, formats: tuple[str, ...]) -> list[Path]:
+    out = []
+    for fmt in formats:
+        p = path.with_suffix("." + fmt)
+        meta = {"Software": None} if fmt == "png" else {"Date": None, "Creator": None} if fmt in ("svg", "pdf") else {}
+        fig.savefig(p, format=fmt, dpi=DPI, metadata=meta)
+        out.append(p)
+    return out
+
+
+def _unit(u: str) -> str:
+    return f" ({u})" if u else ""
+
+
+def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[str], formats,
+            window: tuple[float, float] | None = None, bands: list | None = None) -> list[Path]:
+    """One row per panel; with ``window``, a right column zooms on the final window.
+
+    ``panels[j]``: list of (values, matplotlib kwargs); ``bands``: list of (bound, color, label).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    cols = 1 if window is None else 2
+    width, height = (8.0 if cols == 1 else 11.0), 1.9 * len(panels) + 0.9
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(panels), cols, sharex="col", squeeze=False,
+                        gridspec_kw={"width_ratios": [2, 1][:cols]})
+    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.55 / height,
+                        hspace=0.22, wspace=0.18)  # fixed margins (inches): fast and deterministic
+    fig.suptitle(title)
+    sel = slice(None) if window is None else (t >= window[0])
+    for j, lines in enumerate(panels):
+        for c in range(cols):
+            ax = axes[j, c]
+            for values, style in lines:
+                ax.plot(t if c == 0 else t[sel], values if c == 0 else values[sel], **style)
+            for bound, color, label in bands or []:
+                if window is not None and bound is not None and np.isfinite(bound):
+                    for sgn in (1, -1):
+                        ax.hlines(sgn * bound, *window, colors=color, linestyles=":", linewidth=1.2,
+                                  label=label if sgn == 1 else None)
+        axes[j, 0].set_ylabel(ylabels[j])
+        if cols == 2:
+            finite = [b for b, _, _ in bands or [] if b is not None and np.isfinite(b)]
+            top = max([*(float(np.max(np.abs(v[sel]))) for v, _ in lines), *finite, 1e-12])
+            axes[j, 1].set_ylim(-1.1 * top, 1.1 * top)
+            axes[j, 1].set_xlim(*window)
+    axes[-1, 0].set_xlabel("t (s)")
+    if cols == 2:
+        axes[0, 1].set_title("final window", fontsize=9)
+        axes[-1, 1].set_xlabel("t (s)")
+    axes[0, 0].legend(loc="upper right", ncol=min(len(panels[0]) + len(bands or []), 3))
+    return _save(fig, path, formats)
+
+
+def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, model: str | None = None,
+                  bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
+                  formats: tuple[str, ...] = ("png",)) -> list[Path]:
+    """Write the figures of ``result`` (and of the comparison with ``comparison``) to ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        An existing directory.
+    result : SimulationResult
+        The run (with the observer, when ``comparison`` is given).
+    title : str
+        Names the design and variant; each figure adds what it shows.
+    comparison : SimulationResult, optional
+        The same loop without the observer: adds Figs. 8-15.
+    model : str, optional
+        The design's model name, for component names and units (:data:`MODEL_LABELS`).
+    bands : dict, optional
+        ``{"tracking": e, "consensus": e, "network_only": e}``: absolute bounds drawn as
+        ± dotted lines over ``window`` in the error figures (``network_only``: in the
+        tracking comparisons).
+    window : (float, float), optional
+        The final window; error figures then get a zoomed column on it.
+    formats : tuple of str
+        File formats (``"png"``, ``"svg"``, ...).
+
+    Returns
+    -------
+    list of Path
+    """
+    import matplotlib
+
+    out_dir, bands = Path(out_dir), bands or {}
+    names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
+    K, N, m = result.y.shape
+    comp = [names[j] if j < len(names) else f"component {j + 1}" for j in range(m)]
+    sl = slice(None, None, max(1, -(-K // _MAX_POINTS)))
+    t = result.t[sl]
+    agent = [{"color": f"C{i % 10}", "linewidth": 1.0, "label": f"agent {i + 1}"} for i in range(N)]
+    err = (result.y - result.yd[:, None, :])[sl]
+    z1, y, u, yd = result.z1[sl], result.y[sl], result.u[sl], result.yd[sl]
+
+    def fig(name, what, data, ylabel, units, rows, labels, leader=False, band=None):
+        panels = [[(data[:, i, j], agent[i]) for i in range(N)]
+                  + ([(yd[:, j], {"color": "k", "linestyle": "--", "linewidth": 1.2, "label": "leader $y^d$"})]
+                     if leader else []) for j in range(rows)]
+        ylabels = [f"{ylabel} {labels[j]}{_unit(units)}" for j in range(rows)]
+        return _panels(out_dir / name, f"{title}: {what}", t, panels, ylabels, formats,
+                       window if band is not None else None, [(bands.get(band), "0.3", "claimed bound")])
+
+    written: list[Path] = []
+    with matplotlib.rc_context(_RC):
+        written += fig("outputs", "outputs $y_i$ and leader $y^d$ (Fig. 3)", y, "$y$", yu, m, comp, leader=True)
+        written += fig("tracking_error", "tracking errors $y_i - y^d$ (Fig. 4)", err, "$y - y^d$", yu, m, comp,
+                       band="tracking")
+        written += fig("consensus_error", "consensus errors $z_i^1$ (Fig. 5)", z1, "$z^1$", yu, m, comp,
+                       band="consensus")
+        written += fig("control_input", "control inputs $u_i$ (Fig. 6)", u, "$u$", uu, u.shape[2],
+                       [f"input {k + 1}" for k in range(u.shape[2])])
+        if comparison is not None:
+            written += _comparisons(out_dir, result, comparison, title, comp, yu, bands, window, formats)
+    return written
+
+
+def _comparisons(out_dir, with_obs, without, title, comp, yu, bands, window, formats) -> list[Path]:
+    K = min(with_obs.t.size, without.t.size)
+    sl = slice(0, K, max(1, -(-K // _MAX_POINTS)))
+    t = with_obs.t[sl]
+    red = {"color": "tab:red", "linewidth": 1.0, "label": "with HODO"}
+    blue = {"color": "tab:blue", "linestyle": "--", "linewidth": 1.0, "label": "without HODO"}
+    series = {
+        "tracking": (lambda r: (r.y - r.yd[:, None, :])[sl], "tracking error $y_i - y^d$", "Figs. 8-11",
+                     "$y - y^d$", [(bands.get("tracking"), "tab:red", "claimed bound, with HODO"),
+                                   (bands.get("network_only"), "tab:blue", "claimed bound, without HODO")]),
+        "consensus": (lambda r: r.z1[sl], "consensus error $z_i^1$", "Figs. 12-15", "$z^1$",
+                      [(bands.get("consensus"), "tab:red", "claimed bound, with HODO")]),
+    }
+    written = []
+    for key, (get, what, figs, ylabel, band) in series.items():
+        a, b = get(with_obs), get(without)
+        for i in range(a.shape[1]):
+            panels = [[(a[:, i, j], red), (b[:, i, j], blue)] for j in range(a.shape[2])]
+            ylabels = [f"{ylabel} {comp[j]}{_unit(yu)}" for j in range(a.shape[2])]
+            written += _panels(out_dir / f"compare_{key}_agent{i + 1}", f"{title}: agent {i + 1}, {what} ({figs})",
+                               t, panels, ylabels, formats, window, band)
+    return written
