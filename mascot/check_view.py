@@ -7,13 +7,11 @@ from rich.console import Console
 from rich.table import Table
 
 from .design import Design
-from .verify.check import CheckReport
+from .verify.check import CheckReport, group_terms
 from .verify.claims import KNOWN_CLAIMS
 from .verify.theorem1 import Term
 
-__all__ = ["print_check", "group_terms"]
-
-_PAIR = {"k": "consensus"}
+__all__ = ["print_check"]
 
 
 def _fmt(x: float | None, digits: int = 6) -> str:
@@ -111,24 +109,6 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
         con.print(f"  • {r}")
     verdict = "[bold green]FEASIBLE[/bold green]" if report.feasible else "[bold red]NOT FEASIBLE[/bold red]"
     con.print(f"Verdict: {verdict} as printed; rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}.")
-
-
-def group_terms(terms: list[Term], rigorous: list[Term]) -> list[tuple[Term, list[int], Term | None]]:
-    """Pair each printed term with its rigorous counterpart and merge agents with equal values.
-
-    The printed ``k`` pairs with the rigorous ``consensus`` rate. Rows are merged when
-    the term, subsystem, printed and rigorous values agree to 12 significant digits.
-    """
-    rig = {(_PAIR.get(x.term, x.term), x.agent, x.subsystem if x.term != "consensus" else None): x for x in rigorous}
-    rows: dict[tuple, tuple[Term, list[int], Term | None]] = {}
-    for term in terms:
-        other = rig.get((_PAIR.get(term.term, term.term), term.agent, term.subsystem))
-        key = (term.term, term.subsystem, f"{term.value:.12g}", None if other is None else f"{other.value:.12g}")
-        if key in rows:
-            rows[key][1].append(term.agent)
-        else:
-            rows[key] = (term, [term.agent], other)
-    return list(rows.values())
 
 
 def _agents(agents: list[int]) -> str:

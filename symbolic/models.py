@@ -8,7 +8,7 @@ whitelisting parser of :mod:`mascot.symbolic.expressions`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import casadi as ca
@@ -16,7 +16,8 @@ import casadi as ca
 from ..errors import DesignError
 from .expressions import parse_matrix, parse_vector
 
-__all__ = ["AgentModelSX", "BUILTIN_MODELS", "build_model", "state_symbols", "expression_names"]
+__all__ = ["AgentModelSX", "BuiltinModel", "BUILTIN_MODELS", "build_model", "model_expressions", "state_symbols",
+           "expression_names"]
 
 
 @dataclass(frozen=True)
@@ -48,38 +49,52 @@ def expression_names(x: tuple[ca.SX, ...], q: int) -> dict[str, ca.SX]:
     return {f"x{j}": x[j - 1] for j in range(1, q + 1)}
 
 
-def _quadrotor_attitude(x: tuple[ca.SX, ...], p: Mapping[str, float]) -> tuple[list[ca.SX], list[ca.SX]]:
-    """Section IV: quadrotor attitude, x^1 = (phi, theta, psi), x^2 their rates."""
-    Ix, Iy, Iz, arm = p["I_phi"], p["I_theta"], p["I_psi"], p["arm"]
-    dphi, dtheta, dpsi = x[1][0], x[1][1], x[1][2]
-    F2 = ca.vertcat(
-        dtheta * dpsi * (Iy - Iz) / Ix,
-        dphi * dpsi * (Iz - Ix) / Iy,
-        dtheta * dphi * (Ix - Iy) / Iz,
-    )
-    G2 = ca.SX(ca.diag(ca.DM([arm / Ix, arm / Iy, arm / Iz])))
-    return [ca.SX.zeros(3, 1), F2], [ca.SX.eye(3), G2]
-
-
 @dataclass(frozen=True)
-class _Builtin:
+class BuiltinModel:
+    """A built-in model: dimensions, required (positive) parameters, and F^q, G^q as
+    expressions in the design-file grammar (so the report can typeset them too)."""
+
     order: int
     dim: int
     inputs: int
     parameters: tuple[str, ...]
-    build: Callable[[tuple[ca.SX, ...], Mapping[str, float]], tuple[list[ca.SX], list[ca.SX]]]
+    F: tuple[tuple[str, ...], ...]
+    G: tuple[tuple[tuple[str, ...], ...], ...]
     doc: str
 
 
-#: Built-in models: name -> dimensions, required (positive) parameters, builder.
-BUILTIN_MODELS: dict[str, _Builtin] = {
-    "quadrotor_attitude": _Builtin(
-        2, 3, 3, ("I_phi", "I_theta", "I_psi", "arm"), _quadrotor_attitude,
-        "Jin et al. (2023), Section IV: x1' = x2, x2' = F2(x2) + G2 u with "
-        "F2 = [x2[1]x2[2](I_theta-I_psi)/I_phi, x2[0]x2[2](I_psi-I_phi)/I_theta, "
-        "x2[1]x2[0](I_phi-I_theta)/I_psi], G2 = diag(arm/I_phi, arm/I_theta, arm/I_psi)",
+#: Built-in models by name.
+BUILTIN_MODELS: dict[str, BuiltinModel] = {
+    # Jin et al. (2023), Section IV: quadrotor attitude, x^1 = (phi, theta, psi), x^2 their rates.
+    "quadrotor_attitude": BuiltinModel(
+        order=2,
+        dim=3,
+        inputs=3,
+        parameters=("I_phi", "I_theta", "I_psi", "arm"),
+        F=(
+            ("0", "0", "0"),
+            (
+                "x2[1]*x2[2]*(I_theta - I_psi)/I_phi",
+                "x2[0]*x2[2]*(I_psi - I_phi)/I_theta",
+                "x2[1]*x2[0]*(I_phi - I_theta)/I_psi",
+            ),
+        ),
+        G=(
+            (("1", "0", "0"), ("0", "1", "0"), ("0", "0", "1")),
+            (("arm/I_phi", "0", "0"), ("0", "arm/I_theta", "0"), ("0", "0", "arm/I_psi")),
+        ),
+        doc="Jin et al. (2023), Section IV: x1' = x2, x2' = F2(x2) + G2 u, "
+        "G2 = diag(arm/I_phi, arm/I_theta, arm/I_psi)",
     ),
 }
+
+
+def model_expressions(model: str, F: tuple = (), G: tuple = ()) -> tuple[tuple, tuple]:
+    """The F^q and G^q expressions of a model (built-in, or the design's own)."""
+    if model == "expressions":
+        return F, G
+    spec = BUILTIN_MODELS[model]
+    return spec.F, spec.G
 
 
 def build_model(
@@ -115,13 +130,7 @@ def build_model(
     """
     x = state_symbols(n, m)
     if model == "expressions":
-        Fq, Gq = [], []
-        for q in range(1, n + 1):
-            names = expression_names(x, q)
-            Fq.append(parse_vector(F[q - 1], scalars=parameters, vectors=names, key=f"{key}.F.{q}", length=m))
-            cols = s if q == n else m
-            Gq.append(parse_matrix(G[q - 1], scalars=parameters, vectors=names, key=f"{key}.G.{q}", shape=(m, cols)))
-        return AgentModelSX(x, tuple(Fq), tuple(Gq))
+        return _parse(x, n, m, s, parameters, F, G, key)
     spec = BUILTIN_MODELS.get(model)
     if spec is None:
         allowed = ", ".join(sorted([*BUILTIN_MODELS, "expressions"]))
@@ -137,5 +146,14 @@ def build_model(
             )
         if not parameters[name] > 0:
             raise DesignError(f"expected a number > 0, found {parameters[name]!r}", key=f"{key}.parameters.{name}")
-    Fq, Gq = spec.build(x, parameters)
+    return _parse(x, n, m, s, parameters, spec.F, spec.G, key)
+
+
+def _parse(x, n, m, s, parameters, F, G, key) -> AgentModelSX:
+    Fq, Gq = [], []
+    for q in range(1, n + 1):
+        names = expression_names(x, q)
+        Fq.append(parse_vector(F[q - 1], scalars=parameters, vectors=names, key=f"{key}.F.{q}", length=m))
+        cols = s if q == n else m
+        Gq.append(parse_matrix(G[q - 1], scalars=parameters, vectors=names, key=f"{key}.G.{q}", shape=(m, cols)))
     return AgentModelSX(x, tuple(Fq), tuple(Gq))

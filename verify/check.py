@@ -26,7 +26,9 @@ from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
 from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
 
-__all__ = ["ObserverEntry", "CheckReport", "check_design"]
+__all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms"]
+
+_PAIR = {"k": "consensus"}
 
 
 @dataclass(frozen=True)
@@ -120,6 +122,11 @@ class CheckReport:
         }
 
 
+def _g(x: float, digits: int = 6) -> str:
+    """A number for a sentence: ``digits`` significant digits, a real minus sign."""
+    return f"{x:.{digits}g}".replace("-", "\u2212")
+
+
 def _num(x: Any) -> float | None:
     if x is None:
         return None
@@ -169,7 +176,7 @@ def check_design(design: Design) -> CheckReport:
     if not lem.positive_definite:
         reasons.append("L(L̃) = (L + H) ⊗ I_m is not positive definite (Lemma 4 fails)")
     if lem.positive_definite and not lem.identity_verified:
-        reasons.append(f"identity (20) not verified (residual {lem.identity_residual:.3g})")
+        reasons.append(f"identity (20) not verified (residual {_g(lem.identity_residual, 3)})")
 
     cache: dict[tuple, tuple[np.ndarray, ObserverCheck]] = {}
     observers: list[ObserverEntry] = []
@@ -196,7 +203,7 @@ def check_design(design: Design) -> CheckReport:
                 else:
                     undefined = True
                     why = "is not Hurwitz" if not chk.hurwitz else "has no positive definite P"
-                    reasons.append(f"K_{agent.index}^{q} {why} (max Re λ = {chk.max_real_eig:.6g})")
+                    reasons.append(f"K_{agent.index}^{q} {why} (max Re λ = {_g(chk.max_real_eig)})")
         if lmd is not None:
             conditions.append(c1_condition(agent, lmd))
         if len(P) == (len(agent.observer.subsystems) if agent.observer else 0):
@@ -205,19 +212,19 @@ def check_design(design: Design) -> CheckReport:
                 terms_rig.extend(rigorous_terms(agent, P, lmd))
     for c in conditions:
         if not c.holds:
-            reasons.append(f"{c.name} fails for agent {c.agent}: {c.lhs:.6g} < {c.rhs:.6g}")
+            reasons.append(f"{c.name} fails for agent {c.agent}: {_g(c.lhs)} < {_g(c.rhs)}")
 
     kap, bind = kappa(terms) if terms and not undefined else (None, None)
     kap_r, bind_r = kappa(terms_rig) if terms_rig and not undefined and lmd is not None else (None, None)
     if kap is not None and not kap > 0:
-        reasons.append(f"κ = {kap:.6g} <= 0, bound by the {bind.term} term of agent {bind.agent}"
+        reasons.append(f"κ = {_g(kap)} ≤ 0, bound by the {bind.term} term of agent {bind.agent}"
                        + (f", subsystem {bind.subsystem}" if bind.subsystem else ""))
         worst: dict[str, Term] = {}
         for t in terms:
             if t.value <= 0 and (t.term not in worst or t.value < worst[t.term].value):
                 worst[t.term] = t
         if len(worst) > 1:
-            reasons.append("terms <= 0: " + ", ".join(f"{t.term} ({t.value:.6g}, agent {t.agent})" for t in worst.values()))
+            reasons.append("terms ≤ 0: " + ", ".join(f"{t.term} ({_g(t.value)}, agent {t.agent})" for t in worst.values()))
     base_ok = lem.positive_definite and lem.identity_verified and not undefined and all(c.holds for c in conditions)
     feasible = bool(base_ok and kap is not None and kap > 0)
     feasible_rig = bool(base_ok and kap_r is not None and kap_r > 0)
@@ -266,3 +273,21 @@ def _claims(design: Design, lem: Lemma4Result, conditions: list[Condition], kap:
             value = float("nan")
         out.append(compare_claim(name, claimed, value))
     return out
+
+
+def group_terms(terms: list[Term], rigorous: list[Term]) -> list[tuple[Term, list[int], Term | None]]:
+    """Pair each printed term with its rigorous counterpart and merge agents with equal values.
+
+    The printed ``k`` pairs with the rigorous ``consensus`` rate. Rows are merged when
+    the term, subsystem, printed and rigorous values agree to 12 significant digits.
+    """
+    rig = {(_PAIR.get(x.term, x.term), x.agent, x.subsystem if x.term != "consensus" else None): x for x in rigorous}
+    rows: dict[tuple, tuple[Term, list[int], Term | None]] = {}
+    for term in terms:
+        other = rig.get((_PAIR.get(term.term, term.term), term.agent, term.subsystem))
+        key = (term.term, term.subsystem, f"{term.value:.12g}", None if other is None else f"{other.value:.12g}")
+        if key in rows:
+            rows[key][1].append(term.agent)
+        else:
+            rows[key] = (term, [term.agent], other)
+    return list(rows.values())

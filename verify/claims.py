@@ -25,13 +25,13 @@ class ClaimSpec:
 
 
 KNOWN_CLAIMS: dict[str, ClaimSpec] = {
-    "lambda_max_delta": ClaimSpec("λ_max(Δ), Δ = L(L̃)⁻¹ of Lemma 4 (28)", "check"),
-    "C1_holds": ClaimSpec("λ_min(C_i^1) ≥ (k_i/2) λ_max(Δ) + (λ̄_i^1 + 1)/2 holds for every agent", "check", "bool"),
+    "lambda_max_delta": ClaimSpec("λmax(Δ) with Δ = 𝓛(L̃)⁻¹, Lemma 4 (28)", "check"),
+    "C1_holds": ClaimSpec("λmin(Cᵢ¹) ≥ (kᵢ/2)·λmax(Δ) + (λ̄ᵢ¹ + 1)/2 holds for every agent", "check", "bool"),
     "kappa_positive": ClaimSpec("κ of (77) is positive for the design's constants", "check", "bool"),
     "tracking_error_percent": ClaimSpec(
-        "final-window tracking error |y_i − y^d| within ± this % of the leader's amplitude", "simulate", "bound"),
+        "final-window tracking error |yᵢ − yᵈ| within ± this % of the leader's amplitude", "simulate", "bound"),
     "consensus_error_percent": ClaimSpec(
-        "final-window consensus error |z_i^1| within ± this % of the leader's amplitude", "simulate", "bound"),
+        "final-window consensus error |zᵢ¹| within ± this % of the leader's amplitude", "simulate", "bound"),
     "network_only_error_percent": ClaimSpec(
         "final-window tracking error without the observer within ± this %", "simulate", "bound"),
 }
