@@ -76,14 +76,16 @@ def simulate(
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="Output directory (default: mascot-out/<design>/<variant>).", show_default=False)] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into a non-empty output directory.")] = False,
+    no_lyapunov: Annotated[bool, typer.Option("--no-lyapunov", help="Skip the Lyapunov audit of (77).")] = False,
 ) -> None:
-    """Simulate the closed loop: trajectories, Figs. 3-15, metrics, claims.
+    """Simulate the closed loop: trajectories, Figs. 3-15, metrics, claims, Lyapunov audit.
 
     Unless --no-observer is given, the same variant is ALSO simulated
     without the observer: the comparison Figs. 8-15 and the claim
     network_only_error_percent come from that second run. Samples every
     1e-3 s (the largest multiple of the step not above it). Writes
-    trajectory.npz (trajectory_no_observer.npz), PNG figures and
+    trajectory.npz (trajectory_no_observer.npz), PNG figures,
+    lyapunov.png (V, V̇ and −κV + M along the run with the observer) and
     metrics.json into --out, which must be new or empty unless --force.
     Exit 0, 1 when a run diverged, 2 on bad input, 130 after Ctrl-C
     (the samples before it are written).
@@ -91,12 +93,47 @@ def simulate(
     from .simulate_cmd import print_simulate, run_simulate
 
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
-                                 t_final=t_final, step=step, method=method, out=out, force=force, quiet=json_out)
+                                 t_final=t_final, step=step, method=method, out=out, force=force, quiet=json_out,
+                                 lyapunov=not no_lyapunov)
     if json_out:
         typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
     else:
         print_simulate(summary)
     raise typer.Exit(code)
+
+
+@app.command()
+def report(
+    design: DesignArg = None,
+    output: Annotated[Optional[Path], typer.Option("-o", "--output", help="PDF to write "
+                                                   "(default: <design name>-report.pdf).")] = None,
+    no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Leave out the simulation section.")] = False,
+    backend: Annotated[str, typer.Option("--backend", help="Simulation backend: python.")] = "python",
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PDF.")] = False,
+) -> None:
+    """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, assumptions.
+
+    Exit 0 when the report was written (whatever its verdict), 2 on bad input.
+    """
+    from .report_cmd import run_report
+
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = Console(stderr=True)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console,
+                  transient=True) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(label: str, t: float, total: float) -> None:
+            if label not in tasks:
+                tasks[label] = bar.add_task(f"simulating {label}", total=total)
+            bar.update(tasks[label], completed=t)
+
+        path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
+                                progress=progress)
+    verdict = "feasible" if data["check"]["feasible"] else "NOT feasible"
+    typer.echo(f"wrote {path} ({verdict} as printed; κ = {data['check']['kappa']})")
 
 
 def main(argv: list[str] | None = None) -> None:

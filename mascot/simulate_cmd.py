@@ -4,7 +4,8 @@
 (with the observer unless ``observer=False``; then, unless ``observer=False``, the same
 variant without it, for Figs. 8-15 and the claim ``network_only_error_percent``),
 writes ``trajectory.npz`` (``trajectory_no_observer.npz``), the PNG figures and
-``metrics.json`` to the output directory, and returns the summary that ``--json``
+``metrics.json`` to the output directory, audits V̇ ≤ −κV + M (77) along the run with the
+observer (``lyapunov.png``, key ``lyapunov`` of the summary), and returns the summary that ``--json``
 prints and its exit code (0, 1 when a run diverged, 130 when interrupted).
 Claims are decided only on the configuration they describe: with ``network=False``
 none is.
@@ -86,7 +87,8 @@ def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
 
 
 def run_simulate(design_path, *, variant: str | None, observer: bool, network: bool, t_final: float | None,
-                 step: float | None, method: str, out: Path | None, force: bool, quiet: bool) -> tuple[dict, int]:
+                 step: float | None, method: str, out: Path | None, force: bool, quiet: bool,
+                 lyapunov: bool = True) -> tuple[dict, int]:
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring."""
     from .loader import load_design
     from .metrics import claims_audit, compute_metrics
@@ -119,7 +121,14 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     summary["comparison"] = None if comp is None else _run_summary(
         design, comp[0], comp[1], comp[2], [c for c in claims if c.name == "network_only_error_percent"], T)
     summary["out"] = str(out)
-    _write(out, design, runs, claims, summary)
+    lyap = None
+    if lyapunov:
+        from .lyapunov_audit import run_audit
+        from .lyapunov_audit import summary as audit_summary
+
+        lyap = run_audit(design, main[0], main[1].t, main[1].w)
+    summary["lyapunov"] = None if lyap is None else audit_summary(lyap)
+    _write(out, design, runs, claims, summary, lyap)
     code = 130 if any(r[1].interrupted for r in runs) else 1 if any(r[1].diverged for r in runs) else 0
     return summary, code
 
@@ -138,8 +147,9 @@ def _with_progress(fn, total: float, label: str, quiet: bool):
     return res
 
 
-def _write(out: Path, design, runs, claims, summary: dict) -> None:
+def _write(out: Path, design, runs, claims, summary: dict, lyap=None) -> None:
     from .reports.figures import write_figures
+    from .reports.lyapunov_figure import draw_lyapunov
     from .simulation import save_npz
 
     out.mkdir(parents=True, exist_ok=True)
@@ -156,6 +166,8 @@ def _write(out: Path, design, runs, claims, summary: dict) -> None:
         "" if loop.observer else ", no observer")
     write_figures(out, res, title=title, comparison=comparison, model=design.system.model, bands=bands,
                   window=metrics.window)
+    if lyap is not None:
+        draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
     (out / "metrics.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
@@ -190,6 +202,13 @@ def print_simulate(summary: dict, console=None) -> None:
                                     m["peak_input"]), start=1):
             t.add_row(str(i), *(_fmt(v) for v in row))
         con.print(t)
+    lyap = summary.get("lyapunov")
+    if lyap:
+        for c in lyap["checks"]:
+            state = "holds" if c["holds"] else f"violated on {100 * c['fraction_violated']:.3g} % of samples"
+            con.print(f"Lyapunov audit, {c['kappa_kind']} κ = {_fmt(c['kappa'])}: V̇ ≤ −κV + M "
+                      f"(M = {_fmt(c['M_used'])}{'' if c['M_known'] else ', unknown'}) {state}; "
+                      f"M required {_fmt(c['M_required'])}")
     if summary["claims"]:
         t = Table(title="claims (bounds: computed ≤ claimed)")
         for col in ("claim", "claimed %", "computed %", ""):

@@ -31,6 +31,10 @@ def fake_loop(monkeypatch):
     import mascot.symbolic.closed_loop as cl
 
     monkeypatch.setattr(cl, "build_closed_loop", _fake_builder())
+    # the hand-made loop is not a design's closed loop: V of (68) cannot be built for it
+    import mascot.lyapunov_audit as la
+
+    monkeypatch.setattr(la, "run_audit", lambda *a, **k: None)
 
 
 def _run(capsys, *args: str) -> tuple[int, str, str]:
@@ -110,7 +114,7 @@ def test_divergence_exits_1(monkeypatch, capsys, tmp_path) -> None:
 
     monkeypatch.setattr(cl, "build_closed_loop", _fake_builder(diverge=True))
     code, stdout, _ = _run(capsys, "simulate", "--t-final", "2", "--step", "1e-2", "--no-observer", "--json",
-                           "--out", str(tmp_path / "d"))
+                           "--no-lyapunov", "--out", str(tmp_path / "d"))
     doc = json.loads(stdout)
     assert code == 1 and doc["diverged"] is True and 0.9 <= doc["diverged_at"] <= 1.1
     assert doc["diverged_agent"] == 1 and (tmp_path / "d" / "trajectory.npz").exists()
@@ -159,14 +163,15 @@ def test_paper_example_short_horizon(capsys, tmp_path) -> None:
     from mascot.loader import load_design
     from mascot.symbolic.closed_loop import build_closed_loop
 
-    try:
-        build_closed_loop(load_design(None))
-    except NotImplementedError:
-        pytest.skip("build_closed_loop is not written yet")
+    build_closed_loop(load_design(None))
     code, stdout, err = _run(capsys, "simulate", "--t-final", "0.05", "--json", "--out", str(tmp_path / "p"))
     assert code in (0, 1), err
     doc = json.loads(stdout)
     assert doc["steps"] == 500 and len(doc["metrics"]["peak_input"]) == 4
+    lyap = doc["lyapunov"]  # the audit of (77) along the run with the observer
+    assert [c["kappa_kind"] for c in lyap["checks"]] == ["printed", "rigorous"]
+    assert lyap["checks"][0]["kappa"] == pytest.approx(-1399.0)  # test_check.py derives it by hand
+    assert lyap["V_initial"] > 0 and (tmp_path / "p" / "lyapunov.png").exists()
     assert doc["comparison"]["observer"] is False
     assert {c["name"] for c in doc["claims"]} == {"tracking_error_percent", "consensus_error_percent",
                                                    "network_only_error_percent"}

@@ -1,0 +1,100 @@
+"""Building the PDF stability report with Typst.
+
+:func:`build_report` runs what the report needs (check; simulations unless asked not
+to), draws the figures, writes ``data.json`` beside a copy of ``template.typ`` in a
+temporary folder, compiles it with the ``typst`` package (compiler and fonts inside
+the wheel, no network, system fonts ignored) and moves the PDF into place only when
+everything succeeded, so a failure never leaves a partial PDF.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..design import Design
+from ..errors import DesignError
+from ..verify.check import check_design
+from .context import report_context
+from .graph_figure import draw_graph
+
+__all__ = ["build_report", "report_date"]
+
+
+def report_date() -> str:
+    """The report's date: today (UTC), or ``SOURCE_DATE_EPOCH`` when set (reproducible builds)."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    when = (_dt.datetime.fromtimestamp(int(epoch), _dt.timezone.utc) if epoch and epoch.isdigit()
+            else _dt.datetime.now(_dt.timezone.utc))
+    return when.strftime("%Y-%m-%d")
+
+
+def build_report(
+    design: Design,
+    text: str,
+    out: Path,
+    *,
+    force: bool = False,
+    simulation: Callable[[Path], dict[str, Any]] | None = None,
+    synthesis: Callable[[Path], dict[str, Any]] | None = None,
+    codegen: Callable[[Path], dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    """Write the stability report of ``design`` to ``out`` (PDF).
+
+    Parameters
+    ----------
+    design : Design
+    text : str
+        The design file's text (its ASSUMPTION comments are listed in the report).
+    out : Path
+        The PDF to write. An existing file is an error unless ``force``.
+    simulation, synthesis, codegen : callable, optional
+        Each takes the figure folder and returns its section's data (see
+        :mod:`.context`); None leaves the section out with a note saying so.
+
+    Returns
+    -------
+    dict
+        The report's data (what ``data.json`` held).
+    """
+    import typst
+
+    out = Path(out)
+    if out.exists() and not force:
+        raise DesignError(f"{out} exists; use --force to overwrite it", key="--output")
+    if out.exists() and out.is_dir():
+        raise DesignError(f"{out} is a directory", key="--output")
+    if not out.parent.exists():
+        raise DesignError(f"folder {out.parent} does not exist", key="--output")
+    report = check_design(design)
+    with tempfile.TemporaryDirectory(prefix="mascot-report-") as tmp:
+        work = Path(tmp)
+        figures = {"graph": draw_graph(design.graph.adjacency, design.graph.pinning, work / "graph.png").name}
+        sim = simulation(work) if simulation else None
+        syn = synthesis(work) if synthesis else None
+        gen = codegen(work) if codegen else None
+        if sim:
+            figures.update({f["name"]: f["file"] for f in sim.get("figures", [])})
+            if sim.get("lyapunov") and sim["lyapunov"].get("file"):
+                figures["lyapunov"] = sim["lyapunov"]["file"]
+        data = report_context(design, report, text=text, date=report_date(), simulation=sim, synthesis=syn,
+                              codegen=gen, figures=figures)
+        (work / "data.json").write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
+        template = resources.files("mascot.reports").joinpath("template.typ").read_text(encoding="utf-8")
+        (work / "report.typ").write_text(template, encoding="utf-8")
+        pdf = work / "report.pdf"
+        epoch = os.environ.get("SOURCE_DATE_EPOCH")
+        stamp = int(epoch) if epoch and epoch.isdigit() else 0
+        typst.compile(str(work / "report.typ"), output=str(pdf), root=str(work), ignore_system_fonts=True,
+                      timestamp=stamp)
+        tmp_out = out.with_name(f".{out.name}.partial")
+        shutil.copyfile(pdf, tmp_out)
+        os.replace(tmp_out, out)
+    return data

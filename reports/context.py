@@ -1,0 +1,249 @@
+"""The data of a stability report: everything the Typst template prints, as JSON.
+
+:func:`report_context` turns a design, its check and (when run) its simulations,
+synthesis and generated-code validation into one JSON-able dict. Numbers are
+formatted here (real minus signs, significant digits); math is Typst math produced
+by :mod:`.mathfmt`, never raw design text.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import platform
+from typing import Any
+
+import numpy as np
+
+from ..design import Design
+from ..symbolic.models import model_expressions
+from ..verify.check import CheckReport, group_terms
+from ..verify.claims import KNOWN_CLAIMS
+from .mathfmt import expression, matrix, num, num_math
+
+__all__ = ["report_context", "versions", "assumptions_from_text", "TOOL_CHOICES"]
+
+#: The tool-wide choices where the paper is silent or ambiguous (see docs/assumptions.md).
+TOOL_CHOICES = [
+    ("(10), the observer update", "the printed (10) adds the estimate of derivative ℓ − 1; mascot adds that of "
+     "derivative ℓ, the only reading that gives the error dynamics (14) the proof uses"),
+    ("(63), the input matrix", "Gⁿ(GⁿGⁿᵀ)⁻¹ as printed is not a right inverse; mascot uses Gⁿᵀ(GⁿGⁿᵀ)⁻¹ "
+     "(the two agree for the symmetric G² of Section IV)"),
+    ("(63), the derivative α̇ⁿ⁻¹", "the DSC filter derivative (Υⁿ⁻¹)⁻¹(αⁿ⁻¹ − ᾱⁿ⁻¹) of (19)"),
+    ("(19), which filters", "printed for q = 2…n−1; mascot filters q = 1…n−1, as (38), (65) and (68) need ᾱ¹"),
+    ("the network input Zᵢ^q", "Zᵢ^q = xᵢ^q, centres cⱼ·(1, …, 1) (the paper: centres in [−3, 3], width 1)"),
+    ("the observer's initial state", "ηᵢ^{qℓ}(0) = −k^{qℓ}xᵢ^q(0), so that the estimates start at D̂(0) = 0"),
+    ("(79), (82), the radii", "printed with λmax(Λ) and λmax(P); the valid radii use λmin, reported beside"),
+    ("(74), the leakage term", "κ as printed; the rigorous rate uses λW̃ᵀΓ⁻¹Ŵ, which the update laws give"),
+]
+
+_PACKAGES = ("mascot", "casadi", "numpy", "scipy", "cvxpy", "clarabel", "control", "pydantic", "matplotlib", "typst")
+
+
+def versions() -> list[dict[str, str]]:
+    """The tool and dependency versions (a report states what produced it)."""
+    out = [{"name": "python", "version": platform.python_version()}]
+    for name in _PACKAGES:
+        try:
+            out.append({"name": name, "version": md.version(name)})
+        except md.PackageNotFoundError:
+            out.append({"name": name, "version": "not installed"})
+    return out
+
+
+def assumptions_from_text(text: str) -> list[str]:
+    """The ``# ASSUMPTION:`` comment blocks of a design file, one string each.
+
+    A block starts at a comment containing ``ASSUMPTION:`` and runs over the comment
+    lines that follow it, up to the first line that is not a comment.
+    """
+    out: list[str] = []
+    current: list[str] | None = None
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("#") and "ASSUMPTION:" in stripped:
+            if current:
+                out.append(" ".join(current))
+            current = [stripped.lstrip("#").strip().split("ASSUMPTION:", 1)[1].strip()]
+        elif current is not None and stripped.startswith("#") and stripped.lstrip("#").strip():
+            current.append(stripped.lstrip("#").strip())
+        elif current is not None:
+            out.append(" ".join(current))
+            current = None
+    if current:
+        out.append(" ".join(current))
+    return out
+
+
+def _agents(agents: list[int]) -> str:
+    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
+        return f"{agents[0]}–{agents[-1]}"
+    return ", ".join(map(str, agents))
+
+
+def _system(design: Design) -> dict[str, Any]:
+    s = design.system
+    F, G = model_expressions(s.model, s.F, s.G)
+    eqs = []
+    for q in range(1, s.order + 1):
+        eqs.append({
+            "q": q,
+            "F": "mat(" + "; ".join(expression(e) for e in F[q - 1]) + ")",
+            "G": "mat(" + "; ".join(", ".join(expression(e) for e in row) for row in G[q - 1]) + ")",
+        })
+    agents = []
+    for a in design.agents:
+        agents.append({
+            "index": a.index,
+            "x0": matrix(a.initial_state, 6),
+            "uncertainty": [{"q": q, "math": "mat(" + "; ".join(expression(e) for e in v) + ")"}
+                            for q, v in sorted(a.uncertainty.items())],
+            "disturbance": [{"q": q, "math": "mat(" + "; ".join(expression(e) for e in v) + ")"}
+                            for q, v in sorted(a.disturbance.items())],
+        })
+    return {
+        "N": s.agents, "n": s.order, "m": s.dim, "s": s.inputs, "model": s.model,
+        "parameters": [{"name": k, "value": num(v, 8)} for k, v in s.parameters.items()],
+        "equations": eqs,
+        "leader": "mat(" + "; ".join(expression(e) for e in design.leader) + ")",
+        "agents": agents,
+    }
+
+
+def _gains(design: Design) -> list[dict[str, Any]]:
+    rows: dict[str, list[int]] = {}
+    texts: dict[str, dict[str, str]] = {}
+    for a in design.agents:
+        g = {
+            "k": num(a.k),
+            "C": ", ".join(matrix(C, 4, compact=True) for C in a.C),
+            "Upsilon": ", ".join(matrix(U, 4, compact=True) for U in a.Upsilon) or "\"—\"",
+            "observer": "\"—\"" if a.observer is None else "; ".join(
+                f"q = {q}: " + ", ".join(matrix(k, 4, compact=True) for k in a.observer.gains[q])
+                for q in a.observer.subsystems),
+            "network": "\"—\"" if a.network is None else "; ".join(
+                f"q = {q}: Gamma = {matrix(a.network.learning_gain[q], 4, compact=True)}, "
+                f"lambda = {num_math(a.network.leakage[q])}, iota = {a.network.rules}"
+                for q in a.network.subsystems),
+            "analysis": ", ".join(f"{name} = {num_math(getattr(a.analysis, name)[1])}" for name in ("a", "b", "pi")),
+        }
+        key = repr(sorted(g.items()))
+        rows.setdefault(key, []).append(a.index)
+        texts[key] = g
+    return [{"agents": _agents(v), **texts[k]} for k, v in rows.items()]
+
+
+def _check(report: CheckReport) -> dict[str, Any]:
+    lem = report.lemma4
+    observers: dict[int, dict[str, Any]] = {}
+    for o in report.observers:
+        c = o.check
+        key = id(c)
+        if key not in observers:
+            observers[key] = {
+                "agents": [], "q": o.subsystem, "K": matrix(c.K, 4),
+                "eig": ", ".join(num(complex(e).real, 5) + (f" ± {num(abs(complex(e).imag), 4)}i" if abs(complex(e).imag) > 0 else "")
+                                 for e in c.eigenvalues),
+                "hurwitz": bool(c.hurwitz), "max_real": num(c.max_real_eig),
+                "P_min": num(c.P_min_eig), "P_max": num(c.P_max_eig), "residual": num(c.residual, 2),
+                "backend": num(c.backend_difference, 2),
+            }
+        observers[key]["agents"].append(o.agent)
+    for v in observers.values():
+        v["agents"] = _agents(v["agents"])
+    conds: dict[tuple, dict[str, Any]] = {}
+    for c in report.conditions:
+        key = (c.name, f"{c.lhs:.12g}", f"{c.rhs:.12g}")
+        conds.setdefault(key, {"name": c.name, "agents": [], "lhs": num(c.lhs), "rhs": num(c.rhs),
+                               "margin": num(c.lhs - c.rhs), "holds": bool(c.holds)})["agents"].append(c.agent)
+    for v in conds.values():
+        v["agents"] = _agents(v["agents"])
+    terms = []
+    for term, agents, other in group_terms(report.terms, report.terms_rigorous):
+        terms.append({
+            "term": term.term, "agents": _agents(agents), "q": "" if term.subsystem is None else str(term.subsystem),
+            "printed": num(term.value), "rigorous": num(other.value if other else None),
+            "holds": bool(term.value > 0), "rigorous_holds": bool(other is not None and other.value > 0),
+        })
+    b = report.binding
+    bounds = None
+    if report.bounds is not None:
+        bb = report.bounds
+        bounds = {"M": num(bb.M), "X": num(bb.X_radius), "X_printed": num(bb.X_radius_printed),
+                  "z": num(bb.z_radius), "W": num(bb.W_radius)}
+    return {
+        "feasible": report.feasible, "feasible_rigorous": report.feasible_rigorous,
+        "kappa": num(report.kappa), "kappa_rigorous": num(report.kappa_rigorous),
+        "binding": None if b is None else {"term": b.term, "agent": b.agent, "q": b.subsystem, "formula": b.formula},
+        "reasons": list(report.reasons),
+        "lemma4": {
+            "pd": bool(lem.positive_definite), "lambda_min": num(lem.lambda_min), "lambda_max": num(lem.lambda_max),
+            "lmd": num(lem.lambda_max_delta), "identity": bool(lem.identity_verified),
+            "residual": num(lem.identity_residual, 2), "components": int(lem.components),
+            "eigs": ", ".join(num(e, 6) for e in np.unique(np.round(lem.eigenvalues, 12))),
+            "L": matrix(lem.laplacian, 4), "H": matrix(np.diag(np.diag(lem.L_tilde - lem.laplacian)), 4),
+        },
+        "observers": list(observers.values()),
+        "conditions": list(conds.values()),
+        "terms": terms,
+        "bounds": bounds,
+    }
+
+
+def _claims(claims) -> list[dict[str, Any]]:
+    out = []
+    for c in claims:
+        spec = KNOWN_CLAIMS.get(c.name)
+        kind = spec.kind if spec else "value"
+        show = (lambda v: "true" if v else "false") if kind == "bool" else num
+        out.append({"name": c.name, "meaning": c.meaning, "claimed": show(c.claimed), "computed": show(c.computed),
+                    "agrees": bool(c.agrees), "kind": kind})
+    return out
+
+
+def verdict(design: Design, report: CheckReport) -> str:
+    """One paragraph: is the design stable in the sense of Theorem 1, and why."""
+    lem = report.lemma4
+    if report.feasible:
+        head = (f"The design “{design.name}” satisfies Theorem 1 as printed: every condition holds and "
+                f"κ = {num(report.kappa)} > 0")
+    else:
+        head = f"The design “{design.name}” does NOT satisfy Theorem 1 as printed"
+        if report.kappa is not None:
+            b = report.binding
+            head += (f": κ = {num(report.kappa)} ≤ 0, bound by the {b.term} term of agent {b.agent}"
+                     + (f" (subsystem {b.subsystem})" if b.subsystem else ""))
+    rig = (f" The rate that actually follows from the Lyapunov function (68) is {num(report.kappa_rigorous)}"
+           + (" (> 0)." if report.feasible_rigorous else " (not > 0)."))
+    lemma = (f" Lemma 4 {'holds' if lem.positive_definite else 'fails'}: the smallest eigenvalue of 𝓛(L̃) is "
+             f"{num(lem.lambda_min)} and λmax(Δ) = {num(lem.lambda_max_delta)}.")
+    return head + "." + lemma + rig
+
+
+def report_context(
+    design: Design,
+    report: CheckReport,
+    *,
+    text: str,
+    date: str,
+    simulation: dict[str, Any] | None = None,
+    synthesis: dict[str, Any] | None = None,
+    codegen: dict[str, Any] | None = None,
+    figures: dict[str, str] | None = None,
+) -> dict[str, Any]:
+    """Collect the report's data (see the module docstring)."""
+    return {
+        "meta": {
+            "name": design.name, "source": design.source, "sha256": design.text_sha256, "date": date,
+            "versions": versions(), "verdict": verdict(design, report),
+        },
+        "system": _system(design),
+        "gains": _gains(design),
+        "check": _check(report),
+        "claims": _claims(report.claims),
+        "simulation": simulation,
+        "synthesis": synthesis,
+        "codegen": codegen,
+        "figures": figures or {},
+        "assumptions": assumptions_from_text(text),
+        "choices": [{"what": w, "choice": c} for w, c in TOOL_CHOICES],
+    }

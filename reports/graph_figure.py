@@ -1,0 +1,61 @@
+"""The communication graph drawn with matplotlib: followers, edges, the leader, pins."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["draw_graph"]
+
+
+def draw_graph(adjacency: np.ndarray, pinning: np.ndarray, path: Path, max_labels: int = 40) -> Path:
+    """Draw the graph of a design to ``path`` (PNG, deterministic).
+
+    Followers sit on a circle, numbered from 1; the virtual leader (node 0) sits outside
+    it, top left, with a dashed arrow to every pinned agent, labelled h_i. Edge labels show
+    a_ij when not all weights are 1. Above ``max_labels`` agents labels are omitted.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    A = np.asarray(adjacency, dtype=float)
+    h = np.asarray(pinning, dtype=float)
+    N = A.shape[0]
+    angle = np.pi / 2 - 2 * np.pi * np.arange(N) / N
+    pos = np.c_[np.cos(angle), np.sin(angle)]
+    fig, ax = plt.subplots(figsize=(4.2, 4.2), dpi=150)
+    labels = N <= max_labels
+    weights = A[np.triu_indices(N, 1)]
+    unit = np.all((weights == 0) | (weights == 1))
+    for i in range(N):
+        for j in range(i + 1, N):
+            if A[i, j] > 0:
+                ax.plot(*pos[[i, j]].T, color="0.35", lw=1.2, zorder=1)
+                if labels and not unit:
+                    mid = pos[[i, j]].mean(axis=0)
+                    ax.text(*mid, f"{A[i, j]:g}", fontsize=7, ha="center", va="center",
+                            bbox=dict(fc="white", ec="none", pad=0.5))
+    leader = np.array([-1.45, 1.45])
+    for i in np.flatnonzero(h > 0):
+        ax.annotate("", xy=pos[i], xytext=leader,
+                    arrowprops=dict(arrowstyle="->", ls="--", color="tab:red", lw=1.2, shrinkA=9, shrinkB=9))
+        if labels:
+            ax.text(*(0.5 * (pos[i] + leader)), f"h={h[i]:g}", fontsize=7, color="tab:red", ha="center",
+                    bbox=dict(fc="white", ec="none", pad=0.5))
+    ax.scatter(*pos.T, s=320 if labels else 30, color="tab:blue", zorder=2)
+    ax.scatter(*leader, s=360 if labels else 60, color="tab:red", marker="s", zorder=2)
+    if labels:
+        for i in range(N):
+            ax.text(*pos[i], str(i + 1), color="white", ha="center", va="center", fontsize=9, zorder=3)
+        ax.text(*leader, "0", color="white", ha="center", va="center", fontsize=9, zorder=3)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_xlim(-1.7, 1.25)
+    ax.set_ylim(-1.25, 1.7)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+    return path
