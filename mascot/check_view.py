@@ -7,7 +7,7 @@ from rich.console import Console
 from rich.table import Table
 
 from .design import Design
-from .verify.check import CheckReport, group_terms
+from .verify.check import CheckReport, agent_list as _agents, group_terms
 from .verify.claims import KNOWN_CLAIMS
 from .verify.theorem1 import Term
 
@@ -111,21 +111,6 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
     con.print(f"Verdict: {verdict} as printed; rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}.")
 
 
-def _agents(agents: list[int]) -> str:
-    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
-        return f"{agents[0]}–{agents[-1]}"
-    return ", ".join(map(str, agents))
-
-
-def _generic(formula: str, agent: int) -> str:
-    """Write a per-agent formula with i in place of the agent number."""
-    return formula.replace(f"_{agent}^", "_i^").replace(f"_{agent} ", "_i ").replace(f"k_{agent}", "k_i")
-
-
-def _agents(agents: list[int]) -> str:
-    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
-        return f"{agents[0]}–{agents[-1]}"
-    return ", ".join(map(str, agents))
 
 
 def _generic(formula: str, agent: int) -> str:

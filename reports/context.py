@@ -16,7 +16,7 @@ import numpy as np
 
 from ..design import Design
 from ..symbolic.models import model_expressions
-from ..verify.check import CheckReport, group_terms
+from ..verify.check import CheckReport, agent_list as _agents, group_terms
 from ..verify.claims import KNOWN_CLAIMS
 from .mathfmt import expression, matrix, num, num_math
 
@@ -72,12 +72,6 @@ def assumptions_from_text(text: str) -> list[str]:
     if current:
         out.append(" ".join(current))
     return out
-
-
-def _agents(agents: list[int]) -> str:
-    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
-        return f"{agents[0]}–{agents[-1]}"
-    return ", ".join(map(str, agents))
 
 
 def _system(design: Design) -> dict[str, Any]:

@@ -26,7 +26,7 @@ from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
 from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
 
-__all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms"]
+__all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list"]
 
 _PAIR = {"k": "consensus"}
 
@@ -291,3 +291,10 @@ def group_terms(terms: list[Term], rigorous: list[Term]) -> list[tuple[Term, lis
         else:
             rows[key] = (term, [term.agent], other)
     return list(rows.values())
+
+
+def agent_list(agents: list[int]) -> str:
+    """Agent numbers for a table cell: a consecutive run as ``1–4``, else ``1, 3``."""
+    if len(agents) > 2 and agents == list(range(agents[0], agents[-1] + 1)):
+        return f"{agents[0]}–{agents[-1]}"
+    return ", ".join(map(str, agents))
