@@ -7,7 +7,10 @@ Errors are :class:`~mascot.errors.DesignError` naming the file and the key path.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
+import re
+import sys
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -30,18 +33,36 @@ from .design import (
 )
 from .errors import DesignError
 from .schema import DesignModel, validate_document
-from .symbolic.expressions import parse_vector
-from .symbolic.models import build_model, expression_names
-from .values import as_gain, as_number, as_subsystem_list, describe, per_subsystem
+from .symbolic.expressions import MAX_LITERAL, check_name, parse_vector
+from .symbolic.models import BUILTIN_MODELS, build_model, expression_names
+from .values import as_gain, as_number, as_subsystem_list, describe, per_subsystem, printable
 from .verify.claims import KNOWN_CLAIMS
 from .verify.lemma4 import validate_graph
 
-__all__ = ["load_design", "loads_design", "DEFAULT_DESIGN", "MAX_FILE_BYTES", "default_design_text"]
+__all__ = ["load_design", "loads_design", "DEFAULT_DESIGN", "MAX_FILE_BYTES", "MAX_AGENTS", "MAX_ORDER", "MAX_DIM",
+           "MAX_OBSERVER_ORDER", "MAX_RULES", "MAX_STATE", "MAX_STEPS", "default_design_text"]
 
 #: The embedded default design: the paper's Section IV example.
 DEFAULT_DESIGN = "jin2023_uav.toml"
+
+# Limits on what a design may ask for (docs/design-format.md, "Limits"): a design beyond
+# them is refused with a DesignError before anything of that size is built.
 #: Design files larger than this are refused before parsing.
 MAX_FILE_BYTES = 5_000_000
+#: N, ``system.agents`` (the N x N adjacency of Lemma 4 is dense; 5 MB hold at most ~1,580 rows).
+MAX_AGENTS = 1_000
+#: n, ``system.order``.
+MAX_ORDER = 50
+#: m and s, ``system.dim`` and ``system.inputs``.
+MAX_DIM = 100
+#: r, ``observer.order`` (Q^q of (15) is m r x m r).
+MAX_OBSERVER_ORDER = 10
+#: ι, the number of RBF centres (rules) of ``network.centers``.
+MAX_RULES = 10_000
+#: The closed loop's state size, N (n m + observer r m + network ι m + filters (n - 1) m).
+MAX_STATE = 100_000
+#: Integration steps of ``[simulation]``, t_final / step.
+MAX_STEPS = 1_000_000_000
 
 
 def default_design_text() -> str:
@@ -69,34 +90,50 @@ def load_design(path: str | Path | None = None) -> Design:
     if path is None:
         return loads_design(default_design_text(), source=f"<embedded: {DEFAULT_DESIGN}>")
     p = Path(path)
-    source = str(path)
-    if not p.exists():
+    source = printable(str(path))
+    try:
+        exists, is_dir = p.exists(), p.is_dir()
+    except (OSError, ValueError) as exc:  # a name too long, or holding a NUL byte
+        raise DesignError(f"cannot open: {getattr(exc, 'strerror', None) or exc}", source=source) from None
+    if not exists:
         raise DesignError("no such file", source=source)
-    if p.is_dir():
+    if is_dir:
         raise DesignError("is a directory, expected a design file (.toml)", source=source)
     try:
         size = p.stat().st_size
         if size > MAX_FILE_BYTES:
             raise DesignError(f"file is {size} bytes, more than the limit of {MAX_FILE_BYTES}", source=source)
-        data = p.read_bytes()
+        with p.open("rb") as f:  # bounded: a device such as /dev/zero reports size 0
+            data = f.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise DesignError(f"file is more than the limit of {MAX_FILE_BYTES} bytes", source=source)
     except OSError as exc:
         raise DesignError(f"cannot read: {exc.strerror or exc}", source=source) from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise DesignError(f"not UTF-8 text (byte {exc.start})", source=source) from None
+        raise DesignError(f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+                          source=source) from None
     return loads_design(text, source=source)
 
 
 def loads_design(text: str, source: str = "<string>") -> Design:
     """Resolve a design from its TOML text; see :func:`load_design`."""
     try:
+        if text.startswith("\ufeff"):
+            raise DesignError("not valid TOML: the file starts with a byte-order mark (save it as UTF-8 without BOM)")
         try:
             document = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise DesignError(f"not valid TOML: {exc}") from None
         except RecursionError:
             raise DesignError("not valid TOML: nested too deeply") from None
+        except ValueError:  # an integer beyond Python's int_max_str_digits
+            limit = sys.get_int_max_str_digits()
+            raise DesignError(f"not valid TOML: an integer has more than {limit} digits") from None
+        if not document:
+            raise DesignError("empty design: expected at least name, [system], [graph], [leader], [controller] "
+                              "and [[agents]] (see docs/design-format.md)")
         model = validate_document(document)
         sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
         return _Resolver(model, source, sha).design()
@@ -140,9 +177,11 @@ class _Resolver:
         sysm = model.system
         self.N, self.n, self.m = sysm.agents, sysm.order, sysm.dim
         self.s = sysm.inputs if sysm.inputs is not None else self.m
+        self._models: dict[tuple, Any] = {}
 
     # -- whole design -------------------------------------------------------------
     def design(self) -> Design:
+        self._limits()
         system = self._system()
         graph = self._graph()
         leader = self._leader(system)
@@ -152,9 +191,16 @@ class _Resolver:
                 key="agents",
             )
         agents = tuple(self._agent(i, system) for i in range(1, self.N + 1))
+        state = sum(self._state_size(a) for a in agents)
+        if state > MAX_STATE:
+            raise DesignError(f"the closed loop has {state} states (x, observers, networks and filters of every "
+                              f"agent), more than the limit of {MAX_STATE}", key="agents")
         sim = self.m_.simulation
         if sim.step > sim.t_final:
             raise DesignError(f"step {sim.step:g} is longer than t_final = {sim.t_final:g}", key="simulation.step")
+        if sim.t_final / sim.step > MAX_STEPS:
+            raise DesignError(f"t_final / step = {sim.t_final / sim.step:.3g} integration steps, more than the limit "
+                              f"of {MAX_STEPS:.0e}", key="simulation.step")
         claims = self._claims()
         return Design(
             name=self.m_.name,
@@ -168,8 +214,50 @@ class _Resolver:
             claims=claims,
         )
 
+    def _limits(self) -> None:
+        """Refuse dimensions beyond the documented limits before building anything of that size."""
+        for name, value, cap in (("agents", self.N, MAX_AGENTS), ("order", self.n, MAX_ORDER),
+                                 ("dim", self.m, MAX_DIM), ("inputs", self.s, MAX_DIM)):
+            if value > cap:
+                raise DesignError(f"expected at most {cap} (the limit of mascot), found {value}", key=f"system.{name}")
+        least = self.N * (2 * self.n - 1) * self.m  # x and the DSC filters alone
+        if least > MAX_STATE:
+            raise DesignError(f"N (2n - 1) m = {least} states (x and the filters alone), more than the limit of "
+                              f"{MAX_STATE}", key="system")
+
+    def _state_size(self, a: AgentSpec) -> int:
+        """The closed-loop states of agent ``a``: x, η (9), W (5), ᾱ (19); as symbolic.agent lays them out."""
+        n, m = self.n, self.m
+        size = n * m + (n - 1) * m
+        if a.observer:
+            size += len(a.observer.subsystems) * a.observer.order * m
+        if a.network:
+            size += len(a.network.subsystems) * a.network.rules * m
+        return size
+
+    def _build_model(self, params: Mapping[str, float], F: tuple, G: tuple) -> Any:
+        """:func:`build_model` once per distinct set of parameters (agents usually share one)."""
+        memo = tuple(sorted(params.items()))
+        if memo not in self._models:
+            self._models[memo] = build_model(self.m_.system.model, self.n, self.m, self.s, params, F, G, key="system")
+        return self._models[memo]
+
+    def _parameters(self, params: Mapping[str, float], key: str) -> None:
+        """Parameter names must be usable in expressions and not shadow t or the states x1..xn."""
+        for name in params:
+            check_name(name, "parameter", f"{key}.{printable(name)}")
+            if name == "t" or re.fullmatch(r"x[0-9]+", name):
+                raise DesignError(f"parameter name '{name}' is reserved (t is time, x1..xn are the states)",
+                                  key=f"{key}.{name}")
+
     def _system(self) -> SystemSpec:
         sysm = self.m_.system
+        if sysm.model != "expressions" and sysm.model not in BUILTIN_MODELS:
+            allowed = sorted([*BUILTIN_MODELS, "expressions"])
+            hint = difflib.get_close_matches(sysm.model, allowed, n=1)
+            raise DesignError(f"unknown model {sysm.model!r}" + (f" (did you mean '{hint[0]}'?)" if hint else "")
+                              + f"; allowed: {', '.join(allowed)}", key="system.model")
+        self._parameters(sysm.parameters, "system.parameters")
         if self.s < self.m:
             raise DesignError(
                 f"expected inputs >= dim = {self.m} (G^n must have a right inverse, Assumption 3), found {self.s}",
@@ -190,7 +278,7 @@ class _Resolver:
                     raise DesignError(f"only used with model = \"expressions\", found model = {sysm.model!r}",
                                       key=f"system.{name}")
         spec = SystemSpec(self.N, self.n, self.m, self.s, sysm.model, dict(sysm.parameters), F, G)
-        build_model(spec.model, self.n, self.m, self.s, spec.parameters, F, G, key="system")
+        self._build_model(spec.parameters, F, G)
         return spec
 
     def _by_q(self, table: Mapping[str, Any] | None, key: str) -> list[tuple[int, Any]]:
@@ -199,7 +287,8 @@ class _Resolver:
         want = [str(q) for q in range(1, self.n + 1)]
         extra = sorted(set(table) - set(want))
         if extra:
-            raise DesignError(f"unknown subsystem {extra[0]!r} (expected 1..{self.n})", key=f"{key}.{extra[0]}")
+            raise DesignError(f"unknown subsystem {extra[0]!r} (expected 1..{self.n})",
+                              key=f"{key}.{printable(extra[0])}")
         missing = [q for q in want if q not in table]
         if missing:
             raise DesignError(f"missing entry for subsystem {missing[0]} (expected 1..{self.n})", key=key)
@@ -222,6 +311,9 @@ class _Resolver:
         for j, v in enumerate(value):
             if isinstance(v, bool) or not isinstance(v, (str, int, float)):
                 raise DesignError(f"expected an expression (a string) or a number, found {describe(v)}",
+                                  key=f"{key}[{j + 1}]")
+            if not isinstance(v, str) and not abs(v) <= MAX_LITERAL:
+                raise DesignError(f"expected a finite number of magnitude at most {MAX_LITERAL:g}, found {describe(v)}",
                                   key=f"{key}[{j + 1}]")
             out.append(v if isinstance(v, str) else repr(v))
         return out
@@ -253,8 +345,9 @@ class _Resolver:
         a = self.m_.agents[i - 1]
         at = f"agents[{i}]"
         n, m = self.n, self.m
+        self._parameters(a.parameters, f"{at}.parameters")
         params = {**system.parameters, **a.parameters}
-        model = build_model(system.model, n, m, self.s, params, system.F, system.G, key="system")
+        model = self._build_model(params, system.F, system.G)
         if len(a.initial_state) != n * m:
             raise DesignError(
                 f"expected n*m = {n}*{m} = {n * m} values (x^1 then x^2 ...), found {len(a.initial_state)}",
@@ -265,7 +358,7 @@ class _Resolver:
         for what, with_t in (("uncertainty", False), ("disturbance", True)):
             table: dict[int, tuple[str, ...]] = {}
             for name, texts in getattr(a, what).items():
-                key = f"{at}.{what}.{name}"
+                key = f"{at}.{what}.{printable(name)}"
                 q = self._q_key(name, key)
                 texts = self._texts(texts, m, key)
                 scalars = {**params, **({"t": t} if with_t else {})}
@@ -306,7 +399,7 @@ class _Resolver:
         )
 
     def _q_key(self, name: str, key: str) -> int:
-        if not name.isdigit() or not 1 <= int(name) <= self.n:
+        if not (name.isascii() and name.isdigit()) or not 1 <= int(name) <= self.n:
             raise DesignError(f"expected a subsystem number 1..{self.n} as key, found {name!r}", key=key)
         return int(name)
 
@@ -362,6 +455,9 @@ class _Resolver:
         if not sec.present:
             return None
         r = sec.require("order")
+        if r > MAX_OBSERVER_ORDER:
+            raise DesignError(f"expected at most {MAX_OBSERVER_ORDER} (the limit of mascot), found {r}",
+                              key=sec.key("order"))
         subs = as_subsystem_list(sec.require("subsystems"), self.n, sec.key("subsystems"))
         if not subs:
             return None
@@ -386,6 +482,10 @@ class _Resolver:
         if not subs:
             return None
         c = sec.require("centers")
+        count = c["count"] if isinstance(c, dict) else len(c)
+        if count > MAX_RULES:
+            raise DesignError(f"expected at most {MAX_RULES} centres (rules ι, the limit of mascot), found {count}",
+                              key=sec.key("centers") + (".count" if isinstance(c, dict) else ""))
         if isinstance(c, dict):
             low = as_number(c["low"], sec.key("centers") + ".low")
             high = as_number(c["high"], sec.key("centers") + ".high")
@@ -454,6 +554,7 @@ class _Resolver:
     def _claims(self) -> dict[str, float]:
         for name in self.m_.claims:
             if name not in KNOWN_CLAIMS:
-                raise DesignError(f"unknown claim {name!r} (known: {', '.join(sorted(KNOWN_CLAIMS))})",
-                                  key=f"claims.{name}")
+                hint = difflib.get_close_matches(name, KNOWN_CLAIMS, n=1)
+                raise DesignError(f"unknown claim {name!r}" + (f" (did you mean '{hint[0]}'?)" if hint else "")
+                                  + f"; known: {', '.join(sorted(KNOWN_CLAIMS))}", key=f"claims.{printable(name)}")
         return dict(self.m_.claims)

@@ -21,6 +21,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from .errors import DesignError
+from .values import printable as _printable
 
 __all__ = [
     "DesignModel",
@@ -178,8 +179,9 @@ def format_key(loc: typing.Sequence[Any]) -> str:
         if isinstance(part, int):
             out += f"[{part + 1}]"
         else:
-            out += ("." if out else "") + str(part)
+            out += ("." if out else "") + _printable(str(part))
     return out
+
 
 
 def _model_at(loc: typing.Sequence[Any]) -> type[BaseModel] | None:
@@ -209,16 +211,41 @@ def _unwrap(annotation: Any) -> Any:
 
 
 def _describe(value: Any) -> str:
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"an integer of {len(str(abs(value))) if value.bit_length() < 14_000 else 'over 4000'} digits"
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+_TYPE_NAMES = {"model_type": "a table", "dict_type": "a table", "list_type": "a list", "float_type": "a number",
+               "float_parsing": "a number", "int_type": "an integer", "int_from_float": "an integer",
+               "int_parsing": "an integer", "bool_type": "a boolean", "string_type": "a string"}
+"""How a type mismatch names what was expected."""
+
+_BOUNDS = {"greater_than": ("gt", "greater than"), "greater_than_equal": ("ge", "greater than or equal to"),
+           "less_than": ("lt", "less than"), "less_than_equal": ("le", "less than or equal to")}
 
 
 def _message(err: dict[str, Any]) -> str:
     kind = err["type"]
     loc = err["loc"]
+    ctx = err.get("ctx") or {}
+    if kind == "float_type" and isinstance(err.get("input"), int) and not isinstance(err.get("input"), bool):
+        return f"expected a finite number, found {_describe(err['input'])} (too large for a float)"
+    if kind in _TYPE_NAMES and kind not in ("model_type", "dict_type"):
+        return f"expected {_TYPE_NAMES[kind]}, found {_describe(err.get('input'))}"
+    if kind in _BOUNDS and _BOUNDS[kind][0] in ctx:
+        name, words = _BOUNDS[kind]
+        bound = ctx[name]
+        what = "an integer" if isinstance(bound, int) else "a number"
+        return f"expected {what} {words} {bound:g}, found {_describe(err.get('input'))}"
+    if kind == "string_too_short":
+        return f"expected a non-empty string, found {_describe(err.get('input'))}"
+    if kind == "string_too_long":
+        return f"expected at most {ctx.get('max_length')} characters, found {len(str(err.get('input')))}"
     if kind == "extra_forbidden":
-        name = str(loc[-1])
-        model = _model_at(loc)
+        name = _printable(str(loc[-1]))
+        model = _model_at(_untagged(loc)[0])
         allowed = sorted(model.model_fields) if model else []
         hint = difflib.get_close_matches(name, allowed, n=1)
         msg = f"unknown key '{name}'"
@@ -261,11 +288,44 @@ def validate_document(document: dict[str, Any]) -> DesignModel:
     try:
         return DesignModel.model_validate(document)
     except ValidationError as exc:
-        errors = exc.errors()
-        # Prefer the shallowest, most specific error: unions report one error per branch.
-        err = min(errors, key=lambda e: (len(e["loc"]), e["type"] != "extra_forbidden"))
-        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS))
-        raise DesignError(_message(err), key=format_key(loc) or None) from None
+        errors = _matching_branches(exc.errors())
+        # Prefer the shallowest, most specific error.
+        err = min(errors, key=lambda e: (len(_untagged(e["loc"])[0]), e["type"] != "extra_forbidden"))
+        loc, _ = _untagged(err["loc"])
+        message = _message(err)
+        if _is_mismatch(err):  # every branch of a union refused the value's type
+            site = err["loc"][:-1]
+            wanted = [_TYPE_NAMES.get(e["type"], "?") for e in errors if _is_mismatch(e) and e["loc"][:-1] == site]
+            message = f"expected {' or '.join(dict.fromkeys(wanted))}, found {_describe(err.get('input'))}"
+        raise DesignError(message, key=format_key(loc) or None) from None
 
 
 _UNION_TAGS = {"CentersModel", "list[float]", "float", "bool", "list[constrained-float]"}
+"""The branch names pydantic puts in the location of an error inside a union."""
+
+
+def _untagged(loc: typing.Sequence[Any]) -> tuple[tuple[Any, ...], int | None]:
+    """``loc`` without its union branch name, and the position that name had (or None).
+
+    A branch name follows ``centers`` (table or list) or a claim's name (number or boolean),
+    so a user key that happens to read ``float`` is not mistaken for one."""
+    for i, part in enumerate(loc):
+        if isinstance(part, str) and part in _UNION_TAGS and i >= 1 and (
+                loc[i - 1] == "centers" or (i >= 2 and loc[i - 2] == "claims")):
+            return tuple(loc[:i]) + tuple(loc[i + 1:]), i
+    return tuple(loc), None
+
+
+def _is_mismatch(err: dict[str, Any]) -> bool:
+    """Whether ``err`` says a union branch does not accept the value's type at all."""
+    _, at = _untagged(err["loc"])
+    return at is not None and at == len(err["loc"]) - 1 and err["type"] in _TYPE_NAMES
+
+
+def _matching_branches(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Drop a union branch's type mismatch when another branch accepted the type and failed
+    deeper (a table of centres with a typo is reported as that typo, not as "not a list")."""
+    deeper = {err["loc"][:_untagged(err["loc"])[1]] for err in errors
+              if _untagged(err["loc"])[1] is not None and not _is_mismatch(err)}
+    kept = [err for err in errors if not (_is_mismatch(err) and err["loc"][:-1] in deeper)]
+    return kept or errors

@@ -15,11 +15,19 @@ import numpy as np
 
 from .errors import DesignError
 
-__all__ = ["as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe"]
+__all__ = ["as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
+
+
+def printable(text: str) -> str:
+    """``text`` with control and other non-printable characters escaped (``\\x1b``), for a
+    key path or name from the file: it can neither break the one-line message nor drive a terminal."""
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def describe(value: Any) -> str:
     """A short repr of a user value for an error message."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"an integer of {len(str(abs(value))) if value.bit_length() < 14_000 else 'over 4000'} digits"
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -45,7 +53,10 @@ def as_number(
     """
     if not _is_number(value):
         raise DesignError(f"expected a number, found {describe(value)}", key=key)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the float range
+        x = math.inf
     if not math.isfinite(x):
         raise DesignError(f"expected a finite number, found {describe(value)}", key=key)
     if positive and not x > 0:
@@ -113,7 +124,7 @@ def as_gain(
     if spd:
         if not np.allclose(out, out.T, rtol=0, atol=1e-12 * max(1.0, np.abs(out).max())):
             raise DesignError("expected a symmetric matrix (the paper requires it symmetric positive definite)", key=key)
-        lam = float(np.linalg.eigvalsh(0.5 * (out + out.T)).min())
+        lam = float(np.linalg.eigvalsh(0.5 * out + 0.5 * out.T).min())
         if not lam > 0:
             raise DesignError(f"expected a positive definite matrix, found smallest eigenvalue {lam:.6g}", key=key)
     return out
@@ -142,10 +153,9 @@ def per_subsystem(value: Any, subsystems: Sequence[int], key: str) -> dict[int, 
     if isinstance(value, Mapping):
         out: dict[int, Any] = {}
         for name, v in value.items():
-            try:
-                q = int(name)
-            except ValueError:
-                raise DesignError(f"expected a subsystem number as key, found {describe(name)}", key=key) from None
+            if not (isinstance(name, str) and name.isascii() and name.isdigit()):
+                raise DesignError(f"expected a subsystem number as key, found {describe(name)}", key=key)
+            q = int(name)
             if q not in subsystems:
                 raise DesignError(f"subsystem {q} is not one of {list(subsystems)}", key=f"{key}.{name}")
             out[q] = v

@@ -15,7 +15,11 @@ number
 operators
     ``+ - * / **`` and unary ``+ -``, with Python's precedence and parentheses:
     ``-2**2 == -4`` and ``2**3**2 == 512``. A constant exponent (a number, possibly
-    signed) is bounded by ``|exponent| <= 64``. ``// % @`` and bit operators are errors.
+    signed, or a constant subexpression such as ``2**2**2**2``) is bounded by
+    ``|exponent| <= 64``. ``// % @`` and bit operators are errors.
+finite constants
+    A constant subexpression must evaluate to a finite number: ``1/0``, ``exp(1000)``,
+    ``sqrt(-1)`` are errors.
 names
     The scalars of the context (the time ``t``, the model parameters) and the
     constants ``pi`` and ``e``. A context name may not equal a constant or function.
@@ -52,7 +56,7 @@ import casadi
 from mascot.errors import DesignError
 
 __all__ = ["ALLOWED_FUNCTIONS", "CONSTANTS", "MAX_LENGTH", "MAX_NODES", "MAX_DEPTH", "MAX_LITERAL",
-           "MAX_EXPONENT", "parse_expression", "parse_vector", "parse_matrix"]
+           "MAX_EXPONENT", "check_name", "parse_expression", "parse_vector", "parse_matrix"]
 
 ALLOWED_FUNCTIONS: dict[str, tuple[int, Callable[..., casadi.SX]]] = {
     "sin": (1, casadi.sin), "cos": (1, casadi.cos), "tan": (1, casadi.tan),
@@ -90,8 +94,10 @@ _FUNCTION_LIST = ", ".join(sorted(ALLOWED_FUNCTIONS))
 
 
 def _snippet(text: str, width: int = 60) -> str:
-    """Return ``text`` on one line, shortened to ``width`` characters."""
+    """Return ``text`` on one line, shortened to ``width`` characters, control characters escaped."""
     text = " ".join(text.split())
+    if not text.isprintable():
+        text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
@@ -108,11 +114,13 @@ def _indexed(name: str, length: int) -> str:
     return f"{name}[0]" if length == 1 else f"{name}[0..{length - 1}]" if length else f"{name} (empty)"
 
 
-def _check_name(name: object, kind: str, key: str) -> None:
-    """Reject context names that no expression could spell or that clash with built-ins."""
+def check_name(name: object, kind: str, key: str) -> None:
+    """Reject a context name (a parameter) that no expression could spell or that clashes
+    with a built-in constant or function; the DesignError names ``kind`` and carries ``key``."""
     if (not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name)
             or name.startswith("__") or unicodedata.normalize("NFKC", name) != name):
-        raise DesignError(f"{kind} name {name!r} is not a usable identifier", key=key)
+        raise DesignError(f"{kind} name {_snippet(repr(name))} is not a usable identifier "
+                          "(letters, digits and _, not starting with a digit or __)", key=key)
     if name in CONSTANTS or name in ALLOWED_FUNCTIONS:
         raise DesignError(f"{kind} name '{name}' clashes with a built-in constant or function", key=key)
 
@@ -125,7 +133,7 @@ class _Namespace:
             raise DesignError("scalars and vectors must be mappings of names", key=key)
         self.scalars: dict[str, casadi.SX] = {}
         for name, value in scalars.items():
-            _check_name(name, "scalar", key)
+            check_name(name, "scalar", key)
             number = isinstance(value, numbers.Real) and not isinstance(value, bool)
             if number and math.isfinite(_to_float(value)):
                 value = casadi.SX(_to_float(value))
@@ -135,7 +143,7 @@ class _Namespace:
             self.scalars[name] = value
         self.vectors: dict[str, casadi.SX] = dict(vectors)
         for name, value in self.vectors.items():
-            _check_name(name, "vector", key)
+            check_name(name, "vector", key)
             if name in self.scalars or not (isinstance(value, casadi.SX) and value.is_vector()):
                 raise DesignError(f"vector '{name}' must be an SX vector and not also a scalar, "
                                   f"found {_snippet(repr(value))}", key=key)
@@ -165,7 +173,13 @@ class _Builder:
         if handler is None:
             what = _CONSTRUCTS.get(type(node), f"construct {type(node).__name__}")
             raise self.error(f"{what} '{self.segment(node)}' is not allowed")
-        return handler(self, node)
+        return self._finite(node, handler(self, node))
+
+    def _finite(self, node: ast.AST, value: casadi.SX) -> casadi.SX:
+        """Return ``value``, refusing a constant that is not finite (``1/0``, ``exp(1000)``)."""
+        if value.is_constant() and not math.isfinite(float(value)):
+            raise self.error(f"'{self.segment(node)}' evaluates to {float(value)}", "only finite values")
+        return value
 
     def _constant(self, node: ast.Constant) -> casadi.SX:
         value = node.value
@@ -212,15 +226,19 @@ class _Builder:
                                  "allowed: + - * / **")
             right = self.build(binop.right)
             if isinstance(binop.op, ast.Pow):
-                self._check_exponent(binop.right)
-            value = op(value, right)
+                self._check_exponent(binop.right, right)
+            value = self._finite(binop, op(value, right))
         return value
 
-    def _check_exponent(self, node: ast.AST) -> None:
-        while isinstance(node, ast.UnaryOp):
-            node = node.operand
-        if isinstance(node, ast.Constant) and abs(node.value) > MAX_EXPONENT:
-            raise self.error(f"exponent {self.segment(node)} exceeds {MAX_EXPONENT}")
+    def _check_exponent(self, node: ast.AST, value: casadi.SX) -> None:
+        """Bound a constant exponent, written (``x**1000``) or computed (``x**(2**10)``)."""
+        literal = node
+        while isinstance(literal, ast.UnaryOp):
+            literal = literal.operand
+        if isinstance(literal, ast.Constant) and abs(literal.value) > MAX_EXPONENT:
+            raise self.error(f"exponent {self.segment(literal)} exceeds {MAX_EXPONENT}")
+        if value.is_constant() and not abs(float(value)) <= MAX_EXPONENT:
+            raise self.error(f"exponent '{self.segment(node)}' = {float(value):g} exceeds {MAX_EXPONENT}")
 
     def _call(self, node: ast.Call) -> casadi.SX:
         if not isinstance(node.func, ast.Name):

@@ -67,12 +67,21 @@ def _entry(name: str, i: int, j: int, n: int) -> str:
     return f"{name}_{i + 1}{j + 1}" if n < 10 else f"{name}_{i + 1},{j + 1}"
 
 
+def _short(value: object, width: int = 60) -> str:
+    """A one-line repr of a user value, shortened to ``width`` characters."""
+    try:
+        text = " ".join(repr(value).split())
+    except ValueError:  # an integer too long to print
+        text = f"a {type(value).__name__} holding a huge integer"
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 def _square(matrix: ArrayLike, key: str | None, what: str) -> np.ndarray:
     """``matrix`` as a finite square float array, or DesignError naming ``what``."""
     try:
         a = np.array(matrix, dtype=float)
-    except (TypeError, ValueError):
-        raise DesignError(f"expected {what} as a square matrix of numbers; found {matrix!r}", key=key) from None
+    except (TypeError, ValueError, OverflowError):
+        raise DesignError(f"expected {what} as a square matrix of numbers; found {_short(matrix)}", key=key) from None
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise DesignError(f"expected {what} as a square N x N matrix; found shape {a.shape}", key=key)
     if (bad := np.argwhere(~np.isfinite(a))).size:
@@ -87,8 +96,8 @@ def _structure(adjacency: ArrayLike, pinning: ArrayLike) -> tuple[np.ndarray, np
     a = _square(adjacency, adj, "the adjacency matrix")
     try:
         h = np.array(pinning, dtype=float)
-    except (TypeError, ValueError):
-        raise DesignError(f"expected a vector of pinning gains h_i; found {pinning!r}", key=pin) from None
+    except (TypeError, ValueError, OverflowError):
+        raise DesignError(f"expected a vector of pinning gains h_i; found {_short(pinning)}", key=pin) from None
     if h.ndim != 1:
         raise DesignError(f"expected a vector of N pinning gains h_i; found shape {h.shape}", key=pin)
     n = h.shape[0]
