@@ -227,6 +227,8 @@ class Design:
     agents : tuple of AgentSpec
     simulation : SimulationSpec
     claims : dict of str to float
+    faults : tuple of mascot.faults.Fault
+        The scheduled faults (``[[faults]]``), validated.
     """
 
     name: str
@@ -238,3 +240,4 @@ class Design:
     agents: tuple[AgentSpec, ...]
     simulation: SimulationSpec
     claims: dict[str, float]
+    faults: tuple = ()

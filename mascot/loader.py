@@ -32,6 +32,7 @@ from .design import (
     SystemSpec,
 )
 from .errors import DesignError
+from .faults import parse_faults
 from .schema import DesignModel, validate_document
 from .symbolic.expressions import MAX_LITERAL, check_name, parse_vector
 from .symbolic.models import BUILTIN_MODELS, build_model, expression_names
@@ -212,6 +213,8 @@ class _Resolver:
             agents=agents,
             simulation=SimulationSpec(float(sim.t_final), float(sim.step)),
             claims=claims,
+            faults=parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
+                                pinning=graph.pinning),
         )
 
     def _limits(self) -> None:

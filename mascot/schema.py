@@ -166,6 +166,7 @@ class DesignModel(_Section):
     claims: dict[str, Number | bool] = Field(default_factory=dict)
     agents: list[AgentModel]
     simulation: SimulationModel = Field(default_factory=SimulationModel)
+    faults: list[dict[str, Any]] = Field(default_factory=list)  # checked by mascot.faults
 
 
 def format_key(loc: typing.Sequence[Any]) -> str:

@@ -71,6 +71,7 @@ class CheckReport:
     bounds: Any = None
     bounds_rigorous: Any = None
     reasons: list[str] = field(default_factory=list)
+    topologies: list[dict[str, Any]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         """The documented ``mascot check --json`` object."""
@@ -119,6 +120,7 @@ class CheckReport:
             ],
             "bounds": _bounds(self.bounds),
             "bounds_rigorous": _bounds(self.bounds_rigorous),
+            "topologies": [dict(t) for t in self.topologies],
         }
 
 
@@ -237,6 +239,12 @@ def check_design(design: Design) -> CheckReport:
             bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, lem.lambda_min, lem.lambda_max, rigorous=True)
 
     claims = _claims(design, lem, conditions, kap)
+    topologies = _topologies(design, lem)
+    for t in topologies[1:]:
+        if not t["positive_definite"]:
+            end = "the end" if t["end"] is None else f"t = {_g(t['end'])} s"
+            reasons.append(f"under the faults, L(L̃) is not positive definite from t = {_g(t['start'])} s to {end} "
+                           "(Lemma 4 fails there; Theorem 1 assumes a fixed graph)")
     return CheckReport(
         design=design.name,
         source=design.source,
@@ -255,7 +263,30 @@ def check_design(design: Design) -> CheckReport:
         bounds=bounds,
         bounds_rigorous=bounds_rig,
         reasons=reasons,
+        topologies=topologies,
     )
+
+
+def _topologies(design: Design, nominal: Lemma4Result) -> list[dict[str, Any]]:
+    """Lemma 4 for every graph the design's faults produce, the fault-free one first.
+
+    ``feasible`` describes the fault-free graph only: Theorem 1 assumes a fixed graph.
+    """
+    from ..faults import topology_phases
+
+    horizon = max([design.simulation.t_final, *(f.start for f in design.faults)])
+    out = []
+    cache: dict[bytes, Lemma4Result] = {nominal.L_tilde.tobytes(): nominal}
+    for phase in topology_phases(design.graph.adjacency, design.graph.pinning, design.faults, horizon):
+        A, h = phase.adjacency, phase.pinning
+        key = (np.diag(A.sum(axis=1)) - A + np.diag(h)).tobytes()
+        if key not in cache:
+            cache[key] = check_lemma4(A, h, design.system.dim)
+        lem = cache[key]
+        end = None if phase.end >= horizon and any(f.end == float("inf") for f in design.faults) else phase.end
+        out.append({"start": phase.start, "end": end, "positive_definite": bool(lem.positive_definite),
+                    "lambda_min": _num(lem.lambda_min), "lambda_max_delta": _num(lem.lambda_max_delta)})
+    return out
 
 
 def _claims(design: Design, lem: Lemma4Result, conditions: list[Condition], kap: float | None) -> list[Claim]:

@@ -1,0 +1,210 @@
+"""Faults a design can schedule: switching topology, lost agents, actuator limits, noise.
+
+A design's ``[[faults]]`` entries each have a ``kind``, a ``start`` and an ``end`` (s,
+``end`` may be omitted: until the end of the run) and the fields of their kind:
+
+============================  ===================================================  =====================
+kind                          fields                                               effect on [start, end)
+============================  ===================================================  =====================
+``link-loss``                 ``agents = [i, j]``                                  a_ij = a_ji = 0
+``link-weight``               ``agents = [i, j]``, ``weight`` (> 0)                a_ij = a_ji = weight
+``leader-loss``               ``agents = [i, ...]``                                h_i = 0
+``dropout``                   ``agents = [i, ...]``, ``mode = "freeze"|"vanish"``  freeze: neighbours see
+                                                                                   x_i^1(start); vanish:
+                                                                                   every link of i is lost
+``saturation``                ``agents`` (default all), ``limit`` (> 0),           |u_ik| <= limit; the
+                              ``rate`` (> 0, optional)                             rate limit acts on a
+                                                                                   first-order actuator
+``noise``                     ``agents`` (default all), ``std`` (>= 0), ``seed``   on every x the agent's
+                                                                                   controller measures
+``disturbance-step``          ``agents``, ``subsystem`` (q), ``value`` (m numbers) added to d_i^q
+============================  ===================================================  =====================
+
+Link faults act on existing edges only (a fault cannot create a link). Agents are
+counted from 1. This module validates the entries and derives the piecewise-constant
+topology timeline that ``check`` evaluates Lemma 4 on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import DesignError
+from .values import as_number, describe
+
+__all__ = ["Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at"]
+
+#: kind -> (required fields, optional fields)
+FAULT_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "link-loss": (("agents",), ()),
+    "link-weight": (("agents", "weight"), ()),
+    "leader-loss": (("agents",), ()),
+    "dropout": (("agents",), ("mode",)),
+    "saturation": (("limit",), ("agents", "rate")),
+    "noise": (("std",), ("agents", "seed")),
+    "disturbance-step": (("agents", "subsystem", "value"), ()),
+}
+_COMMON = ("kind", "start", "end")
+_TOPOLOGY = ("link-loss", "link-weight", "leader-loss", "dropout")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One validated fault (agents counted from 1; ``end`` is ``inf`` when open)."""
+
+    kind: str
+    start: float
+    end: float
+    agents: tuple[int, ...]
+    weight: float | None = None
+    mode: str = "vanish"
+    limit: float | None = None
+    rate: float | None = None
+    std: float = 0.0
+    seed: int = 0
+    subsystem: int | None = None
+    value: tuple[float, ...] = field(default_factory=tuple)
+
+    def active(self, t: float) -> bool:
+        """Whether the fault acts at time t (start <= t < end)."""
+        return self.start <= t < self.end
+
+
+def _agents(value: Any, N: int, key: str, count: int | None = None) -> tuple[int, ...]:
+    if not isinstance(value, list) or not value:
+        raise DesignError(f"expected a non-empty list of agent numbers in 1..{N}, found {describe(value)}", key=key)
+    out = []
+    for j, i in enumerate(value):
+        if isinstance(i, bool) or not isinstance(i, int) or not 1 <= i <= N:
+            raise DesignError(f"expected an agent number in 1..{N}, found {describe(i)}", key=f"{key}[{j + 1}]")
+        if i in out:
+            raise DesignError(f"agent {i} is listed twice", key=f"{key}[{j + 1}]")
+        out.append(i)
+    if count is not None and len(out) != count:
+        raise DesignError(f"expected {count} agents, found {len(out)}", key=key)
+    return tuple(out)
+
+
+def parse_faults(raw: Sequence[dict[str, Any]], *, N: int, n: int, m: int, adjacency: np.ndarray,
+                 pinning: np.ndarray) -> tuple[Fault, ...]:
+    """Validate ``[[faults]]`` against the design; errors name ``faults[k].field``."""
+    out = []
+    for k, entry in enumerate(raw, start=1):
+        at = f"faults[{k}]"
+        if not isinstance(entry, dict):
+            raise DesignError(f"expected a table, found {describe(entry)}", key=at)
+        kind = entry.get("kind")
+        if kind not in FAULT_KINDS:
+            raise DesignError(f"unknown fault kind {kind!r} (allowed: {', '.join(FAULT_KINDS)})", key=f"{at}.kind")
+        required, optional = FAULT_KINDS[kind]
+        for name in entry:
+            if name not in (*_COMMON, *required, *optional):
+                allowed = ", ".join((*_COMMON, *required, *optional))
+                raise DesignError(f"unknown key {name!r} for a {kind} fault (allowed: {allowed})", key=f"{at}.{name}")
+        for name in ("start", *required):
+            if name not in entry:
+                raise DesignError(f"missing required key for a {kind} fault", key=f"{at}.{name}")
+        start = as_number(entry["start"], f"{at}.start", nonnegative=True)
+        end = math.inf if entry.get("end") is None else as_number(entry["end"], f"{at}.end")
+        if not end > start:
+            raise DesignError(f"expected end > start = {start:g}, found {end:g}", key=f"{at}.end")
+        agents = (_agents(entry["agents"], N, f"{at}.agents", 2 if kind in ("link-loss", "link-weight") else None)
+                  if "agents" in entry else tuple(range(1, N + 1)))
+        kw: dict[str, Any] = {}
+        if kind in ("link-loss", "link-weight"):
+            i, j = agents
+            if adjacency[i - 1, j - 1] <= 0:
+                raise DesignError(f"agents {i} and {j} are not linked; link faults act on existing edges",
+                                  key=f"{at}.agents")
+            if kind == "link-weight":
+                kw["weight"] = as_number(entry["weight"], f"{at}.weight", positive=True)
+        if kind == "leader-loss":
+            unpinned = [i for i in agents if pinning[i - 1] <= 0]
+            if unpinned:
+                raise DesignError(f"agent {unpinned[0]} has no leader link to lose (h_i = 0)", key=f"{at}.agents")
+        if kind == "dropout":
+            mode = entry.get("mode", "vanish")
+            if mode not in ("freeze", "vanish"):
+                raise DesignError(f"expected mode \"freeze\" or \"vanish\", found {describe(mode)}", key=f"{at}.mode")
+            kw["mode"] = mode
+        if kind == "saturation":
+            kw["limit"] = as_number(entry["limit"], f"{at}.limit", positive=True)
+            if "rate" in entry:
+                kw["rate"] = as_number(entry["rate"], f"{at}.rate", positive=True)
+        if kind == "noise":
+            kw["std"] = as_number(entry["std"], f"{at}.std", nonnegative=True)
+            seed = entry.get("seed", 0)
+            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+                raise DesignError(f"expected a non-negative integer, found {describe(seed)}", key=f"{at}.seed")
+            kw["seed"] = seed
+        if kind == "disturbance-step":
+            q = entry["subsystem"]
+            if isinstance(q, bool) or not isinstance(q, int) or not 1 <= q <= n:
+                raise DesignError(f"expected a subsystem number in 1..{n}, found {describe(q)}", key=f"{at}.subsystem")
+            v = entry["value"]
+            if not isinstance(v, list) or len(v) != m:
+                raise DesignError(f"expected {m} numbers (one per component of d^q), found {describe(v)}",
+                                  key=f"{at}.value")
+            kw["subsystem"] = q
+            kw["value"] = tuple(as_number(x, f"{at}.value[{c + 1}]") for c, x in enumerate(v))
+        out.append(Fault(kind=kind, start=start, end=end, agents=agents, **kw))
+    return tuple(out)
+
+
+def topology_at(t: float, adjacency: np.ndarray, pinning: np.ndarray, faults: Sequence[Fault]) -> tuple[np.ndarray, np.ndarray]:
+    """The graph (A, h) in force at time t under the topology faults."""
+    A = np.array(adjacency, dtype=float)
+    h = np.array(pinning, dtype=float)
+    for f in faults:
+        if f.kind not in _TOPOLOGY or not f.active(t):
+            continue
+        if f.kind == "link-loss":
+            i, j = (a - 1 for a in f.agents)
+            A[i, j] = A[j, i] = 0.0
+        elif f.kind == "link-weight":
+            i, j = (a - 1 for a in f.agents)
+            A[i, j] = A[j, i] = f.weight
+        elif f.kind == "leader-loss":
+            h[[a - 1 for a in f.agents]] = 0.0
+        elif f.kind == "dropout" and f.mode == "vanish":
+            for a in f.agents:
+                A[a - 1, :] = A[:, a - 1] = 0.0
+    return A, h
+
+
+@dataclass(frozen=True)
+class TopologyPhase:
+    """A time interval with one graph in force."""
+
+    start: float
+    end: float
+    adjacency: np.ndarray
+    pinning: np.ndarray
+
+
+def topology_phases(adjacency: np.ndarray, pinning: np.ndarray, faults: Sequence[Fault],
+                    t_final: float) -> list[TopologyPhase]:
+    """The piecewise-constant topology over [0, t_final], fault-free graph first.
+
+    The first entry is always the fault-free graph (with the interval it holds first, or
+    an empty interval at 0 when a fault acts from t = 0); consecutive intervals with the
+    same graph are merged.
+    """
+    cuts = sorted({0.0, t_final, *(x for f in faults if f.kind in _TOPOLOGY for x in (f.start, f.end)
+                                    if 0.0 <= x <= t_final)})
+    phases: list[TopologyPhase] = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        A, h = topology_at(a, adjacency, pinning, faults)
+        if phases and np.array_equal(phases[-1].adjacency, A) and np.array_equal(phases[-1].pinning, h):
+            phases[-1] = TopologyPhase(phases[-1].start, b, A, h)
+        else:
+            phases.append(TopologyPhase(a, b, A, h))
+    base = np.array(adjacency, dtype=float), np.array(pinning, dtype=float)
+    if not phases or not (np.array_equal(phases[0].adjacency, base[0]) and np.array_equal(phases[0].pinning, base[1])):
+        phases.insert(0, TopologyPhase(0.0, 0.0, *base))
+    return phases
