@@ -33,6 +33,7 @@ from .design import (
 )
 from .errors import DesignError
 from .faults import parse_faults
+from .graphs import build_adjacency, build_pinning
 from .schema import DesignModel, validate_document
 from .symbolic.expressions import MAX_LITERAL, check_name, parse_vector
 from .symbolic.models import BUILTIN_MODELS, build_model, expression_names
@@ -143,18 +144,18 @@ def loads_design(text: str, source: str = "<string>") -> Design:
 
 
 class _Merged:
-    """A per-agent section: global keys overridden by the agent's, with origins."""
+    """A per-agent section: global keys, overridden by [agents_default]'s, then the agent's; with origins."""
 
-    def __init__(self, name: str, agent: int, glob: BaseModel | None, local: BaseModel | None):
+    def __init__(self, name: str, layers: list[tuple[str, BaseModel | None]]):
         self.values: dict[str, Any] = {}
         self.keys: dict[str, str] = {}
         self.name = name
-        for prefix, section in ((name, glob), (f"agents[{agent}].{name}", local)):
+        for prefix, section in layers:
             if section is not None:
                 for k, v in section.model_dump(exclude_none=True).items():
                     self.values[k] = v
                     self.keys[k] = f"{prefix}.{k}"
-        self.present = glob is not None or local is not None
+        self.present = any(section is not None for _, section in layers)
 
     def get(self, k: str, default: Any = None) -> Any:
         return self.values.get(k, default)
@@ -179,6 +180,7 @@ class _Resolver:
         self.N, self.n, self.m = sysm.agents, sysm.order, sysm.dim
         self.s = sysm.inputs if sysm.inputs is not None else self.m
         self._models: dict[tuple, Any] = {}
+        self._memo: dict[tuple, Any] = {}  # identical agents resolve once (1000 agents cost one)
 
     # -- whole design -------------------------------------------------------------
     def design(self) -> Design:
@@ -186,11 +188,7 @@ class _Resolver:
         system = self._system()
         graph = self._graph()
         leader = self._leader(system)
-        if len(self.m_.agents) != self.N:
-            raise DesignError(
-                f"expected {self.N} [[agents]] entries (system.agents = {self.N}), found {len(self.m_.agents)}",
-                key="agents",
-            )
+        self._entries = self._agent_entries()
         agents = tuple(self._agent(i, system) for i in range(1, self.N + 1))
         state = sum(self._state_size(a) for a in agents)
         if state > MAX_STATE:
@@ -216,6 +214,65 @@ class _Resolver:
             faults=parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
                                 pinning=graph.pinning),
         )
+
+    def _agent_entries(self) -> list[tuple[str | None, Any]]:
+        """Per agent: (the key of its [[agents]] entry or None, the entry or None).
+
+        Without ``[agents_default]`` there must be exactly N entries, in order. With it,
+        entries are optional: either N entries in order, or entries naming their agent
+        with ``index = i`` (every entry then), the other agents taking the defaults.
+        """
+        entries = self.m_.agents
+        defaults = self.m_.agents_default
+        indexed = [e.index is not None for e in entries]
+        out: list[tuple[str | None, Any]] = [(None, None)] * self.N
+        if any(indexed):
+            if not all(indexed):
+                k = indexed.index(False) + 1
+                raise DesignError("either every [[agents]] entry names its agent with index = i, or none does",
+                                  key=f"agents[{k}].index")
+            if defaults is None:
+                raise DesignError("index = i needs [agents_default] for the agents not listed", key="agents")
+            for k, e in enumerate(entries, start=1):
+                if e.index > self.N:
+                    raise DesignError(f"expected an agent number in 1..{self.N}, found {e.index}", key=f"agents[{k}].index")
+                if out[e.index - 1][0] is not None:
+                    raise DesignError(f"agent {e.index} is listed twice", key=f"agents[{k}].index")
+                out[e.index - 1] = (f"agents[{k}]", e)
+            return out
+        if len(entries) == self.N:
+            return [(f"agents[{k}]", e) for k, e in enumerate(entries, start=1)]
+        if defaults is not None and not entries:
+            return out
+        raise DesignError(
+            f"expected {self.N} [[agents]] entries (system.agents = {self.N}), found {len(entries)}"
+            + ("; or name the agents that differ from [agents_default] with index = i" if defaults else ""),
+            key="agents",
+        )
+
+    def _agent_field(self, i: int, name: str) -> tuple[Any, str]:
+        """An agent's value of an [[agents]] key (entry, else [agents_default]) and its key path."""
+        key, entry = self._entries[i - 1]
+        if entry is not None and name in entry.model_fields_set and getattr(entry, name) is not None:
+            return getattr(entry, name), f"{key}.{name}"
+        d = self.m_.agents_default
+        if d is not None and name in d.model_fields_set and getattr(d, name) is not None:
+            value = getattr(d, name)
+            if name == "initial_state" and value and isinstance(value[0], list):
+                if len(value) != self.N:
+                    raise DesignError(f"expected one list per agent ({self.N}) or one list for all, found "
+                                      f"{len(value)} lists", key="agents_default.initial_state")
+                return value[i - 1], f"agents_default.initial_state[{i}]"
+            return value, f"agents_default.{name}"
+        if name == "initial_state":
+            raise DesignError(f"missing required key for agent {i}", key=f"{key or 'agents_default'}.initial_state")
+        return {}, f"{key or 'agents_default'}.{name}"
+
+    def _layers(self, i: int, name: str) -> list[tuple[str, Any]]:
+        key, entry = self._entries[i - 1]
+        d = self.m_.agents_default
+        return [(name, getattr(self.m_, name)), (f"agents_default.{name}", getattr(d, name) if d else None),
+                (f"{key}.{name}", getattr(entry, name) if entry is not None else None)]
 
     def _limits(self) -> None:
         """Refuse dimensions beyond the documented limits before building anything of that size."""
@@ -323,17 +380,8 @@ class _Resolver:
 
     def _graph(self) -> GraphSpec:
         g = self.m_.graph
-        rows = g.adjacency
-        if len(rows) != self.N or any(len(r) != self.N for r in rows):
-            raise DesignError(
-                f"expected an N x N matrix with N = system.agents = {self.N}, found {len(rows)} rows of lengths "
-                f"{sorted({len(r) for r in rows})}",
-                key="graph.adjacency",
-            )
-        if len(g.pinning) != self.N:
-            raise DesignError(f"expected {self.N} values (one per agent), found {len(g.pinning)}", key="graph.pinning")
-        A = np.array(rows, dtype=float)
-        h = np.array(g.pinning, dtype=float)
+        A = build_adjacency(g, self.N)
+        h = build_pinning(g.pinning, self.N)
         validate_graph(A, h)
         return GraphSpec(A, h)
 
@@ -345,31 +393,35 @@ class _Resolver:
 
     # -- one agent ----------------------------------------------------------------
     def _agent(self, i: int, system: SystemSpec) -> AgentSpec:
-        a = self.m_.agents[i - 1]
-        at = f"agents[{i}]"
         n, m = self.n, self.m
-        self._parameters(a.parameters, f"{at}.parameters")
-        params = {**system.parameters, **a.parameters}
+        own_params, params_key = self._agent_field(i, "parameters")
+        self._parameters(own_params, params_key)
+        params = {**system.parameters, **own_params}
         model = self._build_model(params, system.F, system.G)
-        if len(a.initial_state) != n * m:
+        x0, x0_key = self._agent_field(i, "initial_state")
+        if len(x0) != n * m:
             raise DesignError(
-                f"expected n*m = {n}*{m} = {n * m} values (x^1 then x^2 ...), found {len(a.initial_state)}",
-                key=f"{at}.initial_state",
+                f"expected n*m = {n}*{m} = {n * m} values (x^1 then x^2 ...), found {len(x0)}",
+                key=x0_key,
             )
         t = ca.SX.sym("t")
         terms: dict[str, dict[int, tuple[str, ...]]] = {}
         for what, with_t in (("uncertainty", False), ("disturbance", True)):
             table: dict[int, tuple[str, ...]] = {}
-            for name, texts in getattr(a, what).items():
-                key = f"{at}.{what}.{printable(name)}"
+            values, at_what = self._agent_field(i, what)
+            for name, texts in values.items():
+                key = f"{at_what}.{printable(name)}"
                 q = self._q_key(name, key)
                 texts = self._texts(texts, m, key)
                 scalars = {**params, **({"t": t} if with_t else {})}
-                parse_vector(texts, scalars=scalars, vectors=expression_names(model.x, q), key=key, length=m)
+                memo = ("expr", tuple(texts), q, with_t, id(model))
+                if memo not in self._memo:
+                    parse_vector(texts, scalars=scalars, vectors=expression_names(model.x, q), key=key, length=m)
+                    self._memo[memo] = True
                 table[q] = tuple(texts)
             terms[what] = table
 
-        ctrl = _Merged("controller", i, self.m_.controller, a.controller)
+        ctrl = _Merged("controller", self._layers(i, "controller"))
         k = as_number(ctrl.require("k"), ctrl.key("k"), positive=True)
         C = self._gains_per_q(ctrl.require("C"), n, ctrl.key("C"), "C_i^q, q = 1..n")
         if n >= 2:
@@ -381,12 +433,12 @@ class _Resolver:
             ups = ()
         g_bounds, g_computed = self._g_bounds(model.G, ctrl.get("g_bounds"), ctrl.key("g_bounds"), n)
 
-        observer = self._observer(_Merged("observer", i, self.m_.observer, a.observer))
-        network = self._network(_Merged("network", i, self.m_.network, a.network))
-        analysis = self._analysis(_Merged("analysis", i, self.m_.analysis, a.analysis), observer, network)
+        observer = self._observer(_Merged("observer", self._layers(i, "observer")))
+        network = self._network(_Merged("network", self._layers(i, "network")))
+        analysis = self._analysis(_Merged("analysis", self._layers(i, "analysis")), observer, network)
         return AgentSpec(
             index=i,
-            initial_state=np.array(a.initial_state, dtype=float),
+            initial_state=np.array(x0, dtype=float),
             parameters=params,
             uncertainty=terms["uncertainty"],
             disturbance=terms["disturbance"],
@@ -407,6 +459,13 @@ class _Resolver:
         return int(name)
 
     def _gains_per_q(self, value: Any, count: int, key: str, what: str) -> tuple[np.ndarray, ...]:
+        """Memoised :meth:`_gains_per_q_resolve` (the first agent with a value reports its errors)."""
+        memo = ("gains", repr(value), count)
+        if memo not in self._memo:
+            self._memo[memo] = self._gains_per_q_resolve(value, count, key, what)
+        return self._memo[memo]
+
+    def _gains_per_q_resolve(self, value: Any, count: int, key: str, what: str) -> tuple[np.ndarray, ...]:
         """One SPD m x m gain per subsystem: a list of ``count`` gains, or one for all."""
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             value = [value] * count
@@ -416,6 +475,13 @@ class _Resolver:
         return tuple(as_gain(v, self.m, f"{key}[{q + 1}]", spd=True) for q, v in enumerate(value))
 
     def _g_bounds(self, G: tuple[ca.SX, ...], given: Any, key: str, n: int) -> tuple[tuple[float, ...], tuple[bool, ...]]:
+        """Memoised :meth:`_g_bounds_resolve` (per model and given bounds)."""
+        memo = ("g_bounds", id(G), repr(given), n)
+        if memo not in self._memo:
+            self._memo[memo] = self._g_bounds_resolve(G, given, key, n)
+        return self._memo[memo]
+
+    def _g_bounds_resolve(self, G: tuple[ca.SX, ...], given: Any, key: str, n: int) -> tuple[tuple[float, ...], tuple[bool, ...]]:
         """λ̄^q >= λ_max(G^q G^qT) (Assumption 3): computed where G^q is constant."""
         if given is not None and len(given) != n:
             raise DesignError(f"expected {n} values (λ̄^q, q = 1..n), found {len(given)}", key=key)
@@ -455,6 +521,13 @@ class _Resolver:
         return tuple(bounds), tuple(computed)
 
     def _observer(self, sec: _Merged) -> ObserverSpec | None:
+        """Memoised :meth:`_observer_resolve`: equal merged values give the same spec."""
+        memo = ("_observer", sec.present, repr(sorted(sec.values.items())))
+        if memo not in self._memo:
+            self._memo[memo] = self._observer_resolve(sec)
+        return self._memo[memo]
+
+    def _observer_resolve(self, sec: _Merged) -> ObserverSpec | None:
         if not sec.present:
             return None
         r = sec.require("order")
@@ -479,6 +552,13 @@ class _Resolver:
         return ObserverSpec(int(r), subs, gains)
 
     def _network(self, sec: _Merged) -> NetworkSpec | None:
+        """Memoised :meth:`_network_resolve`: equal merged values give the same spec."""
+        memo = ("_network", sec.present, repr(sorted(sec.values.items())))
+        if memo not in self._memo:
+            self._memo[memo] = self._network_resolve(sec)
+        return self._memo[memo]
+
+    def _network_resolve(self, sec: _Merged) -> NetworkSpec | None:
         if not sec.present:
             return None
         subs = as_subsystem_list(sec.require("subsystems"), self.n, sec.key("subsystems"))
@@ -515,6 +595,13 @@ class _Resolver:
         return f"{sec.key(name)}.{q}" if isinstance(sec.get(name), dict) else sec.key(name)
 
     def _analysis(self, sec: _Merged, obs: ObserverSpec | None, net: NetworkSpec | None) -> AnalysisSpec:
+        """Memoised :meth:`_analysis_resolve`."""
+        memo = ("analysis", repr(sorted(sec.values.items())), id(obs), id(net))
+        if memo not in self._memo:
+            self._memo[memo] = self._analysis_resolve(sec, obs, net)
+        return self._memo[memo]
+
+    def _analysis_resolve(self, sec: _Merged, obs: ObserverSpec | None, net: NetworkSpec | None) -> AnalysisSpec:
         n = self.n
         obs_q = obs.subsystems if obs else ()
         net_q = net.subsystems if net else ()

@@ -35,6 +35,7 @@ __all__ = [
     "AnalysisModel",
     "BoundsModel",
     "AgentModel",
+    "AgentDefaultsModel",
     "SimulationModel",
     "VARIANTS",
     "validate_document",
@@ -65,10 +66,19 @@ class SystemModel(_Section):
 
 
 class GraphModel(_Section):
-    """``[graph]``: undirected adjacency a_ij and pinning gains h_i."""
+    """``[graph]``: undirected adjacency a_ij (a matrix, an edge list or a generator) and pinning h_i."""
 
-    adjacency: list[list[Number]]
-    pinning: list[Number]
+    adjacency: list[list[Number]] | None = None
+    edges: list[list[Number]] | None = None
+    kind: Literal["ring", "path", "star", "grid", "random-geometric"] | None = None
+    neighbours: Annotated[int, Field(ge=1)] | None = None
+    rows: Annotated[int, Field(ge=1)] | None = None
+    cols: Annotated[int, Field(ge=1)] | None = None
+    center: Annotated[int, Field(ge=1)] | None = None
+    radius: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    seed: Annotated[int, Field(ge=0)] | None = None
+    weight: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    pinning: list[Number] | dict[str, Number]
 
 
 class LeaderModel(_Section):
@@ -134,7 +144,24 @@ class AnalysisModel(_Section):
 class AgentModel(_Section):
     """One ``[[agents]]`` entry."""
 
-    initial_state: list[Number]
+    index: Annotated[int, Field(ge=1)] | None = None
+    initial_state: list[Number] | None = None
+    uncertainty: dict[str, list[Any]] = Field(default_factory=dict)
+    disturbance: dict[str, list[Any]] = Field(default_factory=dict)
+    parameters: dict[str, Number] = Field(default_factory=dict)
+    controller: ControllerModel | None = None
+    observer: ObserverModel | None = None
+    network: NetworkModel | None = None
+    analysis: AnalysisModel | None = None
+
+
+class AgentDefaultsModel(_Section):
+    """``[agents_default]``: the keys of an ``[[agents]]`` entry applied to every agent.
+
+    ``initial_state`` may also be N lists, one per agent.
+    """
+
+    initial_state: list[Number] | list[list[Number]] | None = None
     uncertainty: dict[str, list[Any]] = Field(default_factory=dict)
     disturbance: dict[str, list[Any]] = Field(default_factory=dict)
     parameters: dict[str, Number] = Field(default_factory=dict)
@@ -164,7 +191,8 @@ class DesignModel(_Section):
     network: NetworkModel | None = None
     analysis: AnalysisModel | None = None
     claims: dict[str, Number | bool] = Field(default_factory=dict)
-    agents: list[AgentModel]
+    agents: list[AgentModel] = Field(default_factory=list)
+    agents_default: AgentDefaultsModel | None = None
     simulation: SimulationModel = Field(default_factory=SimulationModel)
     faults: list[dict[str, Any]] = Field(default_factory=list)  # checked by mascot.faults
 
@@ -301,7 +329,8 @@ def validate_document(document: dict[str, Any]) -> DesignModel:
         raise DesignError(message, key=format_key(loc) or None) from None
 
 
-_UNION_TAGS = {"CentersModel", "list[float]", "float", "bool", "list[constrained-float]"}
+_UNION_TAGS = {"CentersModel", "list[float]", "float", "bool", "list[constrained-float]", "dict[str,float]",
+               "list[list[float]]"}
 """The branch names pydantic puts in the location of an error inside a union."""
 
 
@@ -312,7 +341,7 @@ def _untagged(loc: typing.Sequence[Any]) -> tuple[tuple[Any, ...], int | None]:
     so a user key that happens to read ``float`` is not mistaken for one."""
     for i, part in enumerate(loc):
         if isinstance(part, str) and part in _UNION_TAGS and i >= 1 and (
-                loc[i - 1] == "centers" or (i >= 2 and loc[i - 2] == "claims")):
+                loc[i - 1] in ("centers", "pinning", "initial_state") or (i >= 2 and loc[i - 2] == "claims")):
             return tuple(loc[:i]) + tuple(loc[i + 1:]), i
     return tuple(loc), None
 

@@ -212,9 +212,13 @@ def check_design(design: Design) -> CheckReport:
             terms.extend(printed_terms(agent, P))
             if lmd is not None:
                 terms_rig.extend(rigorous_terms(agent, P, lmd))
+    failing: dict[tuple[str, str, str], list[int]] = {}
     for c in conditions:
         if not c.holds:
-            reasons.append(f"{c.name} fails for agent {c.agent}: {_g(c.lhs)} < {_g(c.rhs)}")
+            failing.setdefault((c.name, _g(c.lhs), _g(c.rhs)), []).append(c.agent)
+    for (name, lhs, rhs), agents in failing.items():
+        who = f"agent {agents[0]}" if len(agents) == 1 else f"agents {agent_list(agents)}"
+        reasons.append(f"{name} fails for {who}: {lhs} < {rhs}")
 
     kap, bind = kappa(terms) if terms and not undefined else (None, None)
     kap_r, bind_r = kappa(terms_rig) if terms_rig and not undefined and lmd is not None else (None, None)

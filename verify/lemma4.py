@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
@@ -42,8 +43,8 @@ class Lemma4Result:
     """L = B - A, N x N."""
     L_tilde: np.ndarray
     """L~ = L + H, N x N."""
-    augmented: np.ndarray
-    """L(L~) = (L + H) kron I_m, Nm x Nm."""
+    augmented: np.ndarray | sp.csc_matrix
+    """L(L~) = (L + H) kron I_m, Nm x Nm (a scipy sparse matrix when N m > DENSE_LIMIT)."""
     eigenvalues: np.ndarray
     """Eigenvalues of L(L~), ascending (those of L~, each repeated m times)."""
     positive_definite: bool
@@ -197,7 +198,11 @@ def validate_graph(adjacency: ArrayLike, pinning: ArrayLike) -> None:
             )
 
 
-def _identity_residual(a: np.ndarray, h: np.ndarray, m: int, augmented: np.ndarray, delta: np.ndarray | None) -> float:
+#: Above this N m the identity's Δ form is checked numerically and L(L̃) is not stored densely.
+DENSE_LIMIT = 300
+
+
+def _identity_residual(a: np.ndarray, h: np.ndarray, m: int, augmented, delta: np.ndarray | None) -> float:
     """Largest coefficient of e1 - e3 (and e1 - e2 if ``delta`` is given), unscaled.
 
     Each difference is a quadratic polynomial in w = [X; y^d]: it vanishes identically iff
@@ -210,13 +215,12 @@ def _identity_residual(a: np.ndarray, h: np.ndarray, m: int, augmented: np.ndarr
     s = []  # z_i^1 + varpi_i, built agent by agent from the graph, not from L
     for i in range(n):
         z_i = ca.SX.zeros(m, 1)
-        for j in range(n):
-            if a[i, j] != 0:
-                z_i = z_i + a[i, j] * (x[i] - x[j])  # (16)
+        for j in np.flatnonzero(a[i]):
+            z_i = z_i + a[i, j] * (x[i] - x[j])  # (16)
         z_i = z_i + h[i] * (x[i] - y_d)  # (16)
         s.append(z_i + h[i] * y_d)  # varpi_i = h_i y^d
     s = ca.vertcat(*s)
-    e1 = 0.5 * ca.bilin(ca.DM(augmented), big_x, big_x)  # (20), left
+    e1 = 0.5 * ca.bilin(ca.DM(augmented), big_x, big_x)  # (20), left (a sparse DM keeps it O(edges))
     diffs = [e1 - 0.5 * ca.dot(s, big_x)]  # (29)
     if delta is not None:
         diffs.append(e1 - 0.5 * ca.bilin(ca.DM(delta), s, s))  # (28)
@@ -226,7 +230,30 @@ def _identity_residual(a: np.ndarray, h: np.ndarray, m: int, augmented: np.ndarr
         if ca.jacobian(ca.vec(hess), w).nnz() != 0:
             return float("inf")  # not a quadratic: cannot happen for (20)
         coeffs = ca.Function("coeffs", [w], [d, grad, ca.vec(hess)])(np.zeros(w.shape[0]))
-        worst = max(worst, *(float(np.max(np.abs(np.array(c)), initial=0.0)) for c in coeffs))
+        worst = max(worst, *(float(np.max(np.abs(c.nonzeros()), initial=0.0)) for c in coeffs))
+    return worst
+
+
+def _delta_form_numeric(a: np.ndarray, l_tilde: np.ndarray, h: np.ndarray, m: int, samples: int = 4) -> float:
+    """Largest |½XᵀL(L̃)X − ½(Z+ϖ)ᵀΔ(Z+ϖ)| / (½‖X‖²) at fixed-seed random (X, y^d).
+
+    Used above :data:`DENSE_LIMIT`, where Δ as a dense symbolic matrix would have (Nm)²
+    entries: Z + ϖ = L(L̃)X by (16), and Δ(Z+ϖ) is a sparse solve, not an inverse.
+    """
+    from scipy.sparse.linalg import splu
+
+    N = l_tilde.shape[0]
+    rng = np.random.default_rng(20)
+    lu = splu(sp.csc_matrix(l_tilde))
+    worst = 0.0
+    for _ in range(samples):
+        X = rng.standard_normal((N, m))
+        yd = rng.standard_normal(m)
+        z = a.sum(axis=1)[:, None] * X - a @ X + h[:, None] * (X - yd)  # (16), from the graph
+        z_plus = z + h[:, None] * yd  # ϖ_i = h_i y^d
+        e1 = 0.5 * float(np.sum(X * (l_tilde @ X)))
+        e2 = 0.5 * float(np.sum(z_plus * lu.solve(z_plus)))  # (28): Δ = L(L̃)⁻¹
+        worst = max(worst, abs(e1 - e2) / max(1e-300, 0.5 * float(np.sum(X * X))))
     return worst
 
 
@@ -283,15 +310,23 @@ def check_lemma4(adjacency: ArrayLike, pinning: ArrayLike, m: int) -> Lemma4Resu
     m = int(m)
     lap = np.diag(a.sum(axis=1)) - a  # L = B - A
     l_tilde = lap + np.diag(h)  # (21)
-    augmented = np.kron(l_tilde, np.eye(m)) + 0.0  # (21); + 0.0 turns -0.0 into 0.0
-    lam, xi = np.linalg.eigh(l_tilde)
+    large = a.shape[0] * m > DENSE_LIMIT
+    sparse_aug = sp.kron(sp.csc_matrix(l_tilde), sp.identity(m, format="csc"), format="csc")  # (21)
+    augmented = sparse_aug if large else sparse_aug.toarray() + 0.0  # + 0.0 turns -0.0 into 0.0
+    lam, xi = np.linalg.eigh(l_tilde)  # N x N: LAPACK's symmetric solver, backward stable
     lam_min, lam_max = float(lam[0]), float(lam[-1])
     pd = lam_max > 0 and lam_min > PD_RTOL * lam_max
-    delta = np.kron(xi @ np.diag(1.0 / lam) @ xi.T, np.eye(m)) if pd else None  # (28)
-    residual = _identity_residual(a, h, m, augmented, delta) / max(1.0, float(np.linalg.norm(l_tilde, 2)))
+    delta = None
+    if pd and not large:
+        delta = np.kron(xi @ np.diag(1.0 / lam) @ xi.T, np.eye(m))  # (28)
+    residual = _identity_residual(a, h, m, sparse_aug if large else augmented, delta)
+    if pd and large:
+        residual = max(residual, _delta_form_numeric(a, l_tilde, h, m))
+    residual /= max(1.0, float(np.linalg.norm(l_tilde, 2)))
     arrays = [lap, l_tilde, augmented, np.repeat(lam, m)]
     for arr in arrays:
-        arr.setflags(write=False)
+        if isinstance(arr, np.ndarray):
+            arr.setflags(write=False)
     return Lemma4Result(
         *arrays,
         positive_definite=bool(pd),

@@ -1,0 +1,89 @@
+"""Rich rendering of the ``mascot synth`` summary (see :func:`mascot.synth_cmd.run_synth`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["print_summary"]
+
+
+def _g(x: Any, digits: int = 6) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, (int, float)):
+        return f"{x:.{digits}g}".replace("-", "\u2212")
+    return str(x)
+
+
+def _agents(ids: list[int]) -> str:
+    return f"{ids[0]}–{ids[-1]}" if len(ids) > 2 and ids == list(range(ids[0], ids[-1] + 1)) else ", ".join(map(str, ids))
+
+
+def _eig(M: Any, last: bool = False) -> float | None:
+    if M is None:
+        return None
+    w = np.linalg.eigvalsh(np.asarray(M, dtype=float))
+    return float(w[-1] if last else w[0])
+
+
+def print_summary(s: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    what = "rigorous rate" if s["objective"] == "rigorous" else "printed κ of (77)"
+    con.print(f"[bold]mascot synth[/bold]: {s['design']} ({s['source']}) — {what}, solver {s['solver']}, "
+              f"caps a ≤ {_g(s['caps']['a_max'])}, π ≤ {_g(s['caps']['pi_max'])}")
+    if s["gains_reason"]:
+        con.print(f"[red]No gains within the caps:[/red] {s['gains_reason']}")
+    if s["target_kappa"] is not None:
+        con.print(f"target κ = {_g(s['target_kappa'])}")
+    if s["gains_changed"]:
+        t = Table(title="Gains changed")
+        for col in ("gain", "agents", "old", "new", "why"):
+            t.add_column(col, overflow="fold")
+        for c in s["gains_changed"]:
+            t.add_row(c["gain"], _agents(c["agents"]), str(c["old"]), str(c["new"]), c["why"])
+        con.print(t)
+    if s["constants"]:
+        rows: dict[tuple, list[int]] = {}
+        for c in s["constants"]:
+            key = (c["subsystem"], c["kind"], _g(c["a"]), _g(c["b"]), _g(c["pi"]), _g(_eig(c["P"])),
+                   _g(_eig(c["P"], True)), _g(_eig(c["Q"])))
+            rows.setdefault(key, []).append(c["agent"])
+        t = Table(title=f"Constants ({s['distinct_blocks']} distinct block(s), {s['solves']} SDP solve(s))")
+        for col in ("agents", "q", "kind", "a", "b", "π", "λ_min(P)", "λ_max(P)", "λ_min(Q)"):
+            t.add_column(col, justify="right")
+        for key, ids in rows.items():
+            t.add_row(_agents(ids), *map(str, key))
+        con.print(t)
+    if s["feasible"]:
+        b = s["binding"]
+        con.print(f"[green]Constants found[/green]: κ = {_g(s['kappa'], 10)}, rigorous rate = "
+                  f"{_g(s['kappa_rigorous'], 10)}" + (f" (binding: {b['term']}, agent {b['agent']})" if b else "")
+                  + (f"; ultimate bound (80) sqrt(2M/κ) = {_g(s['bound'])}" if s["bound"] is not None else ""))
+    elif s["kappa"] is not None:
+        con.print(f"[red]No constants make κ > 0[/red]: best κ = {_g(s['kappa'], 10)}, "
+                  f"rigorous rate = {_g(s['kappa_rigorous'], 10)}")
+    cert = s["certificate"]
+    if cert:
+        con.print(f"[bold]Certificate ({cert['kind']})[/bold]: {cert['argument']}")
+        for it in cert["items"]:
+            where = f"agents {_agents(it['agents'])}, q = {it['subsystem']}" if "agents" in it else \
+                f"agent {it.get('agent')}"
+            con.print(f"• {where}: {it.get('binding') or it.get('formula') or it}")
+            if "dual" in it:
+                d = it["dual"]
+                con.print(f"  limiting LMI at c = s/(λe₁) = {_g(it['c'])}: φ* = {_g(it['phi'])}, optimal margin "
+                          f"max_P λ_min = {_g(it['margin'], 8)}; dual bound tr Z₂₂ − 1/2 = {_g(d['bound'], 8)} "
+                          f"(robust {_g(d['robust_bound'], 8)}; λ_min(Z) = {_g(d['Z_min_eig'], 3)}, "
+                          f"λ_min(W) = {_g(d['W_min_eig'], 3)})")
+        con.print("  Check it: `mascot synth --json` gives Z; see docs/synth.md (verify.lmi.check_dual).")
+    if s["out"]:
+        chk = s["check"]
+        con.print(f"Wrote [bold]{s['out']}[/bold]; mascot check: feasible = {chk['feasible']}, "
+                  f"κ = {_g(chk['kappa'], 10)}")
+        if s["diff"]:
+            con.print(s["diff"], markup=False, highlight=False)
