@@ -71,12 +71,15 @@ def simulate(
     no_network: Annotated[bool, typer.Option("--no-network", help="Switch the RBF networks off.")] = False,
     t_final: Annotated[Optional[float], typer.Option("--t-final", help="Horizon, s (default: the design's).")] = None,
     step: Annotated[Optional[float], typer.Option("--step", help="Integration step, s (default: the design's).")] = None,
-    method: Annotated[str, typer.Option("--method", help="rk4 (fixed step), cvodes or bdf (adaptive).")] = "rk4",
+    method: Annotated[str, typer.Option("--method", help="rk4 (fixed step), cvodes or bdf (adaptive); with "
+                                        "--backend c: rk4 or rk45 (adaptive Dormand-Prince).")] = "rk4",
     json_out: JsonOpt = False,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="Output directory (default: mascot-out/<design>/<variant>).", show_default=False)] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into a non-empty output directory.")] = False,
     no_lyapunov: Annotated[bool, typer.Option("--no-lyapunov", help="Skip the Lyapunov audit of (77).")] = False,
+    backend: Annotated[str, typer.Option("--backend", help="python (CasADi) or c (generated and compiled "
+                                         "simulator, cached).")] = "python",
 ) -> None:
     """Simulate the closed loop: trajectories, Figs. 3-15, metrics, claims, Lyapunov audit.
 
@@ -94,7 +97,7 @@ def simulate(
 
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
                                  t_final=t_final, step=step, method=method, out=out, force=force, quiet=json_out,
-                                 lyapunov=not no_lyapunov)
+                                 lyapunov=not no_lyapunov, backend=backend)
     if json_out:
         typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
     else:
@@ -108,7 +111,7 @@ def report(
     output: Annotated[Optional[Path], typer.Option("-o", "--output", help="PDF to write "
                                                    "(default: <design name>-report.pdf).")] = None,
     no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Leave out the simulation section.")] = False,
-    backend: Annotated[str, typer.Option("--backend", help="Simulation backend: python.")] = "python",
+    backend: Annotated[str, typer.Option("--backend", help="Simulation backend: python or c.")] = "python",
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PDF.")] = False,
 ) -> None:
     """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, assumptions.
@@ -121,19 +124,94 @@ def report(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     console = Console(stderr=True)
-    with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console,
-                  transient=True) as bar:
-        tasks: dict[str, int] = {}
+    bar: Progress | None = None  # opened at the first simulation, so a bad design prints only its error
+    tasks: dict[str, int] = {}
 
-        def progress(label: str, t: float, total: float) -> None:
-            if label not in tasks:
-                tasks[label] = bar.add_task(f"simulating {label}", total=total)
-            bar.update(tasks[label], completed=t)
+    def progress(label: str, t: float, total: float) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console,
+                           transient=True)
+            bar.start()
+        if label not in tasks:
+            tasks[label] = bar.add_task(f"simulating {label}", total=total)
+        bar.update(tasks[label], completed=t)
 
+    try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
                                 progress=progress)
+    finally:
+        if bar is not None:
+            bar.stop()
     verdict = "feasible" if data["check"]["feasible"] else "NOT feasible"
     typer.echo(f"wrote {path} ({verdict} as printed; κ = {data['check']['kappa']})")
+
+
+@app.command()
+def synth(
+    design: DesignArg = None,
+    gains: Annotated[bool, typer.Option("--gains", help="Also search gains (C, Υ, observer poles, Γ, λ).")] = False,
+    out: Annotated[Optional[Path], typer.Option("-o", "--out", help="Write the design with the constants found.",
+                                                show_default=False)] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing -o file.")] = False,
+    a_max: Annotated[Optional[float], typer.Option("--a-max", help="Cap on a_i^q (default 100).")] = None,
+    pi_max: Annotated[Optional[float], typer.Option("--pi-max", help="Cap on π_i^q (default 100).")] = None,
+    target_kappa: Annotated[Optional[float], typer.Option(
+        "--target-kappa", help="With --gains: the κ to reach (default: min k_i within the gain caps).")] = None,
+    solver: Annotated[str, typer.Option("--solver", help="clarabel or scs (the other is the fallback).")] = "clarabel",
+    rigorous: Annotated[bool, typer.Option("--rigorous", help="Optimise the rigorous rate instead of the printed κ.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Find the constants P, a, b, π of Theorem 1 (and with --gains, gains) that make κ > 0.
+
+    Exit 0 found, 1 certified impossible for the given gains (or no gains within the
+    caps), 2 bad input, 3 solver failure. See docs/synth.md.
+    """
+    from .synth_cmd import print_synth, run_synth
+
+    summary, code = run_synth(design, gains=gains, out=out, force=force, a_max=a_max, pi_max=pi_max,
+                              target_kappa=target_kappa, solver=solver, rigorous=rigorous)
+    if json_out:
+        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
+    else:
+        print_synth(summary)
+    raise typer.Exit(code)
+
+
+@app.command()
+def codegen(
+    design: DesignArg = None,
+    out: Annotated[Path, typer.Option("-o", "--out", help="Folder to write (new or empty unless --force).")] = ...,
+    build: Annotated[bool, typer.Option("--build", help="Compile, run the example and validate against CasADi.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Write into a non-empty folder.")] = False,
+    single: Annotated[bool, typer.Option("--float", help="casadi_real = float in the controller library.")] = False,
+    variant: Annotated[Optional[str], typer.Option("--variant", help="Controller variant (default: the design's).")] = None,
+    no_observer: Annotated[bool, typer.Option("--no-observer", help="Generate without the HODO.")] = False,
+    no_network: Annotated[bool, typer.Option("--no-network", help="Generate without the RBF networks.")] = False,
+    horizon: Annotated[Optional[float], typer.Option("--validation-horizon", help="Seconds of closed loop "
+                                                     "compared with CasADi (default 1, or the design's if shorter).")] = None,
+    full: Annotated[bool, typer.Option("--full-validation", help="Compare over the design's whole horizon.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Generate C code of the controllers (one per distinct agent), a simulator, Makefile and CMakeLists.txt.
+
+    With --build: make, run ./mascot_example, and print the two validation
+    figures (compiled controller vs CasADi on 1000 random inputs, compiled
+    closed loop vs the CasADi RK4 backend). Exit 0, 1 when a figure is
+    above its tolerance, 2 on bad input, 3 when the build fails.
+    """
+    from .codegen_cmd import print_codegen, run_codegen
+
+    summary, code = run_codegen(design, out, build=build, force=force, real="float" if single else "double",
+                                variant=variant, observer=not no_observer, network=not no_network,
+                                validation_horizon=horizon, full=full)
+    if json_out:
+        from .trajectory import json_safe
+
+        typer.echo(json.dumps(json_safe(summary), indent=2, ensure_ascii=False))
+    else:
+        print_codegen(summary)
+    raise typer.Exit(code)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -4,7 +4,10 @@ For the report's simulation section the design's own variant is run with and wit
 the observer (Figs. 3-15 and the claims), and, when that variant is ``as-printed``,
 the ``tracking`` variant too, so a reader sees both what the verbatim laws do and
 what the one-symbol repair (z¹ for z¹ + ϖ) does. Runs use the design's horizon and
-step with the fixed-step RK4 backend.
+step with the fixed-step RK4 backend: CasADi (``backend="python"``) or the generated,
+compiled simulator (``backend="c"``, :mod:`mascot.codegen.csim`). With the simulation
+section, the "Generated code" section holds the validation figures of the generated C
+(:func:`mascot.codegen_cmd.report_section`) when a C compiler is available.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from .reports.mathfmt import num
 
 __all__ = ["run_report", "BACKENDS"]
 
-BACKENDS = ("python",)
+BACKENDS = ("python", "c")
 _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
           "tracking_error": "tracking errors yᵢ − yᵈ (Fig. 4)",
           "consensus_error": "consensus errors zᵢ¹ (Fig. 5)",
@@ -39,19 +42,23 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
     if backend not in BACKENDS:
         raise DesignError(
-            f"backend {backend!r} is not available in this version (available: {', '.join(BACKENDS)}); "
-            "the C backend comes with code generation", key="--backend")
+            f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}", key="--backend")
     design = load_design(design_path)
+    if design.faults and backend != "python":
+        raise DesignError("the design schedules [[faults]], which only the python backend simulates", key="--backend")
     text = _design_text(design_path)
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
     if out.exists() and not force:
         raise DesignError(f"{out} exists; use --force to overwrite it", key="--output")
-    sim = (lambda work: _simulation_section(design, work, progress)) if simulate else None
-    data = build_report(design, text, out, force=force, simulation=sim)
+    from .codegen_cmd import report_section
+
+    sim = (lambda work: _simulation_section(design, work, progress, backend)) if simulate else None
+    gen = (lambda work: report_section(design)) if simulate else None
+    data = build_report(design, text, out, force=force, simulation=sim, codegen=gen)
     return out, data
 
 
-def _simulation_section(design, work: Path, progress) -> dict[str, Any]:
+def _simulation_section(design, work: Path, progress, backend: str = "python") -> dict[str, Any]:
     from .metrics import claims_audit, compute_metrics
     from .reports.figures import write_figures
     from .simulate_cmd import output_step_for
@@ -68,16 +75,33 @@ def _simulation_section(design, work: Path, progress) -> dict[str, Any]:
     figures: list[dict[str, str]] = []
     claims_out: list[dict[str, Any]] = []
     summary: list[str] = []
+    phase_rows: list[list[str]] = []
+    lyap = None
     for v_index, variant in enumerate(variants):
         runs = {}
         for obs in (True, False):
             loop = build_closed_loop(design, variant, observer=obs, network=True)
             label = f"{variant}, {'with' if obs else 'without'} observer"
             cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
-            res = simulate(loop, T, h, output_step=output_step_for(T, h), progress=cb)
+            if backend == "c":
+                from .codegen.csim import simulate_c
+
+                res = simulate_c(design, T, h, variant=variant, observer=obs, network=True,
+                                 output_step=output_step_for(T, h), progress=cb, loop=loop)
+            elif design.faults:
+                from .fault_run import phase_metrics, simulate_with_faults
+
+                _, res, phases = simulate_with_faults(design, variant, observer=obs, network=True, t_final=T, step=h,
+                                                      output_step=output_step_for(T, h), progress=cb)
+                if obs:
+                    phase_rows += [[variant, f"{num(a)}–{num(b)} s", num(p['metrics']['tracking_error_percent'], 4),
+                                    num(p['metrics']['consensus_error_percent'], 4)]
+                                   for p, (a, b) in zip(phase_metrics(res, phases), phases)]
+            else:
+                res = simulate(loop, T, h, output_step=output_step_for(T, h), progress=cb)
             runs[obs] = (res, compute_metrics(res))
         (res, met), (res0, met0) = runs[True], runs[False]
-        if v_index == 0:
+        if v_index == 0 and not design.faults:
             lyap = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True), res, work)
         sub = work / f"sim{v_index}"
         sub.mkdir()
@@ -115,10 +139,13 @@ def _simulation_section(design, work: Path, progress) -> dict[str, Any]:
                        f" (without the observer {num(met0.tracking_error_percent, 3)} %)")
     A = num(compute_metrics(res).amplitude, 4)
     description = (
-        f"Fixed-step RK4 (CasADi), step {num(h)} s, horizon {num(T)} s, samples every "
+        f"Fixed-step RK4 ({'compiled C, generated by mascot codegen' if backend == 'c' else 'CasADi'}), step {num(h)} s, horizon {num(T)} s, samples every "
         f"{num(output_step_for(T, h))} s. Final-window metrics: the largest |component| over the last 25 % of the "
         f"horizon; percent of the leader's amplitude A = {A}. Variants: as-printed uses the laws verbatim "
-        "(z¹ + ϖ in (36), (37), (45)); tracking uses z¹ in their place. 'observer off' sets D̂ = 0.")
+        "(z¹ + ϖ in (36), (37), (45)); tracking uses z¹ in their place. 'observer off' sets D̂ = 0."
+        + (" The design schedules faults: the runs go through them phase by phase (the table below gives the "
+           "final-window metrics of each phase, with the observer); the Lyapunov audit is left out, since (68) and "
+           "(77) describe the fault-free loop." if design.faults else ""))
     return {
         "summary": "Simulation (" + "; ".join(summary) + ").",
         "description": description,
@@ -126,6 +153,9 @@ def _simulation_section(design, work: Path, progress) -> dict[str, Any]:
         "figures": figures,
         "claims": claims_out,
         "lyapunov": lyap,
+        "phases": None if not phase_rows else {
+            "columns": 4, "cells": ["variant", "phase", "tracking error, % of A", "consensus error, % of A"]
+            + [c for row in phase_rows for c in row]},
     }
 
 

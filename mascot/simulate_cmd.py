@@ -21,7 +21,10 @@ from pathlib import Path
 from .errors import DesignError
 from .trajectory import DEFAULT_OUTPUT_STEP, json_safe
 
-__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "output_step_for"]
+__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "output_step_for", "BACKENDS"]
+
+#: Simulation backends: CasADi in Python, or the generated C simulator (mascot.codegen.csim).
+BACKENDS = ("python", "c")
 
 _BANDS = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
           "network_only_error_percent": "network_only"}
@@ -88,28 +91,56 @@ def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
 
 def run_simulate(design_path, *, variant: str | None, observer: bool, network: bool, t_final: float | None,
                  step: float | None, method: str, out: Path | None, force: bool, quiet: bool,
-                 lyapunov: bool = True) -> tuple[dict, int]:
-    """Run ``mascot simulate``; return (summary, exit code). See the module docstring."""
+                 lyapunov: bool = True, backend: str = "python") -> tuple[dict, int]:
+    """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
+
+    ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
+    rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``).
+    """
     from .loader import load_design
     from .metrics import claims_audit, compute_metrics
     from .simulation import METHODS, simulate
     from .symbolic.closed_loop import build_closed_loop
 
-    if method not in METHODS:
-        raise DesignError(f"unknown method {method!r}, expected one of {', '.join(METHODS)}", key="--method")
+    if backend not in BACKENDS:
+        raise DesignError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}", key="--backend")
+    methods = ("rk4", "rk45") if backend == "c" else METHODS
+    if method not in methods:
+        raise DesignError(f"unknown method {method!r} for the {backend} backend, expected one of {', '.join(methods)}",
+                          key="--method")
     design = load_design(design_path)
     T, h = _times(design, t_final, step)
+    if design.faults and backend != "python":
+        raise DesignError("the design schedules [[faults]], which only the python backend simulates", key="--backend")
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
     _check_out(out, force)
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
     runs = []
+    phases: dict[bool, list[tuple[float, float]]] = {}
     for obs, fname in configs:
         loop = build_closed_loop(design, variant, observer=obs, network=network)
-        label = f"simulating ({'with' if obs else 'without'} observer)"
-        res = _with_progress(lambda cb, lp=loop: simulate(lp, T, h, method=method, output_step=output_step_for(T, h),
-                                                            progress=cb), T, label, quiet)
+        label = f"simulating ({'with' if obs else 'without'} observer{', C' if backend == 'c' else ''})"
+        if backend == "c":
+            from .codegen.csim import simulate_c
+
+            def run(cb, lp=loop, o=obs):
+                return simulate_c(design, T, h, variant=variant, observer=o, network=network,
+                                  output_step=output_step_for(T, h), progress=cb, loop=lp, method=method)
+        elif design.faults:
+            from .fault_run import simulate_with_faults
+
+            def run(cb, o=obs):
+                _, result, phases_run = simulate_with_faults(design, variant, observer=o, network=network,
+                                                             t_final=T, step=h, output_step=output_step_for(T, h),
+                                                             method=method, progress=cb)
+                phases[o] = phases_run
+                return result
+        else:
+            def run(cb, lp=loop):
+                return simulate(lp, T, h, method=method, output_step=output_step_for(T, h), progress=cb)
+        res = _with_progress(run, T, label, quiet)
         runs.append((loop, res, compute_metrics(res), fname))
         if res.interrupted:
             break
@@ -121,14 +152,23 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     summary["comparison"] = None if comp is None else _run_summary(
         design, comp[0], comp[1], comp[2], [c for c in claims if c.name == "network_only_error_percent"], T)
     summary["out"] = str(out)
+    if design.faults:
+        from .fault_run import phase_metrics
+
+        summary["faults"] = [{"kind": f.kind, "start": f.start, "end": None if f.end == float("inf") else f.end,
+                              "agents": list(f.agents)} for f in design.faults]
+        summary["phases"] = phase_metrics(main[1], phases.get(main[0].observer, []))
+    summary["backend"] = backend
     lyap = None
-    if lyapunov:
+    if lyapunov and design.faults:
+        summary["lyapunov_note"] = "not audited: V of (68) and (77) describe the fault-free closed loop"
+    elif lyapunov:
         from .lyapunov_audit import run_audit
         from .lyapunov_audit import summary as audit_summary
 
         lyap = run_audit(design, main[0], main[1].t, main[1].w)
     summary["lyapunov"] = None if lyap is None else audit_summary(lyap)
-    _write(out, design, runs, claims, summary, lyap)
+    _write(out, design, runs, claims, summary, lyap, backend)
     code = 130 if any(r[1].interrupted for r in runs) else 1 if any(r[1].diverged for r in runs) else 0
     return summary, code
 
@@ -147,7 +187,7 @@ def _with_progress(fn, total: float, label: str, quiet: bool):
     return res
 
 
-def _write(out: Path, design, runs, claims, summary: dict, lyap=None) -> None:
+def _write(out: Path, design, runs, claims, summary: dict, lyap=None, backend: str = "python") -> None:
     from .reports.figures import write_figures
     from .reports.lyapunov_figure import draw_lyapunov
     from .simulation import save_npz
@@ -156,7 +196,7 @@ def _write(out: Path, design, runs, claims, summary: dict, lyap=None) -> None:
     for loop, res, _, fname in runs:
         meta = {"design": design.name, "source": design.source, "design_sha256": design.text_sha256,
                 "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
-                "layout": _layout_json(loop)}
+                "layout": _layout_json(loop), "backend": backend}
         save_npz(res, out / fname, meta)
     loop, res, metrics, _ = runs[0]
     A = metrics.amplitude
@@ -185,7 +225,8 @@ def print_simulate(summary: dict, console=None) -> None:
         if run is None:
             continue
         flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
-        con.print(f"[bold]{run['design']}[/bold], variant {run['variant']} ({flags}): {run['method']}, "
+        backend = " (C)" if summary.get("backend") == "c" else ""
+        con.print(f"[bold]{run['design']}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
                   f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
         if run["diverged"]:
             agent = f", agent {run['diverged_agent']}" if run["diverged_agent"] else ""

@@ -177,6 +177,10 @@ def _check(report: CheckReport) -> dict[str, Any]:
             "L": matrix(lem.laplacian, 4), "H": matrix(np.diag(np.diag(lem.L_tilde - lem.laplacian)), 4),
         },
         "observers": list(observers.values()),
+        "topologies": [
+            {"start": num(t["start"]), "end": "end" if t["end"] is None else num(t["end"]),
+             "pd": bool(t["positive_definite"]), "lambda_min": num(t["lambda_min"]),
+             "lmd": num(t["lambda_max_delta"])} for t in report.topologies],
         "conditions": list(conds.values()),
         "terms": terms,
         "bounds": bounds,

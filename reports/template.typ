@@ -93,6 +93,13 @@ The identity (20), $1/2 X^T cal(L)(tilde(L)) X = 1/2 (Z + ϖ)^T Delta (Z + ϖ) =
 *symbolically* (CasADi, $z_i^1$ built from (16) over each agent's neighbours): the difference polynomials
 vanish to #lem.residual. #ok(lem.identity)
 
+#if chk.topologies.len() > 1 [
+  *Under the design's faults* the graph switches; Lemma 4 for every topology (the first is fault-free).
+  Theorem 1 assumes a fixed graph, so the verdict below is for the fault-free one.
+  #table(columns: 5, [*from (s)*], [*to (s)*], [*positive definite*], [$lambda_min$], [$lambda_max (Delta)$],
+    ..chk.topologies.map(t => (t.start, t.end, ok(t.pd), t.lambda_min, t.lmd)).flatten())
+]
+
 // ---------------------------------------------------------------- 4. observers
 = Observers: (14) and the Lyapunov equation (15)
 #if chk.observers.len() == 0 [The design has no disturbance observer.] else [
@@ -178,6 +185,10 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   #let sim = data.simulation
   #sim.description
   #table(columns: sim.metrics.columns, ..sim.metrics.cells)
+  #if "phases" in sim and sim.phases != none [
+    *Per phase of the faults:*
+    #table(columns: sim.phases.columns, ..sim.phases.cells)
+  ]
   #for f in sim.figures [ #fig(f.name, f.caption) ]
   #if "lyapunov" in sim and sim.lyapunov != none [
     == Lyapunov audit

@@ -22,7 +22,7 @@ from .expressions import parse_vector
 from .laws import check_variant
 from .plant import plant_function
 
-__all__ = ["AgentLayout", "ClosedLoop", "build_closed_loop", "leader_function"]
+__all__ = ["AgentLayout", "ClosedLoop", "PhaseFaults", "noise_signal", "NOISE_TERMS", "build_closed_loop", "leader_function"]
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,53 @@ def leader_function(design: Design) -> ca.Function:
     return ca.Function("mascot_leader", [t], [yd], ["t"], ["yd"])
 
 
-def build_closed_loop(design: Design, variant: str | None = None, *, observer: bool = True, network: bool = True) -> ClosedLoop:
+@dataclass(frozen=True)
+class PhaseFaults:
+    """The non-topology faults acting during one phase of a run (see :mod:`mascot.faults`).
+
+    Attributes
+    ----------
+    frozen : dict of int to ndarray
+        agent -> the output x_i^1 its neighbours see instead of the live one (dropout, freeze).
+    saturation : dict of int to float
+        agent -> limit: each component of u_i is clipped to [-limit, limit] before the plant.
+    noise : tuple of (tuple of int, float, int)
+        (agents, std, seed): measurement noise on every state those agents' controllers see.
+    disturbance_step : dict of (int, int) to ndarray
+        (agent, q) -> a constant added to d_i^q.
+    """
+
+    frozen: dict[int, np.ndarray] = field(default_factory=dict)
+    saturation: dict[int, float] = field(default_factory=dict)
+    noise: tuple[tuple[tuple[int, ...], float, int], ...] = ()
+    disturbance_step: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+
+
+#: Measurement noise: a sum of this many cosines per component (band-limited, smooth,
+#: so fixed-step RK4 integrates it; frequencies uniform in [1, 100] Hz from the seed).
+NOISE_TERMS = 24
+
+
+def noise_signal(t: ca.MX, std: float, stream: tuple[int, ...], size: int) -> ca.MX:
+    """Deterministic band-limited noise of standard deviation ``std``, one column of ``size``.
+
+    n_k(t) = std·sqrt(2/K) Σ_j cos(2π f_j t + φ_j), K = :data:`NOISE_TERMS`, f_j uniform in
+    [1, 100] Hz and φ_j uniform in [0, 2π) from ``numpy.random.default_rng((*stream, k))``:
+    each component has mean 0 and variance std² over time. ``stream`` is (seed, agent) for
+    an agent's own states and (seed, agent, neighbour) for a neighbour's output it receives,
+    so every measurement has its own noise.
+    """
+    rows = []
+    for k in range(size):
+        rng = np.random.default_rng((*stream, k))
+        f = rng.uniform(1.0, 100.0, NOISE_TERMS)
+        phi = rng.uniform(0.0, 2 * np.pi, NOISE_TERMS)
+        rows.append(std * np.sqrt(2.0 / NOISE_TERMS) * sum(ca.cos(2 * np.pi * fj * t + pj) for fj, pj in zip(f, phi)))
+    return ca.vertcat(*rows)
+
+
+def build_closed_loop(design: Design, variant: str | None = None, *, observer: bool = True, network: bool = True,
+                      faults: PhaseFaults | None = None) -> ClosedLoop:
     """Build the closed loop of ``design`` (see :class:`ClosedLoop`).
 
     Parameters
@@ -104,6 +150,8 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
         variant, or ``"per-agent"`` if the agents differ.
     observer, network : bool
         Switch the HODO / the RBF network on or off for every agent (see :mod:`.agent`).
+    faults : PhaseFaults, optional
+        Non-topology faults in force (a faulted graph comes in as ``design.graph``).
 
     Returns
     -------
@@ -136,17 +184,32 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
         at = off + c.layout.size
     size = at
 
+    faults = faults or PhaseFaults()
     t, w = ca.MX.sym("t"), ca.MX.sym("w", size)
     yd = leader(t)
     y = [w[lay.x.start:lay.x.start + m] for lay in layouts]
+    seen = [ca.MX(ca.DM(faults.frozen[i + 1])) if i + 1 in faults.frozen else y[i] for i in range(len(y))]
+    noisy = {i: (std, seed) for agents, std, seed in faults.noise for i in agents}
     dw, us, z1 = [], [], []
     for i, (c, p, lay) in enumerate(zip(ctrls, plants, layouts)):
         x_i = w[lay.x]
         xi_i = w[lay.x.stop:lay.x.stop + c.layout.size]
-        xn = ca.vertcat(*[y[j - 1] for j in c.neighbours]) if c.neighbours else ca.MX(0, 1)
-        args = [x_i, xn, yd, xi_i] if c.pinned else [x_i, xn, xi_i]
+        x_meas, xn_list = x_i, [seen[j - 1] for j in c.neighbours]
+        if i + 1 in noisy:  # measurement noise on what agent i's controller sees
+            std, seed = noisy[i + 1]
+            x_meas = x_i + noise_signal(t, std, (seed, i + 1), n * m)
+            xn_list = [v + noise_signal(t, std, (seed, i + 1, j), m) for v, j in zip(xn_list, c.neighbours)]
+        xn = ca.vertcat(*xn_list) if c.neighbours else ca.MX(0, 1)
+        args = [x_meas, xn, yd, xi_i] if c.pinned else [x_meas, xn, xi_i]
         u_i, dxi_i = c.function(*args)
-        dw += [p(t, x_i, u_i), dxi_i]
+        if i + 1 in faults.saturation:
+            lim = faults.saturation[i + 1]
+            u_i = ca.fmin(ca.fmax(u_i, -lim), lim)
+        dx_i = p(t, x_i, u_i)
+        for (agent, q), value in faults.disturbance_step.items():
+            if agent == i + 1:
+                dx_i = dx_i + ca.vertcat(ca.DM.zeros((q - 1) * m), ca.DM(value), ca.DM.zeros((n - q) * m))
+        dw += [dx_i, dxi_i]
         us.append(u_i)
         h = float(design.graph.pinning[i])
         z1.append(consensus_error(y[i], [y[j - 1] for j in c.neighbours], c.weights, h, yd))  # (16)

@@ -1,0 +1,110 @@
+"""Compiling a generated project, and the build cache.
+
+:func:`make` runs the project's Makefile (GNU make and the system C compiler, ``$CC`` or
+``cc``). :func:`cached_build` keeps one built project per hash under the cache folder
+:func:`cache_root`: ``$MASCOT_CACHE`` if set, else ``$XDG_CACHE_HOME/mascot`` or
+``~/.cache/mascot``. The hash (:func:`build_hash`) covers the generated sources' hash
+(:func:`.generate.project_hash`: generator version, CasADi version, design text,
+variant, switches, real type) plus the compiler and flags. A build is made in a
+temporary folder beside its final place and renamed into it when complete, so an
+interrupted or concurrent build never leaves a half-built entry.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from ..errors import SolverError
+from . import naming
+
+__all__ = ["BuildError", "CFLAGS", "cache_root", "compiler", "have_compiler", "make", "build_hash", "cached_build"]
+
+#: Flags of cached builds (never -ffast-math; the Makefile adds -std=c99 -fPIC -ffp-contract=off).
+CFLAGS = "-O2"
+
+
+class BuildError(SolverError):
+    """The C compiler or make failed, or is missing (exit code 3 on the command line)."""
+
+
+def cache_root() -> Path:
+    """The cache folder (see the module docstring); not created here."""
+    env = os.environ.get("MASCOT_CACHE")
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "mascot"
+
+
+def compiler() -> str | None:
+    """The C compiler to use: ``$CC`` if it is on PATH, else ``cc`` or ``gcc``; None if none is."""
+    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cand and shutil.which(cand.split()[0]):
+            return cand
+    return None
+
+
+def have_compiler() -> bool:
+    """A C compiler and make are on PATH."""
+    return compiler() is not None and shutil.which("make") is not None
+
+
+def make(project: Path, targets: tuple[str, ...] = ("all",), cflags: str | None = None, jobs: int = 2,
+         timeout: float = 600.0) -> str:
+    """Run ``make`` in ``project``; return its output. Raises BuildError on failure."""
+    cc = compiler()
+    if cc is None or shutil.which("make") is None:
+        raise BuildError("no C compiler (cc, gcc, clang or $CC) or no make on PATH")
+    cmd = ["make", "-C", str(project), f"-j{max(1, jobs)}", f"CC={cc}", *targets]
+    if cflags is not None:
+        cmd.append(f"CFLAGS={cflags}")
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise BuildError(f"make timed out after {timeout:.0f} s in {project}") from exc
+    if p.returncode != 0:
+        tail = " | ".join((p.stderr or p.stdout).strip().splitlines()[-6:])
+        raise BuildError(f"make {' '.join(targets)} failed in {project}: {tail}")
+    return p.stdout
+
+
+def build_hash(source_hash: str, cflags: str) -> str:
+    """The cache key: sources' hash, compiler and flags."""
+    key = "\n".join([source_hash, str(compiler()), cflags, naming.GENERATOR_VERSION])
+    return hashlib.sha256(key.encode()).hexdigest()
+
+
+def cached_build(design, *, variant: str | None = None, observer: bool = True, network: bool = True,
+                 real: str = "double", targets: tuple[str, ...] = ("mascot_sim", "shared"),
+                 cflags: str = CFLAGS) -> Path:
+    """The folder of a built project for these options, generated and compiled if not cached."""
+    from .generate import generate_project, project_hash
+
+    key = build_hash(project_hash(design, variant, observer, network, real), cflags)
+    root = cache_root()
+    final = root / f"c-{key[:24]}"
+    stamp = final / ".complete"
+    if stamp.is_file() and stamp.read_text().split() == list(targets):
+        return final
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".build-{key[:8]}-", dir=root))
+    try:
+        generate_project(design, tmp, variant=variant, observer=observer, network=network, real=real, force=True)
+        make(tmp, targets, cflags)
+        (tmp / ".complete").write_text(" ".join(targets))
+        if final.exists():  # stale or different targets: replace it
+            shutil.rmtree(final, ignore_errors=True)
+        try:
+            os.replace(tmp, final)
+        except OSError:  # a concurrent build got there first
+            if not stamp.is_file():
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return final

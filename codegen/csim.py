@@ -1,0 +1,150 @@
+"""The compiled closed-loop simulator as a simulation backend (``mascot simulate --backend c``).
+
+:func:`simulate_c` builds (or takes from the cache, :func:`.build.cached_build`) the
+generated ``mascot_sim`` of the design, runs it with the step, output spacing and
+number of samples of the Python RK4 backend, reads the raw trajectory it writes
+(:func:`read_raw`; layout in ``templates/mascot_sim.c`` and ``docs/codegen.md``) and
+converts it into the same :class:`~mascot.trajectory.SimulationResult` as
+:func:`mascot.simulation.simulate`: the samples are cut before the first non-finite
+or over-limit one with the same rules, and y, y^d, z^1, u are evaluated from w with the
+closed loop's ``signals`` Function, so metrics, figures and ``trajectory.npz`` are
+produced by the same code for both backends.
+"""
+
+from __future__ import annotations
+
+import struct
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DesignError
+from ..trajectory import SimulationResult
+from . import naming
+
+__all__ = ["RawRun", "read_raw", "run_simulator", "simulate_c", "STATUS", "METHODS", "TOLERANCES"]
+
+#: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, and an
+#: adaptive Dormand-Prince 5(4) (templates/mascot_dopri.h: scipy RK45's error control).
+METHODS = ("rk4", "rk45")
+#: rk45's default tolerances (those of the Python backend's cvodes and bdf).
+TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
+
+_HEADER = struct.Struct("<8sIIQddQiId")
+#: Status codes of the raw file.
+STATUS = {0: "done", 1: "stopped at a bad sample", 2: "stopped by a signal", 3: "evaluation error",
+          -1: "still running or killed"}
+
+
+@dataclass(frozen=True)
+class RawRun:
+    """A raw trajectory: sample times t (K,), states w (K, nw), status, steps, step, output step, RHS evaluations."""
+
+    t: np.ndarray
+    w: np.ndarray
+    status: int
+    steps: int
+    step: float
+    output_step: float
+    evals: int | None = None
+
+
+def read_raw(path: Path) -> RawRun:
+    """Read a ``mascot_sim`` output file (complete records only, whatever the header's count)."""
+    data = Path(path).read_bytes()
+    if len(data) < _HEADER.size:
+        raise DesignError("truncated raw trajectory (no header)", source=str(path))
+    magic, version, nw, samples, step, output_step, steps, status, record, _limit = _HEADER.unpack_from(data)
+    if magic != naming.RAW_MAGIC or version != 1 or record != nw + 1:
+        raise DesignError(f"not a mascot raw trajectory (magic {magic!r}, version {version})", source=str(path))
+    body = np.frombuffer(data, dtype="<f8", offset=_HEADER.size)
+    K = body.size // record
+    if status != -1:
+        K = min(K, samples)
+    rec = body[:K * record].reshape(K, record)
+    return RawRun(rec[:, 0].copy(), rec[:, 1:].copy(), int(status), int(steps), float(step), float(output_step))
+
+
+def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float = 1e6,
+                  progress: Callable[[float], None] | None = None, progress_every: int = 1000,
+                  rtol: float | None = None, atol: float | None = None) -> tuple[RawRun, bool]:
+    """Run ``exe`` (RK4, or with ``rtol``/``atol`` Dormand-Prince); return the raw run and whether it was interrupted."""
+    cmd = [str(exe), str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
+           str(int(progress_every) if progress else 0)]
+    if rtol is not None:
+        cmd += [repr(float(rtol)), repr(float(atol if atol is not None else TOLERANCES["atol"]))]
+    interrupted, evals = False, None
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in proc.stdout:
+            if progress is not None and line.startswith("t "):
+                progress(float(line.split()[1]))
+            elif line.startswith("evals "):
+                evals = int(line.split()[1])
+        proc.wait()
+    except KeyboardInterrupt:
+        interrupted = True
+        proc.terminate()
+        proc.wait()
+    if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
+        err = (proc.stderr.read() if proc.stderr else "").strip()
+        raise DesignError(f"mascot_sim failed with exit code {proc.returncode}: {err}", key="--backend")
+    run = read_raw(out)
+    if evals is not None:
+        run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals)
+    return run, interrupted or run.status == 2 or proc.returncode == 130
+
+
+def simulate_c(design, t_final: float, step: float, *, variant: str | None = None, observer: bool = True,
+               network: bool = True, output_step: float | None = None, progress: Callable[[float], None] | None = None,
+               state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
+               rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> SimulationResult:
+    """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulation.simulate`.
+
+    ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend) or ``"rk45"``
+    (adaptive Dormand-Prince with ``rtol``, ``atol``; ``step`` then only sets the grid).
+    ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
+    ``project`` (optional): a built project folder of the same options (default: the cache's).
+    """
+    from ..simulation import _agent_of, _first_bad, _grid, _signals
+    from ..symbolic.closed_loop import build_closed_loop
+    from .build import cached_build
+
+    if method not in METHODS:
+        raise DesignError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
+                          key="--method")
+    output_step, every, samples = _grid(t_final, step, output_step)
+    start = time.perf_counter()
+    if project is None:
+        project = cached_build(design, variant=variant, observer=observer, network=network)
+    if loop is None:
+        loop = build_closed_loop(design, variant, observer=observer, network=network)
+    with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
+        tol = {"rtol": rtol, "atol": atol} if method == "rk45" else {}
+        raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
+                                         state_limit, progress, max(1, 5000 // every), **tol)
+    W = raw.w
+    if W.shape[1] != loop.size:
+        raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")
+    diverged, diverged_at, agent, message = False, None, None, ""
+    if raw.status == 3:
+        diverged, diverged_at = True, W.shape[0] * output_step
+        message = "mascot_sim: evaluation error"
+    bad = _first_bad(W, state_limit)
+    if bad is not None:
+        k, comp = bad
+        diverged, diverged_at, agent = True, k * output_step, _agent_of(loop, comp)
+        message = f"w[{comp}] = {W[k, comp]:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
+        W = W[:k]
+    t = np.arange(W.shape[0]) * output_step
+    y, yd, z1, u = _signals(loop, t, W)
+    return SimulationResult(t=t, w=W, y=y, yd=yd, z1=z1, u=u, diverged=diverged, diverged_at=diverged_at,
+                            diverged_agent=agent, method=method,
+                            step=float(step if method == "rk4" else output_step), steps=raw.steps,
+                            wall_time=time.perf_counter() - start, interrupted=interrupted,
+                            output_step=output_step, message=message)

@@ -1,0 +1,153 @@
+"""Writing a generated project: C sources, headers, build files and a manifest.
+
+:func:`generate_project` writes into ``out_dir`` (new or empty; a non-empty one only with
+``force``): per distinct controller c ``mascot_ctrl<c>.c/.h`` (CasADi: the law, its
+init and its discrete update), ``mascot_model.c/.h`` (CasADi: plants and leader, for the
+simulator, always double), the hand-written-style ``mascot_agent.h``/``mascot_agent.c``
+(:mod:`.header`), ``mascot_network.h`` (:mod:`.network_c`), ``mascot_sim.c``, ``main.c``
+(:mod:`.example`), ``Makefile``, ``CMakeLists.txt`` and ``mascot_codegen.json``, whose
+``hash`` (:func:`project_hash`: generator version, CasADi version, design text, variant,
+switches, real type) decides whether a cached build can be reused.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import casadi as ca
+
+from ..errors import DesignError
+from . import naming
+from .example import example_source
+from .functions import REALS, FunctionRegistry, WorkSize
+from .header import agent_header, agent_source
+from .network_c import network_header
+from .samples import operating_point, random_inputs
+from .spec import NetworkSpec, network_spec
+from .update import RK4_STABILITY, internal_rate, update_accuracy, update_expressions
+
+__all__ = ["Generated", "generate_project", "project_hash", "check_out_dir", "versions_line"]
+
+
+@dataclass(frozen=True)
+class Generated:
+    """A generated project: its folder, spec, written files, work sizes and manifest."""
+
+    out_dir: Path
+    spec: NetworkSpec
+    files: tuple[str, ...]
+    sizes: dict[str, WorkSize]
+    manifest: dict
+    real: str
+
+
+def project_hash(design, variant: str | None, observer: bool, network: bool, real: str) -> str:
+    """sha256 of everything the generated sources depend on (see the module docstring)."""
+    key = {"generator": naming.GENERATOR_VERSION, "casadi": ca.__version__, "design": design.text_sha256,
+           "variant": variant, "observer": bool(observer), "network": bool(network), "real": real}
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
+
+
+def versions_line() -> str:
+    from .. import __version__
+
+    return f"mascot {__version__} ({naming.GENERATOR_VERSION}, CasADi {ca.__version__})"
+
+
+def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
+    """Refuse a path that is a file, or a non-empty folder without ``force``."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise DesignError(f"{out_dir} exists and is not a directory", key=key)
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+        raise DesignError(f"{out_dir} is not empty; use --force to write into it", key=key)
+
+
+def _register(spec: NetworkSpec) -> FunctionRegistry:
+    reg = FunctionRegistry(spec.prefix)
+    for cs in spec.controllers:
+        file = naming.ctrl_file(cs.index)
+        reg.register_function(file, cs.name, cs.controller.function)
+        reg.register_function(file, cs.name + "_init", cs.controller.init)
+        reg.register(file, cs.name + "_step", *update_expressions(cs.controller.function))
+    for ps in spec.plants:
+        reg.register_function(naming.MODEL_FILE, ps.name, ps.function)
+    reg.register_function(naming.MODEL_FILE, naming.leader_name(spec.prefix), spec.leader)
+    return reg
+
+
+def _template(name: str, subs: dict[str, str]) -> str:
+    text = resources.files("mascot.codegen").joinpath("templates", name).read_text(encoding="utf-8")
+    for k, v in subs.items():
+        text = text.replace(f"@@{k}@@", v)
+    return text
+
+
+def _update_info(spec: NetworkSpec, step: float) -> dict[int, dict]:
+    info = {}
+    for cs in spec.controllers:
+        f = cs.controller.function
+        rate = internal_rate(f, operating_point(spec, cs))
+        acc = update_accuracy(f, random_inputs(spec, cs, 64, seed=1), step)
+        info[cs.index] = {"rate": rate, "h_max": RK4_STABILITY / rate if rate > 0 else None,
+                          "h": step, "accuracy": acc}
+    return info
+
+
+def generate_project(design, out_dir: Path, *, variant: str | None = None, observer: bool = True,
+                     network: bool = True, real: str = "double", force: bool = False) -> Generated:
+    """Generate the C project of ``design`` into ``out_dir`` (see the module docstring).
+
+    Raises
+    ------
+    DesignError
+        ``out_dir`` is a file, or not empty without ``force``; an unknown ``real``.
+    """
+    if real not in REALS:
+        raise DesignError(f"unknown real type {real!r}, expected one of {', '.join(REALS)}", key="--float")
+    out_dir = Path(out_dir)
+    check_out_dir(out_dir, force)
+    spec = network_spec(design, variant, observer=observer, network=network)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    reg = _register(spec)
+    sizes = reg.generate(out_dir, real, double=(naming.MODEL_FILE,))
+    sim = design.simulation
+    from ..simulate_cmd import output_step_for
+
+    output_step = output_step_for(sim.t_final, sim.step)
+    info = _update_info(spec, sim.step)
+    versions = versions_line()
+    ctrl_src = " ".join(f"{naming.ctrl_file(cs.index)}.c" for cs in spec.controllers)
+    subs = {"DESIGN": naming.c_identifier(spec.design), "GENERATOR": naming.GENERATOR_VERSION, "REAL": real,
+            "CTRL_SRC": ctrl_src}
+    texts = {
+        naming.AGENT_HEADER: agent_header(spec, sizes, info, real, versions),
+        naming.AGENT_SOURCE: agent_source(spec, versions),
+        naming.NETWORK_HEADER: network_header(spec, design, sizes, sim.step, sim.t_final, output_step),
+        naming.EXAMPLE_SOURCE: example_source(spec, design, sim.step),
+        naming.SIM_SOURCE: _template("mascot_sim.c", {}),
+        "mascot_dopri.h": _template("mascot_dopri.h", {}),
+        "Makefile": _template("Makefile.in", subs),
+        "CMakeLists.txt": _template("CMakeLists.txt.in", subs),
+    }
+    for name, text in texts.items():
+        (out_dir / name).write_text(text, encoding="utf-8")
+    files = sorted([*texts, *(f"{f}.{e}" for f in reg.files for e in ("c", "h"))])
+    digests = {f: hashlib.sha256((out_dir / f).read_bytes()).hexdigest() for f in files}
+    manifest = {
+        "format": "mascot-codegen", "version": 1, "generator": naming.GENERATOR_VERSION, "casadi": ca.__version__,
+        "hash": project_hash(design, variant, observer, network, real), "design": design.name,
+        "design_sha256": design.text_sha256, "variant": variant, "observer": bool(observer),
+        "network": bool(network), "real": real, "prefix": spec.prefix, "step": sim.step,
+        "controllers": [{"index": cs.index, "name": cs.name, "agents": list(cs.agents),
+                         "pinned": bool(cs.controller.pinned), "neighbours": list(cs.controller.neighbours),
+                         "nxi": cs.nxi, "update": info[cs.index]} for cs in spec.controllers],
+        "work": {k: vars(v) for k, v in sizes.items()}, "files": digests,
+    }
+    (out_dir / naming.MANIFEST).write_text(json.dumps(manifest, indent=1, allow_nan=False, default=str) + "\n",
+                                           encoding="utf-8")
+    return Generated(out_dir, spec, tuple([*files, naming.MANIFEST]), sizes, manifest, real)

@@ -1,0 +1,217 @@
+/* mascot_sim.c: the closed loop of the generated design, fixed-step classical RK4.
+ *
+ * Usage: mascot_sim OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]
+ *   STEP      integration step h, s (default MASCOT_NET_STEP)
+ *   EVERY     steps per output sample (default MASCOT_NET_EVERY): samples every EVERY * STEP s
+ *   SAMPLES   output samples after t = 0 (default: the design's horizon)
+ *   STATE_LIMIT  stop after the first sample with a non-finite value or max |w| above it (1e6)
+ *   PROGRESS  print "t <time>" on stdout every PROGRESS samples (0: never, the default)
+ *   RTOL ATOL with RTOL > 0: adaptive Dormand-Prince 5(4) instead (mascot_dopri.h; the
+ *             header's step is then its initial step). On exit "evals <n>" (RHS evaluations).
+ *
+ * Right-hand side (as mascot.symbolic.closed_loop): y^d(t) = leader(t); for every agent i
+ * the outputs y_j = x_j^1 of its neighbours (CSR table, increasing j) are gathered, the
+ * controller gives u_i and dxi_i, the plant (1) gives dx_i. The step (as
+ * mascot.symbolic.integrators.rk4_step): k1 = f(t, w), k2 = f(t + h/2, w + h/2 k1),
+ * k3 = f(t + h/2, w + h/2 k2), k4 = f(t + h, w + h k3), w += h/6 (k1 + 2 k2 + 2 k3 + k4).
+ * Sample k is at t = k * EVERY * STEP; within a sample t advances by h per step.
+ *
+ * OUT.bin (little-endian on the usual hosts; native byte order):
+ *   header, 64 bytes: char magic[8] = "MASCOTTR"; uint32 version = 1; uint32 nw;
+ *     uint64 samples written (w(0) included); double step; double output_step;
+ *     uint64 steps taken; int32 status (0 done, 1 stopped at a bad sample, 2 stopped by a
+ *     signal, 3 evaluation error, -1 still running / killed); uint32 record length
+ *     (1 + nw doubles); double state_limit
+ *   then one record per sample: double t, double w[nw].
+ * Exit code: 0 done, 1 bad sample (diverged), 2 usage or I/O error, 3 evaluation error, 130 signal.
+ */
+#include <math.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "mascot_network.h"
+
+#define NW MASCOT_NET_NW
+
+typedef struct {
+  const casadi_real* arg[MASCOT_NET_SZ_ARG];
+  casadi_real* res[MASCOT_NET_SZ_RES];
+  casadi_int iw[MASCOT_NET_SZ_IW];
+  casadi_real w[MASCOT_NET_SZ_W];
+  casadi_real yd[MASCOT_NET_M];
+  casadi_real xn[MASCOT_NET_NXN_MAX];
+  casadi_real u[MASCOT_NET_S > 0 ? MASCOT_NET_S : 1];
+  casadi_real k1[NW], k2[NW], k3[NW], k4[NW], tmp[NW];
+} mascot_sim_work;
+
+static volatile sig_atomic_t mascot_sim_stop = 0;
+static void mascot_sim_on_signal(int sig) { (void)sig; mascot_sim_stop = 1; }
+
+static int mascot_sim_leader(casadi_real t, mascot_sim_work* k) {
+  k->arg[0] = &t;
+  k->res[0] = k->yd;
+  return MASCOT_NET_LEADER(k->arg, k->res, k->iw, k->w, 0);
+}
+
+static void mascot_sim_gather(int i, const casadi_real* w, mascot_sim_work* k) {
+  int e, l;
+  for (e = mascot_net_row_ptr[i]; e < mascot_net_row_ptr[i + 1]; ++e) {
+    const casadi_real* y = w + mascot_net_agents[mascot_net_col[e]].x_off;
+    casadi_real* dst = k->xn + (e - mascot_net_row_ptr[i]) * MASCOT_NET_M;
+    for (l = 0; l < MASCOT_NET_M; ++l) dst[l] = y[l];
+  }
+}
+
+/* dw = f(t, w) */
+static int mascot_sim_rhs(casadi_real t, const casadi_real* w, casadi_real* dw, mascot_sim_work* k) {
+  int i, n;
+  if (mascot_sim_leader(t, k)) return 1;
+  for (i = 0; i < MASCOT_NET_N; ++i) {
+    const mascot_net_agent* a = &mascot_net_agents[i];
+    mascot_sim_gather(i, w, k);
+    n = 0;
+    k->arg[n++] = w + a->x_off;
+    k->arg[n++] = k->xn;
+    if (a->pinned) k->arg[n++] = k->yd;
+    k->arg[n++] = w + a->xi_off;
+    k->res[0] = k->u;
+    k->res[1] = dw + a->xi_off;
+    if (a->ctrl(k->arg, k->res, k->iw, k->w, 0)) return 1;
+    k->arg[0] = &t;
+    k->arg[1] = w + a->x_off;
+    k->arg[2] = k->u;
+    k->res[0] = dw + a->x_off;
+    if (a->plant(k->arg, k->res, k->iw, k->w, 0)) return 1;
+  }
+  return 0;
+}
+
+static int mascot_sim_step(casadi_real t, casadi_real h, casadi_real* w, mascot_sim_work* k) {
+  const casadi_real h2 = h / 2, h6 = h / 6;
+  int j;
+  if (mascot_sim_rhs(t, w, k->k1, k)) return 1;
+  for (j = 0; j < NW; ++j) k->tmp[j] = w[j] + h2 * k->k1[j];
+  if (mascot_sim_rhs(t + h2, k->tmp, k->k2, k)) return 1;
+  for (j = 0; j < NW; ++j) k->tmp[j] = w[j] + h2 * k->k2[j];
+  if (mascot_sim_rhs(t + h2, k->tmp, k->k3, k)) return 1;
+  for (j = 0; j < NW; ++j) k->tmp[j] = w[j] + h * k->k3[j];
+  if (mascot_sim_rhs(t + h, k->tmp, k->k4, k)) return 1;
+  for (j = 0; j < NW; ++j) w[j] = w[j] + h6 * (k->k1[j] + 2 * k->k2[j] + 2 * k->k3[j] + k->k4[j]);
+  return 0;
+}
+
+/* w(0): x_i(0) of the design, xi_i(0) from each controller's init at y^d(0) */
+static int mascot_sim_initial(casadi_real* w, mascot_sim_work* k) {
+  int i, l, n;
+  if (mascot_sim_leader(0, k)) return 1;
+  for (i = 0; i < MASCOT_NET_N; ++i) {
+    const mascot_net_agent* a = &mascot_net_agents[i];
+    for (l = 0; l < MASCOT_NET_NX; ++l) w[a->x_off + l] = mascot_net_x0[i * MASCOT_NET_NX + l];
+  }
+  for (i = 0; i < MASCOT_NET_N; ++i) {
+    const mascot_net_agent* a = &mascot_net_agents[i];
+    mascot_sim_gather(i, w, k);
+    n = 0;
+    k->arg[n++] = w + a->x_off;
+    k->arg[n++] = k->xn;
+    if (a->pinned) k->arg[n++] = k->yd;
+    k->res[0] = w + a->xi_off;
+    if (a->init(k->arg, k->res, k->iw, k->w, 0)) return 1;
+  }
+  return 0;
+}
+
+static int mascot_sim_bad(const casadi_real* w, double limit) {
+  int j;
+  for (j = 0; j < NW; ++j)
+    if (!isfinite(w[j]) || fabs(w[j]) > limit) return 1;
+  return 0;
+}
+
+typedef struct {
+  char magic[8];
+  uint32_t version, nw;
+  uint64_t samples;
+  double step, output_step;
+  uint64_t steps;
+  int32_t status;
+  uint32_t record;
+  double state_limit;
+} mascot_sim_header;
+
+static int mascot_sim_write_header(FILE* f, const mascot_sim_header* hd) {
+  long at = ftell(f);
+  if (fseek(f, 0, SEEK_SET) || fwrite(hd, sizeof *hd, 1, f) != 1) return 1;
+  return at > 0 ? fseek(f, at, SEEK_SET) : 0;
+}
+
+static int mascot_sim_record(FILE* f, double t, const casadi_real* w) {
+  double rec[1 + NW];
+  int j;
+  rec[0] = t;
+  for (j = 0; j < NW; ++j) rec[1 + j] = (double)w[j];
+  return fwrite(rec, sizeof(double), 1 + NW, f) != 1 + NW;
+}
+
+#include "mascot_dopri.h"
+
+int main(int argc, char** argv) {
+  static mascot_sim_work work; /* the simulator's own state, not part of the controller API */
+  static casadi_real w[NW];
+  mascot_sim_header hd;
+  double h = MASCOT_NET_STEP, limit = 1e6, reltol = 0, abstol = 0, t;
+  long every = MASCOT_NET_EVERY, samples, progress = 0, s, j;
+  int status = 0;
+  FILE* f;
+  if (argc != 2 && (argc < 5 || argc > 9 || argc == 8)) {
+    fprintf(stderr, "usage: %s OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]\n", argv[0]);
+    return 2;
+  }
+  samples = (long)floor(MASCOT_NET_T_FINAL / (MASCOT_NET_EVERY * MASCOT_NET_STEP) + 1e-9);
+  if (argc >= 5) { h = atof(argv[2]); every = atol(argv[3]); samples = atol(argv[4]); }
+  if (argc >= 6) limit = atof(argv[5]);
+  if (argc >= 7) progress = atol(argv[6]);
+  if (argc == 9) { reltol = atof(argv[7]); abstol = atof(argv[8]); }
+  if (!(h > 0) || every < 1 || samples < 0 || !(limit > 0) || reltol < 0 || (reltol > 0 && !(abstol > 0))) {
+    fprintf(stderr, "%s: STEP, STATE_LIMIT (and ATOL with RTOL > 0) must be > 0, EVERY >= 1, SAMPLES >= 0\n",
+            argv[0]);
+    return 2;
+  }
+  f = fopen(argv[1], "wb");
+  if (!f) { perror(argv[1]); return 2; }
+  setvbuf(f, NULL, _IOFBF, 1 << 20); /* fewer, larger writes */
+  memset(&hd, 0, sizeof hd);
+  memcpy(hd.magic, "MASCOTTR", 8);
+  hd.version = 1; hd.nw = NW; hd.step = h; hd.output_step = every * h; hd.status = -1;
+  hd.record = 1 + NW; hd.state_limit = limit;
+  signal(SIGINT, mascot_sim_on_signal);
+  signal(SIGTERM, mascot_sim_on_signal);
+  if (mascot_sim_write_header(f, &hd)) { perror(argv[1]); return 2; }
+  if (mascot_sim_initial(w, &work)) status = 3;
+  if (!status && mascot_sim_record(f, 0.0, w)) status = 4;
+  hd.samples = status ? 0 : 1;
+  if (!status && mascot_sim_bad(w, limit)) status = 1;
+  if (!status && reltol > 0) status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress,
+                                                 &work);
+  for (s = 1; s <= samples && !status && reltol == 0; ++s) {
+    t = (s - 1) * hd.output_step;
+    for (j = 0; j < every; ++j, t += h) {
+      if (mascot_sim_step(t, h, w, &work)) { status = 3; break; }
+      hd.steps++;
+    }
+    if (status) break;
+    if (mascot_sim_record(f, s * hd.output_step, w)) { status = 4; break; }
+    hd.samples++;
+    if (mascot_sim_bad(w, limit)) status = 1;
+    else if (mascot_sim_stop) status = 2;
+    if (progress > 0 && s % progress == 0) { printf("t %.17g\n", s * hd.output_step); fflush(stdout); }
+  }
+  hd.status = status == 4 ? 3 : status;
+  printf("evals %ld\n", reltol > 0 ? mascot_dp_evals : 4 * (long)hd.steps);
+  if (mascot_sim_write_header(f, &hd) || fclose(f)) { perror(argv[1]); return 2; }
+  if (status == 4) { perror(argv[1]); return 2; }
+  return status == 0 ? 0 : status == 1 ? 1 : status == 2 ? 130 : 3;
+}

@@ -1,0 +1,164 @@
+"""Validation of the generated code against CasADi (run by ``mascot codegen --build`` and the report).
+
+Controller (:func:`validate_controllers`): every distinct controller's compiled
+``_eval`` (u, ξ̇), ``_xi0`` (ξ(0)) and ``_update`` (u, ξ⁺ at the design's step) are
+called through ctypes on ``samples`` random inputs (:func:`.samples.random_inputs`) and
+compared with the CasADi Functions they were generated from. The figure is
+max over inputs k and output components c of |C − CasADi| / max(1, max_k |CasADi_c|):
+the largest difference relative to each component's scale. Double builds must stay
+within :data:`CONTROLLER_TOL`; a float build reports its error against double.
+
+Simulation (:func:`validate_simulation`): the compiled closed loop against the CasADi
+RK4 backend (:func:`mascot.simulation.simulate`) on the same step and output grid.
+The figure is max over samples k and components c of |w_C − w_CasADi| / s_c with
+s_c = max_k |w_CasADi[k, c]| floored at 1e-6 max |w_CasADi| (components that stay near
+0 are measured against the trajectory's scale). If a run diverges, the samples both
+runs kept are compared and the result says so. The default horizon is
+:data:`DEFAULT_HORIZON` (or the design's, if shorter); ``horizon=None`` means the
+design's full horizon.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .samples import random_inputs
+from .spec import NetworkSpec
+from .update import update_expressions
+
+__all__ = ["CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation",
+           "deviation"]
+
+CONTROLLER_TOL = 1e-12
+SIMULATION_TOL = 1e-9
+DEFAULT_HORIZON = 1.0
+_LIB = "libmascot_agent.so"
+
+
+def _err(c: np.ndarray, ref: np.ndarray) -> float:
+    if ref.size == 0:
+        return 0.0
+    if not np.all(np.isfinite(c)):
+        return float("inf")
+    scale = np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True))
+    return float((np.abs(c - ref) / scale).max())
+
+
+class _Lib:
+    """ctypes access to the wrappers of ``mascot_agent.h`` in ``libmascot_agent.so``."""
+
+    def __init__(self, path: Path, real: str):
+        self.lib = ctypes.CDLL(str(path))
+        self.dtype = np.float64 if real == "double" else np.float32
+        self.ptr = ctypes.POINTER(ctypes.c_double if real == "double" else ctypes.c_float)
+        self.iptr = ctypes.POINTER(ctypes.c_longlong)
+
+    def arr(self, a) -> tuple[np.ndarray, object]:
+        a = np.ascontiguousarray(a, dtype=self.dtype)
+        return a, a.ctypes.data_as(self.ptr)
+
+    def fn(self, name: str, n_real_args: int, with_h: bool = False):
+        f = getattr(self.lib, name)
+        real = ctypes.c_double if self.dtype == np.float64 else ctypes.c_float
+        args = [self.ptr] * n_real_args + [self.iptr, self.ptr]
+        if with_h:
+            args.insert(4, real)
+        f.argtypes, f.restype = args, ctypes.c_int
+        return f
+
+
+def _columns(inputs: list[np.ndarray], pinned: bool, m: int) -> list[list[np.ndarray]]:
+    K = inputs[0].shape[1]
+    cols = []
+    for k in range(K):
+        x, xn = inputs[0][:, k], inputs[1][:, k]
+        yd = inputs[2][:, k] if pinned else np.zeros(max(1, m))
+        cols.append([x, xn, yd, inputs[-1][:, k]])
+    return cols
+
+
+def validate_controllers(project: Path, spec: NetworkSpec, real: str = "double", samples: int = 1000,
+                         step: float = 1e-4, seed: int = 0) -> dict:
+    """Compare the compiled controllers with CasADi (see the module docstring); one row per controller."""
+    lib = _Lib(Path(project) / _LIB, real)
+    work = json.loads((Path(project) / "mascot_codegen.json").read_text())["work"]
+    rows = []
+    for cs in spec.controllers:
+        f, init = cs.controller.function, cs.controller.init
+        ins = random_inputs(spec, cs, samples, seed)
+        K, s, nxi = samples, spec.s, cs.nxi
+        u_ref, dxi_ref = (np.asarray(o) for o in f.map(K)(*ins))
+        xi0_ref = np.asarray(init.map(K)(*ins[:-1]))
+        stepf = ca.Function("mascot_validate_step", *update_expressions(f)[:2])
+        u2_ref, xin_ref = (np.asarray(o) for o in stepf.map(K)(*ins, np.full((1, K), step)))
+        ev, x0f, upd = lib.fn(cs.name + "_eval", 6), lib.fn(cs.name + "_xi0", 4), lib.fn(cs.name + "_update", 5, True)
+        sz = [work[cs.name + e] for e in ("", "_init", "_step")]  # as <CTRL>_SZ_IW/_SZ_W of mascot_agent.h
+        iw = (ctypes.c_longlong * max(1, *(z["iw"] for z in sz)))()
+        w, wp = lib.arr(np.zeros(max(1, sz[0]["w"], sz[1]["w"], sz[2]["w"] + nxi)))
+        out = {k: np.zeros((n, K)) for k, n in (("u", s), ("dxi", nxi), ("xi0", nxi), ("u2", s), ("xin", nxi))}
+        u, up = lib.arr(np.zeros(max(1, s)))
+        d, dp = lib.arr(np.zeros(max(1, nxi)))
+        start = time.perf_counter()
+        for k, (x, xn, yd, xi) in enumerate(_columns(ins, cs.controller.pinned, spec.m)):
+            (x, xp), (xn, xnp), (yd, ydp), (xi, xip) = (lib.arr(v if v.size else np.zeros(1)) for v in (x, xn, yd, xi))
+            ev(xp, xnp, ydp, xip, up, dp, iw, wp)
+            out["u"][:, k], out["dxi"][:, k] = u[:s], d[:nxi]
+            x0f(xp, xnp, ydp, dp, iw, wp)
+            out["xi0"][:, k] = d[:nxi]
+            upd(xp, xnp, ydp, xip, step, up, iw, wp)
+            out["u2"][:, k], out["xin"][:, k] = u[:s], xi[:nxi]
+        per_call = (time.perf_counter() - start) / (3 * K)
+        errs = {"u": _err(out["u"], u_ref), "dxi": _err(out["dxi"], dxi_ref), "xi0": _err(out["xi0"], xi0_ref),
+                "update_u": _err(out["u2"], u2_ref), "update_xi": _err(out["xin"], xin_ref)}
+        rows.append({"controller": cs.index, "agents": list(cs.agents), "samples": K, "errors": errs,
+                     "max": max(errs.values()), "ctypes_call_s": per_call})
+    worst = max(r["max"] for r in rows)
+    return {"real": real, "samples": samples, "step": step, "controllers": rows, "max": worst,
+            "tolerance": CONTROLLER_TOL if real == "double" else None,
+            "passed": bool(worst <= CONTROLLER_TOL) if real == "double" else None}
+
+
+def deviation(w_c: np.ndarray, w_ref: np.ndarray) -> float:
+    """The simulation figure of the module docstring (inf if the C samples are not finite)."""
+    if w_ref.size == 0:
+        return 0.0
+    if not np.all(np.isfinite(w_c)):
+        return float("inf")
+    s = np.abs(w_ref).max(axis=0)
+    s = np.maximum(s, 1e-6 * max(float(s.max()), 1e-300))
+    return float((np.abs(w_c - w_ref) / s).max())
+
+
+def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step: float | None = None,
+                        variant: str | None = None, observer: bool = True, network: bool = True,
+                        project: Path | None = None) -> dict:
+    """Run both backends on the same grid and compare (see the module docstring)."""
+    from ..simulate_cmd import output_step_for
+    from ..simulation import simulate
+    from ..symbolic.closed_loop import build_closed_loop
+    from .csim import simulate_c
+
+    h = float(step if step is not None else design.simulation.step)
+    full = design.simulation.t_final
+    T = full if horizon is None else min(float(horizon), full)
+    dt = output_step_for(T, h)
+    loop = build_closed_loop(design, variant, observer=observer, network=network)
+    t0 = time.perf_counter()
+    ref = simulate(loop, T, h, output_step=dt)
+    t_py = time.perf_counter() - t0
+    res = simulate_c(design, T, h, variant=variant, observer=observer, network=network, output_step=dt, loop=loop,
+                     project=project)
+    K = min(ref.w.shape[0], res.w.shape[0])
+    dev = deviation(res.w[:K], ref.w[:K])
+    return {"horizon": T, "full_horizon": full, "is_full": T >= full, "step": h, "output_step": dt,
+            "samples": int(K), "compared_until": float(ref.t[K - 1]) if K else 0.0,
+            "diverged": bool(ref.diverged or res.diverged), "diverged_at": ref.diverged_at,
+            "same_divergence": ref.diverged_at == res.diverged_at, "max_rel_deviation": dev,
+            "tolerance": SIMULATION_TOL, "passed": bool(dev <= SIMULATION_TOL and ref.diverged_at == res.diverged_at),
+            "wall_python": t_py, "wall_c": res.wall_time}

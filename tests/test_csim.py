@@ -1,0 +1,150 @@
+"""Tests of the compiled closed-loop simulator (mascot.codegen.csim, .build, .validate).
+
+Reference: the CasADi RK4 backend (mascot.simulation.simulate) on the same step and
+grid. Builds go to one cache folder per test session (MASCOT_CACHE), so each design
+and option set is compiled once.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import struct
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mascot.codegen import naming
+from mascot.codegen.build import build_hash, cache_root, cached_build, have_compiler
+from mascot.codegen.csim import read_raw, simulate_c
+from mascot.codegen.generate import project_hash
+from mascot.codegen.validate import SIMULATION_TOL, deviation, validate_simulation
+from mascot.loader import load_design
+from mascot.simulation import simulate
+from mascot.symbolic.closed_loop import build_closed_loop
+
+DESIGNS = Path(__file__).parent / "data" / "designs"
+pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def cache(tmp_path_factory):
+    """One build cache for the whole session (tests/test_cli_codegen.py uses the same folder)."""
+    root = tmp_path_factory.getbasetemp() / "mascot-cache"
+    old = os.environ.get("MASCOT_CACHE")
+    os.environ["MASCOT_CACHE"] = str(root)
+    yield root
+    if old is None:
+        os.environ.pop("MASCOT_CACHE", None)
+    else:
+        os.environ["MASCOT_CACHE"] = old
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_design(None)
+
+
+def _raw(path: Path, rows: np.ndarray, status: int, samples: int | None = None) -> None:
+    nw = rows.shape[1] - 1
+    head = struct.pack("<8sIIQddQiId", naming.RAW_MAGIC, 1, nw, rows.shape[0] if samples is None else samples,
+                       1e-3, 1e-2, 10 * rows.shape[0], status, nw + 1, 1e6)
+    path.write_bytes(head + rows.astype("<f8").tobytes())
+
+
+def test_raw_layout_reads_complete_records_only(tmp_path) -> None:
+    rows = np.arange(12.0).reshape(3, 4)
+    _raw(tmp_path / "a.bin", rows, 0)
+    r = read_raw(tmp_path / "a.bin")
+    assert r.w.shape == (3, 3) and np.array_equal(r.t, [0.0, 4.0, 8.0]) and r.status == 0 and r.steps == 30
+    # killed mid-write: header still says "running" (-1), a partial last record is dropped
+    (tmp_path / "b.bin").write_bytes((tmp_path / "a.bin").read_bytes()[:-8])
+    data = bytearray((tmp_path / "b.bin").read_bytes())
+    data[48:52] = struct.pack("<i", -1)  # status
+    (tmp_path / "b.bin").write_bytes(bytes(data))
+    assert read_raw(tmp_path / "b.bin").w.shape == (2, 3)
+    (tmp_path / "c.bin").write_bytes(b"NOTMASCOT" * 10)
+    with pytest.raises(Exception, match="not a mascot raw trajectory"):
+        read_raw(tmp_path / "c.bin")
+
+
+def test_paper_matches_casadi_backend(paper) -> None:
+    loop = build_closed_loop(paper)
+    ref = simulate(loop, 0.3, 1e-4, output_step=1e-3)
+    res = simulate_c(paper, 0.3, 1e-4, output_step=1e-3, loop=loop)
+    assert res.w.shape == ref.w.shape and res.steps == ref.steps == 3000 and res.method == "rk4"
+    assert np.array_equal(res.w[0], loop.w0)  # the C initial state (init Functions in C) is the CasADi w0
+    assert deviation(res.w, ref.w) <= SIMULATION_TOL
+    for name in ("y", "yd", "z1", "u"):
+        a, b = getattr(res, name), getattr(ref, name)
+        assert a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max())
+
+
+def test_chain3_short_horizon_and_divergence() -> None:
+    d = load_design(DESIGNS / "chain3_expressions.toml")
+    v = validate_simulation(d, horizon=0.02)
+    assert v["passed"] and not v["diverged"] and v["samples"] == 21, v
+    loop = build_closed_loop(d)
+    ref = simulate(loop, 0.1, 1e-4)  # the loop leaves state_limit = 1e6 after ~0.03 s
+    res = simulate_c(d, 0.1, 1e-4, loop=loop)
+    assert ref.diverged and res.diverged and res.diverged_at == ref.diverged_at
+    assert res.diverged_agent == ref.diverged_agent and res.message == ref.message
+    assert res.w.shape == ref.w.shape and deviation(res.w, ref.w) <= SIMULATION_TOL
+
+
+def test_cache_is_reused_and_keyed_by_options(paper, cache) -> None:
+    first = cached_build(paper)
+    stamp = (first / ".complete").stat().st_mtime_ns
+    start = time.perf_counter()
+    assert cached_build(paper) == first and (first / ".complete").stat().st_mtime_ns == stamp
+    assert time.perf_counter() - start < 1.0  # no regeneration, no compilation
+    assert first.parent == cache_root() == cache
+    keys = {project_hash(paper, v, o, n, r) for v in (None, "tracking") for o in (True, False)
+            for n in (True, False) for r in ("double", "float")}
+    assert len(keys) == 16
+    assert build_hash("x", "-O2") != build_hash("x", "-O3")
+
+
+def test_signal_stops_the_simulator_cleanly(paper, tmp_path) -> None:
+    exe = cached_build(paper) / "mascot_sim"
+    out = tmp_path / "t.bin"
+    p = subprocess.Popen([str(exe), str(out), "1e-4", "10", "10000000", "1e6", "100"], stdout=subprocess.PIPE,
+                         text=True)
+    assert p.stdout.readline().startswith("t ")  # running
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=30) == 130
+    r = read_raw(out)
+    assert r.status == 2 and r.w.shape[0] >= 101 and r.steps == 10 * (r.w.shape[0] - 1)
+
+
+def test_usage_errors(paper, tmp_path) -> None:
+    exe = cached_build(paper) / "mascot_sim"
+    assert subprocess.run([str(exe)], capture_output=True).returncode == 2
+    assert subprocess.run([str(exe), str(tmp_path / "x"), "-1", "10", "5"], capture_output=True).returncode == 2
+
+
+def test_rk45_follows_scipy_error_control(paper, tmp_path) -> None:
+    """The C Dormand-Prince uses scipy RK45's tableau, error norm, step control and dense output."""
+    import casadi as ca
+    from scipy.integrate import solve_ivp
+
+    from mascot.codegen.csim import run_simulator
+
+    loop = build_closed_loop(paper)
+    T, dt, rtol, atol = 0.2, 1e-3, 1e-6, 1e-8
+    raw, _ = run_simulator(cached_build(paper) / "mascot_sim", tmp_path / "d.bin", dt, 1, round(T / dt), rtol=rtol,
+                           atol=atol)
+    t, w = ca.SX.sym("t"), ca.SX.sym("w", loop.size)
+    f = ca.Function("mascot_test_rhs", [t, w], [loop.rhs(t, w)])
+    sol = solve_ivp(lambda tt, ww: np.asarray(f(tt, ww)).ravel(), (0, T), loop.w0, method="RK45", rtol=rtol,
+                    atol=atol, t_eval=raw.t)
+    assert raw.status == 0 and raw.w.shape == (201, loop.size)
+    assert abs(raw.evals - sol.nfev) <= 0.02 * sol.nfev  # same steps up to rounding-level decisions
+    assert np.abs(raw.w - sol.y.T).max() <= 1e-6 * np.abs(sol.y).max()
+    res = simulate_c(paper, T, 1e-4, loop=loop, method="rk45")
+    ref = simulate(loop, T, 1e-4)
+    assert res.method == "rk45" and res.w.shape == ref.w.shape
+    assert np.abs(res.w - ref.w).max() <= 1e-6 * np.abs(ref.w).max()
