@@ -54,7 +54,10 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
     sim = (lambda work: _simulation_section(design, work, progress, backend)) if simulate else None
     gen = (lambda work: report_section(design)) if simulate else None
-    data = build_report(design, text, out, force=force, simulation=sim, codegen=gen)
+    from .reports.synthesis_section import synthesis_section
+
+    data = build_report(design, text, out, force=force, simulation=sim, codegen=gen,
+                        synthesis=lambda work: synthesis_section(design))
     return out, data
 
 

@@ -155,7 +155,7 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
 // ---------------------------------------------------------------- 6. synthesis
 = Synthesis of the proof's constants and gains
 #if data.synthesis == none [
-  Not run for this report (`mascot synth`).
+  Not run for this report.
 ] else [
   #let syn = data.synthesis
   #syn.summary
