@@ -6,7 +6,9 @@ One module per concept: :mod:`.naming` (names fixed by rule, sanitised), :mod:`.
 :mod:`.update` (the discrete update), :mod:`.header` (``mascot_agent.h``/``.c``),
 :mod:`.network_c` (``mascot_network.h``), :mod:`.example` (``main.c``), :mod:`.generate`
 (a whole project and its manifest hash), :mod:`.build` (make, the build cache),
-:mod:`.csim` (the C simulation backend), :mod:`.validate` (C against CasADi).
+:mod:`.samples` (operating points, random inputs), :mod:`.csim` (the C simulation
+backend), :mod:`.validate` (C against CasADi). C templates: ``templates/`` (simulator,
+Dormand-Prince, Makefile, CMakeLists.txt).
 See docs/codegen.md.
 """
 
