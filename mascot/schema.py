@@ -141,11 +141,9 @@ class AnalysisModel(_Section):
     bounds: BoundsModel | None = None
 
 
-class AgentModel(_Section):
-    """One ``[[agents]]`` entry."""
+class _AgentKeys(_Section):
+    """The keys an ``[[agents]]`` entry and ``[agents_default]`` share."""
 
-    index: Annotated[int, Field(ge=1)] | None = None
-    initial_state: list[Number] | None = None
     uncertainty: dict[str, list[Any]] = Field(default_factory=dict)
     disturbance: dict[str, list[Any]] = Field(default_factory=dict)
     parameters: dict[str, Number] = Field(default_factory=dict)
@@ -155,20 +153,20 @@ class AgentModel(_Section):
     analysis: AnalysisModel | None = None
 
 
-class AgentDefaultsModel(_Section):
+class AgentModel(_AgentKeys):
+    """One ``[[agents]]`` entry."""
+
+    index: Annotated[int, Field(ge=1)] | None = None
+    initial_state: list[Number] | None = None
+
+
+class AgentDefaultsModel(_AgentKeys):
     """``[agents_default]``: the keys of an ``[[agents]]`` entry applied to every agent.
 
     ``initial_state`` may also be N lists, one per agent.
     """
 
     initial_state: list[Number] | list[list[Number]] | None = None
-    uncertainty: dict[str, list[Any]] = Field(default_factory=dict)
-    disturbance: dict[str, list[Any]] = Field(default_factory=dict)
-    parameters: dict[str, Number] = Field(default_factory=dict)
-    controller: ControllerModel | None = None
-    observer: ObserverModel | None = None
-    network: NetworkModel | None = None
-    analysis: AnalysisModel | None = None
 
 
 class SimulationModel(_Section):
