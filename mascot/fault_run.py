@@ -42,8 +42,14 @@ def _shifted(loop: ClosedLoop, t0: float, w0: np.ndarray) -> ClosedLoop:
     return dataclasses.replace(loop, rhs=rhs, signals=sig, w0=np.asarray(w0, dtype=float))
 
 
+def _actuators(design: Design) -> frozenset[int]:
+    """The agents a rate limit acts on at any time of the run (they carry an actuator state)."""
+    return frozenset(i for f in design.faults if f.kind == "rate-limit" for i in f.agents)
+
+
 def _phase_faults(design: Design, t: float, frozen: dict[int, np.ndarray]) -> PhaseFaults:
     sat: dict[int, float] = {}
+    rate: dict[int, float] = {}
     noise = []
     steps: dict[tuple[int, int], np.ndarray] = {}
     held = {}
@@ -53,6 +59,9 @@ def _phase_faults(design: Design, t: float, frozen: dict[int, np.ndarray]) -> Ph
         if f.kind == "saturation":
             for i in f.agents:
                 sat[i] = min(sat.get(i, np.inf), f.limit)
+        elif f.kind == "rate-limit":
+            for i in f.agents:
+                rate[i] = min(rate.get(i, np.inf), f.rate)
         elif f.kind == "noise" and f.std > 0:
             noise.append((f.agents, f.std, f.seed))
         elif f.kind == "disturbance-step":
@@ -61,7 +70,8 @@ def _phase_faults(design: Design, t: float, frozen: dict[int, np.ndarray]) -> Ph
         elif f.kind == "dropout" and f.mode == "freeze":
             for i in f.agents:
                 held[i] = frozen[(id(f), i)]
-    return PhaseFaults(frozen=held, saturation=sat, noise=tuple(noise), disturbance_step=steps)
+    return PhaseFaults(frozen=held, saturation=sat, noise=tuple(noise), disturbance_step=steps,
+                       actuators=_actuators(design), rate=rate)
 
 
 def simulate_with_faults(design: Design, variant: str | None, *, observer: bool, network: bool, t_final: float,
@@ -70,7 +80,8 @@ def simulate_with_faults(design: Design, variant: str | None, *, observer: bool,
                                                                                  list[tuple[float, float]]]:
     """Run ``design`` through its faults; returns (the fault-free loop, the joined result, the phases)."""
     m = design.system.dim
-    nominal = build_closed_loop(design, variant, observer=observer, network=network)
+    nominal = build_closed_loop(design, variant, observer=observer, network=network,
+                                faults=PhaseFaults(actuators=_actuators(design)))
     cuts = phase_cuts(design, t_final, output_step)
     w, pieces, frozen, steps = nominal.w0, [], {}, 0
     for a, b in zip(cuts[:-1], cuts[1:]):

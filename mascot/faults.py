@@ -13,14 +13,17 @@ kind                          fields                                            
                                                                                    x_i^1(start); vanish:
                                                                                    every link of i is lost
 ``saturation``                ``agents`` (default all), ``limit`` (> 0)            |u_ik| <= limit
+``rate-limit``                ``agents`` (default all), ``rate`` (> 0, 1/s)        |du_ik/dt| <= rate, through
+                                                                                   an actuator state
 ``noise``                     ``agents`` (default all), ``std`` (>= 0), ``seed``   on every x the agent's
                                                                                    controller measures
 ``disturbance-step``          ``agents``, ``subsystem`` (q), ``value`` (m numbers) added to d_i^q
 ============================  ===================================================  =====================
 
 Link faults act on existing edges only (a fault cannot create a link). Agents are
-counted from 1. Actuator rate limits are not modelled (they need an actuator state);
-a ``rate`` key is refused as unknown. This module validates the entries and derives the piecewise-constant
+counted from 1. A rate limit acts through a first-order actuator state (time constant
+``mascot.symbolic.closed_loop.ACTUATOR_TAU`` = 1 ms) whose slew is clipped to ±rate; the
+agents it ever acts on carry that state for the whole run. This module validates the entries and derives the piecewise-constant
 topology timeline that ``check`` evaluates Lemma 4 on.
 """
 
@@ -45,6 +48,7 @@ FAULT_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "leader-loss": (("agents",), ()),
     "dropout": (("agents",), ("mode",)),
     "saturation": (("limit",), ("agents",)),
+    "rate-limit": (("rate",), ("agents",)),
     "noise": (("std",), ("agents", "seed")),
     "disturbance-step": (("agents", "subsystem", "value"), ()),
 }
@@ -63,6 +67,7 @@ class Fault:
     weight: float | None = None
     mode: str = "vanish"
     limit: float | None = None
+    rate: float | None = None
     std: float = 0.0
     seed: int = 0
     subsystem: int | None = None
@@ -132,6 +137,8 @@ def parse_faults(raw: Sequence[dict[str, Any]], *, N: int, n: int, m: int, adjac
             kw["mode"] = mode
         if kind == "saturation":
             kw["limit"] = as_number(entry["limit"], f"{at}.limit", positive=True)
+        if kind == "rate-limit":
+            kw["rate"] = as_number(entry["rate"], f"{at}.rate", positive=True)
         if kind == "noise":
             kw["std"] = as_number(entry["std"], f"{at}.std", nonnegative=True)
             seed = entry.get("seed", 0)

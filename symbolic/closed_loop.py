@@ -45,6 +45,8 @@ class AgentLayout:
     eta: dict[int, slice] = field(default_factory=dict)
     W: dict[int, slice] = field(default_factory=dict)
     alpha_bar: dict[int, slice] = field(default_factory=dict)
+    actuator: slice | None = None
+    """The actuator state a_i (s values) of an agent with a rate-limit fault, else None."""
 
 
 @dataclass(frozen=True)
@@ -106,13 +108,25 @@ class PhaseFaults:
         (agents, std, seed): measurement noise on every state those agents' controllers see.
     disturbance_step : dict of (int, int) to ndarray
         (agent, q) -> a constant added to d_i^q.
+    actuators : frozenset of int
+        Agents given an actuator state a_i (every agent a rate limit acts on at any time
+        of the run, so the state layout is the same in every phase).
+    rate : dict of int to float
+        agent -> rate limit (1/s) in force: the plant gets a_i, and
+        ȧ_i = clip((u_i − a_i)/τ, −rate, rate) with τ = :data:`ACTUATOR_TAU`. Without a
+        limit in force the plant gets u_i and a_i follows it, ȧ_i = (u_i − a_i)/τ.
     """
 
     frozen: dict[int, np.ndarray] = field(default_factory=dict)
     saturation: dict[int, float] = field(default_factory=dict)
     noise: tuple[tuple[tuple[int, ...], float, int], ...] = ()
     disturbance_step: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+    actuators: frozenset[int] = frozenset()
+    rate: dict[int, float] = field(default_factory=dict)
 
+
+#: Time constant (s) of the actuator state that carries a rate limit (see PhaseFaults).
+ACTUATOR_TAU = 1e-3
 
 #: Measurement noise: a sum of this many cosines per component (band-limited, smooth,
 #: so fixed-step RK4 integrates it; frequencies uniform in [1, 100] Hz from the seed).
@@ -176,15 +190,18 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
     plants = [plant_function(design, a) for a in design.agents]
     leader = leader_function(design)
 
+    faults = faults or PhaseFaults()
+    s_in = design.system.inputs
     layouts, at = [], 0
-    for c in ctrls:  # w = [x_1; ξ_1; x_2; ξ_2; ...]
+    for i, c in enumerate(ctrls, start=1):  # w = [x_1; ξ_1; (a_1); x_2; ξ_2; ...]
         off = at + n * m
+        end = off + c.layout.size
+        act = slice(end, end + s_in) if i in faults.actuators else None
         layouts.append(AgentLayout(slice(at, off), _shift(c.layout.eta, off), _shift(c.layout.W, off),
-                                   _shift(c.layout.alpha_bar, off)))
-        at = off + c.layout.size
+                                   _shift(c.layout.alpha_bar, off), act))
+        at = end + (s_in if act is not None else 0)
     size = at
 
-    faults = faults or PhaseFaults()
     t, w = ca.MX.sym("t"), ca.MX.sym("w", size)
     yd = leader(t)
     y = [w[lay.x.start:lay.x.start + m] for lay in layouts]
@@ -202,6 +219,15 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
         xn = ca.vertcat(*xn_list) if c.neighbours else ca.MX(0, 1)
         args = [x_meas, xn, yd, xi_i] if c.pinned else [x_meas, xn, xi_i]
         u_i, dxi_i = c.function(*args)
+        da_i = None
+        if lay.actuator is not None:  # a rate-limited actuator (PhaseFaults)
+            a_i = w[lay.actuator]
+            if i + 1 in faults.rate:
+                r = faults.rate[i + 1]
+                da_i = ca.fmin(ca.fmax((u_i - a_i) / ACTUATOR_TAU, -r), r)
+                u_i = a_i
+            else:
+                da_i = (u_i - a_i) / ACTUATOR_TAU
         if i + 1 in faults.saturation:
             lim = faults.saturation[i + 1]
             u_i = ca.fmin(ca.fmax(u_i, -lim), lim)
@@ -209,7 +235,7 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
         for (agent, q), value in faults.disturbance_step.items():
             if agent == i + 1:
                 dx_i = dx_i + ca.vertcat(ca.DM.zeros((q - 1) * m), ca.DM(value), ca.DM.zeros((n - q) * m))
-        dw += [dx_i, dxi_i]
+        dw += [dx_i, dxi_i] + ([da_i] if da_i is not None else [])
         us.append(u_i)
         h = float(design.graph.pinning[i])
         z1.append(consensus_error(y[i], [y[j - 1] for j in c.neighbours], c.weights, h, yd))  # (16)
@@ -225,6 +251,10 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
         w0[lay.x] = x_i0
         xn0 = np.concatenate([x0[j - 1][:m] for j in c.neighbours]) if c.neighbours else np.zeros(0)
         args = [x_i0, xn0, yd0] if c.pinned else [x_i0, xn0]
-        w0[lay.x.stop:lay.x.stop + c.layout.size] = np.array(c.init(*args)).ravel()
+        xi0 = np.array(c.init(*args)).ravel()
+        w0[lay.x.stop:lay.x.stop + c.layout.size] = xi0
+        if lay.actuator is not None:  # the actuator starts at the commanded u_i(0)
+            u0 = c.function(*([x_i0, xn0, yd0, xi0] if c.pinned else [x_i0, xn0, xi0]))[0]
+            w0[lay.actuator] = np.array(u0).ravel()
     common = variants[0] if len(set(variants)) == 1 else "per-agent"
     return ClosedLoop(rhs, signals, w0, size, tuple(layouts), common, observer, network)

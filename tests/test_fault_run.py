@@ -108,3 +108,17 @@ def test_cli_simulate_reports_phases(tmp_path):
     q = subprocess.run([sys.executable, "-m", "mascot", "simulate", str(f), "--backend", "c", "--out",
                         str(tmp_path / "c")], capture_output=True, text=True, timeout=300)
     assert q.returncode == 2 and "--backend" in q.stderr
+
+
+def test_rate_limit_bounds_the_slew_of_the_applied_input():
+    d = loads_design(with_faults('[[faults]]\nkind = "rate-limit"\nrate = 2.0\nstart = 0.2\nend = 0.8\n'))
+    loop, res, _ = run(d)
+    assert loop.layout[0].actuator is not None and not res.diverged
+    during = (res.t > 0.2 + 1e-9) & (res.t < 0.8 - 1e-9)
+    slew = np.abs(np.diff(res.u[during], axis=0)) / np.diff(res.t[during])[:, None, None]
+    assert slew.max() <= 2.0 * (1 + 1e-6)  # |du/dt| <= rate between samples while the limit acts
+    free = build_closed_loop(d, None)  # without the fault the input moves faster than the limit
+    res_free = run(loads_design(BASE))[1]
+    k = (res_free.t > 0.2) & (res_free.t < 0.8)
+    assert (np.abs(np.diff(res_free.u[k], axis=0)) / 1e-3).max() > 2.0
+    assert free.size + 0 < loop.size  # the actuator states (s = 1 per agent) are part of w

@@ -1,0 +1,214 @@
+"""Scale benchmark (issue 7): check and simulation cost against the number of agents N.
+
+    python bench/bench_scale.py [--quick]
+
+Every design is examples/uav_ring1000.toml (the paper's quadrotor attitude model and
+Table 1's gains on a ring, generated graph, ``[agents_default]``) with ``agents = N``
+and, as there, ONE pinned agent (agent 1, h_1 = 1). Every figure is printed beside its
+ratio to the N = 4 baseline measured in the same run.
+
+1. ``check`` (load_design + mascot.verify.check.check_design) for N = 4, 10, 100, 1000
+   identical agents, and for heterogeneous agents (N = 10, 100, 1000: every agent its own
+   ``controller.C = [100 + i/N, 200]`` and initial state, via ``[[agents]]`` entries
+   with ``index``), time and time / N.
+2. Simulation cost per agent-step, short horizon (0.01 s, --quick 0.005 s) at h = 1e-4:
+   the python backend (build_closed_loop + simulate, RK4) and the C backend
+   (simulate_c); build / compile time separately; the generated RHS's operation
+   count (bench_codegen.py's count: CasADi instructions other than inputs, outputs and
+   constants, over the leader and every agent's controller and plant) and ns per
+   operation (C: run time / (steps x (4 RHS + 13 per state)) operations).
+3. Headline: N = 1000, 1 s at h = 1e-4, C backend: generation + compile + run (first
+   run, fresh cache) and the cached run; target under 60 s (--quick: 0.1 s horizon).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+HERE = Path(__file__).resolve().parent
+EXAMPLE = HERE.parent / "examples" / "uav_ring1000.toml"
+sys.path.insert(0, str(HERE))
+
+#: The python backend is skipped above this N (see the report printed).
+PY_MAX_N = 1000
+
+
+def design_text(N: int, hetero: bool = False, t_final: float = 1.0) -> str:
+    text = EXAMPLE.read_text()
+    text = re.sub(r"(?m)^agents = \d+", f"agents = {N}", text)
+    text = re.sub(r"(?m)^t_final = .*$", f"t_final = {t_final!r}", text)
+    text = text.replace('name = "uav-ring-1000"', f'name = "uav-ring-{N}{"-het" if hetero else ""}"')
+    if hetero:
+        entries = []
+        for i in range(1, N + 1):
+            c1 = 100.0 + i / N
+            x0 = 0.1 + 0.1 * i / N
+            entries.append(f"[[agents]]\nindex = {i}\ninitial_state = [{x0!r}, 0.1, 0.1, 0, 0, 0]\n"
+                           f"controller = {{ C = [{c1!r}, 200] }}\n")
+        text += "\n" + "\n".join(entries)
+    return text
+
+
+def timed(fn, *a, **kw):
+    t0 = time.perf_counter()
+    out = fn(*a, **kw)
+    return time.perf_counter() - t0, out
+
+
+def bench_check(Ns, hetero: bool) -> list[dict]:
+    from mascot.loader import loads_design
+    from mascot.verify.check import check_design
+
+    rows = []
+    for N in Ns:
+        text = design_text(N, hetero)
+        t_load, d = timed(loads_design, text, f"<ring {N}>")
+        t_chk, rep = timed(check_design, d)
+        ok = getattr(rep, "ok", getattr(rep, "passed", None))
+        rows.append({"N": N, "load": t_load, "check": t_chk, "total": t_load + t_chk, "ok": ok})
+        print(f"  check {'hetero' if hetero else 'identical'} N = {N:5d}: load {t_load:7.3f} s, "
+              f"check {t_chk:7.3f} s", flush=True)
+    return rows
+
+
+def bench_sim(Ns, T: float, h: float) -> list[dict]:
+    from bench_codegen import rhs_operations
+
+    from mascot.codegen.build import cached_build
+    from mascot.codegen.csim import simulate_c
+    from mascot.codegen.spec import network_spec
+    from mascot.loader import loads_design
+    from mascot.simulation import simulate
+    from mascot.symbolic.closed_loop import build_closed_loop
+
+    rows = []
+    steps = round(T / h)
+    for N in Ns:
+        d = loads_design(design_text(N, t_final=T), f"<ring {N}>")
+        t_loop, loop = timed(build_closed_loop, d)
+        spec = network_spec(d)
+        ops = rhs_operations(spec)
+        row = {"N": N, "states": loop.size, "steps": steps, "build_loop": t_loop, "ops_rhs": ops["rhs"],
+               "ops_step": ops["step"]}
+        if N <= PY_MAX_N:
+            simulate(loop, 10 * h, h, output_step=h * 10)  # warm-up (the RK4 Function's first call)
+            t_py, res = timed(simulate, loop, T, h, output_step=1e-3)
+            row["py_run"] = t_py
+            row["py_per_agent_step"] = t_py / (N * steps)
+            row["py_ns_op"] = 1e9 * t_py / (steps * ops["step"])
+        with tempfile.TemporaryDirectory() as cache:
+            os.environ["MASCOT_CACHE"] = cache
+            t_build, project = timed(cached_build, d)
+            simulate_c(d, T, h, loop=loop, project=project, output_step=1e-3)  # warm-up
+            best = float("inf")
+            for _ in range(3):
+                t_c, res = timed(simulate_c, d, T, h, loop=loop, project=project, output_step=1e-3)
+                best = min(best, t_c)
+        row.update({"c_build": t_build, "c_run": best, "c_per_agent_step": best / (N * steps),
+                    "c_ns_op": 1e9 * best / (steps * ops["step"])})
+        rows.append(row)
+        print(f"  sim N = {N:5d}: {loop.size} states, loop {t_loop:.2f} s, "
+              f"py {row.get('py_run', float('nan')):.3f} s, C build {t_build:.2f} s, C run {best:.4f} s, "
+              f"{ops['rhs']} ops/RHS", flush=True)
+    return rows
+
+
+def headline(N: int, T: float, h: float) -> dict:
+    from mascot.codegen.build import cached_build
+    from mascot.codegen.csim import simulate_c
+    from mascot.loader import loads_design
+
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["MASCOT_CACHE"] = cache
+        t0 = time.perf_counter()
+        d = loads_design(design_text(N, t_final=T), f"<ring {N}>")
+        t_load = time.perf_counter() - t0
+        t_build, project = timed(cached_build, d)
+        t_first, res = timed(simulate_c, d, T, h)  # loop build + cached project + run + signals
+        total_first = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        d2 = loads_design(design_text(N, t_final=T), f"<ring {N}>")
+        res2 = simulate_c(d2, T, h)
+        total_cached = time.perf_counter() - t1
+        from mascot.codegen.csim import run_simulator
+        every = round(1e-3 / h)
+        samples = round(T / 1e-3)
+        t_raw, _ = timed(run_simulator, project / "mascot_sim", Path(cache) / "raw.bin", h, every, samples)
+    return {"N": N, "T": T, "h": h, "load": t_load, "build": t_build, "simulate_c_first": t_first,
+            "total_first": total_first, "total_cached": total_cached, "run_alone": t_raw,
+            "steps": res.steps, "diverged": res.diverged or res2.diverged, "states": res.w.shape[1]}
+
+
+def _print(chk_id, chk_het, sim, hl, T) -> None:
+    b = chk_id[0]
+    print("\n1. check (load + check_design), identical agents, one pinned agent; ratios to N = 4")
+    print("| N | load | check | total | total / N | ratio (total) | ratio (total / N) |")
+    print("|---|---|---|---|---|---|---|")
+    for r in chk_id:
+        print(f"| {r['N']} | {r['load']:.3f} s | {r['check']:.3f} s | {r['total']:.3f} s | "
+              f"{1e3 * r['total'] / r['N']:.2f} ms | {r['total'] / b['total']:.1f}x | "
+              f"{(r['total'] / r['N']) / (b['total'] / b['N']):.2f}x |")
+    print("\n   heterogeneous agents (own C and initial state each); ratios to identical N = 4")
+    print("| N | load | check | total | total / N | ratio (total) | ratio (total / N) |")
+    print("|---|---|---|---|---|---|---|")
+    for r in chk_het:
+        print(f"| {r['N']} | {r['load']:.3f} s | {r['check']:.3f} s | {r['total']:.3f} s | "
+              f"{1e3 * r['total'] / r['N']:.2f} ms | {r['total'] / b['total']:.1f}x | "
+              f"{(r['total'] / r['N']) / (b['total'] / b['N']):.2f}x |")
+    s0 = sim[0]
+    print(f"\n2. simulation, {T:g} s at h = 1e-4 ({s0['steps']} RK4 steps); per agent-step and ratios to N = 4")
+    print("| N | states | ops / RHS | build_closed_loop | python run | python / agent-step | ratio | python ns/op "
+          "| C build (gen + gcc) | C run | C / agent-step | ratio | C ns/op | python / C |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in sim:
+        py = (f"{r['py_run']:.3f} s | {1e6 * r['py_per_agent_step']:.3f} µs | "
+              f"{r['py_per_agent_step'] / s0['py_per_agent_step']:.2f}x | {r['py_ns_op']:.2f}"
+              if "py_run" in r else "skipped | – | – | –")
+        ratio = f"{r['py_run'] / r['c_run']:.1f}x" if "py_run" in r else "–"
+        print(f"| {r['N']} | {r['states']} | {r['ops_rhs']} | {r['build_loop']:.2f} s | {py} | {r['c_build']:.2f} s | "
+              f"{r['c_run']:.4f} s | {1e9 * r['c_per_agent_step']:.0f} ns | "
+              f"{r['c_per_agent_step'] / s0['c_per_agent_step']:.2f}x | {r['c_ns_op']:.2f} | {ratio} |")
+    met = hl["total_first"] < 60
+    print(f"\n3. headline: N = {hl['N']} ({hl['states']} states), {hl['T']:g} s at h = {hl['h']:g} "
+          f"({hl['steps']} steps), C backend, fresh cache")
+    print("| stage | time |")
+    print("|---|---|")
+    print(f"| load design | {hl['load']:.2f} s |")
+    print(f"| generate + compile (cached_build) | {hl['build']:.2f} s |")
+    print(f"| simulate_c (closed loop for the signals + run + read + signals) | {hl['simulate_c_first']:.2f} s |")
+    print(f"| **total, first run** | **{hl['total_first']:.2f} s** |")
+    print(f"| total, cached build (load + simulate_c) | {hl['total_cached']:.2f} s |")
+    print(f"| run alone (mascot_sim) | {hl['run_alone']:.2f} s |")
+    print(f"target < 60 s: {'MET' if met else 'NOT MET'} (diverged: {hl['diverged']})")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="shorter horizons (0.005 s sweep, 0.1 s headline)")
+    args = ap.parse_args(argv)
+    import casadi
+    import numpy
+
+    print(f"python {sys.version.split()[0]}, casadi {casadi.__version__}, numpy {numpy.__version__}; "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
+    h = 1e-4
+    T = 0.005 if args.quick else 0.01
+    chk_id = bench_check((4, 10, 100, 1000), False)
+    chk_het = bench_check((10, 100, 1000), True)
+    sim = bench_sim((4, 10, 100, 1000), T, h)
+    hl = headline(1000, 0.1 if args.quick else 1.0, h)
+    _print(chk_id, chk_het, sim, hl, T)
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
