@@ -8,5 +8,7 @@
 - :mod:`.laws`: virtual controls (36), (45), (54), control (63), update laws, DSC filters (19).
 - :mod:`.plant`: the true plant (1) with the design's uncertainty and disturbance.
 - :mod:`.agent`: one CasADi Function per distinct agent controller.
-- :mod:`.closed_loop`: the network-wide right-hand side over the graph.
+- :mod:`.closed_loop`: the network-wide right-hand side over the graph (and faults).
+- :mod:`.lyapunov`: the Lyapunov function (68) term by term and its derivative.
+- :mod:`.integrators`: fixed-step RK4 as CasADi Functions (mapaccum chunks).
 """
