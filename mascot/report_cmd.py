@@ -115,8 +115,9 @@ def _simulation_section(design, work: Path, progress, backend: str = "python") -
             key = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
                    "network_only_error_percent": "network_only"}[c.name]
             bands[key] = c.claimed / 100.0 * met.amplitude
-        paths = write_figures(sub, res, title=title, comparison=res0, model=design.system.model, bands=bands,
-                              window=met.window)
+        per_agent = len(design.agents) <= 12  # beyond that, no per-agent comparison figures (2 per agent)
+        paths = write_figures(sub, res, title=title, comparison=res0 if per_agent else None,
+                              model=design.system.model, bands=bands, window=met.window)
         for p in paths:
             stem = p.stem
             name = f"sim{v_index}-{stem}"
@@ -130,10 +131,14 @@ def _simulation_section(design, work: Path, progress, backend: str = "python") -
                            "without (dashed) the observer (Figs. 12–15).")
             figures.append({"name": name, "file": f"{sub.name}/{p.name}", "caption": caption})
         for obs, (r, m) in ((True, runs[True]), (False, runs[False])):
-            for i in range(len(design.agents)):
+            for i in range(min(len(design.agents), 12)):  # the first 12 agents, then the worst over all
                 cells += [variant, "on" if obs else "off", str(i + 1), num(m.tracking_error_final[i], 4),
                           num(m.tracking_error_final_percent[i], 4), num(m.consensus_error_final[i], 4),
                           num(m.consensus_error_final_percent[i], 4), num(m.peak_input[i], 4)]
+            if len(design.agents) > 12:
+                cells += [variant, "on" if obs else "off", "max, all", num(m.tracking_error_final.max(), 4),
+                          num(m.tracking_error_final_percent.max(), 4), num(m.consensus_error_final.max(), 4),
+                          num(m.consensus_error_final_percent.max(), 4), num(m.peak_input.max(), 4)]
         for c in claims:
             claims_out.append({"name": f"{c.name} ({variant})", "meaning": c.meaning, "claimed": num(c.claimed),
                                "computed": num(c.computed, 4), "agrees": bool(c.agrees), "kind": "bound"})

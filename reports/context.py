@@ -36,6 +36,10 @@ TOOL_CHOICES = [
     ("(74), the leakage term", "κ as printed; the rigorous rate uses λW̃ᵀΓ⁻¹Ŵ, which the update laws give"),
 ]
 
+#: Above this many agents the report prints no N x N matrices and no per-agent tables or figures
+#: beyond the first MAX_PRINTED agents (it says so).
+MAX_PRINTED = 12
+
 _PACKAGES = ("mascot", "casadi", "numpy", "scipy", "cvxpy", "clarabel", "control", "pydantic", "matplotlib", "typst")
 
 
@@ -74,6 +78,14 @@ def assumptions_from_text(text: str) -> list[str]:
     return out
 
 
+def _eigs(eigenvalues: np.ndarray) -> str:
+    """The distinct eigenvalues, or their range when there are many."""
+    distinct = np.unique(np.round(eigenvalues, 12))
+    if distinct.size <= MAX_PRINTED:
+        return ", ".join(num(e, 6) for e in distinct)
+    return f"{distinct.size} distinct values from {num(distinct[0], 6)} to {num(distinct[-1], 6)}"
+
+
 def _system(design: Design) -> dict[str, Any]:
     s = design.system
     F, G = model_expressions(s.model, s.F, s.G)
@@ -85,7 +97,7 @@ def _system(design: Design) -> dict[str, Any]:
             "G": "mat(" + "; ".join(", ".join(expression(e) for e in row) for row in G[q - 1]) + ")",
         })
     agents = []
-    for a in design.agents:
+    for a in design.agents[:MAX_PRINTED]:
         agents.append({
             "index": a.index,
             "x0": matrix(a.initial_state, 6),
@@ -100,6 +112,7 @@ def _system(design: Design) -> dict[str, Any]:
         "equations": eqs,
         "leader": "mat(" + "; ".join(expression(e) for e in design.leader) + ")",
         "agents": agents,
+        "agents_omitted": max(0, len(design.agents) - MAX_PRINTED),
     }
 
 
@@ -173,8 +186,10 @@ def _check(report: CheckReport) -> dict[str, Any]:
             "pd": bool(lem.positive_definite), "lambda_min": num(lem.lambda_min), "lambda_max": num(lem.lambda_max),
             "lmd": num(lem.lambda_max_delta), "identity": bool(lem.identity_verified),
             "residual": num(lem.identity_residual, 2), "components": int(lem.components),
-            "eigs": ", ".join(num(e, 6) for e in np.unique(np.round(lem.eigenvalues, 12))),
-            "L": matrix(lem.laplacian, 4), "H": matrix(np.diag(np.diag(lem.L_tilde - lem.laplacian)), 4),
+            "eigs": _eigs(lem.eigenvalues),
+            "L": matrix(lem.laplacian, 4) if lem.laplacian.shape[0] <= MAX_PRINTED else None,
+            "H": matrix(np.diag(np.diag(lem.L_tilde - lem.laplacian)), 4) if lem.laplacian.shape[0] <= MAX_PRINTED
+            else None,
         },
         "observers": list(observers.values()),
         "topologies": [

@@ -73,6 +73,8 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
   )).flatten()
 )
 
+#if sys.agents_omitted > 0 [(The table shows the first #sys.agents.len() agents; #sys.agents_omitted more are not printed.)]
+
 *Gains.*
 #table(columns: (auto, auto, 1fr, auto, 1fr, 1fr, auto),
   [*agents*], [$k_i$], [$C_i^1, ..., C_i^n$], [$Upsilon_i^q$], [*observer* $k_i^(q ell)$], [*network*], [*a, b, π*],
@@ -83,7 +85,7 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
 
 // ---------------------------------------------------------------- 3. Lemma 4
 = Lemma 4: the graph
-$ L = #m(lem.L), quad H = #m(lem.H) $
+#if lem.L != none [ $ L = #m(lem.L), quad H = #m(lem.H) $ ] else [ ($L$ and $H$ are not printed for #sys.N agents.) ]
 $cal(L)(tilde(L)) = (L + H) times.o I_m$ has the eigenvalues #lem.eigs (each $m$ times);
 it is positive definite: #ok(lem.pd). $lambda_min = #lem.lambda_min$, $lambda_max = #lem.lambda_max$,
 $lambda_max (Delta) = 1 \/ lambda_min = #lem.lmd$ with $Delta = cal(L)(tilde(L))^(-1)$ (28).
