@@ -13,7 +13,8 @@ ratio to the N = 4 baseline measured in the same run.
    with ``index``), time and time / N.
 2. Simulation cost per agent-step, short horizon (0.01 s, --quick 0.005 s) at h = 1e-4:
    the python backend (build_closed_loop + simulate, RK4) and the C backend
-   (simulate_c); build / compile time separately; the generated RHS's operation
+   (simulate_c once, then the compiled mascot_sim alone via run_simulator, best of 3:
+   the per-agent-step and ns/op figures); build / compile time separately; the generated RHS's operation
    count (bench_codegen.py's count: CasADi instructions other than inputs, outputs and
    constants, over the leader and every agent's controller and plant) and ns per
    operation (C: run time / (steps x (4 RHS + 13 per state)) operations).
@@ -68,6 +69,7 @@ def bench_check(Ns, hetero: bool) -> list[dict]:
     from mascot.loader import loads_design
     from mascot.verify.check import check_design
 
+    check_design(loads_design(design_text(4), "<warm-up>"))  # imports and first-call costs, not timed
     rows = []
     for N in Ns:
         text = design_text(N, hetero)
@@ -84,7 +86,7 @@ def bench_sim(Ns, T: float, h: float) -> list[dict]:
     from bench_codegen import rhs_operations
 
     from mascot.codegen.build import cached_build
-    from mascot.codegen.csim import simulate_c
+    from mascot.codegen.csim import run_simulator, simulate_c
     from mascot.codegen.spec import network_spec
     from mascot.loader import loads_design
     from mascot.simulation import simulate
@@ -108,12 +110,13 @@ def bench_sim(Ns, T: float, h: float) -> list[dict]:
         with tempfile.TemporaryDirectory() as cache:
             os.environ["MASCOT_CACHE"] = cache
             t_build, project = timed(cached_build, d)
-            simulate_c(d, T, h, loop=loop, project=project, output_step=1e-3)  # warm-up
+            t_sc, _ = timed(simulate_c, d, T, h, loop=loop, project=project, output_step=1e-3)
             best = float("inf")
-            for _ in range(3):
-                t_c, res = timed(simulate_c, d, T, h, loop=loop, project=project, output_step=1e-3)
+            for _ in range(3):  # the compiled simulator alone (no signals), best of 3
+                t_c, _ = timed(run_simulator, project / "mascot_sim", Path(cache) / "raw.bin", h,
+                               round(1e-3 / h), round(T / 1e-3))
                 best = min(best, t_c)
-        row.update({"c_build": t_build, "c_run": best, "c_per_agent_step": best / (N * steps),
+        row.update({"c_build": t_build, "c_simulate_c": t_sc, "c_run": best, "c_per_agent_step": best / (N * steps),
                     "c_ns_op": 1e9 * best / (steps * ops["step"])})
         rows.append(row)
         print(f"  sim N = {N:5d}: {loop.size} states, loop {t_loop:.2f} s, "
@@ -167,15 +170,15 @@ def _print(chk_id, chk_het, sim, hl, T) -> None:
     s0 = sim[0]
     print(f"\n2. simulation, {T:g} s at h = 1e-4 ({s0['steps']} RK4 steps); per agent-step and ratios to N = 4")
     print("| N | states | ops / RHS | build_closed_loop | python run | python / agent-step | ratio | python ns/op "
-          "| C build (gen + gcc) | C run | C / agent-step | ratio | C ns/op | python / C |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| C build (gen + gcc) | simulate_c | C run (mascot_sim) | C / agent-step | ratio | C ns/op | python / C |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in sim:
         py = (f"{r['py_run']:.3f} s | {1e6 * r['py_per_agent_step']:.3f} µs | "
               f"{r['py_per_agent_step'] / s0['py_per_agent_step']:.2f}x | {r['py_ns_op']:.2f}"
               if "py_run" in r else "skipped | – | – | –")
         ratio = f"{r['py_run'] / r['c_run']:.1f}x" if "py_run" in r else "–"
         print(f"| {r['N']} | {r['states']} | {r['ops_rhs']} | {r['build_loop']:.2f} s | {py} | {r['c_build']:.2f} s | "
-              f"{r['c_run']:.4f} s | {1e9 * r['c_per_agent_step']:.0f} ns | "
+              f"{r['c_simulate_c']:.3f} s | {r['c_run']:.4f} s | {1e9 * r['c_per_agent_step']:.0f} ns | "
               f"{r['c_per_agent_step'] / s0['c_per_agent_step']:.2f}x | {r['c_ns_op']:.2f} | {ratio} |")
     met = hl["total_first"] < 60
     print(f"\n3. headline: N = {hl['N']} ({hl['states']} states), {hl['T']:g} s at h = {hl['h']:g} "

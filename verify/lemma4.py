@@ -199,7 +199,7 @@ def validate_graph(adjacency: ArrayLike, pinning: ArrayLike) -> None:
 
 
 #: Above this N m the identity's Δ form is checked numerically and L(L̃) is not stored densely.
-DENSE_LIMIT = 300
+DENSE_LIMIT = 96
 
 
 def _identity_residual(a: np.ndarray, h: np.ndarray, m: int, augmented, delta: np.ndarray | None) -> float:
