@@ -214,6 +214,63 @@ def codegen(
     raise typer.Exit(code)
 
 
+@app.command()
+def sweep(
+    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", help="Sweep file (TOML), see docs/sweep.md.")],
+    output: Annotated[Optional[Path], typer.Option("-o", "--output", help="Results: .parquet or .csv "
+                                                   "(default: <SWEEP>.results.parquet).", show_default=False)] = None,
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Address of a running dask scheduler, "
+                                                     "e.g. tcp://10.0.0.5:8786 (default: a LocalCluster).",
+                                                     show_default=False)] = None,
+    workers: Annotated[Optional[int], typer.Option("--workers", help="LocalCluster worker processes "
+                                                   "(default: CPU count, at most 8).", show_default=False)] = None,
+    serial: Annotated[bool, typer.Option("--serial", help="Run the cases in this process, without dask.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Run a parameter sweep or Monte Carlo campaign of check / simulate cases on Dask.
+
+    One row per case (varied values, feasible, κ, binding term, final-window
+    errors, diverged, wall time, error, hash) in the results file, written as
+    the cases finish to <OUTPUT>.cases.jsonl; a rerun skips finished cases.
+    Exit 0 when the sweep ran (failed cases are recorded), 2 on bad input.
+    """
+    from .sweep.run import run_sweep
+
+    if workers is not None and workers < 1:
+        raise DesignError(f"must be >= 1, found {workers}", key="--workers")
+    if json_out:
+        summary = run_sweep(sweep_file, output, scheduler=scheduler, workers=workers, serial=serial)
+        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
+        raise typer.Exit(0)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
+
+    console = Console(stderr=True)
+    bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   TimeRemainingColumn(), console=console, transient=True)
+    task: list[int] = []
+
+    def progress(done: int, total: int) -> None:
+        if not task:
+            bar.start()
+            task.append(bar.add_task("sweep", total=total))
+        bar.update(task[0], completed=done, total=total)
+
+    try:
+        summary = run_sweep(sweep_file, output, scheduler=scheduler, workers=workers, serial=serial,
+                            progress=progress)
+    finally:
+        if task:
+            bar.stop()
+    rate = summary["cases_per_second"]
+    typer.echo(f"{summary['cases']} cases ({summary['ran']} ran, {summary['skipped']} already done) on "
+               f"{summary['cluster']}: {summary['feasible']} feasible, {summary['diverged']} diverged, "
+               f"{summary['failed']} with an error" + (f"; {rate:.2f} cases/s" if rate else ""))
+    typer.echo(f"wrote {summary['output']}" + (f" and {summary['figure']}" if summary["figure"] else ""))
+    raise typer.Exit(0)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the console script: run the app and map errors to exit codes."""
     try:

@@ -1,0 +1,92 @@
+"""Benchmark of ``mascot sweep`` (issue 9): cases per second, serial vs a dask LocalCluster, in one run.
+
+    python bench/bench_sweep.py [--workers N] [--check-cases 400] [--sim-cases 20] [--t-final 2]
+
+Two workloads on the embedded paper example:
+
+1. check: a grid over network.leakage x network.learning_gain (Lemma 4 + Theorem 1
+   per case, ~10 ms each once imported), ``--check-cases`` cases (a square grid);
+2. simulate: a Monte Carlo over agent 2's initial roll, ``--sim-cases`` cases of
+   ``--t-final`` s with the python (CasADi RK4) backend.
+
+Each workload runs serially in this process and on a LocalCluster of ``--workers``
+processes (cluster start-up and the workers' first imports included), with fresh
+output files, and the two tables are compared (all columns but wall_time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+from mascot.sweep import run_sweep
+
+
+def _sweep(tmp: Path, name: str, text: str) -> Path:
+    p = tmp / f"{name}.toml"
+    p.write_text(text)
+    return p
+
+
+def _rows(path: str) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_time"} for r in pq.read_table(path).to_pylist()]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=max(1, min(8, os.cpu_count() or 1)))
+    ap.add_argument("--check-cases", type=int, default=400)
+    ap.add_argument("--sim-cases", type=int, default=20)
+    ap.add_argument("--t-final", type=float, default=2.0)
+    args = ap.parse_args()
+    side = max(1, round(math.sqrt(args.check_cases)))
+    check = f"""name = "bench-check"
+[[vary]]
+key = "network.leakage"
+grid = {{ low = 0.5, high = 50.0, count = {side} }}
+[[vary]]
+key = "network.learning_gain"
+grid = {{ low = 1.0, high = 100.0, count = {side} }}
+"""
+    sim = f"""name = "bench-sim"
+mode = "monte-carlo"
+samples = {args.sim_cases}
+seed = 1
+[[vary]]
+key = "agents[2].initial_state[1]"
+uniform = {{ low = 0.0, high = 10.0 }}
+[run]
+what = "simulate"
+t_final = {args.t_final}
+backend = "python"
+"""
+    print(f"mascot sweep benchmark: {os.cpu_count()} CPUs, LocalCluster of {args.workers} worker processes")
+    with tempfile.TemporaryDirectory(prefix="mascot-bench-sweep-") as d:
+        tmp = Path(d)
+        for label, text in (("check", check), ("simulate", sim)):
+            p = _sweep(tmp, label, text)
+            res = {}
+            for how in ("serial", "cluster"):
+                out = tmp / f"{label}-{how}.parquet"
+                t0 = time.perf_counter()
+                s = run_sweep(p, out, serial=how == "serial", workers=args.workers)
+                wall = time.perf_counter() - t0
+                res[how] = (s, wall, out)
+                print(f"  {label:8s} {how:7s}: {s['cases']:4d} cases in {wall:7.2f} s = {s['cases'] / wall:7.2f} "
+                      f"cases/s ({s['failed']} failed)")
+            same = _rows(str(res["serial"][2])) == _rows(str(res["cluster"][2]))
+            print(f"  {label:8s} speed-up {res['serial'][1] / res['cluster'][1]:.2f}x; tables equal: {same}")
+            if not same:
+                return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
