@@ -111,7 +111,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
     ``project`` (optional): a built project folder of the same options (default: the cache's).
     """
-    from ..simulation import _agent_of, _first_bad, _grid, _signals
+    from ..simulation import _grid, finish_result
     from ..symbolic.closed_loop import build_closed_loop
     from .build import cached_build
 
@@ -135,16 +135,6 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     if raw.status == 3:
         diverged, diverged_at = True, W.shape[0] * output_step
         message = "mascot_sim: evaluation error"
-    bad = _first_bad(W, state_limit)
-    if bad is not None:
-        k, comp = bad
-        diverged, diverged_at, agent = True, k * output_step, _agent_of(loop, comp)
-        message = f"w[{comp}] = {W[k, comp]:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
-        W = W[:k]
-    t = np.arange(W.shape[0]) * output_step
-    y, yd, z1, u = _signals(loop, t, W)
-    return SimulationResult(t=t, w=W, y=y, yd=yd, z1=z1, u=u, diverged=diverged, diverged_at=diverged_at,
-                            diverged_agent=agent, method=method,
-                            step=float(step if method == "rk4" else output_step), steps=raw.steps,
-                            wall_time=time.perf_counter() - start, interrupted=interrupted,
-                            output_step=output_step, message=message)
+    return finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
+                         diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
+                         steps=raw.steps, start=start, interrupted=interrupted)

@@ -127,6 +127,18 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
     W = np.concatenate([w0, *run.blocks], axis=0)
     diverged, diverged_at, message = run.failed_at is not None, run.failed_at, run.message
     agent = None if run.failed_comp is None else _agent_of(loop, run.failed_comp)
+    return finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
+                         diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
+                         steps=run.steps, start=start, interrupted=run.interrupted)
+
+
+def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float, diverged: bool,
+                  diverged_at: float | None, agent: int | None, message: str, method: str, step: float, steps: int,
+                  start: float, interrupted: bool) -> SimulationResult:
+    """Cut ``W`` at its first non-finite or too large sample, add the signals, and wrap it up.
+
+    Shared by every backend (the CasADi methods here and the compiled C simulator).
+    """
     bad = _first_bad(W, state_limit)
     if bad is not None:
         k, comp = bad
@@ -137,7 +149,7 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
     y, yd, z1, u = _signals(loop, t, W)
     return SimulationResult(t=t, w=W, y=y, yd=yd, z1=z1, u=u, diverged=diverged, diverged_at=diverged_at,
                             diverged_agent=agent, method=method, step=float(step if method == "rk4" else output_step),
-                            steps=run.steps, wall_time=time.perf_counter() - start, interrupted=run.interrupted,
+                            steps=steps, wall_time=time.perf_counter() - start, interrupted=interrupted,
                             output_step=output_step, message=message)
 
 
