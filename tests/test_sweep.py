@@ -175,8 +175,8 @@ def _rows_csv(path: Path):
 
 
 def test_examples_expand():
-    assert len(expand(loads_sweep((EXAMPLES / "sweep_gains.toml").read_text()), EXAMPLES / "sweep_gains.toml")) == 400
-    mc = EXAMPLES / "sweep_montecarlo.toml"
+    assert len(expand(loads_sweep((EXAMPLES / "sweeps" / "gains.toml").read_text()), EXAMPLES / "sweeps" / "gains.toml")) == 400
+    mc = EXAMPLES / "sweeps" / "montecarlo.toml"
     assert len(expand(loads_sweep(mc.read_text()), mc)) == 200
 
 
