@@ -12,7 +12,8 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from collections.abc import Callable
+from typing import Annotated, NoReturn, Optional
 
 import typer
 
@@ -98,11 +99,7 @@ def simulate(
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
                                  t_final=t_final, step=step, method=method, out=out, force=force, quiet=json_out,
                                  lyapunov=not no_lyapunov, backend=backend)
-    if json_out:
-        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
-    else:
-        print_simulate(summary)
-    raise typer.Exit(code)
+    _emit(summary, code, json_out, print_simulate)
 
 
 @app.command()
@@ -171,11 +168,7 @@ def synth(
 
     summary, code = run_synth(design, gains=gains, out=out, force=force, a_max=a_max, pi_max=pi_max,
                               target_kappa=target_kappa, solver=solver, rigorous=rigorous)
-    if json_out:
-        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
-    else:
-        print_synth(summary)
-    raise typer.Exit(code)
+    _emit(summary, code, json_out, print_synth)
 
 
 @app.command()
@@ -205,13 +198,9 @@ def codegen(
     summary, code = run_codegen(design, out, build=build, force=force, real="float" if single else "double",
                                 variant=variant, observer=not no_observer, network=not no_network,
                                 validation_horizon=horizon, full=full)
-    if json_out:
-        from .trajectory import json_safe
+    from .trajectory import json_safe
 
-        typer.echo(json.dumps(json_safe(summary), indent=2, ensure_ascii=False))
-    else:
-        print_codegen(summary)
-    raise typer.Exit(code)
+    _emit(json_safe(summary), code, json_out, print_codegen)
 
 
 @app.command()
@@ -269,6 +258,15 @@ def sweep(
                f"{summary['failed']} with an error" + (f"; {rate:.2f} cases/s" if rate else ""))
     typer.echo(f"wrote {summary['output']}" + (f" and {summary['figure']}" if summary["figure"] else ""))
     raise typer.Exit(0)
+
+
+def _emit(summary: dict, code: int, json_out: bool, view: Callable[[dict], None]) -> NoReturn:
+    """Print a command's summary as one JSON object or with its rich view, and exit with ``code``."""
+    if json_out:
+        typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
+    else:
+        view(summary)
+    raise typer.Exit(code)
 
 
 def main(argv: list[str] | None = None) -> None:
