@@ -229,6 +229,8 @@ class Design:
     claims : dict of str to float
     faults : tuple of mascot.faults.Fault
         The scheduled faults (``[[faults]]``), validated.
+    text : str
+        The design file's text as it was loaded (``text_sha256`` is its hash).
     """
 
     name: str
@@ -241,3 +243,4 @@ class Design:
     simulation: SimulationSpec
     claims: dict[str, float]
     faults: tuple = ()
+    text: str = ""

@@ -1,7 +1,8 @@
 """Writing designs: a loaded design's TOML document, edited per agent, back to TOML text.
 
-mascot never regenerates a design from its resolved form: it re-reads the file the
-:class:`~mascot.design.Design` came from (checking its SHA-256), applies :class:`Edit`
+mascot never regenerates a design from its resolved form: it takes the text the
+:class:`~mascot.design.Design` was loaded from (``Design.text``, checked against its
+SHA-256), applies :class:`Edit`
 objects to that document and writes it with ``tomli_w``. Keys the edits do not touch stay
 as written (comments are lost; :func:`dumps` puts a header in their place). An edit sets
 one key of ``controller``, ``observer``, ``network`` or ``analysis`` to one value per
@@ -77,18 +78,11 @@ def per_q(table: Mapping[int, Any]) -> Any:
 
 
 def source_document(design: Design) -> tuple[str, dict[str, Any]]:
-    """The text and parsed document the design was loaded from (embedded or a file)."""
-    from .loader import default_design_text
-
-    if design.source.startswith("<embedded"):
-        text = default_design_text()
-    else:
-        try:
-            text = Path(design.source).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise DesignError(f"cannot re-read the design: {exc}", source=design.source) from None
-    if hashlib.sha256(text.encode("utf-8")).hexdigest() != design.text_sha256:
-        raise DesignError("the file changed since it was loaded; load it again", source=design.source)
+    """The text and parsed document the design was loaded from (``Design.text``)."""
+    text = design.text
+    if not text or hashlib.sha256(text.encode("utf-8")).hexdigest() != design.text_sha256:
+        raise DesignError("the design does not carry the text it was loaded from; load it with "
+                          "mascot.loader.load_design", source=design.source)
     return text, tomllib.loads(text)
 
 

@@ -138,7 +138,7 @@ def loads_design(text: str, source: str = "<string>") -> Design:
                               "and [[agents]] (see docs/design-format.md)")
         model = validate_document(document)
         sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
-        return _Resolver(model, source, sha).design()
+        return _Resolver(model, source, sha, text).design()
     except DesignError as exc:
         raise exc.with_source(source) from None
 
@@ -172,10 +172,11 @@ class _Merged:
 class _Resolver:
     """Resolve a validated :class:`DesignModel` against its own dimensions."""
 
-    def __init__(self, model: DesignModel, source: str, sha: str):
+    def __init__(self, model: DesignModel, source: str, sha: str, text: str = ""):
         self.m_ = model
         self.source = source
         self.sha = sha
+        self.text = text
         sysm = model.system
         self.N, self.n, self.m = sysm.agents, sysm.order, sysm.dim
         self.s = sysm.inputs if sysm.inputs is not None else self.m
@@ -211,6 +212,7 @@ class _Resolver:
             agents=agents,
             simulation=SimulationSpec(float(sim.t_final), float(sim.step)),
             claims=claims,
+            text=self.text,
             faults=parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
                                 pinning=graph.pinning),
         )

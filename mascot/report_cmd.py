@@ -27,12 +27,6 @@ _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
           "control_input": "control inputs uᵢ (Fig. 6)"}
 
 
-def _design_text(path: Path | None) -> str:
-    from .loader import default_design_text
-
-    return default_design_text() if path is None else Path(path).read_text(encoding="utf-8")
-
-
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
                progress: Callable[[str, float, float], None] | None = None) -> tuple[Path, dict[str, Any]]:
     """Write the report; return (path, its data). Raises DesignError on bad input."""
@@ -46,7 +40,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     design = load_design(design_path)
     if design.faults and backend != "python":
         raise DesignError("the design schedules [[faults]], which only the python backend simulates", key="--backend")
-    text = _design_text(design_path)
+    text = design.text
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
     if out.exists() and not force:
         raise DesignError(f"{out} exists; use --force to overwrite it", key="--output")
