@@ -153,6 +153,12 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
                             output_step=output_step, message=message)
 
 
+def _take(run: _Run, block: np.ndarray, limit: float) -> bool:
+    """Keep a chunk of samples; False when it holds a non-finite or too large one (stop there)."""
+    run.blocks.append(block)
+    return _first_bad(block, limit) is None
+
+
 def _run_rk4(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
     from .symbolic.integrators import rk4_chunk
 
@@ -163,10 +169,9 @@ def _run_rk4(run, loop, w, step, output_step, every, samples, per_chunk, progres
         if n not in chunks:
             chunks[n] = rk4_chunk(loop.rhs, step, n * every, every)
         block = np.asarray(chunks[n](k * output_step, w)[1]).T
-        run.blocks.append(block)
         run.steps += n * every
         k += n
-        if _first_bad(block, limit) is not None:
+        if not _take(run, block, limit):
             return
         w = block[-1]
         if progress is not None:
@@ -207,9 +212,8 @@ def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, prog
                     return
                 run.blocks.append(w.reshape(1, -1))
             block = run.blocks.pop()  # the chunk passed one sample at a time
-        run.blocks.append(block)
         k += n
-        if _first_bad(block, limit) is not None:
+        if not _take(run, block, limit):
             return
         w = block[-1]
         if progress is not None:
