@@ -9,7 +9,6 @@ from rich.table import Table
 from .design import Design
 from .verify.check import CheckReport, agent_list as _agents, group_terms
 from .verify.claims import KNOWN_CLAIMS
-from .verify.theorem1 import Term
 
 __all__ = ["print_check"]
 
@@ -111,14 +110,6 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
     con.print(f"Verdict: {verdict} as printed; rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}.")
 
 
-
-
 def _generic(formula: str, agent: int) -> str:
     """Write a per-agent formula with i in place of the agent number."""
     return formula.replace(f"_{agent}^", "_i^").replace(f"_{agent} ", "_i ").replace(f"k_{agent}", "k_i")
-
-
-def _worst_conditions(report: CheckReport, n_agents: int):
-    if n_agents <= MAX_ROWS_PER_AGENT_TABLE:
-        return report.conditions
-    return [min(report.conditions, key=lambda c: c.lhs - c.rhs)]

@@ -110,7 +110,7 @@ def _caps(blk: Block, agents: list[int], q: int, bs: BlockSolver) -> dict[str, A
     elif blk.kind == "observer":
         item["binding"] = f"needs a_max > 1/(2φ*) = {_g(1 / (2 * item['phi']))}: raise --a-max"
     else:
-        item["binding"] = f"needs π_max > λ_max(Γ⁻¹)/(2λ_min(Γ⁻¹)) (rigorous) or 1/2: raise --pi-max"
+        item["binding"] = "needs π_max > λ_max(Γ⁻¹)/(2λ_min(Γ⁻¹)) (rigorous) or 1/2: raise --pi-max"
     return item
 
 
