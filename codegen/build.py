@@ -1,13 +1,24 @@
 """Compiling a generated project, and the build cache.
 
 :func:`make` runs the project's Makefile (GNU make and the system C compiler, ``$CC`` or
-``cc``). :func:`cached_build` keeps one built project per hash under the cache folder
-:func:`cache_root`: ``$MASCOT_CACHE`` if set, else ``$XDG_CACHE_HOME/mascot`` or
-``~/.cache/mascot``. The hash (:func:`build_hash`) covers the generated sources' hash
-(:func:`.generate.project_hash`: generator version, CasADi version, design text,
-variant, switches, real type) plus the compiler and flags. A build is made in a
-temporary folder beside its final place and renamed into it when complete, so an
-interrupted or concurrent build never leaves a half-built entry.
+``cc``). :func:`cached_build` keeps one built project per *structure* under the cache
+folder :func:`cache_root`: ``$MASCOT_CACHE`` if set, else ``$XDG_CACHE_HOME/mascot`` or
+``~/.cache/mascot``. Two keys, both with the compiler, flags and generator version
+(:func:`build_hash`):
+
+- the design key (:func:`.generate.project_hash`: design text, variant, switches, real
+  type): ``by-design/<key>`` names the built folder, so a design seen before costs
+  one file read;
+- the structure key (:func:`.generate.structure_hash`, the generated sources without
+  the runtime inputs of :mod:`.inputs`): the folder ``c-<key>`` itself. A new design
+  is generated (about 0.4 s for the paper example) to learn it; designs that differ
+  only in initial states and plant-only parameters share the folder and are never
+  compiled twice. Their own values reach the simulator at run time (``-i``,
+  :func:`.csim.simulate_c`); the folder's ``mascot_inputs.h`` holds those of the
+  first design that built it.
+
+A build is made in a temporary folder beside its final place and renamed into it when
+complete, so an interrupted or concurrent build never leaves a half-built entry.
 """
 
 from __future__ import annotations
@@ -79,31 +90,66 @@ def build_hash(source_hash: str, cflags: str) -> str:
     return hashlib.sha256(key.encode()).hexdigest()
 
 
+def _complete(folder: Path, targets: tuple[str, ...]) -> bool:
+    stamp = folder / ".complete"
+    return stamp.is_file() and stamp.read_text().split() == list(targets)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
 def cached_build(design, *, variant: str | None = None, observer: bool = True, network: bool = True,
                  real: str = "double", targets: tuple[str, ...] = ("mascot_sim", "shared"),
                  cflags: str = CFLAGS) -> Path:
-    """The folder of a built project for these options, generated and compiled if not cached."""
+    """The folder of a built project for these options, generated and compiled if not cached.
+
+    Parameters
+    ----------
+    design : Design
+    variant, observer, network, real
+        As :func:`.generate.generate_project`.
+    targets : tuple of str
+        Make targets the folder must have built.
+    cflags : str
+        Compiler flags (part of both keys).
+
+    Returns
+    -------
+    Path
+        A complete build whose structure is ``design``'s (see the module docstring: its
+        default runtime inputs may be another design's; pass ``design``'s with
+        :func:`.inputs.write_inputs` and ``mascot_sim -i``).
+    """
     from .generate import generate_project, project_hash
 
-    key = build_hash(project_hash(design, variant, observer, network, real), cflags)
     root = cache_root()
-    final = root / f"c-{key[:24]}"
-    stamp = final / ".complete"
-    if stamp.is_file() and stamp.read_text().split() == list(targets):
-        return final
+    index = root / "by-design" / build_hash(project_hash(design, variant, observer, network, real), cflags)[:24]
+    if index.is_file():
+        known = root / index.read_text().strip()
+        if known.parent == root and _complete(known, targets):
+            return known
     root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".build-{key[:8]}-", dir=root))
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
     try:
-        generate_project(design, tmp, variant=variant, observer=observer, network=network, real=real, force=True)
-        make(tmp, targets, cflags)
-        (tmp / ".complete").write_text(" ".join(targets))
-        if final.exists():  # stale or different targets: replace it
-            shutil.rmtree(final, ignore_errors=True)
-        try:
-            os.replace(tmp, final)
-        except OSError:  # a concurrent build got there first
-            if not stamp.is_file():
-                raise
+        gen = generate_project(design, tmp, variant=variant, observer=observer, network=network, real=real,
+                               force=True)
+        final = root / f"c-{build_hash(gen.manifest['structure'], cflags)[:24]}"
+        if not _complete(final, targets):
+            make(tmp, targets, cflags)
+            (tmp / ".complete").write_text(" ".join(targets))
+            if final.exists():  # stale or different targets: replace it
+                shutil.rmtree(final, ignore_errors=True)
+            try:
+                os.replace(tmp, final)
+            except OSError:  # a concurrent build got there first
+                if not _complete(final, targets):
+                    raise
+        _write_atomic(index, final.name)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)

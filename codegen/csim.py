@@ -1,7 +1,8 @@
 """The compiled closed-loop simulator as a simulation backend (``mascot simulate --backend c``).
 
 :func:`simulate_c` builds (or takes from the cache, :func:`.build.cached_build`) the
-generated ``mascot_sim`` of the design, runs it with the step, output spacing and
+generated ``mascot_sim`` of the design's structure, runs it on the design's runtime
+inputs (initial states and plant-only parameters, :mod:`.inputs`, ``-i``) with the step, output spacing and
 number of samples of the Python RK4 backend, reads the raw trajectory it writes
 (:func:`read_raw`; layout in ``templates/mascot_sim.c`` and ``docs/codegen.md``) and
 converts it into the same :class:`~mascot.trajectory.SimulationResult` as
@@ -72,10 +73,16 @@ def read_raw(path: Path) -> RawRun:
 
 def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float = 1e6,
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
-                  rtol: float | None = None, atol: float | None = None) -> tuple[RawRun, bool]:
-    """Run ``exe`` (RK4, or with ``rtol``/``atol`` Dormand-Prince); return the raw run and whether it was interrupted."""
-    cmd = [str(exe), str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
-           str(int(progress_every) if progress else 0)]
+                  rtol: float | None = None, atol: float | None = None,
+                  inputs: Path | None = None) -> tuple[RawRun, bool]:
+    """Run ``exe`` (RK4, or with ``rtol``/``atol`` Dormand-Prince); return the raw run and whether it was interrupted.
+
+    ``inputs``: a runtime inputs file (:func:`.inputs.write_inputs`); without it the
+    simulator runs on the defaults compiled into its ``mascot_inputs.h``.
+    """
+    cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
+    cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
+            str(int(progress_every) if progress else 0)]
     if rtol is not None:
         cmd += [repr(float(rtol)), repr(float(atol if atol is not None else TOLERANCES["atol"]))]
     interrupted, evals = False, None
@@ -109,11 +116,14 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend) or ``"rk45"``
     (adaptive Dormand-Prince with ``rtol``, ``atol``; ``step`` then only sets the grid).
     ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
-    ``project`` (optional): a built project folder of the same options (default: the cache's).
+    ``project`` (optional): a built project folder of the same options and structure
+    (default: the cache's); it runs on ``design``'s own initial states and plant-only
+    parameters, whatever defaults the project was generated with.
     """
     from ..simulation import _grid, finish_result
     from ..symbolic.closed_loop import build_closed_loop
     from .build import cached_build
+    from .inputs import runtime_inputs, write_inputs
 
     if method not in METHODS:
         raise DesignError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
@@ -126,8 +136,9 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
         loop = build_closed_loop(design, variant, observer=observer, network=network)
     with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
         tol = {"rtol": rtol, "atol": atol} if method == "rk45" else {}
+        inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
         raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
-                                         state_limit, progress, max(1, 5000 // every), **tol)
+                                         state_limit, progress, max(1, 5000 // every), inputs=inputs, **tol)
     W = raw.w
     if W.shape[1] != loop.size:
         raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")

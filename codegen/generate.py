@@ -4,16 +4,22 @@
 ``force``): per distinct controller c ``mascot_ctrl<c>.c/.h`` (CasADi: the law, its
 init and its discrete update), ``mascot_model.c/.h`` (CasADi: plants and leader, for the
 simulator, always double), the hand-written-style ``mascot_agent.h``/``mascot_agent.c``
-(:mod:`.header`), ``mascot_network.h`` (:mod:`.network_c`), ``mascot_sim.c``, ``main.c``
-(:mod:`.example`), ``Makefile``, ``CMakeLists.txt`` and ``mascot_codegen.json``, whose
-``hash`` (:func:`project_hash`: generator version, CasADi version, design text, variant,
-switches, real type) decides whether a cached build can be reused.
+(:mod:`.header`), ``mascot_network.h`` (:mod:`.network_c`), ``mascot_inputs.h`` (the
+default runtime inputs, :mod:`.inputs`), ``mascot_sim.c``, ``main.c`` (:mod:`.example`),
+``Makefile``, ``CMakeLists.txt`` and ``mascot_codegen.json``. The manifest's ``hash``
+(:func:`project_hash`: generator version, CasADi version, design text, variant,
+switches, real type) names the design the project was generated from; its
+``structure`` (:func:`structure_hash`: the sha256 of the code, comments removed, of
+every file but the runtime defaults ``mascot_inputs.h``, the example ``main.c`` and
+the manifest) is the same for
+every design that differs only in runtime inputs, and keys the build cache.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -25,12 +31,17 @@ from . import naming
 from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
 from .header import agent_header, agent_source
+from .inputs import inputs_header
 from .network_c import network_header
 from .samples import operating_point, random_inputs
 from .spec import NetworkSpec, network_spec
 from .update import RK4_STABILITY, internal_rate, update_accuracy, update_expressions
 
-__all__ = ["Generated", "generate_project", "project_hash", "check_out_dir", "versions_line"]
+__all__ = ["Generated", "generate_project", "project_hash", "structure_hash", "code_text", "check_out_dir",
+           "versions_line", "RUNTIME_FILES"]
+
+#: Files that hold the generating design's runtime inputs (or only use them): not part of the structure.
+RUNTIME_FILES = (naming.INPUTS_HEADER, naming.EXAMPLE_SOURCE, naming.MANIFEST)
 
 
 @dataclass(frozen=True)
@@ -50,6 +61,29 @@ def project_hash(design, variant: str | None, observer: bool, network: bool, rea
     key = {"generator": naming.GENERATOR_VERSION, "casadi": ca.__version__, "design": design.text_sha256,
            "variant": variant, "observer": bool(observer), "network": bool(network), "real": real}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
+
+
+def code_text(path: Path) -> bytes:
+    """A generated file's bytes; for C sources and headers with the ``/* ... */`` comments removed.
+
+    Comments are where the generator writes design-specific figures (the accuracy of
+    the discrete update at the design's initial state, in ``mascot_agent.h``); they
+    never change what is compiled.
+    """
+    data = Path(path).read_bytes()
+    if Path(path).suffix in (".c", ".h"):
+        data = _COMMENT.sub(b" ", data)
+    return data
+
+
+_COMMENT = re.compile(rb"/\*.*?\*/", re.DOTALL)
+
+
+def structure_hash(out_dir: Path, files: list[str]) -> str:
+    """sha256 of the code of ``files`` (:func:`code_text`), leaving out :data:`RUNTIME_FILES`."""
+    kept = {f: hashlib.sha256(code_text(Path(out_dir) / f)).hexdigest() for f in sorted(files)
+            if f not in RUNTIME_FILES}
+    return hashlib.sha256(json.dumps(kept, sort_keys=True).encode()).hexdigest()
 
 
 def versions_line() -> str:
@@ -127,7 +161,8 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
     texts = {
         naming.AGENT_HEADER: agent_header(spec, sizes, info, real, versions),
         naming.AGENT_SOURCE: agent_source(spec, versions),
-        naming.NETWORK_HEADER: network_header(spec, design, sizes, sim.step, sim.t_final, output_step),
+        naming.NETWORK_HEADER: network_header(spec, sizes, sim.step, sim.t_final, output_step),
+        naming.INPUTS_HEADER: inputs_header(spec, design),
         naming.EXAMPLE_SOURCE: example_source(spec, design, sim.step),
         naming.SIM_SOURCE: _template("mascot_sim.c", {}),
         "mascot_dopri.h": _template("mascot_dopri.h", {}),
@@ -140,7 +175,8 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
     digests = {f: hashlib.sha256((out_dir / f).read_bytes()).hexdigest() for f in files}
     manifest = {
         "format": "mascot-codegen", "version": 1, "generator": naming.GENERATOR_VERSION, "casadi": ca.__version__,
-        "hash": project_hash(design, variant, observer, network, real), "design": design.name,
+        "hash": project_hash(design, variant, observer, network, real), "structure": structure_hash(out_dir, files),
+        "design": design.name,
         "design_sha256": design.text_sha256, "variant": variant, "observer": bool(observer),
         "network": bool(network), "real": real, "prefix": spec.prefix, "step": sim.step,
         "controllers": [{"index": cs.index, "name": cs.name, "agents": list(cs.agents),

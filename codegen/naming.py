@@ -13,7 +13,7 @@ the first agent that uses it) and distinct plant p:
 ``<prefix>_ctrl<c>``             (x, xn[, yd], xi) -> (u, dxi), the controller
 ``<prefix>_ctrl<c>_init``        (x, xn[, yd]) -> (xi0), the initial internal state
 ``<prefix>_ctrl<c>_step``        (x, xn[, yd], xi, h) -> (u, xi_next), one update
-``<prefix>_plant<p>``            (t, x, u) -> (xdot), the plant (1) (simulator only)
+``<prefix>_plant<p>``            (t, x, u, p) -> (xdot), the plant (1) (simulator only)
 ``<prefix>_leader``              (t) -> (yd), the leader y^d(t) (simulator only)
 ===============================  ===============================================
 
@@ -26,20 +26,22 @@ import re
 
 __all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "plant_name", "leader_name",
            "ctrl_file", "MODEL_FILE", "AGENT_HEADER", "AGENT_SOURCE", "NETWORK_HEADER", "SIM_SOURCE",
-           "EXAMPLE_SOURCE", "LIBRARY", "MANIFEST", "RAW_MAGIC"]
+           "EXAMPLE_SOURCE", "INPUTS_HEADER", "LIBRARY", "MANIFEST", "RAW_MAGIC", "INPUTS_MAGIC"]
 
 #: Bumped whenever the generated C changes for the same design (part of every cache hash).
-GENERATOR_VERSION = "mascot-codegen-2"
+GENERATOR_VERSION = "mascot-codegen-3"
 
 MODEL_FILE = "mascot_model"          # .c/.h: plants and leader (CasADi CodeGenerator)
 AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.header)
 AGENT_SOURCE = "mascot_agent.c"      # eval/init/update wrappers (codegen.header)
-NETWORK_HEADER = "mascot_network.h"  # graph (CSR), layout and initial states (codegen.network_c)
+NETWORK_HEADER = "mascot_network.h"  # graph (CSR) and layout (codegen.network_c)
+INPUTS_HEADER = "mascot_inputs.h"    # default runtime inputs: initial states, plant parameters (codegen.inputs)
 SIM_SOURCE = "mascot_sim.c"          # the closed-loop simulator (template)
 EXAMPLE_SOURCE = "main.c"            # the example (template)
 LIBRARY = "libmascot_agent.a"
 MANIFEST = "mascot_codegen.json"
 RAW_MAGIC = b"MASCOTTR"
+INPUTS_MAGIC = b"MASCOTIN"
 
 _MAX = 32
 

@@ -4,7 +4,8 @@
 the generator needs and cross-checks it in one place (:func:`_make_consistent`): the
 distinct controller Functions (agents whose controllers are identical share one, as
 :func:`~mascot.symbolic.agent.controller_function` already does), the distinct plant
-Functions (used by the simulator only), the leader, the neighbour lists as a
+Functions (used by the simulator only; their plant-only parameters are a runtime input
+``p``, :func:`~mascot.symbolic.plant.plant_parameters`), the leader, the neighbour lists as a
 compressed sparse row (CSR) table and the offsets of every agent in the closed-loop
 state w = [x_1; ξ_1; x_2; ξ_2; ...] of :func:`~mascot.symbolic.closed_loop.build_closed_loop`.
 """
@@ -77,6 +78,11 @@ class NetworkSpec:
         ``col[row_ptr[i]:row_ptr[i + 1]]``; ``len(col)`` is the number of edges.
     x_off, xi_off : tuple of int
         Offsets of x_i and ξ_i in w.
+    p_names : tuple of tuple of str
+        Per agent, the names of its plant's runtime parameters (input ``p``).
+    p_off : tuple of int
+        Offsets of each agent's runtime parameters in the simulator's parameter table
+        (``N + 1`` entries; the last is the table's length).
     loop : ClosedLoop
         The CasADi closed loop the generated code reproduces (its w0, layout, signals).
     """
@@ -96,6 +102,8 @@ class NetworkSpec:
     col: tuple[int, ...]
     x_off: tuple[int, ...]
     xi_off: tuple[int, ...]
+    p_names: tuple[tuple[str, ...], ...]
+    p_off: tuple[int, ...]
     loop: object
 
     @property
@@ -105,6 +113,11 @@ class NetworkSpec:
     @property
     def edges(self) -> int:
         return len(self.col)
+
+    @property
+    def np(self) -> int:
+        """The length of the runtime parameter table (all agents)."""
+        return self.p_off[-1]
 
 
 def _distinct(objs: list) -> tuple[list[int], list[int]]:
@@ -125,13 +138,17 @@ def network_spec(design, variant: str | None = None, *, observer: bool = True, n
     from ..symbolic.agent import controller_function
     from ..symbolic.closed_loop import build_closed_loop, leader_function
     from ..symbolic.laws import check_variant
-    from ..symbolic.plant import plant_function
+    from ..symbolic.plant import plant_function, plant_parameters
 
     loop = build_closed_loop(design, variant, observer=observer, network=network)
     variants = [check_variant(variant) if variant is not None else a.variant for a in design.agents]
     ctrls = [controller_function(design, a, variant=v, observer=observer, network=network)
              for a, v in zip(design.agents, variants)]
-    plants = [plant_function(design, a) for a in design.agents]
+    plants = [plant_function(design, a, runtime=True) for a in design.agents]
+    p_names = tuple(plant_parameters(design, a) for a in design.agents)
+    p_off = [0]
+    for names in p_names:
+        p_off.append(p_off[-1] + len(names))
     pre = naming.prefix(design.name)
     c_of, c_first = _distinct([c.function for c in ctrls])
     p_of, p_first = _distinct(plants)
@@ -149,7 +166,8 @@ def network_spec(design, variant: str | None = None, *, observer: bool = True, n
     leader = leader_function(design)
     spec = NetworkSpec(design.name, pre, len(design.agents), sysm.order, sysm.dim, sysm.inputs, cspecs, pspecs,
                        leader, tuple(c_of), tuple(p_of), tuple(row_ptr), tuple(col),
-                       tuple(lay.x.start for lay in loop.layout), tuple(lay.x.stop for lay in loop.layout), loop)
+                       tuple(lay.x.start for lay in loop.layout), tuple(lay.x.stop for lay in loop.layout),
+                       p_names, tuple(p_off), loop)
     _make_consistent(spec)
     return spec
 
@@ -175,9 +193,11 @@ def _make_consistent(spec: NetworkSpec) -> None:
         need(f"controller {cs.index} input sizes", [f.size1_in(k) for k in range(f.n_in())], sizes)
         need(f"controller {cs.index} output sizes", [f.size1_out(0), f.size1_out(1)], [s, cs.nxi])
         p = spec.plants[spec.agent_plant[i] - 1].function
-        need(f"plant {spec.agent_plant[i]} input sizes", [p.size1_in(k) for k in range(3)], [1, nm, s])
+        need(f"plant {spec.agent_plant[i]} input sizes", [p.size1_in(k) for k in range(p.n_in())],
+             [1, nm, s, len(spec.p_names[i])])
         need(f"plant {spec.agent_plant[i]} output size", p.size1_out(0), nm)
     need("closed-loop state size", at, spec.size)
+    need("runtime parameter offsets", len(spec.p_off), spec.N + 1)
     need("row_ptr length", len(spec.row_ptr), spec.N + 1)
     need("edges in the CSR table", len(spec.col), spec.row_ptr[-1])
     need("neighbour indices in range", all(0 <= j < spec.N for j in spec.col), True)

@@ -33,6 +33,7 @@ from . import laws
 from .consensus import consensus_error, leader_term, surface
 from .hodo import hodo_estimates, hodo_eta_dot
 from .models import AgentModelSX, build_model
+from .plant import plant_parameters
 from .rbf import network_input, rbf_basis
 
 __all__ = ["InternalLayout", "AgentController", "controller_function"]
@@ -99,8 +100,10 @@ def _key(design: Design, agent: AgentSpec, weights: tuple[float, ...], h: float,
          obs_q: tuple[int, ...], net_q: tuple[int, ...]) -> tuple:
     """Every number and string the controller Function depends on."""
     sysm, ob, nw = design.system, agent.observer, agent.network
+    plant_only = plant_parameters(design, agent)  # only Δf and d use them: not the controller
+    params = tuple(sorted((k, v) for k, v in agent.parameters.items() if k not in plant_only))
     return (
-        sysm.model, sysm.order, sysm.dim, sysm.inputs, sysm.F, sysm.G, tuple(sorted(agent.parameters.items())),
+        sysm.model, sysm.order, sysm.dim, sysm.inputs, sysm.F, sysm.G, params,
         tuple(_nums(c) for c in agent.C), tuple(_nums(u) for u in agent.Upsilon),
         weights, h, variant, obs_q, net_q,
         tuple((q, ob.order, tuple(_nums(k) for k in ob.gains[q])) for q in obs_q),

@@ -49,14 +49,14 @@ import numbers
 import operator
 import unicodedata
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import casadi
 
 from mascot.errors import DesignError
 
 __all__ = ["ALLOWED_FUNCTIONS", "CONSTANTS", "MAX_LENGTH", "MAX_NODES", "MAX_DEPTH", "MAX_LITERAL",
-           "MAX_EXPONENT", "check_name", "parse_expression", "parse_vector", "parse_matrix"]
+           "MAX_EXPONENT", "check_name", "names_in", "parse_expression", "parse_vector", "parse_matrix"]
 
 ALLOWED_FUNCTIONS: dict[str, tuple[int, Callable[..., casadi.SX]]] = {
     "sin": (1, casadi.sin), "cos": (1, casadi.cos), "tan": (1, casadi.tan),
@@ -410,3 +410,25 @@ def parse_matrix(rows: Sequence[Sequence[str]], *, scalars: Mapping[str, float |
     return casadi.vertcat(*[
         casadi.horzcat(*[_parse(text, names, f"{key}[{r + 1}][{c + 1}]") for c, text in enumerate(row)])
         for r, row in enumerate(table)])
+
+
+def names_in(texts: Iterable[object]) -> frozenset[str]:
+    """The bare names (``t``, parameters, ``x2``, function names) that ``texts`` use.
+
+    Each string is read with :func:`ast.parse` only (never evaluated); bare numbers
+    use no names. Meant for expressions the loader has already validated; a string
+    that does not parse uses no names here.
+
+    >>> sorted(names_in(["2*sin(t + ph) + 15", 0]))
+    ['ph', 'sin', 't']
+    """
+    found: set[str] = set()
+    for text in texts:
+        if not isinstance(text, str):
+            continue
+        try:
+            tree = ast.parse(text.strip(), mode="eval")
+        except (SyntaxError, ValueError, RecursionError, MemoryError):
+            continue
+        found.update(node.id for node in ast.walk(tree) if isinstance(node, ast.Name))
+    return frozenset(found)

@@ -1,6 +1,10 @@
 /* mascot_sim.c: the closed loop of the generated design, fixed-step classical RK4.
  *
- * Usage: mascot_sim OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]
+ * Usage: mascot_sim [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]
+ *   -i INPUTS.bin  the runtime inputs: initial states x_i(0) and the plants' runtime
+ *             parameters, replacing the defaults of mascot_inputs.h. Format (native byte
+ *             order): char magic[8] = "MASCOTIN"; uint32 version = 1; uint32 nx0 = N n m;
+ *             uint32 np = MASCOT_NET_NP; uint32 reserved; double x0[nx0]; double p[np].
  *   STEP      integration step h, s (default MASCOT_NET_STEP)
  *   EVERY     steps per output sample (default MASCOT_NET_EVERY): samples every EVERY * STEP s
  *   SAMPLES   output samples after t = 0 (default: the design's horizon)
@@ -11,7 +15,8 @@
  *
  * Right-hand side (as mascot.symbolic.closed_loop): y^d(t) = leader(t); for every agent i
  * the outputs y_j = x_j^1 of its neighbours (CSR table, increasing j) are gathered, the
- * controller gives u_i and dxi_i, the plant (1) gives dx_i. The step (as
+ * controller gives u_i and dxi_i, the plant (1) gives dx_i (with agent i's runtime
+ * parameters mascot_net_p + p_off). The step (as
  * mascot.symbolic.integrators.rk4_step): k1 = f(t, w), k2 = f(t + h/2, w + h/2 k1),
  * k3 = f(t + h/2, w + h/2 k2), k4 = f(t + h, w + h k3), w += h/6 (k1 + 2 k2 + 2 k3 + k4).
  * Sample k is at t = k * EVERY * STEP; within a sample t advances by h per step.
@@ -33,6 +38,7 @@
 #include <string.h>
 
 #include "mascot_network.h"
+#include "mascot_inputs.h"
 
 #define NW MASCOT_NET_NW
 
@@ -83,6 +89,7 @@ static int mascot_sim_rhs(casadi_real t, const casadi_real* w, casadi_real* dw, 
     k->arg[0] = &t;
     k->arg[1] = w + a->x_off;
     k->arg[2] = k->u;
+    k->arg[3] = mascot_net_p + a->p_off;
     k->res[0] = dw + a->x_off;
     if (a->plant(k->arg, k->res, k->iw, k->w, 0)) return 1;
   }
@@ -158,6 +165,33 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w) {
 
 #include "mascot_dopri.h"
 
+/* Replace mascot_net_x0 and mascot_net_p with the values of PATH (format above); 0 on success. */
+static int mascot_sim_inputs(const char* path) {
+  struct { char magic[8]; uint32_t version, nx0, np, reserved; } hd;
+  FILE* f = fopen(path, "rb");
+  size_t nx0 = (size_t)MASCOT_NET_N * MASCOT_NET_NX, np = MASCOT_NET_NP, j;
+  double v;
+  int bad = 0;
+  if (!f) { perror(path); return 1; }
+  if (fread(&hd, sizeof hd, 1, f) != 1 || memcmp(hd.magic, "MASCOTIN", 8) || hd.version != 1) {
+    fprintf(stderr, "%s: not a mascot runtime inputs file\n", path);
+    fclose(f);
+    return 1;
+  }
+  if (hd.nx0 != nx0 || hd.np != np) {
+    fprintf(stderr, "%s: %u initial-state and %u parameter values, this simulator takes %u and %u\n", path,
+            (unsigned)hd.nx0, (unsigned)hd.np, (unsigned)nx0, (unsigned)np);
+    fclose(f);
+    return 1;
+  }
+  for (j = 0; j < nx0 && !bad; ++j) { bad = fread(&v, sizeof v, 1, f) != 1; mascot_net_x0[j] = v; }
+  for (j = 0; j < np && !bad; ++j) { bad = fread(&v, sizeof v, 1, f) != 1; mascot_net_p[j] = v; }
+  if (!bad && fgetc(f) != EOF) bad = 1;
+  if (bad) fprintf(stderr, "%s: wrong length for %u + %u values\n", path, (unsigned)nx0, (unsigned)np);
+  fclose(f);
+  return bad;
+}
+
 int main(int argc, char** argv) {
   static mascot_sim_work work; /* the simulator's own state, not part of the controller API */
   static casadi_real w[NW];
@@ -166,8 +200,15 @@ int main(int argc, char** argv) {
   long every = MASCOT_NET_EVERY, samples, progress = 0, s, j;
   int status = 0;
   FILE* f;
+  if (argc >= 3 && strcmp(argv[1], "-i") == 0) {
+    if (mascot_sim_inputs(argv[2])) return 2;
+    argv[2] = argv[0];
+    argv += 2;
+    argc -= 2;
+  }
   if (argc != 2 && (argc < 5 || argc > 9 || argc == 8)) {
-    fprintf(stderr, "usage: %s OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]\n", argv[0]);
+    fprintf(stderr, "usage: %s [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]\n",
+            argv[0]);
     return 2;
   }
   samples = (long)floor(MASCOT_NET_T_FINAL / (MASCOT_NET_EVERY * MASCOT_NET_STEP) + 1e-9);
