@@ -1,13 +1,17 @@
 """Benchmark of ``mascot sweep`` (issue 9): cases per second, serial vs a dask LocalCluster, in one run.
 
-    python bench/bench_sweep.py [--workers N] [--check-cases 400] [--sim-cases 20] [--t-final 2]
+    python bench/bench_sweep.py [--workers N] [--check-cases 400] [--sim-cases 200] [--t-final 5]
+                                [--backend c|python]
 
-Two workloads on the embedded paper example:
+Two workloads, the two of issue 9's "done when":
 
-1. check: a grid over network.leakage x network.learning_gain (Lemma 4 + Theorem 1
-   per case, ~10 ms each once imported), ``--check-cases`` cases (a square grid);
-2. simulate: a Monte Carlo over agent 2's initial roll, ``--sim-cases`` cases of
-   ``--t-final`` s with the python (CasADi RK4) backend.
+1. check: a grid over network.leakage x network.learning_gain of the embedded paper
+   example (Lemma 4 + Theorem 1 per case, ~10 ms each once imported),
+   ``--check-cases`` cases (a square grid);
+2. simulate: examples/sweeps/montecarlo.toml, the paper example with its 12
+   disturbance phases drawn from U(0, 2 pi), ``--sim-cases`` cases of ``--t-final`` s
+   with the C backend (the simulator compiled once for all cases; the summary's
+   ``simulators_built`` is printed) or the python (CasADi RK4) backend.
 
 Each workload runs serially in this process and on a LocalCluster of ``--workers``
 processes (cluster start-up and the workers' first imports included), with fresh
@@ -17,6 +21,7 @@ output files, and the two tables are compared (all columns but wall_time).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -43,8 +48,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=max(1, min(8, os.cpu_count() or 1)))
     ap.add_argument("--check-cases", type=int, default=400)
-    ap.add_argument("--sim-cases", type=int, default=20)
-    ap.add_argument("--t-final", type=float, default=2.0)
+    ap.add_argument("--sim-cases", type=int, default=200)
+    ap.add_argument("--t-final", type=float, default=5.0)
+    ap.add_argument("--backend", choices=("c", "python"), default="c")
     args = ap.parse_args()
     side = max(1, round(math.sqrt(args.check_cases)))
     check = f"""name = "bench-check"
@@ -55,18 +61,13 @@ grid = {{ low = 0.5, high = 50.0, count = {side} }}
 key = "network.learning_gain"
 grid = {{ low = 1.0, high = 100.0, count = {side} }}
 """
-    sim = f"""name = "bench-sim"
-mode = "monte-carlo"
-samples = {args.sim_cases}
-seed = 1
-[[vary]]
-key = "agents[2].initial_state[1]"
-uniform = {{ low = 0.0, high = 10.0 }}
-[run]
-what = "simulate"
-t_final = {args.t_final}
-backend = "python"
-"""
+    examples = Path(__file__).resolve().parent.parent / "examples"
+    sim = (examples / "sweeps" / "montecarlo.toml").read_text()
+    base = json.dumps(str(examples / "jin2023_uav_phases.toml"))
+    sim = sim.replace('base = "../jin2023_uav_phases.toml"', f"base = {base}")
+    sim = sim.replace("samples = 200", f"samples = {args.sim_cases}")
+    sim = sim.replace("t_final = 5.0", f"t_final = {args.t_final!r}")
+    sim = sim.replace('backend = "c"', f'backend = "{args.backend}"')
     print(f"mascot sweep benchmark: {os.cpu_count()} CPUs, LocalCluster of {args.workers} worker processes")
     with tempfile.TemporaryDirectory(prefix="mascot-bench-sweep-") as d:
         tmp = Path(d)
@@ -80,7 +81,7 @@ backend = "python"
                 wall = time.perf_counter() - t0
                 res[how] = (s, wall, out)
                 print(f"  {label:8s} {how:7s}: {s['cases']:4d} cases in {wall:7.2f} s = {s['cases'] / wall:7.2f} "
-                      f"cases/s ({s['failed']} failed)")
+                      f"cases/s ({s['failed']} failed, {s['simulators_built']} simulator build(s))")
             same = _rows(str(res["serial"][2])) == _rows(str(res["cluster"][2]))
             print(f"  {label:8s} speed-up {res['serial'][1] / res['cluster'][1]:.2f}x; tables equal: {same}")
             if not same:

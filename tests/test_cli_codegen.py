@@ -7,7 +7,6 @@ trajectories are compared with the Python backend's files written by the same co
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 
@@ -19,19 +18,16 @@ from mascot.codegen.build import have_compiler
 from mascot.codegen.validate import deviation
 from mascot.trajectory import load_npz
 
+from _cache import build_cache
+
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
 
 @pytest.fixture(scope="module", autouse=True)
 def cache(tmp_path_factory):
     """The session's build cache (shared with tests/test_csim.py)."""
-    old = os.environ.get("MASCOT_CACHE")
-    os.environ["MASCOT_CACHE"] = str(tmp_path_factory.getbasetemp() / "mascot-cache")
-    yield
-    if old is None:
-        os.environ.pop("MASCOT_CACHE", None)
-    else:
-        os.environ["MASCOT_CACHE"] = old
+    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache"):
+        yield
 
 
 def _run(capsys, *args: str) -> tuple[int, str, str]:

@@ -7,7 +7,6 @@ and option set is compiled once.
 
 from __future__ import annotations
 
-import os
 import signal
 import struct
 import subprocess
@@ -26,6 +25,8 @@ from mascot.loader import load_design
 from mascot.simulation import simulate
 from mascot.symbolic.closed_loop import build_closed_loop
 
+from _cache import build_cache
+
 DESIGNS = Path(__file__).parent / "data" / "designs"
 pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
@@ -33,14 +34,8 @@ pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / mak
 @pytest.fixture(scope="module", autouse=True)
 def cache(tmp_path_factory):
     """One build cache for the whole session (tests/test_cli_codegen.py uses the same folder)."""
-    root = tmp_path_factory.getbasetemp() / "mascot-cache"
-    old = os.environ.get("MASCOT_CACHE")
-    os.environ["MASCOT_CACHE"] = str(root)
-    yield root
-    if old is None:
-        os.environ.pop("MASCOT_CACHE", None)
-    else:
-        os.environ["MASCOT_CACHE"] = old
+    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
+        yield root
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ phase 0.
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 
@@ -31,6 +30,8 @@ from mascot.symbolic.agent import controller_function
 from mascot.symbolic.closed_loop import build_closed_loop
 from mascot.symbolic.plant import plant_function, plant_parameters
 
+from _cache import build_cache
+
 EXAMPLES = Path(__file__).parent.parent / "examples"
 PHASES = EXAMPLES / "jin2023_uav_phases.toml"
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
@@ -39,14 +40,8 @@ needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make"
 @pytest.fixture(scope="module", autouse=True)
 def cache(tmp_path_factory):
     """A build cache of this module's own, so the build counts below are exact."""
-    root = tmp_path_factory.mktemp("runtime-cache")
-    old = os.environ.get("MASCOT_CACHE")
-    os.environ["MASCOT_CACHE"] = str(root)
-    yield root
-    if old is None:
-        os.environ.pop("MASCOT_CACHE", None)
-    else:
-        os.environ["MASCOT_CACHE"] = old
+    with build_cache(tmp_path_factory.mktemp("runtime-cache")) as root:
+        yield root
 
 
 def _variant(phases: dict[int, list[float]], x0: dict[int, list[float]] | None = None):

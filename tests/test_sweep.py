@@ -196,3 +196,19 @@ def test_cli_json_and_bad_input(tmp_path):
     bad = _write(tmp_path, GRID + "typo = 1\n", "bad.toml")
     r = _cli(str(bad), cwd=tmp_path)
     assert r.returncode == 2 and "typo: unknown key" in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
+    """--scheduler: the sweep's own Client on a cluster it did not start (and does not close)."""
+    import logging
+
+    from dask.distributed import LocalCluster
+
+    p = _write(tmp_path, GRID)
+    run_sweep(p, tmp_path / "serial.parquet", serial=True)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster:
+        s = run_sweep(p, tmp_path / "remote.parquet", scheduler=cluster.scheduler_address)
+        assert s["cluster"] == cluster.scheduler_address and s["ran"] == 6
+        assert len(cluster.scheduler_info["workers"]) == 2  # still up after the sweep
+    assert _strip(_rows(tmp_path / "serial.parquet")) == _strip(_rows(tmp_path / "remote.parquet"))

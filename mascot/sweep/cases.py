@@ -7,7 +7,9 @@ the varied keys (the first key varies slowest); ``mode = "monte-carlo"`` draws
 ``samples`` cases with ``numpy.random.default_rng(seed)`` (per sample, the keys in
 file order: ``uniform``/``normal`` draw a number, ``values``/``grid`` pick one item).
 A case's hash is the sha256 of its canonical JSON (the whole case document and the
-``[run]`` settings), so a rerun recognises finished cases whatever their order.
+``[run]`` settings), so a rerun recognises finished cases whatever their order. Each
+case also carries the text of its *build design* (:mod:`.builds`): the base with only
+its structural varied keys applied, whose compiled simulator serves the case.
 """
 
 from __future__ import annotations
@@ -35,12 +37,19 @@ _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)|\[(\d+)\]|(\.)")
 
 @dataclass(frozen=True)
 class Case:
-    """One case: its 1-based index, the varied values by key, the TOML text of its design and its hash."""
+    """One case: its 1-based index, the varied values by key, the TOML text of its design, its hash,
+    and the TOML text of its build design (:mod:`.builds`; empty: the case's own text)."""
 
     index: int
     values: dict[str, Any]
     text: str
     hash: str
+    build_text: str = ""
+
+    @property
+    def build(self) -> str:
+        """The text of the design whose compiled simulator serves this case."""
+        return self.build_text or self.text
 
 
 def parse_key(key: str, where: str = "key") -> tuple[str | int, ...]:
@@ -181,16 +190,37 @@ def _combos(spec: SweepSpec) -> list[tuple[Any, ...]]:
     return out
 
 
+def _plant_only(base: dict) -> set[str]:
+    """Parameter names that only plants use, for every agent of the base (see :func:`.builds.runtime_key`)."""
+    import tomli_w
+
+    from ..loader import loads_design
+    from ..symbolic.plant import plant_parameters
+
+    try:
+        design = loads_design(tomli_w.dumps(base), source="base design")
+    except (DesignError, TypeError, ValueError):
+        return set()
+    names = {n for a in design.agents for n in a.parameters}
+    return {n for n in names
+            if all(n not in a.parameters or n in plant_parameters(design, a) for a in design.agents)}
+
+
 def expand(spec: SweepSpec, sweep_path: str | Path | None = None, base: dict | None = None) -> list[Case]:
     """The cases of ``spec``, in order. Key paths are checked against the base here (bad input)."""
     import tomli_w
+
+    from .builds import runtime_key
 
     if base is None:
         base, _ = base_document(spec, sweep_path)
     for i, v in enumerate(spec.vary, 1):  # every path must fit the base, once, before any case runs
         probe = copy.deepcopy(base)
         set_key(probe, v.key, 0, where=f"vary[{i}].key")
+    plant_only = _plant_only(base) if spec.run.what == "simulate" else set()
+    runtime = [spec.run.what == "simulate" and runtime_key(parse_key(v.key), base, plant_only) for v in spec.vary]
     run = spec.run.model_dump()
+    shared_build = tomli_w.dumps(base) if all(runtime) else None
     cases = []
     for n, combo in enumerate(_combos(spec), 1):
         doc = copy.deepcopy(base)
@@ -200,6 +230,13 @@ def expand(spec: SweepSpec, sweep_path: str | Path | None = None, base: dict | N
             text = tomli_w.dumps(doc)
         except (TypeError, ValueError) as exc:
             raise DesignError(f"case {n}: cannot write the design as TOML: {exc}", key="vary") from None
+        build = shared_build
+        if build is None and any(runtime):
+            bdoc = copy.deepcopy(base)
+            for i, (v, value, rt) in enumerate(zip(spec.vary, combo, runtime), 1):
+                if not rt:
+                    set_key(bdoc, v.key, value, where=f"vary[{i}].key")
+            build = tomli_w.dumps(bdoc)
         cases.append(Case(index=n, values={v.key: value for v, value in zip(spec.vary, combo)}, text=text,
-                          hash=case_hash(doc, run)))
+                          hash=case_hash(doc, run), build_text="" if build is None or build == text else build))
     return cases

@@ -14,10 +14,10 @@ every case whose hash is in the journal. At the end the results table (Parquet o
 CSV, by the output's extension) and the summary figure are written from the journal.
 Dask retries a task whose worker was lost (``retries``).
 
-The compiled simulator is cached by the hash of the design text
-(:func:`mascot.codegen.build.cached_build`), and every case's text differs, so with
-the C backend every case compiles its own simulator (about 3.5 s for the paper
-example) and adds a folder to ``$MASCOT_CACHE``. See docs/sweep.md for when that pays.
+With the C backend the compiled simulator is built once per build design
+(:mod:`.builds`: one for a sweep that varies only initial states and plant-only
+parameters), before the cases that need it, by one task whose result, the
+executable, dask hands to every worker that runs those cases.
 """
 
 from __future__ import annotations
@@ -25,13 +25,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..errors import DesignError
+from .builds import SimBuild, prepare_simulator
 from .cases import Case, base_document, expand
 from .spec import SweepSpec, load_sweep
 
@@ -45,17 +45,32 @@ OUTPUT_SUFFIXES = (".parquet", ".csv")
 
 
 def _backend(run: dict) -> str:
+    from ..codegen.build import have_compiler
+
     if run["backend"] != "auto":
         return run["backend"]
-    return "c" if (shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")) else "python"
+    return "c" if have_compiler() else "python"
 
 
-def run_case(case: Case, run: dict) -> dict[str, Any]:
-    """Run one case; return its row (never raises for a problem of the case itself)."""
+def _empty_row(case: Case) -> dict[str, Any]:
+    return {"case": case.index, "feasible": None, "kappa": None, "binding": "", "tracking_error_percent": None,
+            "consensus_error_percent": None, "diverged": None, "backend": "", "wall_time": 0.0, "error": "",
+            "hash": case.hash}
+
+
+def _error_text(exc: BaseException) -> str:
+    text = str(exc) if isinstance(exc, DesignError) else f"{type(exc).__name__}: {exc}"
+    return " ".join(text.split())
+
+
+def run_case(case: Case, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
+    """Run one case; return its row (never raises for a problem of the case itself).
+
+    ``build``: the compiled simulator of the case's build design (C backend); without
+    it a C case takes (or makes) its own through the build cache.
+    """
     start = time.perf_counter()
-    row: dict[str, Any] = {"case": case.index, "feasible": None, "kappa": None, "binding": "",
-                           "tracking_error_percent": None, "consensus_error_percent": None, "diverged": None,
-                           "backend": "", "wall_time": 0.0, "error": "", "hash": case.hash}
+    row = _empty_row(case)
     try:
         from ..loader import loads_design
         from ..verify.check import check_design
@@ -68,20 +83,19 @@ def run_case(case: Case, run: dict) -> dict[str, Any]:
         if b is not None:
             row["binding"] = f"{b.term} (agent {b.agent}" + (f", q = {b.subsystem})" if b.subsystem else ")")
         if run["what"] == "simulate":
-            row.update(_simulate(design, run))
+            row.update(_simulate(design, run, build))
     except Exception as exc:  # noqa: BLE001 - a case's failure is data, recorded in its row
-        row["error"] = " ".join(f"{type(exc).__name__}: {exc}".split()) if not isinstance(exc, DesignError) \
-            else " ".join(str(exc).split())
+        row["error"] = _error_text(exc)
     row["wall_time"] = time.perf_counter() - start
     return row
 
 
-def run_cases(cases: list[Case], run: dict) -> list[dict[str, Any]]:
-    """Run a batch of cases (one dask task); see :func:`run_case`."""
-    return [run_case(c, run) for c in cases]
+def run_cases(cases: list[Case], run: dict, build: SimBuild | None = None) -> list[dict[str, Any]]:
+    """Run a batch of cases (one dask task) sharing one ``build``; see :func:`run_case`."""
+    return [run_case(c, run, build) for c in cases]
 
 
-def _simulate(design, run: dict) -> dict[str, Any]:
+def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
     from ..metrics import compute_metrics
     from ..simulate_cmd import output_step_for
     from ..symbolic.closed_loop import build_closed_loop
@@ -95,7 +109,9 @@ def _simulate(design, run: dict) -> dict[str, Any]:
     if backend == "c":
         from ..codegen.csim import simulate_c
 
-        res = simulate_c(design, T, h, variant=run["variant"], output_step=output_step_for(T, h), loop=loop)
+        project = build.folder() if build is not None else None
+        res = simulate_c(design, T, h, variant=run["variant"], output_step=output_step_for(T, h), loop=loop,
+                         project=project)
     elif design.faults:
         from ..fault_run import simulate_with_faults
 
@@ -113,6 +129,37 @@ def _simulate(design, run: dict) -> dict[str, Any]:
         out["tracking_error_percent"] = float(m.tracking_error_percent)
         out["consensus_error_percent"] = float(m.consensus_error_percent)
     return out
+
+
+def _needs_build(run: dict) -> bool:
+    return run["what"] == "simulate" and _backend(run) == "c"
+
+
+def _by_build(cases: list[Case]) -> dict[str, list[Case]]:
+    """The cases grouped by the text of their build design, in order of first appearance."""
+    groups: dict[str, list[Case]] = {}
+    for c in cases:
+        groups.setdefault(c.build, []).append(c)
+    return groups
+
+
+def _run_serial(todo: list[Case], run: dict, record: Callable[[dict], None]) -> int:
+    """Run ``todo`` in this process, one build per build design; return the number of builds."""
+    if not _needs_build(run):
+        for c in todo:
+            record(run_case(c, run))
+        return 0
+    groups = _by_build(todo)
+    for text, cases in groups.items():
+        try:
+            build = prepare_simulator(text, run["variant"])
+        except Exception as exc:  # noqa: BLE001 - recorded in each of its cases
+            for c in cases:
+                record({**_empty_row(c), "error": _error_text(exc)})
+            continue
+        for c in cases:
+            record(run_case(c, run, build))
+    return len(groups)
 
 
 def journal_path(output: Path) -> Path:
@@ -314,18 +361,18 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
                 progress(finished, total)
 
         if serial or not todo:
-            for c in todo:
-                record(run_case(c, run))
+            builds = _run_serial(todo, run, record)
         else:
-            _run_dask(todo, run, record, scheduler=scheduler, workers=workers, processes=processes, retries=retries,
-                      batch=batch)
+            builds = _run_dask(todo, run, record, scheduler=scheduler, workers=workers, processes=processes,
+                               retries=retries, batch=batch)
     elapsed = time.perf_counter() - start
     table = results_table(cases, done)
     write_results(table, out)
     figure = summary_figure(spec, cases, table, out.with_suffix(".png"))
     return {"sweep": str(sweep_path), "mode": spec.mode, "what": spec.run.what, "cases": total, "ran": len(todo),
             "skipped": skipped, "feasible": sum(bool(r["feasible"]) for r in table),
-            "diverged": sum(bool(r["diverged"]) for r in table), "failed": sum(bool(r["error"]) for r in table),
+            "diverged": sum(bool(r["diverged"]) for r in table), "failed": sum(bool(r["error"]) and not r["diverged"] for r in table),
+            "simulators_built": builds,
             "elapsed": elapsed, "cases_per_second": (len(todo) / elapsed) if todo and elapsed > 0 else None,
             "output": str(out), "journal": str(journal), "figure": None if figure is None else str(figure),
             "cluster": "serial" if serial else (scheduler or f"LocalCluster({workers or _default_workers()})")}
@@ -336,7 +383,8 @@ def _default_workers() -> int:
 
 
 def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, scheduler: str | None,
-              workers: int | None, processes: bool, retries: int, batch: int | None = None) -> None:
+              workers: int | None, processes: bool, retries: int, batch: int | None = None) -> int:
+    """Run ``todo`` on dask; return the number of simulator builds submitted."""
     import logging
 
     from dask.distributed import Client, LocalCluster, as_completed
@@ -357,19 +405,26 @@ def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, sc
         if batch is None:  # check cases take ~10 ms: batch them so task overhead does not dominate
             n = max(1, len(client.scheduler_info().get("workers", {})) or 1)
             batch = 1 if run["what"] == "simulate" else max(1, math.ceil(len(todo) / (n * 10)))
-        chunks = [todo[i:i + batch] for i in range(0, len(todo), batch)]
-        futures = {client.submit(run_cases, ch, run, key=f"mascot-cases-{ch[0].hash[:16]}-{ch[0].index}",
-                                 pure=False, retries=retries): ch for ch in chunks}
+        groups = _by_build(todo) if _needs_build(run) else {"": todo}
+        futures = {}
+        for text, cases in groups.items():
+            build = None
+            if text:  # one build task; its result (the executable) goes to every worker that needs it
+                build = client.submit(prepare_simulator, text, run["variant"], pure=False, retries=retries,
+                                      key=f"mascot-build-{cases[0].hash[:16]}")
+            for i in range(0, len(cases), batch):
+                ch = cases[i:i + batch]
+                fut = client.submit(run_cases, ch, run, build, key=f"mascot-cases-{ch[0].hash[:16]}-{ch[0].index}",
+                                    pure=False, retries=retries)
+                futures[fut] = ch
         for fut in as_completed(futures):
             try:
                 rows = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after the retries: recorded
-                rows = [{"case": c.index, "feasible": None, "kappa": None, "binding": "",
-                         "tracking_error_percent": None, "consensus_error_percent": None, "diverged": None,
-                         "backend": "", "wall_time": 0.0, "error": f"{type(exc).__name__}: {exc}", "hash": c.hash}
-                        for c in futures[fut]]
+            except Exception as exc:  # noqa: BLE001 - a failed build, or KilledWorker after the retries
+                rows = [{**_empty_row(c), "error": _error_text(exc)} for c in futures[fut]]
             for row in rows:
                 record(row)
+        return sum(1 for text in groups if text)
     finally:
         client.close()
         if cluster is not None:
