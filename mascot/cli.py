@@ -110,10 +110,14 @@ def report(
     no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Leave out the simulation section.")] = False,
     backend: Annotated[str, typer.Option("--backend", help="Simulation backend: python or c.")] = "python",
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PDF.")] = False,
+    sweeps: Annotated[Optional[list[Path]], typer.Option(
+        "--sweep", metavar="RESULTS", help="Sweep results (.parquet or .csv of mascot sweep) to summarise in the "
+        "Sweep section; repeatable.", show_default=False)] = None,
 ) -> None:
-    """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, assumptions.
+    """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, sweep, assumptions.
 
-    Exit 0 when the report was written (whatever its verdict), 2 on bad input.
+    Exit 0 when the report was written (whatever its verdict), 2 on bad input
+    (including a --sweep file that is missing or not a results file).
     """
     from .report_cmd import run_report
 
@@ -136,7 +140,7 @@ def report(
 
     try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
-                                progress=progress)
+                                progress=progress, sweeps=sweeps or ())
     finally:
         if bar is not None:
             bar.stop()
@@ -255,7 +259,8 @@ def sweep(
     rate = summary["cases_per_second"]
     typer.echo(f"{summary['cases']} cases ({summary['ran']} ran, {summary['skipped']} already done) on "
                f"{summary['cluster']}: {summary['feasible']} feasible, {summary['diverged']} diverged, "
-               f"{summary['failed']} with an error" + (f"; {rate:.2f} cases/s" if rate else ""))
+               f"{summary['failed']} failed otherwise" + (f"; {rate:.2f} cases/s" if rate else "")
+               + (f"; {summary['simulators_built']} simulator build(s)" if summary["simulators_built"] else ""))
     typer.echo(f"wrote {summary['output']}" + (f" and {summary['figure']}" if summary["figure"] else ""))
     raise typer.Exit(0)
 

@@ -7,11 +7,14 @@ what the one-symbol repair (z¹ for z¹ + ϖ) does. Runs use the design's horizo
 step with the fixed-step RK4 backend: CasADi (``backend="python"``) or the generated,
 compiled simulator (``backend="c"``, :mod:`mascot.codegen.csim`). With the simulation
 section, the "Generated code" section holds the validation figures of the generated C
-(:func:`mascot.codegen_cmd.report_section`) when a C compiler is available.
+(:func:`mascot.codegen_cmd.report_section`) when a C compiler is available. Each
+``--sweep`` results file is summarised in the "Sweep" section
+(:mod:`mascot.reports.sweep_section`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Callable
 
@@ -28,10 +31,36 @@ _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
 
 
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
-               progress: Callable[[str, float, float], None] | None = None) -> tuple[Path, dict[str, Any]]:
-    """Write the report; return (path, its data). Raises DesignError on bad input."""
+               progress: Callable[[str, float, float], None] | None = None,
+               sweeps: Sequence[Path] = ()) -> tuple[Path, dict[str, Any]]:
+    """Write the report; return (path, its data).
+
+    Parameters
+    ----------
+    design_path : Path, optional
+        The design file (None: the embedded paper example).
+    out : Path, optional
+        The PDF (default ``<design name>-report.pdf``).
+    force : bool
+        Overwrite an existing PDF.
+    simulate : bool
+        Run the simulation (and generated-code) sections.
+    backend : str
+        Simulation backend, one of :data:`BACKENDS`.
+    progress : callable(label, t, t_final), optional
+        Called as the simulations advance.
+    sweeps : sequence of Path
+        Sweep results files (``mascot sweep -o``), each summarised in the Sweep section.
+        They are read and checked before anything runs.
+
+    Raises
+    ------
+    DesignError
+        On bad input (``--sweep`` for a results file that is missing or not one).
+    """
     from .loader import load_design
     from .reports.build import build_report
+    from .reports.sweep_section import read_results, sweep_section
     from .simulate_cmd import sanitise
 
     if backend not in BACKENDS:
@@ -44,6 +73,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
     if out.exists() and not force:
         raise DesignError(f"{out} exists; use --force to overwrite it", key="--output")
+    tables = [read_results(p) for p in sweeps]  # bad --sweep input fails before the simulations run
     from .codegen_cmd import report_section
 
     sim = (lambda work: _simulation_section(design, work, progress, backend)) if simulate else None
@@ -51,7 +81,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     from .reports.synthesis_section import synthesis_section
 
     data = build_report(design, text, out, force=force, simulation=sim, codegen=gen,
-                        synthesis=lambda work: synthesis_section(design))
+                        synthesis=lambda work: synthesis_section(design),
+                        sweeps=[lambda work, t=t, i=i: sweep_section(t, work, i) for i, t in enumerate(tables, 1)])
     return out, data
 
 

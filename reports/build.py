@@ -14,7 +14,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -45,6 +45,7 @@ def build_report(
     simulation: Callable[[Path], dict[str, Any]] | None = None,
     synthesis: Callable[[Path], dict[str, Any]] | None = None,
     codegen: Callable[[Path], dict[str, Any]] | None = None,
+    sweeps: Sequence[Callable[[Path], dict[str, Any]]] = (),
 ) -> dict[str, Any]:
     """Write the stability report of ``design`` to ``out`` (PDF).
 
@@ -58,6 +59,9 @@ def build_report(
     simulation, synthesis, codegen : callable, optional
         Each takes the figure folder and returns its section's data (see
         :mod:`.context`); None leaves the section out with a note saying so.
+    sweeps : sequence of callable
+        One per sweep of the Sweep section, each taking the figure folder and returning
+        :func:`.sweep_section.sweep_section`'s data (empty: the section says none was given).
 
     Returns
     -------
@@ -80,12 +84,14 @@ def build_report(
         sim = simulation(work) if simulation else None
         syn = synthesis(work) if synthesis else None
         gen = codegen(work) if codegen else None
+        swp = [section(work) for section in sweeps]
+        figures.update({s["figure"]: s["figure_file"] for s in swp if s.get("figure")})
         if sim:
             figures.update({f["name"]: f["file"] for f in sim.get("figures", [])})
             if sim.get("lyapunov") and sim["lyapunov"].get("file"):
                 figures["lyapunov"] = sim["lyapunov"]["file"]
         data = report_context(design, report, text=text, date=report_date(), simulation=sim, synthesis=syn,
-                              codegen=gen, figures=figures)
+                              codegen=gen, figures=figures, sweeps=swp)
         (work / "data.json").write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
         template = resources.files("mascot.reports").joinpath("template.typ").read_text(encoding="utf-8")
         (work / "report.typ").write_text(template, encoding="utf-8")

@@ -3,7 +3,8 @@
 :func:`report_context` turns a design, its check and (when run) its simulations,
 synthesis and generated-code validation into one JSON-able dict. Numbers are
 formatted here (real minus signs, significant digits); math is Typst math produced
-by :mod:`.mathfmt`, never raw design text.
+by :mod:`.mathfmt`, never raw design text. Sweep results are summarised by
+:mod:`.sweep_section`.
 """
 
 from __future__ import annotations
@@ -242,8 +243,14 @@ def report_context(
     synthesis: dict[str, Any] | None = None,
     codegen: dict[str, Any] | None = None,
     figures: dict[str, str] | None = None,
+    sweeps: list[dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """Collect the report's data (see the module docstring)."""
+    """Collect the report's data (see the module docstring).
+
+    ``simulation``, ``synthesis`` and ``codegen`` are their sections' data or None (the
+    section says it was not run); ``sweeps`` holds one :func:`.sweep_section.sweep_section`
+    per ``--sweep`` (empty: the Sweep section says none was given).
+    """
     return {
         "meta": {
             "name": design.name, "source": design.source, "sha256": design.text_sha256, "date": date,
@@ -256,6 +263,7 @@ def report_context(
         "simulation": simulation,
         "synthesis": synthesis,
         "codegen": codegen,
+        "sweeps": list(sweeps or []),
         "figures": figures or {},
         "assumptions": assumptions_from_text(text),
         "choices": [{"what": w, "choice": c} for w, c in TOOL_CHOICES],

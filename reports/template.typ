@@ -207,7 +207,29 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   #data.codegen.text
 ]
 
-// ---------------------------------------------------------------- 10. assumptions
+// ---------------------------------------------------------------- 10. sweep
+= Sweep
+#if data.sweeps.len() == 0 [
+  No sweep results were given for this report (`mascot report --sweep RESULTS`, see docs/sweep.md).
+] else [
+  Summaries of `mascot sweep` results files, every number computed from the file. A case failed when its
+  error is anything but a divergence; percentiles interpolate linearly between cases.
+
+  #for sw in data.sweeps [
+    #if data.sweeps.len() > 1 { heading(level: 2, sw.title) }
+    #sw.summary
+
+    #if sw.figure != none [
+      #fig(sw.figure, [The summary figure of #raw(sw.title), written by `mascot sweep` beside the results.], width: 75%)
+    ]
+    #if sw.worst != none [
+      #sw.worst.caption
+      #table(columns: sw.worst.header.len(), table.header(..sw.worst.header.map(strong)), ..sw.worst.cells)
+    ]
+  ]
+]
+
+// ---------------------------------------------------------------- 11. assumptions
 = Assumptions
 Values the design file marks as assumptions (the paper does not give them):
 #if data.assumptions.len() == 0 [ none. ] else [ #list(..data.assumptions) ]
