@@ -142,8 +142,11 @@ def rhs_operations(spec) -> dict:
 
 
 def run_c(exe: Path, T: float, h: float, out_dt: float, repeats: int = 3,
-          rtol: float | None = None) -> tuple[float, np.ndarray, int]:
-    """Best-of-``repeats`` seconds of one ``mascot_sim`` run (RK4 step h, or Dormand-Prince at rtol), w, evals."""
+          rtol: float | None = None, inputs: Path | None = None) -> tuple[float, np.ndarray, int]:
+    """Best-of-``repeats`` seconds of one ``mascot_sim`` run (RK4 step h, or Dormand-Prince at rtol), w, evals.
+
+    ``inputs``: the design's runtime inputs file (a cached build may hold another design's defaults).
+    """
     from mascot.codegen.csim import run_simulator
 
     every = max(1, round(out_dt / h))
@@ -153,7 +156,7 @@ def run_c(exe: Path, T: float, h: float, out_dt: float, repeats: int = 3,
         for _ in range(repeats):
             t0 = time.perf_counter()
             raw, _ = run_simulator(exe, Path(tmp) / "t.bin", out_dt / every, every, samples, rtol=rtol,
-                                   atol=None if rtol is None else rtol * 1e-2)
+                                   atol=None if rtol is None else rtol * 1e-2, inputs=inputs)
             best = min(best, time.perf_counter() - t0)
             W, ev = raw.w, raw.evals
     return best, W, ev
@@ -222,18 +225,21 @@ def main(argv=None) -> dict:
     project = cached_build(design)
     spec = network_spec(design)
     exe = project / "mascot_sim"
+    from mascot.codegen.inputs import runtime_inputs, write_inputs
+
+    inputs = write_inputs(project / "bench-inputs.bin", runtime_inputs(design))
     print(f"paper example: N = {spec.N}, {spec.size} states, {spec.edges} edges, horizon {T:g} s; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
 
     ctrl = controller_timing(project, spec)
     ops = rhs_operations(spec)
-    t_ref, W_ref, _ = run_c(exe, T, dt / 320, dt, repeats=1)
+    t_ref, W_ref, _ = run_c(exe, T, dt / 320, dt, repeats=1, inputs=inputs)
     c_rows = []
     for hc in (1e-4, 2e-4, 2.5e-4, 5e-4, 1e-3):
-        sec, W, ev = run_c(exe, T, hc, dt)
+        sec, W, ev = run_c(exe, T, hc, dt, inputs=inputs)
         c_rows.append({"method": "rk4", "h": hc, "seconds": sec, "error": deviation(W, W_ref), "evals": ev})
     for rtol in RTOLS:
-        sec, W, ev = run_c(exe, T, dt, dt, rtol=rtol)
+        sec, W, ev = run_c(exe, T, dt, dt, rtol=rtol, inputs=inputs)
         c_rows.append({"method": "rk45", "rtol": rtol, "seconds": sec, "error": deviation(W, W_ref), "evals": ev})
     c_paper = c_rows[0]
     loop = spec.loop

@@ -142,7 +142,7 @@ def cached_build(design, *, variant: str | None = None, observer: bool = True, n
         if not _complete(final, targets):
             make(tmp, targets, cflags)
             (tmp / ".complete").write_text(" ".join(targets))
-            if final.exists():  # stale or different targets: replace it
+            if final.exists() and not _complete(final, targets):  # stale or other targets (not a concurrent build)
                 shutil.rmtree(final, ignore_errors=True)
             try:
                 os.replace(tmp, final)

@@ -20,6 +20,7 @@ from mascot.codegen import naming
 from mascot.codegen.build import build_hash, cache_root, cached_build, have_compiler
 from mascot.codegen.csim import read_raw, simulate_c
 from mascot.codegen.generate import project_hash
+from mascot.codegen.inputs import runtime_inputs, write_inputs
 from mascot.codegen.validate import SIMULATION_TOL, deviation, validate_simulation
 from mascot.loader import load_design
 from mascot.simulation import simulate
@@ -130,8 +131,9 @@ def test_rk45_follows_scipy_error_control(paper, tmp_path) -> None:
 
     loop = build_closed_loop(paper)
     T, dt, rtol, atol = 0.2, 1e-3, 1e-6, 1e-8
+    inputs = write_inputs(tmp_path / "inputs.bin", runtime_inputs(paper))
     raw, _ = run_simulator(cached_build(paper) / "mascot_sim", tmp_path / "d.bin", dt, 1, round(T / dt), rtol=rtol,
-                           atol=atol)
+                           atol=atol, inputs=inputs)
     t, w = ca.SX.sym("t"), ca.SX.sym("w", loop.size)
     f = ca.Function("mascot_test_rhs", [t, w], [loop.rhs(t, w)])
     sol = solve_ivp(lambda tt, ww: np.asarray(f(tt, ww)).ravel(), (0, T), loop.w0, method="RK45", rtol=rtol,
