@@ -70,6 +70,11 @@ class SweepTable:
     sha256: str
 
 
+def _breakable(key: str) -> str:
+    """A key path with zero-width spaces after ``.`` and ``]`` so a narrow table column can wrap it."""
+    return key.replace(".", ".\u200b").replace("]", "]\u200b")
+
+
 def _bad(path: Path, message: str) -> DesignError:
     return DesignError(f"{path}: {message}", key=_KEY)
 
@@ -285,7 +290,8 @@ def _paragraph(table: SweepTable, s: dict[str, Any]) -> str:
         varied = []
         for k in s["keys"]:
             if k["numeric"] and k["min"] is not None:
-                varied.append(f"{k['key']} from {num(k['min'])} to {num(k['max'])} ({k['distinct']} distinct values)")
+                varied.append(f"{k['key']} from {num(k['min'])} to {num(k['max'])}"
+                              + (f" ({k['distinct']} distinct values)" if k["distinct"] < s["cases"] else ""))
             else:
                 varied.append(f"{k['key']} ({k['distinct']} distinct values)")
         parts.append("Varied: " + "; ".join(varied) + ".")
@@ -350,14 +356,14 @@ def sweep_section(table: SweepTable, work: Path, index: int = 1) -> dict[str, An
     simulated = any(s[m] is not None for m, _ in _METRICS) or s["diverged"] > 0
     how, worst = _worst(table, simulated)
     keys = table.keys[:_TABLE_KEYS]
-    header = ["case", *keys, "feasible", "κ"] + (["tracking, % of A", "consensus, % of A"] if simulated else []) \
-        + ["error"]
+    header = ["case", *(_breakable(k) for k in keys), "feasible", "κ"] \
+        + (["tracking, % of A", "consensus, % of A"] if simulated else []) + ["error"]
     cells: list[str] = []
     for r in worst:
         cells += [str(r["case"]), *(_value(r[k]) for k in keys),
                   {True: "yes", False: "no", None: "—"}[r["feasible"]], num(r["kappa"])]
         if simulated:
-            cells += [num(r["tracking_error_percent"], 4), num(r["consensus_error_percent"], 4)]
+            cells += [num(r["tracking_error_percent"]), num(r["consensus_error_percent"])]  # 6 digits: they rank
         cells.append(_cut(r["error"], 60) or "—")
     caption = (f"The {len(worst)} case(s) with {how}"
                + (f" (the first {_TABLE_KEYS} of {len(table.keys)} varied keys shown)" if len(table.keys) > _TABLE_KEYS

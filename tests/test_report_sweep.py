@@ -87,15 +87,17 @@ def test_hand_written_csv_summary(tmp_path):
     assert st["kappa"] == {"count": 4, "min": num(-3.0), "median": num(-0.25), "p95": num(1.775), "max": num(2.0)}
     assert st["tracking_error_percent"]["p95"] == "9.4" and st["consensus_error_percent"]["median"] == "4"
     assert st["keys"][0]["min"] == "−1"  # a real minus sign
-    for text in ("5 case(s)", "2 feasible", "1 diverged", "1 failed", "from −1 to 5 (5 distinct values)",
+    for text in ("5 case(s)", "2 feasible", "1 diverged", "1 failed", "from −1 to 5;",
                  "label (3 distinct values)", "min −3, median −0.25, max 2", "95th percentile 9.4 %",
                  "Failed: case(s) 4 (case 4: DesignError: network.leakage"):
         assert text in sec["summary"], text
+    assert "5 distinct values" not in sec["summary"]  # every case its own value: no count
     assert sec["figure"] is None  # no hand.png beside the file
     # Simulated sweep: diverged case 3 first, then tracking error 6, 4, 2; case 4 (no metrics) is not ranked.
     worst = sec["worst"]
     width = len(worst["header"])
-    assert worst["header"] == ["case", "network.leakage", "label", "feasible", "κ", "tracking, % of A",
+    # key columns may wrap after a dot (a zero-width space)
+    assert worst["header"] == ["case", "network.\u200bleakage", "label", "feasible", "κ", "tracking, % of A",
                                "consensus, % of A", "error"]
     assert [worst["cells"][i] for i in range(0, len(worst["cells"]), width)] == ["3", "5", "2", "1"]
     assert worst["cells"][1:width] == ["3", '"a"', "no", "−1", "10", "5", "diverged: state exceeded 1e6 at t = 0.1"]
