@@ -212,3 +212,31 @@ def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
         assert s["cluster"] == cluster.scheduler_address and s["ran"] == 6
         assert len(cluster.scheduler_info["workers"]) == 2  # still up after the sweep
     assert _strip(_rows(tmp_path / "serial.parquet")) == _strip(_rows(tmp_path / "remote.parquet"))
+
+
+def test_a_lost_worker_s_cases_are_retried(tmp_path):
+    """A worker process killed mid-sweep: Dask reruns its cases elsewhere; every row arrives, none failed."""
+    import logging
+    import os
+    import signal
+
+    from dask.distributed import Client, LocalCluster
+
+    text = MC.replace("samples = 3", "samples = 6").replace('values = [2.0, -1.0]', 'values = [2.0, 3.0]')
+    p = _write(tmp_path, text)
+    run_sweep(p, tmp_path / "serial.parquet", serial=True)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+        killed = []
+
+        def progress(done: int, total: int) -> None:
+            if done == 1 and not killed:  # one case finished: the workers are busy with the next ones
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        s = run_sweep(p, tmp_path / "dask.parquet", scheduler=cluster.scheduler_address, progress=progress)
+        client.wait_for_workers(2, timeout=60)
+        assert pids[0] not in client.run(os.getpid).values()  # the nanny replaced the killed process
+    assert killed and s["ran"] == 6 and s["failed"] == 0
+    assert _strip(_rows(tmp_path / "serial.parquet")) == _strip(_rows(tmp_path / "dask.parquet"))
