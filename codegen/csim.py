@@ -2,14 +2,16 @@
 
 :func:`simulate_c` builds (or takes from the cache, :func:`.build.cached_build`) the
 generated ``mascot_sim`` of the design's structure, runs it on the design's runtime
-inputs (initial states and plant-only parameters, :mod:`.inputs`, ``-i``) with the step, output spacing and
-number of samples of the Python RK4 backend, reads the raw trajectory it writes
-(:func:`read_raw`; layout in ``templates/mascot_sim.c`` and ``docs/codegen.md``) and
-converts it into the same :class:`~mascot.trajectory.SimulationResult` as
-:func:`mascot.simulation.simulate`: the samples are cut before the first non-finite
-or over-limit one with the same rules, and y, y^d, z^1, u are evaluated from w with the
-closed loop's ``signals`` Function, so metrics, figures and ``trajectory.npz`` are
-produced by the same code for both backends.
+inputs (initial states and plant-only parameters, :mod:`.inputs`, ``-i``) with the
+step, output spacing and number of samples of the Python RK4 backend, reads the raw
+trajectory it writes (:func:`read_raw`; layout in ``templates/mascot_sim.c`` and
+``docs/codegen.md``: per sample t, w and the controls u, which the simulator computes
+with the generated controllers) and converts it into the same
+:class:`~mascot.trajectory.SimulationResult` as :func:`mascot.simulation.simulate`:
+the samples are cut before the first non-finite or over-limit one with the same
+rules, and y, y^d, z^1 are evaluated from w with the closed loop's ``outputs``
+Function, so metrics, figures and ``trajectory.npz`` are produced by the same code for
+both backends.
 """
 
 from __future__ import annotations
@@ -44,7 +46,8 @@ STATUS = {0: "done", 1: "stopped at a bad sample", 2: "stopped by a signal", 3: 
 
 @dataclass(frozen=True)
 class RawRun:
-    """A raw trajectory: sample times t (K,), states w (K, nw), status, steps, step, output step, RHS evaluations."""
+    """A raw trajectory: sample times t (K,), states w (K, nw), status, steps, step, output step, RHS evaluations,
+    and the controls u (K, N s) at the samples."""
 
     t: np.ndarray
     w: np.ndarray
@@ -53,6 +56,7 @@ class RawRun:
     step: float
     output_step: float
     evals: int | None = None
+    u: np.ndarray | None = None
 
 
 def read_raw(path: Path) -> RawRun:
@@ -61,14 +65,16 @@ def read_raw(path: Path) -> RawRun:
     if len(data) < _HEADER.size:
         raise DesignError("truncated raw trajectory (no header)", source=str(path))
     magic, version, nw, samples, step, output_step, steps, status, record, _limit = _HEADER.unpack_from(data)
-    if magic != naming.RAW_MAGIC or version != 1 or record != nw + 1:
+    if magic != naming.RAW_MAGIC or version not in (1, 2) or record < nw + 1 or (version == 1 and record != nw + 1):
         raise DesignError(f"not a mascot raw trajectory (magic {magic!r}, version {version})", source=str(path))
     body = np.frombuffer(data, dtype="<f8", offset=_HEADER.size)
     K = body.size // record
     if status != -1:
         K = min(K, samples)
     rec = body[:K * record].reshape(K, record)
-    return RawRun(rec[:, 0].copy(), rec[:, 1:].copy(), int(status), int(steps), float(step), float(output_step))
+    u = rec[:, 1 + nw:].copy() if version >= 2 else None
+    return RawRun(rec[:, 0].copy(), rec[:, 1:1 + nw].copy(), int(status), int(steps), float(step), float(output_step),
+                  None, u)
 
 
 def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float = 1e6,
@@ -103,7 +109,7 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
         raise DesignError(f"mascot_sim failed with exit code {proc.returncode}: {err}", key="--backend")
     run = read_raw(out)
     if evals is not None:
-        run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals)
+        run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals, run.u)
     return run, interrupted or run.status == 2 or proc.returncode == 130
 
 
@@ -142,10 +148,13 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     W = raw.w
     if W.shape[1] != loop.size:
         raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")
+    nu = len(loop.layout) * design.system.inputs
+    if raw.u is not None and raw.u.shape[1] != nu:
+        raise DesignError(f"the simulator writes {raw.u.shape[1]} controls per sample, the closed loop has {nu}")
     diverged, diverged_at, agent, message = False, None, None, ""
     if raw.status == 3:
         diverged, diverged_at = True, W.shape[0] * output_step
         message = "mascot_sim: evaluation error"
     return finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
                          diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
-                         steps=raw.steps, start=start, interrupted=interrupted)
+                         steps=raw.steps, start=start, interrupted=interrupted, U=raw.u)

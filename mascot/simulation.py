@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
 from .errors import DesignError
@@ -134,10 +135,12 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
 
 def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float, diverged: bool,
                   diverged_at: float | None, agent: int | None, message: str, method: str, step: float, steps: int,
-                  start: float, interrupted: bool) -> SimulationResult:
+                  start: float, interrupted: bool, U: np.ndarray | None = None) -> SimulationResult:
     """Cut ``W`` at its first non-finite or too large sample, add the signals, and wrap it up.
 
     Shared by every backend (the CasADi methods here and the compiled C simulator).
+    ``U`` (K, N s), optional: u at the samples, computed by the backend (the compiled
+    simulator does); then only y, y^d, z¹ are evaluated here (``loop.outputs``).
     """
     bad = _first_bad(W, state_limit)
     if bad is not None:
@@ -146,7 +149,10 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
         message = f"w[{comp}] = {W[k, comp]:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
         W = W[:k]
     t = np.arange(W.shape[0]) * output_step
-    y, yd, z1, u = _signals(loop, t, W)
+    if U is not None and getattr(loop, "outputs", None) is not None:
+        y, yd, z1, u = _outputs(loop, t, W, U[:W.shape[0]])
+    else:
+        y, yd, z1, u = _signals(loop, t, W)
     return SimulationResult(t=t, w=W, y=y, yd=yd, z1=z1, u=u, diverged=diverged, diverged_at=diverged_at,
                             diverged_agent=agent, method=method, step=float(step if method == "rk4" else output_step),
                             steps=steps, wall_time=time.perf_counter() - start, interrupted=interrupted,
@@ -249,6 +255,34 @@ def _run_bdf(run, loop, w, step, output_step, every, samples, per_chunk, progres
         if progress is not None and j > next_report:
             progress((j - 1) * output_step)
             next_report += per_chunk
+
+
+def _outputs(loop, t: np.ndarray, W: np.ndarray, U: np.ndarray):
+    """y, y^d, z¹ from ``loop.outputs`` and the given u (K, N s).
+
+    y and z¹ of (16) are affine in w: o(t, w) = J w + c(t), J = ∂o/∂w constant. When
+    CasADi confirms it (``is_linear`` on the expanded SX), o is evaluated as a sparse
+    product plus c(t) on the samples' times, which avoids converting all of W to a
+    CasADi matrix (about 100 ns a value); otherwise ``loop.outputs`` is mapped.
+    """
+    import scipy.sparse
+
+    N = max(1, len(loop.layout))
+    m = loop.outputs.size1_out(1)
+    K = t.size
+    if K == 0:  # pragma: no cover - w0 itself was bad
+        return np.zeros((0, N, m)), np.zeros((0, m)), np.zeros((0, N, m)), np.zeros((0, N, U.shape[1] // N))
+    f = loop.outputs.expand()
+    ts, ws = ca.SX.sym("t"), ca.SX.sym("w", loop.size)
+    out = ca.vertcat(*f(ts, ws))
+    if ca.is_linear(out, ws):
+        J = scipy.sparse.csc_matrix(ca.evalf(ca.jacobian(out, ws)).sparse())
+        c = ca.Function("mascot_outputs_offset", [ts], [ca.substitute(out, ws, ca.DM.zeros(loop.size))]).map(K)
+        O = np.asarray(J @ W.T).T + np.asarray(c(t.reshape(1, -1)), dtype=float).T
+    else:  # pragma: no cover - (16) is affine; kept for a future nonlinear output
+        O = np.vstack([np.asarray(o, dtype=float) for o in loop.outputs.map(K)(t.reshape(1, -1), W.T)]).T
+    y, yd, z1 = O[:, :N * m], O[:, N * m:N * m + m], O[:, N * m + m:]
+    return y.reshape(K, N, m), yd.reshape(K, m), z1.reshape(K, N, m), np.asarray(U, dtype=float).reshape(K, N, -1)
 
 
 def _signals(loop, t: np.ndarray, W: np.ndarray):

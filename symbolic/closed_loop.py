@@ -70,6 +70,9 @@ class ClosedLoop:
     variant : str
     observer, network : bool
         Whether the HODO and the RBF network are active.
+    outputs : casadi.Function or None
+        ``outputs(t, w) -> (y, yd, z1)``: the first three of ``signals``, without the
+        controllers (for a backend that computes u itself: the compiled simulator).
     """
 
     rhs: ca.Function
@@ -80,6 +83,7 @@ class ClosedLoop:
     variant: str
     observer: bool
     network: bool
+    outputs: ca.Function | None = None
 
 
 def _shift(slices: dict[int, slice], offset: int) -> dict[int, slice]:
@@ -243,6 +247,8 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
     signals = ca.Function("mascot_closed_loop_signals", [t, w],
                           [ca.vertcat(*y), yd, ca.vertcat(*z1), ca.vertcat(*us)],
                           ["t", "w"], ["y", "yd", "z1", "u"])
+    outputs = ca.Function("mascot_closed_loop_outputs", [t, w], [ca.vertcat(*y), yd, ca.vertcat(*z1)],
+                          ["t", "w"], ["y", "yd", "z1"])
 
     w0 = np.zeros(size)
     yd0 = np.array(leader(0.0)).ravel()
@@ -257,4 +263,4 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
             u0 = c.function(*([x_i0, xn0, yd0, xi0] if c.pinned else [x_i0, xn0, xi0]))[0]
             w0[lay.actuator] = np.array(u0).ravel()
     common = variants[0] if len(set(variants)) == 1 else "per-agent"
-    return ClosedLoop(rhs, signals, w0, size, tuple(layouts), common, observer, network)
+    return ClosedLoop(rhs, signals, w0, size, tuple(layouts), common, observer, network, outputs)

@@ -44,10 +44,11 @@ def paper():
     return load_design(None)
 
 
-def _raw(path: Path, rows: np.ndarray, status: int, samples: int | None = None) -> None:
-    nw = rows.shape[1] - 1
-    head = struct.pack("<8sIIQddQiId", naming.RAW_MAGIC, 1, nw, rows.shape[0] if samples is None else samples,
-                       1e-3, 1e-2, 10 * rows.shape[0], status, nw + 1, 1e6)
+def _raw(path: Path, rows: np.ndarray, status: int, samples: int | None = None, nu: int = 0) -> None:
+    nw = rows.shape[1] - 1 - nu
+    head = struct.pack("<8sIIQddQiId", naming.RAW_MAGIC, 2 if nu else 1, nw,
+                       rows.shape[0] if samples is None else samples, 1e-3, 1e-2, 10 * rows.shape[0], status,
+                       nw + 1 + nu, 1e6)
     path.write_bytes(head + rows.astype("<f8").tobytes())
 
 
@@ -62,6 +63,10 @@ def test_raw_layout_reads_complete_records_only(tmp_path) -> None:
     data[48:52] = struct.pack("<i", -1)  # status
     (tmp_path / "b.bin").write_bytes(bytes(data))
     assert read_raw(tmp_path / "b.bin").w.shape == (2, 3)
+    _raw(tmp_path / "v2.bin", rows, 0, nu=1)  # version 2: t, w (2 values), u (1 value) per record
+    r2 = read_raw(tmp_path / "v2.bin")
+    assert r2.w.shape == (3, 2) and np.array_equal(r2.u[:, 0], [3.0, 7.0, 11.0])
+    assert r.u is None  # version 1 has no controls
     (tmp_path / "c.bin").write_bytes(b"NOTMASCOT" * 10)
     with pytest.raises(Exception, match="not a mascot raw trajectory"):
         read_raw(tmp_path / "c.bin")
@@ -145,3 +150,18 @@ def test_rk45_follows_scipy_error_control(paper, tmp_path) -> None:
     ref = simulate(loop, T, 1e-4)
     assert res.method == "rk45" and res.w.shape == ref.w.shape
     assert np.abs(res.w - ref.w).max() <= 1e-6 * np.abs(ref.w).max()
+
+
+def test_controls_written_by_the_simulator_equal_the_closed_loop_signals(paper) -> None:
+    """u at the samples comes from the generated controllers in mascot_sim; the reference is the CasADi
+    ``signals`` Function of the closed loop evaluated on the same samples (an independent evaluation)."""
+    from mascot.simulation import _signals
+
+    loop = build_closed_loop(paper)
+    res = simulate_c(paper, 0.3, 1e-4, output_step=1e-2, loop=loop)
+    _, _, _, u_ref = _signals(loop, res.t, res.w)
+    assert res.u.shape == u_ref.shape == (31, 4, 3)
+    np.testing.assert_allclose(res.u, u_ref, rtol=1e-12, atol=1e-9 * np.abs(u_ref).max())
+    res45 = simulate_c(paper, 0.3, 1e-4, output_step=1e-2, loop=loop, method="rk45")  # dense-output samples too
+    np.testing.assert_allclose(res45.u, _signals(loop, res45.t, res45.w)[3], rtol=1e-12,
+                               atol=1e-9 * np.abs(u_ref).max())

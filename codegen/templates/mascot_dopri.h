@@ -132,7 +132,7 @@ static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
       double ts = s * dt;
       if (ts >= t + done) for (j = 0; j < NW; ++j) out[j] = d.ynew[j];
       else mascot_dp_dense(w, done, (ts - t) / done, &d, out);
-      if (mascot_sim_record(f, ts, out)) return 4;
+      if ((j = mascot_sim_record(f, ts, out, k))) return (int)j;
       hd->samples++;
       if (mascot_sim_bad(out, limit)) return 1;
       if (progress > 0 && s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }

@@ -22,12 +22,13 @@
  * Sample k is at t = k * EVERY * STEP; within a sample t advances by h per step.
  *
  * OUT.bin (little-endian on the usual hosts; native byte order):
- *   header, 64 bytes: char magic[8] = "MASCOTTR"; uint32 version = 1; uint32 nw;
+ *   header, 64 bytes: char magic[8] = "MASCOTTR"; uint32 version = 2; uint32 nw;
  *     uint64 samples written (w(0) included); double step; double output_step;
  *     uint64 steps taken; int32 status (0 done, 1 stopped at a bad sample, 2 stopped by a
  *     signal, 3 evaluation error, -1 still running / killed); uint32 record length
- *     (1 + nw doubles); double state_limit
- *   then one record per sample: double t, double w[nw].
+ *     (1 + nw + nu doubles, nu = N s); double state_limit
+ *   then one record per sample: double t, double w[nw], double u[nu] (u_1; u_2; ...: every
+ *   controller at the sample's t and w, as the closed loop's signals).
  * Exit code: 0 done, 1 bad sample (diverged), 2 usage or I/O error, 3 evaluation error, 130 signal.
  */
 #include <math.h>
@@ -41,6 +42,7 @@
 #include "mascot_inputs.h"
 
 #define NW MASCOT_NET_NW
+#define NU (MASCOT_NET_N * MASCOT_NET_S)
 
 typedef struct {
   const casadi_real* arg[MASCOT_NET_SZ_ARG];
@@ -51,6 +53,7 @@ typedef struct {
   casadi_real xn[MASCOT_NET_NXN_MAX];
   casadi_real u[MASCOT_NET_S > 0 ? MASCOT_NET_S : 1];
   casadi_real k1[NW], k2[NW], k3[NW], k4[NW], tmp[NW];
+  casadi_real us[NU > 0 ? NU : 1], dxi[NW]; /* a sample's u, and the controllers' unused dxi */
 } mascot_sim_work;
 
 static volatile sig_atomic_t mascot_sim_stop = 0;
@@ -155,12 +158,34 @@ static int mascot_sim_write_header(FILE* f, const mascot_sim_header* hd) {
   return at > 0 ? fseek(f, at, SEEK_SET) : 0;
 }
 
-static int mascot_sim_record(FILE* f, double t, const casadi_real* w) {
-  double rec[1 + NW];
+/* every u_i at (t, w) into k->us: the controllers alone */
+static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_work* k) {
+  int i, n;
+  if (mascot_sim_leader(t, k)) return 1;
+  for (i = 0; i < MASCOT_NET_N; ++i) {
+    const mascot_net_agent* a = &mascot_net_agents[i];
+    mascot_sim_gather(i, w, k);
+    n = 0;
+    k->arg[n++] = w + a->x_off;
+    k->arg[n++] = k->xn;
+    if (a->pinned) k->arg[n++] = k->yd;
+    k->arg[n++] = w + a->xi_off;
+    k->res[0] = k->us + i * MASCOT_NET_S;
+    k->res[1] = k->dxi + a->xi_off;
+    if (a->ctrl(k->arg, k->res, k->iw, k->w, 0)) return 1;
+  }
+  return 0;
+}
+
+/* one record: t, w and u at (t, w); 0 ok, 3 evaluation error, 4 write error */
+static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim_work* k) {
+  double rec[1 + NW + NU];
   int j;
+  if (mascot_sim_controls(t, w, k)) return 3;
   rec[0] = t;
   for (j = 0; j < NW; ++j) rec[1 + j] = (double)w[j];
-  return fwrite(rec, sizeof(double), 1 + NW, f) != 1 + NW;
+  for (j = 0; j < NU; ++j) rec[1 + NW + j] = (double)k->us[j];
+  return fwrite(rec, sizeof(double), 1 + NW + NU, f) != 1 + NW + NU ? 4 : 0;
 }
 
 #include "mascot_dopri.h"
@@ -226,13 +251,13 @@ int main(int argc, char** argv) {
   setvbuf(f, NULL, _IOFBF, 1 << 20); /* fewer, larger writes */
   memset(&hd, 0, sizeof hd);
   memcpy(hd.magic, "MASCOTTR", 8);
-  hd.version = 1; hd.nw = NW; hd.step = h; hd.output_step = every * h; hd.status = -1;
-  hd.record = 1 + NW; hd.state_limit = limit;
+  hd.version = 2; hd.nw = NW; hd.step = h; hd.output_step = every * h; hd.status = -1;
+  hd.record = 1 + NW + NU; hd.state_limit = limit;
   signal(SIGINT, mascot_sim_on_signal);
   signal(SIGTERM, mascot_sim_on_signal);
   if (mascot_sim_write_header(f, &hd)) { perror(argv[1]); return 2; }
   if (mascot_sim_initial(w, &work)) status = 3;
-  if (!status && mascot_sim_record(f, 0.0, w)) status = 4;
+  if (!status) status = mascot_sim_record(f, 0.0, w, &work);
   hd.samples = status ? 0 : 1;
   if (!status && mascot_sim_bad(w, limit)) status = 1;
   if (!status && reltol > 0) status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress,
@@ -244,7 +269,7 @@ int main(int argc, char** argv) {
       hd.steps++;
     }
     if (status) break;
-    if (mascot_sim_record(f, s * hd.output_step, w)) { status = 4; break; }
+    if ((status = mascot_sim_record(f, s * hd.output_step, w, &work))) break;
     hd.samples++;
     if (mascot_sim_bad(w, limit)) status = 1;
     else if (mascot_sim_stop) status = 2;
