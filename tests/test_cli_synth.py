@@ -96,6 +96,12 @@ def test_per_agent_constants_are_written_per_agent(capsys, tmp_path):
     assert code == 0 and s["check"]["feasible"]
     import tomllib
 
+    from mascot.loader import load_design
+
     doc = tomllib.loads(out.read_text())
-    assert all("analysis" in ag for ag in doc["agents"])  # the constants differ: one table per agent
-    assert doc["agents"][0]["analysis"]["b"] != doc["agents"][1]["analysis"]["b"]
+    # The constants differ: agent 1's (the first of the most frequent) go to [analysis], agent 2 overrides.
+    assert "analysis" not in doc["agents"][0] and doc["analysis"]["b"] != doc["agents"][1]["analysis"]["b"]
+    agents = load_design(out).agents
+    for c in s["constants"]:
+        ag = agents[c["agent"] - 1].analysis
+        assert (ag.a[c["subsystem"]], ag.b[c["subsystem"]], ag.pi[c["subsystem"]]) == (c["a"], c["b"], c["pi"])
