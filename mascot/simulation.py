@@ -261,7 +261,7 @@ def _outputs(loop, t: np.ndarray, W: np.ndarray, U: np.ndarray):
     """y, y^d, z¹ from ``loop.outputs`` and the given u (K, N s).
 
     y and z¹ of (16) are affine in w: o(t, w) = J w + c(t), J = ∂o/∂w constant. When
-    CasADi confirms it (``is_linear`` on the expanded SX), o is evaluated as a sparse
+    CasADi confirms it (``is_linear`` on the expanded SX, J free of t), o is evaluated as a sparse
     product plus c(t) on the samples' times, which avoids converting all of W to a
     CasADi matrix (about 100 ns a value); otherwise ``loop.outputs`` is mapped.
     """
@@ -275,8 +275,9 @@ def _outputs(loop, t: np.ndarray, W: np.ndarray, U: np.ndarray):
     f = loop.outputs.expand()
     ts, ws = ca.SX.sym("t"), ca.SX.sym("w", loop.size)
     out = ca.vertcat(*f(ts, ws))
-    if ca.is_linear(out, ws):
-        J = scipy.sparse.csc_matrix(ca.evalf(ca.jacobian(out, ws)).sparse())
+    jac = ca.jacobian(out, ws)
+    if ca.is_linear(out, ws) and not ca.depends_on(jac, ts):
+        J = scipy.sparse.csc_matrix(ca.evalf(jac).sparse())
         c = ca.Function("mascot_outputs_offset", [ts], [ca.substitute(out, ws, ca.DM.zeros(loop.size))]).map(K)
         O = np.asarray(J @ W.T).T + np.asarray(c(t.reshape(1, -1)), dtype=float).T
     else:  # pragma: no cover - (16) is affine; kept for a future nonlinear output
