@@ -74,21 +74,27 @@ static void mascot_sim_gather(int i, const casadi_real* w, mascot_sim_work* k) {
   }
 }
 
+/* agent i's controller at w (k->yd already y^d(t)): u into u, d xi_i / dt into dxi + xi_off */
+static int mascot_sim_ctrl(int i, const casadi_real* w, casadi_real* u, casadi_real* dxi, mascot_sim_work* k) {
+  const mascot_net_agent* a = &mascot_net_agents[i];
+  int n = 0;
+  mascot_sim_gather(i, w, k);
+  k->arg[n++] = w + a->x_off;
+  k->arg[n++] = k->xn;
+  if (a->pinned) k->arg[n++] = k->yd;
+  k->arg[n++] = w + a->xi_off;
+  k->res[0] = u;
+  k->res[1] = dxi + a->xi_off;
+  return a->ctrl(k->arg, k->res, k->iw, k->w, 0);
+}
+
 /* dw = f(t, w) */
 static int mascot_sim_rhs(casadi_real t, const casadi_real* w, casadi_real* dw, mascot_sim_work* k) {
-  int i, n;
+  int i;
   if (mascot_sim_leader(t, k)) return 1;
   for (i = 0; i < MASCOT_NET_N; ++i) {
     const mascot_net_agent* a = &mascot_net_agents[i];
-    mascot_sim_gather(i, w, k);
-    n = 0;
-    k->arg[n++] = w + a->x_off;
-    k->arg[n++] = k->xn;
-    if (a->pinned) k->arg[n++] = k->yd;
-    k->arg[n++] = w + a->xi_off;
-    k->res[0] = k->u;
-    k->res[1] = dw + a->xi_off;
-    if (a->ctrl(k->arg, k->res, k->iw, k->w, 0)) return 1;
+    if (mascot_sim_ctrl(i, w, k->u, dw, k)) return 1;
     k->arg[0] = &t;
     k->arg[1] = w + a->x_off;
     k->arg[2] = k->u;
@@ -160,20 +166,10 @@ static int mascot_sim_write_header(FILE* f, const mascot_sim_header* hd) {
 
 /* every u_i at (t, w) into k->us: the controllers alone */
 static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_work* k) {
-  int i, n;
+  int i;
   if (mascot_sim_leader(t, k)) return 1;
-  for (i = 0; i < MASCOT_NET_N; ++i) {
-    const mascot_net_agent* a = &mascot_net_agents[i];
-    mascot_sim_gather(i, w, k);
-    n = 0;
-    k->arg[n++] = w + a->x_off;
-    k->arg[n++] = k->xn;
-    if (a->pinned) k->arg[n++] = k->yd;
-    k->arg[n++] = w + a->xi_off;
-    k->res[0] = k->us + i * MASCOT_NET_S;
-    k->res[1] = k->dxi + a->xi_off;
-    if (a->ctrl(k->arg, k->res, k->iw, k->w, 0)) return 1;
-  }
+  for (i = 0; i < MASCOT_NET_N; ++i)
+    if (mascot_sim_ctrl(i, w, k->us + i * MASCOT_NET_S, k->dxi, k)) return 1;
   return 0;
 }
 
