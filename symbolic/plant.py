@@ -25,6 +25,7 @@ F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eq. (1).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 
 import casadi as ca
@@ -56,10 +57,15 @@ def plant_parameters(design: Design, agent: AgentSpec) -> tuple[str, ...]:
         (which sees F and G) and the leader do not depend on them.
     """
     sysm = design.system
-    F, G = model_expressions(sysm.model, sysm.F, sysm.G)
-    texts = [e for v in F for e in v] + [e for mat in G for row in mat for e in row] + list(design.leader)
-    used = names_in(texts)
+    used = _model_and_leader_names(sysm.model, sysm.F, sysm.G, tuple(design.leader))
     return tuple(sorted(name for name in agent.parameters if name not in used))
+
+
+@functools.lru_cache(maxsize=64)
+def _model_and_leader_names(model: str, F: tuple, G: tuple, leader: tuple[str, ...]) -> frozenset[str]:
+    """The names F, G and the leader use: once per design, not once per agent (N = 1000 parses)."""
+    F, G = model_expressions(model, F, G)
+    return names_in([e for v in F for e in v] + [e for mat in G for row in mat for e in row] + list(leader))
 
 
 def plant_function(design: Design, agent: AgentSpec, *, runtime: bool = False) -> ca.Function:
