@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import naming
+from .network_c import c_double, c_table
 from .spec import NetworkSpec
 
 __all__ = ["RuntimeInputs", "runtime_inputs", "write_inputs", "read_inputs", "inputs_header"]
@@ -75,17 +76,6 @@ def read_inputs(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return body[:nx0].copy(), body[nx0:].copy()
 
 
-def _lit(v: float) -> str:
-    r = repr(float(v))
-    return r if ("." in r or "e" in r or "inf" in r or "nan" in r) else r + ".0"
-
-
-def _table(values: list[str], per_line: int = 6) -> str:
-    vals = values or ["0"]
-    rows = [", ".join(vals[k:k + per_line]) for k in range(0, len(vals), per_line)]
-    return "{\n  " + ",\n  ".join(rows) + "\n}"
-
-
 def inputs_header(spec: NetworkSpec, design) -> str:
     """The text of ``mascot_inputs.h``: ``design``'s runtime inputs as the simulator's defaults."""
     inp = runtime_inputs(design)
@@ -100,7 +90,7 @@ def inputs_header(spec: NetworkSpec, design) -> str:
 #ifndef MASCOT_INPUTS_H
 #define MASCOT_INPUTS_H
 #define MASCOT_NET_NP {spec.np}
-static casadi_real mascot_net_x0[MASCOT_NET_N * MASCOT_NET_NX] = {_table([_lit(v) for v in inp.x0])};
-static casadi_real mascot_net_p[MASCOT_NET_NP > 0 ? MASCOT_NET_NP : 1] = {_table([_lit(v) for v in inp.p])};
+static casadi_real mascot_net_x0[MASCOT_NET_N * MASCOT_NET_NX] = {c_table([c_double(v) for v in inp.x0], 6)};
+static casadi_real mascot_net_p[MASCOT_NET_NP > 0 ? MASCOT_NET_NP : 1] = {c_table([c_double(v) for v in inp.p], 6)};
 #endif /* MASCOT_INPUTS_H */
 """

@@ -17,16 +17,18 @@ from . import naming
 from .functions import WorkSize
 from .spec import NetworkSpec
 
-__all__ = ["network_header"]
+__all__ = ["network_header", "c_double", "c_table"]
 
 
-def _lit(v: float) -> str:
+def c_double(v: float) -> str:
+    """``v`` as a C double literal that round-trips (``repr``; ``1.0``, not ``1``)."""
     r = repr(float(v))
     return r if ("." in r or "e" in r or "inf" in r or "nan" in r) else r + ".0"
 
 
-def _table(values, per_line: int = 8) -> str:
-    vals = list(values) or [0]
+def c_table(values, per_line: int = 8) -> str:
+    """C initialiser text ``{...}`` of ``values`` (strings), ``per_line`` a line; ``{0}`` when empty."""
+    vals = list(values) or ["0"]
     rows = [", ".join(vals[k:k + per_line]) for k in range(0, len(vals), per_line)]
     return "{\n  " + ",\n  ".join(rows) + "\n}"
 
@@ -67,8 +69,8 @@ def network_header(spec: NetworkSpec, sizes: dict[str, WorkSize], step: float, t
 #define MASCOT_NET_S {spec.s}
 #define MASCOT_NET_NW {spec.size}
 #define MASCOT_NET_NXN_MAX {deg_max * spec.m}
-#define MASCOT_NET_STEP {_lit(step)}
-#define MASCOT_NET_T_FINAL {_lit(t_final)}
+#define MASCOT_NET_STEP {c_double(step)}
+#define MASCOT_NET_T_FINAL {c_double(t_final)}
 #define MASCOT_NET_EVERY {every}
 #define MASCOT_NET_LEADER {naming.leader_name(spec.prefix)}
 #define MASCOT_NET_SZ_ARG {_max(fns, "ARG")}
@@ -82,8 +84,8 @@ typedef struct {{
   int pinned, x_off, xi_off, nxi, p_off; /* p_off: the plant's parameters in mascot_net_p */
 }} mascot_net_agent;
 
-static const mascot_net_agent mascot_net_agents[MASCOT_NET_N] = {_table(agents, 1)};
-static const int mascot_net_row_ptr[MASCOT_NET_N + 1] = {_table(map(str, spec.row_ptr), 16)};
-static const int mascot_net_col[MASCOT_NET_EDGES > 0 ? MASCOT_NET_EDGES : 1] = {_table(map(str, spec.col), 16)};
+static const mascot_net_agent mascot_net_agents[MASCOT_NET_N] = {c_table(agents, 1)};
+static const int mascot_net_row_ptr[MASCOT_NET_N + 1] = {c_table(map(str, spec.row_ptr), 16)};
+static const int mascot_net_col[MASCOT_NET_EDGES > 0 ? MASCOT_NET_EDGES : 1] = {c_table(map(str, spec.col), 16)};
 #endif /* MASCOT_NETWORK_H */
 """
