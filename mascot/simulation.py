@@ -149,7 +149,7 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
         message = f"w[{comp}] = {W[k, comp]:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
         W = W[:k]
     t = np.arange(W.shape[0]) * output_step
-    if U is not None and getattr(loop, "outputs", None) is not None:
+    if U is not None and loop.outputs is not None:
         y, yd, z1, u = _outputs(loop, t, W, U[:W.shape[0]])
     else:
         y, yd, z1, u = _signals(loop, t, W)
@@ -165,23 +165,36 @@ def _take(run: _Run, block: np.ndarray, limit: float) -> bool:
     return _first_bad(block, limit) is None
 
 
-def _run_rk4(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
-    from .symbolic.integrators import rk4_chunk
-
-    chunks: dict[int, object] = {}
+def _chunked(run: _Run, w: np.ndarray, samples: int, per_chunk: int, output_step: float, progress, limit: float,
+             advance: Callable[[int, int, np.ndarray], np.ndarray | None]) -> None:
+    """Advance ``w`` by chunks of ``per_chunk`` samples: ``advance(k, n, w)`` gives samples k+1 .. k+n
+    (an (n, size) block) or None to stop; each block is kept (:func:`_take`) and progress reported."""
     k = 0
     while k < samples:
         n = min(per_chunk, samples - k)
-        if n not in chunks:
-            chunks[n] = rk4_chunk(loop.rhs, step, n * every, every)
-        block = np.asarray(chunks[n](k * output_step, w)[1]).T
-        run.steps += n * every
+        block = advance(k, n, w)
+        if block is None:
+            return
         k += n
         if not _take(run, block, limit):
             return
         w = block[-1]
         if progress is not None:
             progress(k * output_step)
+
+
+def _run_rk4(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
+    from .symbolic.integrators import rk4_chunk
+
+    chunks: dict[int, object] = {}
+
+    def advance(k: int, n: int, w: np.ndarray) -> np.ndarray:
+        if n not in chunks:
+            chunks[n] = rk4_chunk(loop.rhs, step, n * every, every)
+        run.steps += n * every
+        return np.asarray(chunks[n](k * output_step, w)[1]).T
+
+    _chunked(run, w, samples, per_chunk, output_step, progress, limit, advance)
 
 
 def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
@@ -193,7 +206,7 @@ def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, prog
             "show_eval_warnings": False, "disable_internal_warnings": True}
     integrators: dict[int, object] = {}
 
-    def advance(k: int, n: int, w: np.ndarray) -> np.ndarray:  # samples k+1 .. k+n, RuntimeError on failure
+    def integrate(k: int, n: int, w: np.ndarray) -> np.ndarray:  # samples k+1 .. k+n, RuntimeError on failure
         if n not in integrators:
             grid = [j * output_step for j in range(1, n + 1)]
             integrators[n] = ca.integrator("mascot_cvodes", "cvodes", dae, 0.0, grid, opts)
@@ -203,27 +216,21 @@ def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, prog
         finally:
             run.steps += int(F.stats().get("nsteps", 0))
 
-    k = 0
-    while k < samples:
-        n = min(per_chunk, samples - k)
+    def advance(k: int, n: int, w: np.ndarray) -> np.ndarray | None:
         try:
-            block = advance(k, n, w)
+            return integrate(k, n, w)
         except RuntimeError as exc:  # locate the failure: redo the chunk one sample at a time
             for j in range(n):
                 try:
-                    w = advance(k + j, 1, w)[0]
+                    w = integrate(k + j, 1, w)[0]
                 except RuntimeError:
                     run.failed_at, run.message = (k + j + 1) * output_step, "cvodes: " + str(exc).splitlines()[-1]
                     run.failed_comp = int(np.argmax(np.abs(w)))
-                    return
+                    return None
                 run.blocks.append(w.reshape(1, -1))
-            block = run.blocks.pop()  # the chunk passed one sample at a time
-        k += n
-        if not _take(run, block, limit):
-            return
-        w = block[-1]
-        if progress is not None:
-            progress(k * output_step)
+            return run.blocks.pop()  # the chunk passed one sample at a time
+
+    _chunked(run, w, samples, per_chunk, output_step, progress, limit, advance)
 
 
 def _run_bdf(run, loop, w, step, output_step, every, samples, per_chunk, progress, limit) -> None:
