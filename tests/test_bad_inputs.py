@@ -31,6 +31,8 @@ from mascot.errors import DesignError
 from mascot.loader import load_design, loads_design
 from mascot.symbolic.expressions import parse_expression
 
+from _documents import key_paths
+
 ROOT = Path(__file__).resolve().parents[1]
 BAD = Path(__file__).parent / "data" / "bad"
 CORPUS = sorted(BAD.glob("*.toml"))
@@ -312,18 +314,8 @@ KEYS = st.one_of(st.sampled_from(["systm", "k", "C", "gains", "order", "count", 
                  st.text(max_size=8))
 
 
-def _paths(node, prefix=()):
-    yield prefix
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from _paths(v, prefix + (i,))
-
-
 BASE_DOCS = [tomllib.loads(SCALAR), tomllib.loads(PAPER)]
-DOC_PATHS = [[p for p in _paths(doc) if p] for doc in BASE_DOCS]
+DOC_PATHS = [[p for p in key_paths(doc) if p] for doc in BASE_DOCS]
 
 
 def _mutate(doc, path, op, value, key):

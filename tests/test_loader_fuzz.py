@@ -13,6 +13,8 @@ from mascot.errors import DesignError
 from mascot.loader import loads_design
 from mascot.schema import validate_document
 
+from _documents import key_paths
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "jin2023_uav.toml"
 BASE = tomllib.loads(EXAMPLE.read_text())
 
@@ -29,17 +31,7 @@ junk = st.one_of(
 )
 
 
-def _paths(node, prefix=()):
-    yield prefix
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from _paths(v, prefix + (i,))
-
-
-PATHS = [p for p in _paths(BASE) if p]
+PATHS = [p for p in key_paths(BASE) if p]
 
 
 def _set(doc, path, value, delete=False):
