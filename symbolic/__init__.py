@@ -11,4 +11,5 @@
 - :mod:`.closed_loop`: the network-wide right-hand side over the graph (and faults).
 - :mod:`.lyapunov`: the Lyapunov function (68) term by term and its derivative.
 - :mod:`.integrators`: fixed-step RK4 as CasADi Functions (mapaccum chunks).
+- :mod:`.threads`: the process-wide lock around CasADi work in threads (dask tasks).
 """

@@ -64,12 +64,15 @@ def prepare_simulator(build_text: str, variant: str | None) -> SimBuild:
     """Compile (or take from the cache) the simulator of the design ``build_text``, with the observer.
 
     Raises whatever the loader or the build raises (a case that needs it records it).
+    Holds :data:`~mascot.symbolic.threads.casadi_lock` (it runs as a dask task).
     """
     from ..codegen.build import cached_build
     from ..loader import loads_design
+    from ..symbolic.threads import casadi_lock
 
-    design = loads_design(build_text, source="sweep build design")
-    folder = cached_build(design, variant=variant, observer=True, network=True)
+    with casadi_lock:
+        design = loads_design(build_text, source="sweep build design")
+        folder = cached_build(design, variant=variant, observer=True, network=True)
     data = (folder / "mascot_sim").read_bytes()
     return SimBuild(folder.name, data, hashlib.sha256(data).hexdigest())
 

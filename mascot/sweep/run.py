@@ -91,8 +91,16 @@ def run_case(case: Case, run: dict, build: SimBuild | None = None) -> dict[str, 
 
 
 def run_cases(cases: list[Case], run: dict, build: SimBuild | None = None) -> list[dict[str, Any]]:
-    """Run a batch of cases (one dask task) sharing one ``build``; see :func:`run_case`."""
-    return [run_case(c, run, build) for c in cases]
+    """Run a batch of cases (one dask task) sharing one ``build``; see :func:`run_case`.
+
+    The batch holds :data:`~mascot.symbolic.threads.casadi_lock`: tasks in threads of one
+    worker process (``dask worker --nthreads 2``, ``LocalCluster(processes=False)``) run
+    their CasADi work one at a time, since CasADi's symbolic core is not thread-safe.
+    """
+    from ..symbolic.threads import casadi_lock
+
+    with casadi_lock:
+        return [run_case(c, run, build) for c in cases]
 
 
 def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
@@ -147,7 +155,7 @@ def _run_serial(todo: list[Case], run: dict, record: Callable[[dict], None]) -> 
     """Run ``todo`` in this process, one build per build design; return the number of builds."""
     if not _needs_build(run):
         for c in todo:
-            record(run_case(c, run))
+            record(run_cases([c], run)[0])
         return 0
     groups = _by_build(todo)
     for text, cases in groups.items():
@@ -158,7 +166,7 @@ def _run_serial(todo: list[Case], run: dict, record: Callable[[dict], None]) -> 
                 record({**_empty_row(c), "error": _error_text(exc)})
             continue
         for c in cases:
-            record(run_case(c, run, build))
+            record(run_cases([c], run, build)[0])
     return len(groups)
 
 
