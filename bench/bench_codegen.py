@@ -217,8 +217,8 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     from mascot.codegen.build import cached_build
     from mascot.codegen.spec import network_spec
-    from mascot.loader import load_design
-    from mascot.simulation import simulate
+    from mascot.design.loader import load_design
+    from mascot.simulate.simulation import simulate
 
     design = load_design(None)
     T, h, dt = (2.0 if args.quick else design.simulation.t_final), design.simulation.step, 1e-3

@@ -66,7 +66,7 @@ def timed(fn, *a, **kw):
 
 
 def bench_check(Ns, hetero: bool) -> list[dict]:
-    from mascot.loader import loads_design
+    from mascot.design.loader import loads_design
     from mascot.verify.check import check_design
 
     check_design(loads_design(design_text(4), "<warm-up>"))  # imports and first-call costs, not timed
@@ -88,8 +88,8 @@ def bench_sim(Ns, T: float, h: float) -> list[dict]:
     from mascot.codegen.build import cached_build
     from mascot.codegen.csim import run_simulator, simulate_c
     from mascot.codegen.spec import network_spec
-    from mascot.loader import loads_design
-    from mascot.simulation import simulate
+    from mascot.design.loader import loads_design
+    from mascot.simulate.simulation import simulate
     from mascot.symbolic.closed_loop import build_closed_loop
 
     rows = []
@@ -128,7 +128,7 @@ def bench_sim(Ns, T: float, h: float) -> list[dict]:
 def headline(N: int, T: float, h: float) -> dict:
     from mascot.codegen.build import cached_build
     from mascot.codegen.csim import simulate_c
-    from mascot.loader import loads_design
+    from mascot.design.loader import loads_design
 
     with tempfile.TemporaryDirectory() as cache:
         os.environ["MASCOT_CACHE"] = cache

@@ -19,10 +19,10 @@ import tomllib
 import numpy as np
 import tomli_w
 
-from mascot.design_writer import apply_edits
-from mascot.loader import default_design_text, loads_design
-from mascot.verify.synth_constants import synth_constants
-from mascot.verify.synth_gains import synth_gains
+from mascot.design.writer import apply_edits
+from mascot.design.loader import default_design_text, loads_design
+from mascot.verify.synth.constants import synth_constants
+from mascot.verify.synth.gains import synth_gains
 
 
 def ring_document(N: int) -> dict:

@@ -12,12 +12,24 @@ Dormand-Prince, Makefile, CMakeLists.txt).
 See docs/codegen.md.
 """
 
-from .build import BuildError, cache_root, cached_build, have_compiler, make
-from .csim import read_raw, simulate_c
-from .generate import Generated, generate_project, project_hash
-from .spec import NetworkSpec, network_spec
-from .validate import validate_controllers, validate_simulation
+from mascot.design._exports import lazy_exports
 
-__all__ = ["BuildError", "cache_root", "cached_build", "have_compiler", "make", "read_raw", "simulate_c",
-           "Generated", "generate_project", "project_hash", "NetworkSpec", "network_spec",
-           "validate_controllers", "validate_simulation"]
+_EXPORTS = {
+    "BuildError": ".build", "CFLAGS": ".build", "cache_root": ".build", "compiler": ".build",
+    "have_compiler": ".build", "make": ".build", "build_hash": ".build", "cached_build": ".build",
+    "RawRun": ".csim", "read_raw": ".csim", "run_simulator": ".csim", "simulate_c": ".csim", "STATUS": ".csim",
+    "METHODS": ".csim", "TOLERANCES": ".csim",
+    "Generated": ".generate", "generate_project": ".generate", "project_hash": ".generate",
+    "structure_hash": ".generate", "code_text": ".generate", "check_out_dir": ".generate",
+    "versions_line": ".generate", "RUNTIME_FILES": ".generate",
+    "ControllerSpec": ".spec", "PlantSpec": ".spec", "CodegenSpec": ".spec", "network_spec": ".spec",
+    "validate_project": ".validate", "CONTROLLER_TOL": ".validate", "SIMULATION_TOL": ".validate",
+    "DEFAULT_HORIZON": ".validate", "validate_controllers": ".validate", "validate_simulation": ".validate",
+    "deviation": ".validate",
+    "RuntimeInputs": ".inputs", "runtime_inputs": ".inputs", "write_inputs": ".inputs", "read_inputs": ".inputs",
+    "inputs_header": ".inputs",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+

@@ -30,17 +30,13 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from ..errors import SolverError
+from mascot.design.errors import BuildError
 from . import naming
 
 __all__ = ["BuildError", "CFLAGS", "cache_root", "compiler", "have_compiler", "make", "build_hash", "cached_build"]
 
 #: Flags of cached builds (never -ffast-math; the Makefile adds -std=c99 -fPIC -ffp-contract=off).
 CFLAGS = "-O2"
-
-
-class BuildError(SolverError):
-    """The C compiler or make failed, or is missing (exit code 3 on the command line)."""
 
 
 def cache_root() -> Path:

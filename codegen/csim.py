@@ -7,7 +7,7 @@ step, output spacing and number of samples of the Python RK4 backend, reads the 
 trajectory it writes (:func:`read_raw`; layout in ``templates/mascot_sim.c`` and
 ``docs/codegen.md``: per sample t, w and the controls u, which the simulator computes
 with the generated controllers) and converts it into the same
-:class:`~mascot.trajectory.SimulationResult` as :func:`mascot.simulation.simulate`:
+:class:`~mascot.simulate.trajectory.SimulationResult` as :func:`mascot.simulate.simulation.simulate`:
 the samples are cut before the first non-finite or over-limit one with the same
 rules, and y, y^d, z^1 are evaluated from w with the closed loop's ``outputs``
 Function, so metrics, figures and ``trajectory.npz`` are produced by the same code for
@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DesignError
-from ..trajectory import SimulationResult
+from mascot.design.errors import DesignError, SolverError, UsageError
+from mascot.simulate.trajectory import SimulationResult
 from . import naming
 
 __all__ = ["RawRun", "read_raw", "run_simulator", "simulate_c", "STATUS", "METHODS", "TOLERANCES"]
@@ -106,7 +106,7 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
         proc.wait()
     if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
         err = (proc.stderr.read() if proc.stderr else "").strip()
-        raise DesignError(f"mascot_sim failed with exit code {proc.returncode}: {err}", key="--backend")
+        raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
     run = read_raw(out)
     if evals is not None:
         run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals, run.u)
@@ -117,7 +117,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
                network: bool = True, output_step: float | None = None, progress: Callable[[float], None] | None = None,
                state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
                rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> SimulationResult:
-    """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulation.simulate`.
+    """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
 
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend) or ``"rk45"``
     (adaptive Dormand-Prince with ``rtol``, ``atol``; ``step`` then only sets the grid).
@@ -126,14 +126,13 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     (default: the cache's); it runs on ``design``'s own initial states and plant-only
     parameters, whatever defaults the project was generated with.
     """
-    from ..simulation import _grid, finish_result
-    from ..symbolic.closed_loop import build_closed_loop
+    from mascot.simulate.simulation import _grid, finish_result
+    from mascot.symbolic.closed_loop import build_closed_loop
     from .build import cached_build
     from .inputs import runtime_inputs, write_inputs
 
     if method not in METHODS:
-        raise DesignError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
-                          key="--method")
+        raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}", option="--method")
     output_step, every, samples = _grid(t_final, step, output_step)
     start = time.perf_counter()
     if project is None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import naming
-from .spec import NetworkSpec
+from .spec import CodegenSpec
 
 __all__ = ["example_source", "STEPS"]
 
@@ -25,7 +25,7 @@ def _arr(name: str, values) -> str:
     return f"  static const casadi_real {name}[{max(1, len(vals))}] = {{{', '.join(vals) or '0'}}};"
 
 
-def example_source(spec: NetworkSpec, design, step: float) -> str:
+def example_source(spec: CodegenSpec, design, step: float) -> str:
     """The text of ``main.c`` for ``spec``."""
     m = spec.m
     yd0 = np.asarray(spec.leader(0.0), dtype=float).ravel()

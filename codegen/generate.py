@@ -26,7 +26,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..errors import DesignError
+from mascot.design.errors import UsageError
 from . import naming
 from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
@@ -34,7 +34,7 @@ from .header import agent_header, agent_source
 from .inputs import inputs_header
 from .network_c import network_header
 from .samples import operating_point, random_inputs
-from .spec import NetworkSpec, network_spec
+from .spec import CodegenSpec, network_spec
 from .update import RK4_STABILITY, internal_rate, update_accuracy, update_expressions
 
 __all__ = ["Generated", "generate_project", "project_hash", "structure_hash", "code_text", "check_out_dir",
@@ -49,7 +49,7 @@ class Generated:
     """A generated project: its folder, spec, written files, work sizes and manifest."""
 
     out_dir: Path
-    spec: NetworkSpec
+    spec: CodegenSpec
     files: tuple[str, ...]
     sizes: dict[str, WorkSize]
     manifest: dict
@@ -87,7 +87,7 @@ def structure_hash(out_dir: Path, files: list[str]) -> str:
 
 
 def versions_line() -> str:
-    from .. import __version__
+    from mascot.design.version import __version__
 
     return f"mascot {__version__} ({naming.GENERATOR_VERSION}, CasADi {ca.__version__})"
 
@@ -96,12 +96,12 @@ def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
     """Refuse a path that is a file, or a non-empty folder without ``force``."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
-        raise DesignError(f"{out_dir} exists and is not a directory", key=key)
+        raise UsageError(f"{out_dir} exists and is not a directory", option=key)
     if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
-        raise DesignError(f"{out_dir} is not empty; use --force to write into it", key=key)
+        raise UsageError(f"{out_dir} is not empty; use --force to write into it", option=key)
 
 
-def _register(spec: NetworkSpec) -> FunctionRegistry:
+def _register(spec: CodegenSpec) -> FunctionRegistry:
     reg = FunctionRegistry(spec.prefix)
     for cs in spec.controllers:
         file = naming.ctrl_file(cs.index)
@@ -121,7 +121,7 @@ def _template(name: str, subs: dict[str, str]) -> str:
     return text
 
 
-def _update_info(spec: NetworkSpec, step: float) -> dict[int, dict]:
+def _update_info(spec: CodegenSpec, step: float) -> dict[int, dict]:
     info = {}
     for cs in spec.controllers:
         f = cs.controller.function
@@ -138,11 +138,11 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
 
     Raises
     ------
-    DesignError
-        ``out_dir`` is a file, or not empty without ``force``; an unknown ``real``.
+    UsageError
+        ``out_dir`` is a file, or not empty without ``force`` (``-o``); an unknown ``real`` (``--float``).
     """
     if real not in REALS:
-        raise DesignError(f"unknown real type {real!r}, expected one of {', '.join(REALS)}", key="--float")
+        raise UsageError(f"unknown real type {real!r}, expected one of {', '.join(REALS)}", option="--float")
     out_dir = Path(out_dir)
     check_out_dir(out_dir, force)
     spec = network_spec(design, variant, observer=observer, network=network)
@@ -150,7 +150,7 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
     reg = _register(spec)
     sizes = reg.generate(out_dir, real, double=(naming.MODEL_FILE,))
     sim = design.simulation
-    from ..simulate_cmd import output_step_for
+    from mascot.simulate.sampling import output_step_for
 
     output_step = output_step_for(sim.t_final, sim.step)
     info = _update_info(spec, sim.step)

@@ -19,7 +19,7 @@ elements, one pair per thread).
 from __future__ import annotations
 
 from .functions import WorkSize
-from .spec import ControllerSpec, NetworkSpec
+from .spec import ControllerSpec, CodegenSpec
 from .update import METHOD, RK4_STABILITY
 
 __all__ = ["agent_header", "agent_source", "PAPER"]
@@ -55,7 +55,7 @@ def _macros(cs: ControllerSpec) -> str:
     return cs.name.upper()
 
 
-def _block(spec: NetworkSpec, cs: ControllerSpec, sizes: dict[str, WorkSize], info: dict) -> str:
+def _block(spec: CodegenSpec, cs: ControllerSpec, sizes: dict[str, WorkSize], info: dict) -> str:
     c, m, n, M = cs.controller, spec.m, spec.n, _macros(cs)
     nm, deg, nxi = n * m, len(c.neighbours), cs.nxi
     xs = "; ".join(f"x{_rng(q * m, (q + 1) * m)} = x_i^{q + 1}" for q in range(n))
@@ -112,7 +112,7 @@ int {cs.name}_update(const casadi_real* x, const casadi_real* xn, const casadi_r
 """
 
 
-def agent_header(spec: NetworkSpec, sizes: dict[str, WorkSize], info: dict[int, dict], real: str,
+def agent_header(spec: CodegenSpec, sizes: dict[str, WorkSize], info: dict[int, dict], real: str,
                  versions: str) -> str:
     """The text of ``mascot_agent.h`` (``info[c]``: rate, h_max, h, accuracy of controller c)."""
     from . import naming
@@ -186,7 +186,7 @@ int {f}_update(const casadi_real* x, const casadi_real* xn, const casadi_real* y
 """
 
 
-def agent_source(spec: NetworkSpec, versions: str) -> str:
+def agent_source(spec: CodegenSpec, versions: str) -> str:
     """The text of ``mascot_agent.c``: the wrappers declared in ``mascot_agent.h``."""
     body = "".join(_wrappers(cs) for cs in spec.controllers)
     return f"""/* mascot_agent.c: wrappers of the generated controllers (see mascot_agent.h).

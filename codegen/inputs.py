@@ -27,7 +27,7 @@ import numpy as np
 
 from . import naming
 from .network_c import c_double, c_table
-from .spec import NetworkSpec
+from .spec import CodegenSpec
 
 __all__ = ["RuntimeInputs", "runtime_inputs", "write_inputs", "read_inputs", "inputs_header"]
 
@@ -50,7 +50,7 @@ class RuntimeInputs:
 
 def runtime_inputs(design) -> RuntimeInputs:
     """The initial states and plant-only parameter values of ``design``, in the simulator's order."""
-    from ..symbolic.plant import plant_parameters
+    from mascot.symbolic.plant import plant_parameters
 
     x0 = np.concatenate([np.asarray(a.initial_state, dtype=float).ravel() for a in design.agents])
     names = tuple(plant_parameters(design, a) for a in design.agents)
@@ -76,7 +76,7 @@ def read_inputs(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return body[:nx0].copy(), body[nx0:].copy()
 
 
-def inputs_header(spec: NetworkSpec, design) -> str:
+def inputs_header(spec: CodegenSpec, design) -> str:
     """The text of ``mascot_inputs.h``: ``design``'s runtime inputs as the simulator's defaults."""
     inp = runtime_inputs(design)
     if inp.names != spec.p_names or inp.x0.size != spec.N * spec.n * spec.m:

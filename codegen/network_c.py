@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from . import naming
 from .functions import WorkSize
-from .spec import NetworkSpec
+from .spec import CodegenSpec
 
 __all__ = ["network_header", "c_double", "c_table"]
 
@@ -40,7 +40,7 @@ def _max(names: list[str], kind: str) -> str:
     return expr
 
 
-def network_header(spec: NetworkSpec, sizes: dict[str, WorkSize], step: float, t_final: float,
+def network_header(spec: CodegenSpec, sizes: dict[str, WorkSize], step: float, t_final: float,
                    output_step: float) -> str:
     """The text of ``mascot_network.h`` for ``spec``."""
     every = max(1, round(output_step / step))

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import ControllerSpec, NetworkSpec
+from .spec import ControllerSpec, CodegenSpec
 
 __all__ = ["operating_point", "random_inputs"]
 
 
-def operating_point(spec: NetworkSpec, cs: ControllerSpec) -> list[np.ndarray]:
+def operating_point(spec: CodegenSpec, cs: ControllerSpec) -> list[np.ndarray]:
     """[x, xn, (yd), xi] of controller ``cs`` at t = 0 (columns)."""
     i = cs.agents[0] - 1
     w0 = np.asarray(spec.loop.w0, dtype=float)
@@ -28,7 +28,7 @@ def operating_point(spec: NetworkSpec, cs: ControllerSpec) -> list[np.ndarray]:
     return [x, xn] + ([yd] if cs.controller.pinned else []) + [xi]
 
 
-def random_inputs(spec: NetworkSpec, cs: ControllerSpec, K: int, seed: int = 0) -> list[np.ndarray]:
+def random_inputs(spec: CodegenSpec, cs: ControllerSpec, K: int, seed: int = 0) -> list[np.ndarray]:
     """``K`` random inputs of controller ``cs``: one array (size, K) per input, around its operating point."""
     rng = np.random.default_rng(seed + 7919 * cs.index)
     out = []

@@ -18,7 +18,7 @@ import casadi as ca
 
 from . import naming
 
-__all__ = ["ControllerSpec", "PlantSpec", "NetworkSpec", "network_spec"]
+__all__ = ["ControllerSpec", "PlantSpec", "CodegenSpec", "network_spec"]
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class PlantSpec:
 
 
 @dataclass(frozen=True)
-class NetworkSpec:
+class CodegenSpec:
     """Everything generated for one design, variant and switch setting.
 
     Attributes
@@ -133,12 +133,12 @@ def _distinct(objs: list) -> tuple[list[int], list[int]]:
     return out, firsts
 
 
-def network_spec(design, variant: str | None = None, *, observer: bool = True, network: bool = True) -> NetworkSpec:
-    """Collect the :class:`NetworkSpec` of ``design`` (``variant`` None: each agent's own)."""
-    from ..symbolic.agent import controller_function
-    from ..symbolic.closed_loop import build_closed_loop, leader_function
-    from ..symbolic.laws import check_variant
-    from ..symbolic.plant import plant_function, plant_parameters
+def network_spec(design, variant: str | None = None, *, observer: bool = True, network: bool = True) -> CodegenSpec:
+    """Collect the :class:`CodegenSpec` of ``design`` (``variant`` None: each agent's own)."""
+    from mascot.symbolic.agent import controller_function
+    from mascot.symbolic.closed_loop import build_closed_loop, leader_function
+    from mascot.symbolic.laws import check_variant
+    from mascot.symbolic.plant import plant_function, plant_parameters
 
     loop = build_closed_loop(design, variant, observer=observer, network=network)
     variants = [check_variant(variant) if variant is not None else a.variant for a in design.agents]
@@ -164,7 +164,7 @@ def network_spec(design, variant: str | None = None, *, observer: bool = True, n
         row_ptr.append(len(col))
     sysm = design.system
     leader = leader_function(design)
-    spec = NetworkSpec(design.name, pre, len(design.agents), sysm.order, sysm.dim, sysm.inputs, cspecs, pspecs,
+    spec = CodegenSpec(design.name, pre, len(design.agents), sysm.order, sysm.dim, sysm.inputs, cspecs, pspecs,
                        leader, tuple(c_of), tuple(p_of), tuple(row_ptr), tuple(col),
                        tuple(lay.x.start for lay in loop.layout), tuple(lay.x.stop for lay in loop.layout),
                        p_names, tuple(p_off), loop)
@@ -172,7 +172,7 @@ def network_spec(design, variant: str | None = None, *, observer: bool = True, n
     return spec
 
 
-def _make_consistent(spec: NetworkSpec) -> None:
+def _make_consistent(spec: CodegenSpec) -> None:
     """Cross-check every dimension against the symbols; each message names the quantity."""
     nm, m, s = spec.n * spec.m, spec.m, spec.s
 

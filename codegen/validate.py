@@ -9,7 +9,7 @@ the largest difference relative to each component's scale. Double builds must st
 within :data:`CONTROLLER_TOL`; a float build reports its error against double.
 
 Simulation (:func:`validate_simulation`): the compiled closed loop against the CasADi
-RK4 backend (:func:`mascot.simulation.simulate`) on the same step and output grid.
+RK4 backend (:func:`mascot.simulate.simulation.simulate`) on the same step and output grid.
 The figure is max over samples k and components c of |w_C − w_CasADi| / s_c with
 s_c = max_k |w_CasADi[k, c]| floored at 1e-6 max |w_CasADi| (components that stay near
 0 are measured against the trajectory's scale). If a run diverges, the samples both
@@ -29,10 +29,10 @@ import casadi as ca
 import numpy as np
 
 from .samples import random_inputs
-from .spec import NetworkSpec
+from .spec import CodegenSpec
 from .update import update_expressions
 
-__all__ = ["CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation",
+__all__ = ["validate_project", "CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation",
            "deviation"]
 
 CONTROLLER_TOL = 1e-12
@@ -83,7 +83,7 @@ def _columns(inputs: list[np.ndarray], pinned: bool, m: int) -> list[list[np.nda
     return cols
 
 
-def validate_controllers(project: Path, spec: NetworkSpec, real: str = "double", samples: int = 1000,
+def validate_controllers(project: Path, spec: CodegenSpec, real: str = "double", samples: int = 1000,
                          step: float = 1e-4, seed: int = 0) -> dict:
     """Compare the compiled controllers with CasADi (see the module docstring); one row per controller."""
     lib = _Lib(Path(project) / _LIB, real)
@@ -139,9 +139,9 @@ def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step
                         variant: str | None = None, observer: bool = True, network: bool = True,
                         project: Path | None = None) -> dict:
     """Run both backends on the same grid and compare (see the module docstring)."""
-    from ..simulate_cmd import output_step_for
-    from ..simulation import simulate
-    from ..symbolic.closed_loop import build_closed_loop
+    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.simulation import simulate
+    from mascot.symbolic.closed_loop import build_closed_loop
     from .csim import simulate_c
 
     h = float(step if step is not None else design.simulation.step)
@@ -162,3 +162,24 @@ def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step
             "same_divergence": ref.diverged_at == res.diverged_at, "max_rel_deviation": dev,
             "tolerance": SIMULATION_TOL, "passed": bool(dev <= SIMULATION_TOL and ref.diverged_at == res.diverged_at),
             "wall_python": t_py, "wall_c": res.wall_time}
+
+
+def validate_project(design, project: Path, gen, horizon: float | None, samples: int, variant, observer: bool,
+                   network: bool) -> dict:
+    """``make all shared`` in ``project``, run ``./mascot_example``, validate controller and simulation.
+
+    Returns ``{"built": True, "example": {...}, "controller": ...,
+    "simulation": ...}``: :func:`validate_controllers` on ``samples`` random inputs and
+    :func:`validate_simulation` over ``horizon`` seconds (None: the design's).
+    """
+    import subprocess
+
+    from .build import make
+
+    make(project, ("all", "shared"))
+    p = subprocess.run([str(project / "mascot_example")], capture_output=True, text=True, timeout=120)
+    example = {"ok": p.returncode == 0, "returncode": p.returncode, "output": p.stdout.strip().splitlines()[-1:]}
+    ctrl = validate_controllers(project, gen.spec, gen.real, samples, design.simulation.step)
+    sim = validate_simulation(design, horizon=horizon, variant=variant, observer=observer, network=network,
+                              project=project)
+    return {"built": True, "example": example, "controller": ctrl, "simulation": sim}

@@ -1,26 +1,36 @@
 """mascot: design and verification of distributed adaptive NN / HODO consensus controllers.
 
-The front package: the ``mascot`` command line (:mod:`mascot.cli`) and design-file
-loading (:mod:`mascot.schema`, :mod:`mascot.loader`, :mod:`mascot.design`). The
-layers live beside it: :mod:`mascot.symbolic` (CasADi laws), :mod:`mascot.verify`
-(Lemma 4, Lyapunov equations, Theorem 1), :mod:`mascot.codegen`, :mod:`mascot.reports`.
+This package is the command line (:mod:`mascot.cli`: one ``*_cmd`` module per command,
+its view beside it) and the face of the library: the names below are re-exported from
+the layers, each a package of its own, imports pointing only down this order:
+
+    mascot.design <- mascot.symbolic <- mascot.verify <- mascot.simulate
+        <- mascot.codegen <- mascot.sweep <- mascot.reports <- mascot (the CLI)
+
+Examples
+--------
+>>> import mascot
+>>> design = mascot.load_design()          # the embedded Section IV example
+>>> report = mascot.check_design(design)   # Lemma 4, (15), Theorem 1
+>>> report.feasible
+False
 """
 
-from pathlib import Path as _Path
+from mascot.design._exports import lazy_exports
+from mascot.design.version import __version__
 
-# The layer folders symbolic/, verify/, codegen/, reports/ sit beside this package in a
-# source checkout and are installed as mascot.symbolic ... (setuptools package-dir).
-# When this package is imported from a checkout rather than from an installation (for
-# example `python -m pytest` run in the checkout after a non-editable install), let the
-# subpackages resolve to the checkout's folders too, so that one tree is used throughout.
-_root = _Path(__file__).resolve().parent.parent
-if (_root / "pyproject.toml").is_file() and (_root / "symbolic" / "__init__.py").is_file():
-    __path__.append(str(_root))  # noqa: F821 - __path__ is defined for packages
+_EXPORTS = {
+    "Design": "mascot.design.model", "load_design": "mascot.design.loader", "loads_design": "mascot.design.loader",
+    "MascotError": "mascot.design.errors", "DesignError": "mascot.design.errors", "UsageError": "mascot.design.errors",
+    "SolverError": "mascot.design.errors", "BuildError": "mascot.design.errors",
+    "check_design": "mascot.verify.check", "CheckReport": "mascot.verify.check",
+    "synth_constants": "mascot.verify.synth.constants", "synth_gains": "mascot.verify.synth.gains",
+    "build_closed_loop": "mascot.symbolic.closed_loop",
+    "simulate_design": "mascot.simulate.backends",
+    "compute_metrics": "mascot.simulate.metrics",
+    "generate_project": "mascot.codegen.generate", "run_sweep": "mascot.sweep.run",
+    "build_report": "mascot.reports.build",
+}
 
-from .design import Design  # noqa: E402
-from .errors import DesignError, MascotError, SolverError  # noqa: E402
-from .loader import load_design, loads_design  # noqa: E402
-
-__version__ = "0.1.0"
-
-__all__ = ["Design", "DesignError", "MascotError", "SolverError", "load_design", "loads_design", "__version__"]
+__all__ = sorted(_EXPORTS) + ["__version__"]
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

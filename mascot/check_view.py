@@ -6,9 +6,9 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
-from .design import Design
-from .verify.check import CheckReport, agent_list as _agents, group_terms
-from .verify.claims import KNOWN_CLAIMS
+from mascot.design.model import Design
+from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
+from mascot.design.claims import KNOWN_CLAIMS
 
 __all__ = ["print_check"]
 

@@ -17,7 +17,7 @@ from typing import Annotated, NoReturn, Optional
 
 import typer
 
-from .errors import DesignError, SolverError
+from mascot.design.errors import DesignError, SolverError, UsageError
 
 __all__ = ["app", "main"]
 
@@ -50,8 +50,8 @@ def check(design: DesignArg = None, json_out: JsonOpt = False) -> None:
 
     Exit 0 when the design is feasible as printed, 1 when not, 2 on bad input.
     """
-    from .loader import load_design
-    from .verify.check import check_design
+    from mascot.design.loader import load_design
+    from mascot.verify.check import check_design
 
     d = load_design(design)
     report = check_design(d)
@@ -202,7 +202,7 @@ def codegen(
     summary, code = run_codegen(design, out, build=build, force=force, real="float" if single else "double",
                                 variant=variant, observer=not no_observer, network=not no_network,
                                 validation_horizon=horizon, full=full)
-    from .trajectory import json_safe
+    from mascot.simulate.trajectory import json_safe
 
     _emit(json_safe(summary), code, json_out, print_codegen)
 
@@ -227,10 +227,10 @@ def sweep(
     the cases finish to <OUTPUT>.cases.jsonl; a rerun skips finished cases.
     Exit 0 when the sweep ran (failed cases are recorded), 2 on bad input.
     """
-    from .sweep.run import run_sweep
+    from mascot.sweep.run import run_sweep
 
     if workers is not None and workers < 1:
-        raise DesignError(f"must be >= 1, found {workers}", key="--workers")
+        raise UsageError(f"must be >= 1, found {workers}", option="--workers")
     if json_out:
         summary = run_sweep(sweep_file, output, scheduler=scheduler, workers=workers, serial=serial)
         typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
@@ -278,7 +278,7 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point of the console script: run the app and map errors to exit codes."""
     try:
         app(args=argv, standalone_mode=True)
-    except DesignError as exc:
+    except (DesignError, UsageError) as exc:
         _fail(2, f"error: {exc}")
     except SolverError as exc:
         _fail(3, f"solver error: {exc}")

@@ -18,13 +18,10 @@ import math
 import re
 from pathlib import Path
 
-from .errors import DesignError
-from .trajectory import DEFAULT_OUTPUT_STEP, json_safe
+from mascot.design.errors import DesignError, UsageError
+from mascot.simulate.trajectory import json_safe
 
-__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "output_step_for", "BACKENDS"]
-
-#: Simulation backends: CasADi in Python, or the generated C simulator (mascot.codegen.csim).
-BACKENDS = ("python", "c")
+__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir"]
 
 _BANDS = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
           "network_only_error_percent": "network_only"}
@@ -41,31 +38,28 @@ def default_out_dir(design_name: str, variant: str) -> Path:
     return Path("mascot-out") / sanitise(design_name) / sanitise(variant)
 
 
-def output_step_for(t_final: float, step: float) -> float:
-    """The CLI's sample spacing: the largest multiple of ``step`` not above 1e-3 s (and t_final), at least ``step``."""
-    every = max(1, math.floor(min(DEFAULT_OUTPUT_STEP, t_final) / step + 1e-9))
-    return every * step
-
-
 def _times(design, t_final: float | None, step: float | None) -> tuple[float, float]:
     T = design.simulation.t_final if t_final is None else t_final
     h = design.simulation.step if step is None else step
     for v, given, key in ((T, t_final, "--t-final"), (h, step, "--step")):
         if not (math.isfinite(v) and v > 0):
-            raise DesignError(f"must be a finite number > 0, found {v}", key=key if given is not None else
-                              "simulation." + key[2:].replace("-", "_"))
+            if given is not None:
+                raise UsageError(f"must be a finite number > 0, found {v}", option=key)
+            raise DesignError(f"must be a finite number > 0, found {v}", key="simulation." + key[2:].replace("-", "_"))
     if h > T:
-        key = "--step" if step is not None else "--t-final" if t_final is not None else "simulation.step"
-        raise DesignError(f"the step {h} is longer than the horizon t_final = {T}", key=key)
+        if step is None and t_final is None:
+            raise DesignError(f"the step {h} is longer than the horizon t_final = {T}", key="simulation.step")
+        raise UsageError(f"the step {h} is longer than the horizon t_final = {T}",
+                         option="--step" if step is not None else "--t-final")
     return float(T), float(h)
 
 
 def _check_out(out: Path, force: bool) -> None:
     if out.exists():
         if not out.is_dir():
-            raise DesignError(f"{out} exists and is not a directory", key="--out")
+            raise UsageError(f"{out} exists and is not a directory", option="--out")
         if any(out.iterdir()) and not force:
-            raise DesignError(f"{out} is not empty; use --force to write into it", key="--out")
+            raise UsageError(f"{out} is not empty; use --force to write into it", option="--out")
 
 
 def _layout_json(loop) -> list[dict]:
@@ -97,21 +91,15 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
     rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``).
     """
-    from .loader import load_design
-    from .metrics import claims_audit, compute_metrics
-    from .simulation import METHODS, simulate
-    from .symbolic.closed_loop import build_closed_loop
+    from mascot.design.loader import load_design
+    from mascot.simulate.backends import check_backend, simulate_design
+    from mascot.simulate.metrics import claims_audit, compute_metrics
+    from mascot.simulate.sampling import output_step_for
+    from mascot.symbolic.closed_loop import build_closed_loop
 
-    if backend not in BACKENDS:
-        raise DesignError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}", key="--backend")
-    methods = ("rk4", "rk45") if backend == "c" else METHODS
-    if method not in methods:
-        raise DesignError(f"unknown method {method!r} for the {backend} backend, expected one of {', '.join(methods)}",
-                          key="--method")
     design = load_design(design_path)
+    check_backend(design, backend, method)
     T, h = _times(design, t_final, step)
-    if design.faults and backend != "python":
-        raise DesignError("the design schedules [[faults]], which only the python backend simulates", key="--backend")
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
@@ -122,24 +110,14 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     for obs, fname in configs:
         loop = build_closed_loop(design, variant, observer=obs, network=network)
         label = f"simulating ({'with' if obs else 'without'} observer{', C' if backend == 'c' else ''})"
-        if backend == "c":
-            from .codegen.csim import simulate_c
 
-            def run(cb, lp=loop, o=obs):
-                return simulate_c(design, T, h, variant=variant, observer=o, network=network,
-                                  output_step=output_step_for(T, h), progress=cb, loop=lp, method=method)
-        elif design.faults:
-            from .fault_run import simulate_with_faults
-
-            def run(cb, o=obs):
-                _, result, phases_run = simulate_with_faults(design, variant, observer=o, network=network,
-                                                             t_final=T, step=h, output_step=output_step_for(T, h),
-                                                             method=method, progress=cb)
-                phases[o] = phases_run
-                return result
-        else:
-            def run(cb, lp=loop):
-                return simulate(lp, T, h, method=method, output_step=output_step_for(T, h), progress=cb)
+        def run(cb, lp=loop, o=obs):
+            r = simulate_design(design, variant=variant, observer=o, network=network, t_final=T, step=h,
+                                output_step=output_step_for(T, h), backend=backend, method=method, progress=cb,
+                                loop=lp)
+            if r.phases is not None:
+                phases[o] = r.phases
+            return r.result
         res = _with_progress(run, T, label, quiet)
         runs.append((loop, res, compute_metrics(res), fname))
         if res.interrupted:
@@ -153,7 +131,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         design, comp[0], comp[1], comp[2], [c for c in claims if c.name == "network_only_error_percent"], T)
     summary["out"] = str(out)
     if design.faults:
-        from .fault_run import phase_metrics
+        from mascot.simulate.fault_run import phase_metrics
 
         summary["faults"] = [{"kind": f.kind, "start": f.start, "end": None if f.end == float("inf") else f.end,
                               "agents": list(f.agents)} for f in design.faults]
@@ -163,8 +141,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     if lyapunov and design.faults:
         summary["lyapunov_note"] = "not audited: V of (68) and (77) describe the fault-free closed loop"
     elif lyapunov:
-        from .lyapunov_audit import run_audit
-        from .lyapunov_audit import summary as audit_summary
+        from mascot.simulate.lyapunov_audit import run_audit
+        from mascot.simulate.lyapunov_audit import summary as audit_summary
 
         lyap = run_audit(design, main[0], main[1].t, main[1].w)
     summary["lyapunov"] = None if lyap is None else audit_summary(lyap)
@@ -188,9 +166,9 @@ def _with_progress(fn, total: float, label: str, quiet: bool):
 
 
 def _write(out: Path, design, runs, claims, summary: dict, lyap=None, backend: str = "python") -> None:
-    from .reports.figures import write_figures
-    from .reports.lyapunov_figure import draw_lyapunov
-    from .simulation import save_npz
+    from mascot.reports.figures import write_figures
+    from mascot.reports.lyapunov_figure import draw_lyapunov
+    from mascot.simulate.simulation import save_npz
 
     out.mkdir(parents=True, exist_ok=True)
     for loop, res, _, fname in runs:

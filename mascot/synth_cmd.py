@@ -2,7 +2,7 @@
 
 :func:`run_synth` returns the documented JSON summary and the exit code (0 found, 1
 certified impossible / not reachable within the caps); bad input raises
-:class:`~mascot.errors.DesignError` (2), solver trouble :class:`~mascot.errors.SolverError` (3).
+:class:`~mascot.design.errors.DesignError` (2), solver trouble :class:`~mascot.design.errors.SolverError` (3).
 :func:`print_synth` renders the summary with rich.
 """
 
@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .design import Design
-from .design_writer import Edit, apply_edits, diff, dumps, per_q, source_document, toml_gain, write_text
-from .errors import DesignError, SolverError
+from mascot.design.model import Design
+from mascot.design.writer import Edit, apply_edits, diff, dumps, per_q, source_document, toml_gain, write_text
+from mascot.design.errors import SolverError, UsageError
 
 __all__ = ["run_synth", "print_synth", "constant_edits"]
 
@@ -80,23 +80,23 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
               a_max: float | None = None, pi_max: float | None = None, target_kappa: float | None = None,
               solver: str = "clarabel", rigorous: bool = False) -> tuple[dict[str, Any], int]:
     """Run ``mascot synth``; returns (summary, exit code). See docs/synth.md."""
-    from .loader import load_design, loads_design
-    from .verify.lmi import solver_order
-    from .verify.synth_constants import A_MAX, PI_MAX, synth_constants
+    from mascot.design.loader import load_design, loads_design
+    from mascot.verify.lmi import solver_order
+    from mascot.verify.synth.constants import A_MAX, PI_MAX, synth_constants
 
     solver_order(solver)
     a_max = A_MAX if a_max is None else a_max
     pi_max = PI_MAX if pi_max is None else pi_max
     if target_kappa is not None and not gains:
-        raise DesignError("only used with --gains", key="--target-kappa")
+        raise UsageError("only used with --gains", option="--target-kappa")
     if out is not None and Path(out).exists() and not force:
-        raise DesignError("exists; use --force to overwrite", key="-o", source=str(out))
+        raise UsageError(f"{out} exists; use --force to overwrite", option="-o")
     d0 = load_design(path)
     design, changes, reason, doc, doc1 = d0, [], None, None, None
     if gains:
         if rigorous:
-            raise DesignError("--gains searches gains for the printed κ only", key="--rigorous")
-        from .verify.synth_gains import synth_gains
+            raise UsageError("--gains searches gains for the printed κ only", option="--rigorous")
+        from mascot.verify.synth.gains import synth_gains
 
         g = synth_gains(d0, target=target_kappa, a_max=a_max, pi_max=pi_max, solver=solver)
         target_kappa, changes, reason = g.target, list(g.changes), g.reason
@@ -139,8 +139,8 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
 
 def _check_written(p: Path, r, rigorous: bool) -> dict[str, Any]:
     """`mascot check` on the written file must agree with synth."""
-    from .loader import load_design
-    from .verify.check import check_design
+    from mascot.design.loader import load_design
+    from mascot.verify.check import check_design
 
     rep = check_design(load_design(p))
     ok = rep.feasible_rigorous if rigorous else rep.feasible

@@ -19,9 +19,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..design import Design
-from ..errors import DesignError
-from ..verify.check import check_design
+from mascot.design.model import Design
+from mascot.design.errors import UsageError
+from mascot.verify.check import check_design
 from .context import report_context
 from .graph_figure import draw_graph
 
@@ -72,11 +72,11 @@ def build_report(
 
     out = Path(out)
     if out.exists() and not force:
-        raise DesignError(f"{out} exists; use --force to overwrite it", key="--output")
+        raise UsageError(f"{out} exists; use --force to overwrite it", option="--output")
     if out.exists() and out.is_dir():
-        raise DesignError(f"{out} is a directory", key="--output")
+        raise UsageError(f"{out} is a directory", option="--output")
     if not out.parent.exists():
-        raise DesignError(f"folder {out.parent} does not exist", key="--output")
+        raise UsageError(f"folder {out.parent} does not exist", option="--output")
     report = check_design(design)
     with tempfile.TemporaryDirectory(prefix="mascot-report-") as tmp:
         work = Path(tmp)

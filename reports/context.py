@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from ..design import Design
-from ..symbolic.models import model_expressions
-from ..verify.check import CheckReport, agent_list as _agents, group_terms
-from ..verify.claims import KNOWN_CLAIMS
+from mascot.design.model import Design
+from mascot.design.models import model_expressions
+from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
+from mascot.design.claims import KNOWN_CLAIMS
 from .mathfmt import expression, matrix, num, num_math
 
 __all__ = ["report_context", "versions", "assumptions_from_text", "TOOL_CHOICES"]

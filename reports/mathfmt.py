@@ -2,7 +2,7 @@
 
 Everything passed to the report template goes through here: numbers get a real minus
 sign (U+2212), matrices become ``mat(...)`` and design-file expressions (already
-validated by :mod:`mascot.symbolic.expressions`) are re-walked from their syntax tree
+validated by :mod:`mascot.design.expressions`) are re-walked from their syntax tree
 into Typst math. User-chosen names (model parameters) are emitted as quoted text, so
 nothing a design file contains is ever interpreted as Typst code.
 """
@@ -139,7 +139,7 @@ def expression(text: str | float) -> str:
     Parameters
     ----------
     text : str or number
-        An expression already accepted by :func:`mascot.symbolic.expressions.parse_expression`.
+        An expression already accepted by :func:`mascot.design.expressions.parse_expression`.
     """
     if not isinstance(text, str):
         return num_math(float(text), 12)

@@ -3,14 +3,14 @@
 :func:`read_results` reads the table :func:`mascot.sweep.run.write_results` wrote
 (Parquet with pyarrow, CSV with the csv module) and checks it: the file exists, has a
 known extension and the columns ``case``, ``feasible`` and ``kappa``, and every cell
-has the type of its column. Every problem is a one-line :class:`~mascot.errors.DesignError`
+has the type of its column. Every problem is a one-line :class:`~mascot.design.errors.DesignError`
 naming ``--sweep``. :func:`summarise` computes the section's numbers from the rows and
 :func:`sweep_section` formats them (with :func:`.mathfmt.num`), copies the summary
 figure ``RESULTS.png`` (written by :func:`mascot.sweep.run.summary_figure`, may be
 absent) into the report's work folder and lists the worst cases.
 
-A case *failed* when its ``error`` is set to anything but a divergence (``run_case``
-writes ``diverged: ...`` for a run that diverged); diverged cases are counted apart.
+A case *failed* as :func:`mascot.sweep.results.is_failed` says (an error other than a
+divergence); diverged cases are counted apart.
 The 95th percentile is numpy's default (linear interpolation between order statistics).
 """
 
@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DesignError
-from ..sweep.run import OUTPUT_SUFFIXES, RESULT_COLUMNS
+from mascot.design.errors import DesignError, UsageError
+from mascot.sweep.results import OUTPUT_SUFFIXES, RESULT_COLUMNS, is_failed
+
 from .mathfmt import num
 
 __all__ = ["SweepTable", "read_results", "summarise", "sweep_section", "REQUIRED_COLUMNS", "WORST_ROWS"]
@@ -76,7 +77,7 @@ def _breakable(key: str) -> str:
 
 
 def _bad(path: Path, message: str) -> DesignError:
-    return DesignError(f"{path}: {message}", key=_KEY)
+    return UsageError(f"{path}: {message}", option=_KEY)
 
 
 def _read_parquet(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
@@ -197,14 +198,6 @@ def read_results(path: str | Path) -> SweepTable:
     return SweepTable(path=path, keys=keys, rows=rows, sha256=hashlib.sha256(path.read_bytes()).hexdigest())
 
 
-def _is_divergence(error: str) -> bool:
-    return error == "diverged" or error.startswith("diverged:")
-
-
-def _failed(row: dict[str, Any]) -> bool:
-    return bool(row["error"]) and not _is_divergence(row["error"])
-
-
 def _stats(values: list[float | None]) -> dict[str, float] | None:
     """count, min, median, 95th percentile and max of the finite values; None when there are none."""
     v = np.array([x for x in values if x is not None and math.isfinite(x)], dtype=float)
@@ -236,8 +229,8 @@ def summarise(table: SweepTable) -> dict[str, Any]:
                      "min": min(finite) if finite else None, "max": max(finite) if finite else None})
     out: dict[str, Any] = {
         "cases": len(rows), "feasible": sum(r["feasible"] is True for r in rows),
-        "diverged": sum(r["diverged"] is True for r in rows), "failed": sum(_failed(r) for r in rows),
-        "failed_cases": [r["case"] for r in rows if _failed(r)], "keys": keys,
+        "diverged": sum(r["diverged"] is True for r in rows), "failed": sum(is_failed(r) for r in rows),
+        "failed_cases": [r["case"] for r in rows if is_failed(r)], "keys": keys,
         "kappa": _stats([r["kappa"] for r in rows]),
     }
     for m, _ in _METRICS:
@@ -298,7 +291,7 @@ def _paragraph(table: SweepTable, s: dict[str, Any]) -> str:
     if s["failed_cases"]:
         shown = ", ".join(str(c) for c in s["failed_cases"][:5])
         more = len(s["failed_cases"]) - 5
-        first = next(r for r in table.rows if _failed(r))
+        first = next(r for r in table.rows if is_failed(r))
         parts.append(f"Failed: case(s) {shown}" + (f" and {more} more" if more > 0 else "")
                      + f" (case {first['case']}: {_cut(first['error'], 120)}).")
     k = s["kappa"]

@@ -1,8 +1,8 @@
 """The report's synthesis section: do constants exist for the design's gains, and which gains would do.
 
-Runs :func:`mascot.verify.synth_constants.synth_constants` (the proof's constants P, a,
+Runs :func:`mascot.verify.synth.constants.synth_constants` (the proof's constants P, a,
 b, π for the given gains, or the certificate that none exist) and, when none exist,
-:func:`mascot.verify.synth_gains.synth_gains` (the smallest gain changes within the
+:func:`mascot.verify.synth.gains.synth_gains` (the smallest gain changes within the
 documented caps that reach the target κ). Both are cheap: one SDP per distinct block.
 """
 
@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ..design import Design
-from ..verify.check import agent_list
+from mascot.design.model import Design
+from mascot.verify.check import agent_list
 from .mathfmt import num
 
 __all__ = ["synthesis_section"]
@@ -21,8 +21,8 @@ __all__ = ["synthesis_section"]
 
 def synthesis_section(design: Design) -> dict[str, Any]:
     """The section's data: a summary paragraph and a table (see reports/template.typ)."""
-    from ..verify.synth_constants import synth_constants
-    from ..verify.synth_gains import synth_gains
+    from mascot.verify.synth.constants import synth_constants
+    from mascot.verify.synth.gains import synth_gains
 
     r = synth_constants(design)
     parts: list[str] = []

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from mascot.design import Design
+from mascot.design.model import Design
 
 from .agent import controller_function
 from .consensus import consensus_error
-from .expressions import parse_vector
+from mascot.design.expressions import parse_vector
 from .laws import check_variant
 from .plant import plant_function
 
@@ -100,7 +100,7 @@ def leader_function(design: Design) -> ca.Function:
 
 @dataclass(frozen=True)
 class PhaseFaults:
-    """The non-topology faults acting during one phase of a run (see :mod:`mascot.faults`).
+    """The non-topology faults acting during one phase of a run (see :mod:`mascot.design.faults`).
 
     Attributes
     ----------
@@ -161,7 +161,7 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
 
     Parameters
     ----------
-    design : mascot.design.Design
+    design : mascot.design.model.Design
     variant : {"as-printed", "tracking"}, optional
         The controller variant for every agent. ``None`` uses each agent's
         ``controller.variant`` from the design; ``ClosedLoop.variant`` is then that

@@ -47,13 +47,13 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mascot.design import AgentSpec, Design
-from mascot.errors import DesignError
+from mascot.design.model import AgentSpec, Design
+from mascot.design.errors import DesignError
 
 from .closed_loop import ClosedLoop
-from .expressions import parse_vector
+from mascot.design.expressions import parse_vector
 from .hodo import observer_matrix
-from .models import build_model, expression_names
+from mascot.design.models import build_model, expression_names
 from .rbf import odot_m, rbf_basis
 
 __all__ = ["TERM_NAMES", "WeightFit", "LyapunovFunctions", "fit_optimal_weights", "lyapunov_terms"]

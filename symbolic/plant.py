@@ -5,9 +5,9 @@
     \\dot x^q = F^q + G^q x^{q+1} + \\Delta f^q + d^q \\ (q < n), \\qquad
     \\dot x^n = F^n + G^n u + \\Delta f^n + d^n
 
-F^q, G^q come from :func:`mascot.symbolic.models.build_model` with the agent's parameters;
+F^q, G^q come from :func:`mascot.design.models.build_model` with the agent's parameters;
 :math:`\\Delta f^q` and :math:`d^q` are the agent's expressions (absent: 0), parsed with
-:func:`mascot.symbolic.expressions.parse_vector` (scalars t and the agent's parameters,
+:func:`mascot.design.expressions.parse_vector` (scalars t and the agent's parameters,
 vectors x1..xq). The controller never sees Δf or d.
 
 Runtime parameters
@@ -30,10 +30,10 @@ import hashlib
 
 import casadi as ca
 
-from mascot.design import AgentSpec, Design
+from mascot.design.model import AgentSpec, Design
 
-from .expressions import names_in, parse_vector
-from .models import build_model, expression_names, model_expressions
+from mascot.design.expressions import names_in, parse_vector
+from mascot.design.models import build_model, expression_names, model_expressions
 
 __all__ = ["plant_function", "plant_parameters"]
 

@@ -14,7 +14,7 @@ their symbolic work one at a time; separate worker processes still run in parall
 A user who calls mascot's library functions from threads of their own holds the same
 lock::
 
-    from mascot.symbolic.threads import casadi_lock
+    from .threads import casadi_lock
     with casadi_lock:
         report = check_design(design)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import tomli_w
 
-from mascot.loader import loads_design
+from mascot.design.loader import loads_design
 
 
 def scalar_doc(*, gains=(2.0,), observer=True, network=True, gamma=1.0, lam=1.0, rules=1, k=5.0, C=50.0, N=2,

@@ -5,7 +5,7 @@ The corpus ``tests/data/bad/`` holds one design file per defect; its first line
 README.md). Every file is loaded in-process; a representative subset also goes through
 the command line (exit 2, one line on stderr, nothing on stdout, no file written).
 Defects that are not UTF-8 text are written here into ``tmp_path``. The limits of
-:mod:`mascot.loader` are checked against docs/design-format.md, and hypothesis fuzzes
+:mod:`mascot.design.loader` are checked against docs/design-format.md, and hypothesis fuzzes
 the loader and the expression parser: the only exception is DesignError.
 """
 
@@ -26,10 +26,10 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mascot import loader
-from mascot.errors import DesignError
-from mascot.loader import load_design, loads_design
-from mascot.symbolic.expressions import parse_expression
+from mascot.design import loader
+from mascot.design.errors import DesignError
+from mascot.design.loader import load_design, loads_design
+from mascot.design.expressions import parse_expression
 
 from _documents import key_paths
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.loader import load_design, loads_design
+from mascot.design.loader import load_design, loads_design
 from mascot.verify.check import check_design
 
 DESIGNS = Path(__file__).parent / "data" / "designs"

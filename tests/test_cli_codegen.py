@@ -16,7 +16,7 @@ import pytest
 from mascot.cli import main
 from mascot.codegen.build import have_compiler
 from mascot.codegen.validate import deviation
-from mascot.trajectory import load_npz
+from mascot.simulate.trajectory import load_npz
 
 from _cache import build_cache
 
@@ -100,9 +100,9 @@ def test_simulate_backend_errors(capsys, tmp_path) -> None:
 
 @needs_cc
 def test_report_section_has_the_figures() -> None:
-    from mascot.codegen_cmd import report_section
-    from mascot.loader import load_design
-    from mascot.report_cmd import BACKENDS
+    from mascot.reports.codegen_section import report_section
+    from mascot.design.loader import load_design
+    from mascot.simulate.backends import BACKENDS
 
     assert "c" in BACKENDS
     sec = report_section(load_design(None))

@@ -15,7 +15,8 @@ import pytest
 
 from _handmade import blowup_loop, tracking_loop
 from mascot.cli import main
-from mascot.simulate_cmd import default_out_dir, output_step_for, sanitise
+from mascot.simulate.sampling import output_step_for
+from mascot.simulate_cmd import default_out_dir, sanitise
 
 
 def _fake_builder(diverge: bool = False):
@@ -32,7 +33,7 @@ def fake_loop(monkeypatch):
 
     monkeypatch.setattr(cl, "build_closed_loop", _fake_builder())
     # the hand-made loop is not a design's closed loop: V of (68) cannot be built for it
-    import mascot.lyapunov_audit as la
+    import mascot.simulate.lyapunov_audit as la
 
     monkeypatch.setattr(la, "run_audit", lambda *a, **k: None)
 
@@ -121,7 +122,7 @@ def test_divergence_exits_1(monkeypatch, capsys, tmp_path) -> None:
 
 
 def test_ctrl_c_writes_the_partial_run_and_exits_130(fake_loop, monkeypatch, capsys, tmp_path) -> None:
-    import mascot.simulation as sim
+    import mascot.simulate.simulation as sim
 
     real = sim.simulate
 
@@ -160,7 +161,7 @@ def test_helpers() -> None:
 
 
 def test_paper_example_short_horizon(capsys, tmp_path) -> None:
-    from mascot.loader import load_design
+    from mascot.design.loader import load_design
     from mascot.symbolic.closed_loop import build_closed_loop
 
     build_closed_loop(load_design(None))

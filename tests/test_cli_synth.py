@@ -96,7 +96,7 @@ def test_per_agent_constants_are_written_per_agent(capsys, tmp_path):
     assert code == 0 and s["check"]["feasible"]
     import tomllib
 
-    from mascot.loader import load_design
+    from mascot.design.loader import load_design
 
     doc = tomllib.loads(out.read_text())
     # The constants differ: agent 1's (the first of the most frequent) go to [analysis], agent 2 overrides.

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mascot.errors import DesignError
-from mascot.loader import default_design_text, load_design, loads_design
+from mascot.design.errors import DesignError
+from mascot.design.loader import default_design_text, load_design, loads_design
 from mascot.symbolic.agent import controller_function
 from mascot.symbolic.closed_loop import build_closed_loop
 from mascot.symbolic.plant import plant_function

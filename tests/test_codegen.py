@@ -21,8 +21,8 @@ from mascot.codegen import naming
 from mascot.codegen.build import have_compiler, make
 from mascot.codegen.generate import generate_project
 from mascot.codegen.validate import CONTROLLER_TOL, _Lib, validate_controllers
-from mascot.errors import DesignError
-from mascot.loader import default_design_text, load_design, loads_design
+from mascot.design.errors import UsageError
+from mascot.design.loader import default_design_text, load_design, loads_design
 
 DESIGNS = Path(__file__).parent / "data" / "designs"
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
@@ -75,10 +75,10 @@ def test_hostile_design_name_stays_out_of_paths_and_code(tmp_path) -> None:
 def test_never_overwrites_without_force(tmp_path) -> None:
     d = load_design(None)
     (tmp_path / "keep.txt").write_text("mine")
-    with pytest.raises(DesignError, match="not empty"):
+    with pytest.raises(UsageError, match="not empty"):
         generate_project(d, tmp_path)
     (tmp_path / "file").write_text("x")
-    with pytest.raises(DesignError, match="not a directory"):
+    with pytest.raises(UsageError, match="not a directory"):
         generate_project(d, tmp_path / "file", force=True)
     gen = generate_project(d, tmp_path, force=True)
     assert (tmp_path / "keep.txt").read_text() == "mine" and (tmp_path / "Makefile").exists()

@@ -1,6 +1,6 @@
 """Tests of the compiled closed-loop simulator (mascot.codegen.csim, .build, .validate).
 
-Reference: the CasADi RK4 backend (mascot.simulation.simulate) on the same step and
+Reference: the CasADi RK4 backend (mascot.simulate.simulation.simulate) on the same step and
 grid. Builds go to one cache folder per test session (MASCOT_CACHE), so each design
 and option set is compiled once.
 """
@@ -22,8 +22,8 @@ from mascot.codegen.csim import read_raw, simulate_c
 from mascot.codegen.generate import project_hash
 from mascot.codegen.inputs import runtime_inputs, write_inputs
 from mascot.codegen.validate import SIMULATION_TOL, deviation, validate_simulation
-from mascot.loader import load_design
-from mascot.simulation import simulate
+from mascot.design.loader import load_design
+from mascot.simulate.simulation import simulate
 from mascot.symbolic.closed_loop import build_closed_loop
 
 from _cache import build_cache
@@ -155,7 +155,7 @@ def test_rk45_follows_scipy_error_control(paper, tmp_path) -> None:
 def test_controls_written_by_the_simulator_equal_the_closed_loop_signals(paper) -> None:
     """u at the samples comes from the generated controllers in mascot_sim; the reference is the CasADi
     ``signals`` Function of the closed loop evaluated on the same samples (an independent evaluation)."""
-    from mascot.simulation import _signals
+    from mascot.simulate.simulation import _signals
 
     loop = build_closed_loop(paper)
     res = simulate_c(paper, 0.3, 1e-4, output_step=1e-2, loop=loop)

@@ -1,6 +1,6 @@
-"""Tests of mascot/design_writer.py: edits land where mascot.loader reads them, the rest stays as written.
+"""Tests of mascot/design_writer.py: edits land where mascot.design.loader reads them, the rest stays as written.
 
-The reference for where a value lands is the loader itself (mascot.loader.loads_design on
+The reference for where a value lands is the loader itself (mascot.design.loader.loads_design on
 the written text, compared with the values the test intends per agent, written out by
 hand); the reference for "the rest stays" is the source text, line by line.
 """
@@ -17,8 +17,8 @@ import pytest
 import tomli_w
 
 from mascot.cli import main
-from mascot.design_writer import Edit, apply_edits, diff, dumps, source_document
-from mascot.loader import loads_design
+from mascot.design.writer import Edit, apply_edits, diff, dumps, source_document
+from mascot.design.loader import loads_design
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PAPER = (EXAMPLES / "jin2023_uav.toml").read_text(encoding="utf-8")

@@ -1,4 +1,4 @@
-"""Tests of mascot.symbolic.expressions, the whitelisting expression parser.
+"""Tests of mascot.design.expressions, the whitelisting expression parser.
 
 References are the same formulas written by hand with :mod:`math` / numpy and
 evaluated at random points; nothing is compared against the parser's own output.
@@ -16,9 +16,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mascot.errors import DesignError
-from mascot.symbolic import expressions
-from mascot.symbolic.expressions import (
+from mascot.design.errors import DesignError
+from mascot.design import expressions
+from mascot.design.expressions import (
     ALLOWED_FUNCTIONS,
     MAX_DEPTH,
     MAX_LENGTH,

@@ -1,4 +1,4 @@
-"""Tests of simulating through faults (mascot.fault_run, PhaseFaults in the closed loop).
+"""Tests of simulating through faults (mascot.simulate.fault_run, PhaseFaults in the closed loop).
 
 References are independent of the code under test: the consensus error (16) recomputed
 from the sampled trajectories with the faulted weights, the closed-form statistics of a
@@ -14,8 +14,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mascot.fault_run import phase_cuts, phase_metrics, simulate_with_faults
-from mascot.loader import loads_design
+from mascot.simulate.fault_run import phase_cuts, phase_metrics, simulate_with_faults
+from mascot.design.loader import loads_design
 from mascot.symbolic.closed_loop import PhaseFaults, build_closed_loop, noise_signal
 
 DESIGNS = Path(__file__).parent / "data" / "designs"

@@ -1,4 +1,4 @@
-"""Tests of mascot.faults: validation of [[faults]] and the topology timeline, and the
+"""Tests of mascot.design.faults: validation of [[faults]] and the topology timeline, and the
 Lemma 4 verdict `check` reports for every topology the faults produce.
 
 References: the graphs are small enough to reason about by hand (which links are left,
@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mascot.errors import DesignError
-from mascot.faults import parse_faults, topology_at, topology_phases
-from mascot.loader import default_design_text, loads_design
+from mascot.design.errors import DesignError
+from mascot.design.faults import parse_faults, topology_at, topology_phases
+from mascot.design.loader import default_design_text, loads_design
 from mascot.verify.check import check_design
 
 A = np.array([[0, 1, 1, 0], [1, 0, 0, 0], [1, 0, 0, 1], [0, 0, 1, 0]], float)  # Section IV

@@ -1,4 +1,4 @@
-"""Tests of mascot.graphs and of designs without N tables: generators, edge lists, sparse
+"""Tests of mascot.design.graphs and of designs without N tables: generators, edge lists, sparse
 pinning, [agents_default].
 
 References: the Laplacian spectra of the ring, path and star graphs in closed form
@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.errors import DesignError
-from mascot.loader import load_design, loads_design
+from mascot.design.errors import DesignError
+from mascot.design.loader import load_design, loads_design
 from mascot.verify.check import check_design
 
 ROOT = Path(__file__).resolve().parents[1]

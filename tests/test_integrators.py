@@ -1,4 +1,4 @@
-"""Tests of mascot.symbolic.integrators: the RK4 step and the decimated chunk.
+"""Tests of mascot.simulate.integrators: the RK4 step and the decimated chunk.
 
 References, independent of the code under test: scipy's solve_ivp (DOP853, rtol 1e-12),
 the matrix exponential of scipy.linalg.expm for a linear system, the classical RK4
@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from mascot.symbolic.integrators import rk4_chunk, rk4_step
+from mascot.simulate.integrators import rk4_chunk, rk4_step
 
 
 def _pendulum() -> ca.Function:

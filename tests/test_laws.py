@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mascot.errors import DesignError
-from mascot.loader import load_design, loads_design
+from mascot.design.errors import DesignError
+from mascot.design.loader import load_design, loads_design
 from mascot.symbolic.agent import controller_function
 
 # n = 3, m = 2, s = 3, r = 3: observer on q = 2, 3; network on q = 1, 3; weighted graph,

@@ -16,8 +16,9 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from mascot.errors import DesignError
-from mascot.verify.lemma4 import _identity_residual, check_lemma4, laplacian, validate_graph
+from mascot.design.errors import DesignError
+from mascot.design.graph_structure import validate_graph
+from mascot.verify.lemma4 import _identity_residual, check_lemma4, laplacian
 
 # Section IV, Jin et al. (2023): followers 1-4, agent 1 pinned to the leader.
 PAPER_A = [[0, 1, 1, 0], [1, 0, 0, 0], [1, 0, 0, 1], [0, 0, 1, 0]]

@@ -1,4 +1,4 @@
-"""Tests of mascot.loader / mascot.schema: the design format v1 and its errors.
+"""Tests of mascot.design.loader / mascot.design.schema: the design format v1 and its errors.
 
 References: the paper's Section IV values (read off the text by hand) and hand
 derivations stated beside each assertion.
@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.errors import DesignError
-from mascot.loader import load_design, loads_design
+from mascot.design.errors import DesignError
+from mascot.design.loader import load_design, loads_design
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "jin2023_uav.toml"
@@ -38,7 +38,7 @@ def error_of(text: str) -> DesignError:
 
 
 def test_embedded_default_is_the_example_file():
-    embedded = resources.files("mascot.data").joinpath("jin2023_uav.toml").read_bytes()
+    embedded = resources.files("mascot.design.data").joinpath("jin2023_uav.toml").read_bytes()
     assert embedded == EXAMPLE.read_bytes()
     assert load_design().text_sha256 == load_design(EXAMPLE).text_sha256
 

@@ -9,9 +9,9 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mascot.errors import DesignError
-from mascot.loader import loads_design
-from mascot.schema import validate_document
+from mascot.design.errors import DesignError
+from mascot.design.loader import loads_design
+from mascot.design.schema import validate_document
 
 from _documents import key_paths
 
@@ -57,7 +57,7 @@ def test_mutated_documents_raise_only_design_errors(mutations):
         model = validate_document(doc)
     except DesignError:
         return
-    from mascot.loader import _Resolver  # the resolution step on the validated model
+    from mascot.design.loader import _Resolver  # the resolution step on the validated model
 
     try:
         _Resolver(model, "<fuzz>", "").design()

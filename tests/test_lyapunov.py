@@ -1,4 +1,4 @@
-"""Tests of mascot.symbolic.lyapunov (V of (68), V̇) and mascot.lyapunov_audit.
+"""Tests of mascot.symbolic.lyapunov (V of (68), V̇) and mascot.simulate.lyapunov_audit.
 
 References, independent of the code under test: a central finite difference of V along a
 scipy DOP853 trajectory (for V̇ by AD); the identity (20) ½X¹ᵀL(L̃)X¹ = ½Σ(z_i¹+ϖ_i)ᵀx_i¹ with
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mascot.loader import loads_design
-from mascot.lyapunov_audit import audit, audit_values, violation_intervals
+from mascot.design.loader import loads_design
+from mascot.simulate.lyapunov_audit import audit, audit_values, violation_intervals
 from mascot.symbolic.closed_loop import build_closed_loop
 from mascot.symbolic.lyapunov import TERM_NAMES, LyapunovFunctions, fit_optimal_weights, lyapunov_terms
 from mascot.verify.check import check_design

@@ -1,4 +1,4 @@
-"""Tests of mascot.metrics on synthetic trajectories whose metrics are computed by hand.
+"""Tests of mascot.simulate.metrics on synthetic trajectories whose metrics are computed by hand.
 
 Reference: the definitions in the module docstring (final window = last 25 % of the
 horizon, largest |component| per agent, percent of A = max |y^d|), applied by hand to
@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mascot.metrics import claims_audit, compute_metrics
-from mascot.simulation import SimulationResult
+from mascot.simulate.metrics import claims_audit, compute_metrics
+from mascot.simulate.simulation import SimulationResult
 
 
 def _result(err_before: float = 0.3, err_window: tuple[float, float] = (0.01, -0.004),

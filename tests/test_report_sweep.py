@@ -14,11 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from mascot.errors import DesignError
+from mascot.design.errors import UsageError
 from mascot.reports.mathfmt import num
 from mascot.reports.sweep_section import read_results, summarise, sweep_section
 from mascot.sweep import run_sweep
-from mascot.sweep.run import RESULT_COLUMNS, write_results
+from mascot.sweep.results import RESULT_COLUMNS, write_results
 
 GRID = """
 name = "report-grid"
@@ -158,7 +158,7 @@ def _bad_files(tmp_path: Path) -> dict[str, tuple[Path, str]]:
 
 def test_bad_inputs_are_one_line_errors_naming_the_option(tmp_path):
     for name, (path, fragment) in _bad_files(tmp_path).items():
-        with pytest.raises(DesignError) as err:
+        with pytest.raises(UsageError) as err:
             read_results(path)
         msg = str(err.value)
         assert msg.startswith("--sweep: ") and fragment in msg and "\n" not in msg, (name, msg)

@@ -3,7 +3,7 @@
 Designs that differ only in initial states and plant-only parameters (here the
 disturbance phases of examples/jin2023_uav_phases.toml) must generate the same
 sources apart from the runtime defaults, share one build, and still each simulate
-their own values. References: the CasADi RK4 backend (mascot.simulation.simulate) on
+their own values. References: the CasADi RK4 backend (mascot.simulate.simulation.simulate) on
 the same design, step and grid, an independent implementation of the same closed loop;
 and the paper example (examples/jin2023_uav.toml), which the phases design equals at
 phase 0.
@@ -23,9 +23,9 @@ from mascot.codegen.build import cache_root, cached_build, have_compiler
 from mascot.codegen.csim import simulate_c
 from mascot.codegen.generate import RUNTIME_FILES, code_text, generate_project
 from mascot.codegen.inputs import read_inputs, runtime_inputs, write_inputs
-from mascot.errors import DesignError
-from mascot.loader import load_design, loads_design
-from mascot.simulation import simulate
+from mascot.design.errors import SolverError
+from mascot.design.loader import load_design, loads_design
+from mascot.simulate.simulation import simulate
 from mascot.symbolic.agent import controller_function
 from mascot.symbolic.closed_loop import build_closed_loop
 from mascot.symbolic.plant import plant_function, plant_parameters
@@ -154,5 +154,5 @@ def test_simulator_refuses_inputs_of_another_size(tmp_path) -> None:
     p = subprocess.run([str(exe), "-i", str(tmp_path / "junk.bin"), str(tmp_path / "o.bin")], capture_output=True,
                        text=True)
     assert p.returncode == 2 and "not a mascot runtime inputs file" in p.stderr
-    with pytest.raises(DesignError, match="exit code 2"):
+    with pytest.raises(SolverError, match="exit code 2"):
         simulate_c(paper, 0.01, 1e-4, project=exe.parent)

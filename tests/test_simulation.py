@@ -1,4 +1,4 @@
-"""Tests of mascot.simulation (simulate) and mascot.trajectory (the npz layout).
+"""Tests of mascot.simulate.simulation (simulate) and mascot.simulate.trajectory (the npz layout).
 
 References, independent of the code under test: a plain per-step Python RK4 loop
 (classical formula, Hairer-Nørsett-Wanner Table 1.2), the closed-form error of the
@@ -15,8 +15,8 @@ import pytest
 from scipy.linalg import expm
 
 from _handmade import blowup_loop, tracking_loop
-from mascot.errors import DesignError
-from mascot.simulation import DEFAULT_OUTPUT_STEP, load_npz, save_npz, simulate
+from mascot.design.errors import DesignError, UsageError
+from mascot.simulate.simulation import DEFAULT_OUTPUT_STEP, load_npz, save_npz, simulate
 
 
 def _python_rk4(loop, h: float, steps: int) -> np.ndarray:
@@ -122,15 +122,15 @@ def test_default_output_step_and_validation() -> None:
     loop = tracking_loop(N=1, m=1)
     res = simulate(loop, 0.01, 1e-4)
     assert DEFAULT_OUTPUT_STEP == 1e-3 and res.output_step == 1e-3 and res.t.size == 11
-    with pytest.raises(DesignError, match="output_step.*not a multiple"):
+    with pytest.raises(UsageError, match="output_step.*not a multiple"):
         simulate(loop, 0.01, 3e-4)
-    with pytest.raises(DesignError, match="step.*longer"):
+    with pytest.raises(UsageError, match="step.*longer"):
         simulate(loop, 0.01, 0.1)
-    with pytest.raises(DesignError, match="t_final"):
+    with pytest.raises(UsageError, match="t_final"):
         simulate(loop, -1.0, 1e-3)
-    with pytest.raises(DesignError, match="step"):
+    with pytest.raises(UsageError, match="step"):
         simulate(loop, 1.0, float("nan"))
-    with pytest.raises(DesignError, match="method"):
+    with pytest.raises(UsageError, match="method"):
         simulate(loop, 1.0, 1e-3, method="euler")
 
 
@@ -163,7 +163,7 @@ def test_load_npz_rejects_bad_files(tmp_path) -> None:
 
 
 def test_paper_example_short_run() -> None:
-    from mascot.loader import load_design
+    from mascot.design.loader import load_design
     from mascot.symbolic.closed_loop import build_closed_loop
 
     try:

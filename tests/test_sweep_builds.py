@@ -136,7 +136,7 @@ def test_a_shipped_simulator_runs_without_the_cache(tmp_path, monkeypatch):
     assert folder.is_relative_to(tmp_path / "tmp") and os.access(folder / "mascot_sim", os.X_OK)
     assert build.folder() == folder  # written once
     from mascot.codegen.csim import simulate_c
-    from mascot.loader import load_design
+    from mascot.design.loader import load_design
 
     res = simulate_c(load_design(PHASES), 0.05, 1e-4, variant="tracking", project=folder)
     assert not res.diverged and res.t[-1] == pytest.approx(0.05)

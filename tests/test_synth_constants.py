@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 import scipy.optimize
 
-from mascot.loader import load_design, loads_design
+from mascot.design.loader import load_design, loads_design
 from mascot.symbolic.hodo import observer_matrix
 from mascot.verify.check import check_design
 from mascot.verify.lmi import check_dual, observer_capacity
-from mascot.verify.synth_constants import synth_constants
+from mascot.verify.synth.constants import synth_constants
 from tests._synth import crossing, scalar_design, scalar_doc
 
 

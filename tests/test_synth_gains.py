@@ -1,6 +1,6 @@
 """Tests of verify/synth_gains.py and the designs `mascot synth --gains` writes.
 
-Every written design is loaded with mascot.loader.load_design and checked with
+Every written design is loaded with mascot.design.loader.load_design and checked with
 check_design: feasible, κ equal to synth's within 1e-6 relative. The minimal change is
 compared with a brute-force grid over the hand condition of docs/synth.md,
 (λe − κ)(φ*/(1/2 + κ) − 1/a_max)σ² ≥ s, e = 1 − 1/(2π_max).
@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from mascot.design_writer import apply_edits, dumps, source_document
-from mascot.loader import load_design, loads_design
+from mascot.design.writer import apply_edits, dumps, source_document
+from mascot.design.loader import load_design, loads_design
 from mascot.synth_cmd import run_synth
 from mascot.verify.check import check_design
-from mascot.verify.synth_constants import synth_constants
-from mascot.verify.synth_gains import GainCaps, coefficients, synth_gains
+from mascot.verify.synth.constants import synth_constants
+from mascot.verify.synth.gains import GainCaps, coefficients, synth_gains
 
 
 def _written_agrees(path, summary):

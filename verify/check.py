@@ -1,6 +1,6 @@
 """`mascot check`: does a design satisfy Theorem 1 as printed, and how much follows?
 
-Runs, for a resolved :class:`~mascot.design.Design`:
+Runs, for a resolved :class:`~mascot.design.model.Design`:
 
 1. Lemma 4 on the graph (:mod:`.lemma4`);
 2. for every agent and observer subsystem, K_i^q of (14) derived from the HODO
@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from ..design import Design
-from ..symbolic.hodo import observer_matrix
-from .claims import KNOWN_CLAIMS, Claim, compare_claim
+from mascot.design.model import Design
+from mascot.symbolic.hodo import observer_matrix
+from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
 from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
@@ -276,7 +276,7 @@ def _topologies(design: Design, nominal: Lemma4Result) -> list[dict[str, Any]]:
 
     ``feasible`` describes the fault-free graph only: Theorem 1 assumes a fixed graph.
     """
-    from ..faults import topology_phases
+    from mascot.design.faults import topology_phases
 
     horizon = max([design.simulation.t_final, *(f.start for f in design.faults)])
     out = []

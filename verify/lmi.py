@@ -9,8 +9,9 @@ so the best observer term for every c is φ*/c − 1/2 with the single number
 
 .. math:: \varphi^*(K) = \max_{R \succeq 0} \lambda_{min}(-(K^TR + RK) - R^2),
 
-one SDP per distinct K (:func:`observer_capacity`, Schur form with an identity block, as
-TECH-NOTES recommend). By the bounded-real lemma φ* = r_C(K)², the squared complex
+one SDP per distinct K (:func:`observer_capacity`, in Schur form rescaled so that the
+constant block is the identity: the unscaled form ``[[M, P], [P, cI]]`` came back
+``optimal_inaccurate`` from Clarabel on the paper's blocks). By the bounded-real lemma φ* = r_C(K)², the squared complex
 stability radius min_ω σ_min(jωI − K) (tests check this with an independent frequency
 sweep). For the rigorous rate, S − μP ⪰ 0 is the same LMI for K + (μ/2)I.
 
@@ -23,7 +24,7 @@ t ≤ tr Z₂₂ − 1/2, since 0 ≤ tr(G Z) + tr(PW) = tr Z₂₂ − 1/2 − 
 Every status is sorted: ``optimal`` is re-checked with numpy eigenvalues before use;
 ``*_inaccurate`` and anything else are "not decided" and passed to the fallback solver;
 a problem that cannot be infeasible but is reported so, or a failed re-check on every
-solver, is a :class:`~mascot.errors.SolverError`.
+solver, is a :class:`~mascot.design.errors.SolverError`.
 
 References
 ----------
@@ -39,7 +40,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from mascot.errors import DesignError, SolverError
+from mascot.design.errors import DesignError, SolverError, UsageError
 
 __all__ = ["SOLVERS", "LMI_TOL", "Capacity", "Margin", "DualCheck", "solver_order", "observer_capacity",
            "limiting_margin", "check_dual"]
@@ -91,7 +92,7 @@ def solver_order(solver: str) -> tuple[str, ...]:
     """The solver asked for, then the fallback, as cvxpy names."""
     name = str(solver).lower()
     if name not in SOLVERS:
-        raise DesignError(f"unknown solver {solver!r} (known: {', '.join(SOLVERS)})", key="--solver")
+        raise UsageError(f"unknown solver {solver!r} (known: {', '.join(SOLVERS)})", option="--solver")
     return tuple(s.upper() for s in (name, *[x for x in SOLVERS if x != name]))
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from mascot.errors import DesignError
+from mascot.design.errors import DesignError
 
 __all__ = ["ObserverCheck", "check_observer", "SPD_RTOL"]
 

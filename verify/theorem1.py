@@ -50,8 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from mascot.design import AgentSpec
-from mascot.errors import DesignError
+from mascot.design.model import AgentSpec
+from mascot.design.errors import DesignError
 
 __all__ = ["Term", "Condition", "Bounds", "c1_condition", "printed_terms", "rigorous_terms",
            "kappa", "ultimate_bounds"]

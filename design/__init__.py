@@ -1,0 +1,50 @@
+"""The design language: the TOML design file, its validation and resolution, and the errors.
+
+- :mod:`.errors`: every exception mascot raises on purpose (DesignError with the key path,
+  UsageError naming an option, SolverError, BuildError).
+- :mod:`.schema`: the file's structure as pydantic models (unknown keys are errors).
+- :mod:`.loader`: a file or text -> a resolved :class:`~.model.Design`, every value checked
+  against the dimensions (:func:`load_design`, :func:`loads_design`).
+- :mod:`.model`: the resolved design as frozen dataclasses, per agent.
+- :mod:`.values`: gains, numbers and per-subsystem tables, validated with key paths.
+- :mod:`.expressions`: the whitelisting parser of design-file expressions into CasADi SX.
+- :mod:`.models`: the agent models (1): F_i^q, G_i^q, built in or from expressions.
+- :mod:`.graphs`: adjacency from a matrix, an edge list or a generator; pinning.
+- :mod:`.graph_structure`: the graph structure Lemma 4 needs (symmetric, pinned components).
+- :mod:`.faults`: the ``[[faults]]`` schedule and the topologies it produces.
+- :mod:`.claims`: the numbers a paper states, and how they are compared.
+- :mod:`.writer`: edited designs written back with the source's comments (tomlkit).
+- :mod:`.version`: the version of mascot.
+- ``data/``: the embedded default design, the paper's Section IV example.
+"""
+
+from ._exports import lazy_exports
+
+_EXPORTS = {
+    "MascotError": ".errors", "DesignError": ".errors", "UsageError": ".errors", "SolverError": ".errors",
+    "BuildError": ".errors",
+    "VARIANTS": ".model", "SystemSpec": ".model", "GraphSpec": ".model", "ObserverSpec": ".model",
+    "NetworkSpec": ".model", "AnalysisSpec": ".model", "AgentSpec": ".model", "SimulationSpec": ".model",
+    "Design": ".model",
+    "load_design": ".loader", "loads_design": ".loader", "DEFAULT_DESIGN": ".loader", "MAX_FILE_BYTES": ".loader",
+    "MAX_AGENTS": ".loader", "MAX_ORDER": ".loader", "MAX_DIM": ".loader", "MAX_OBSERVER_ORDER": ".loader",
+    "MAX_RULES": ".loader", "MAX_STATE": ".loader", "MAX_STEPS": ".loader", "default_design_text": ".loader",
+    "ClaimSpec": ".claims", "KNOWN_CLAIMS": ".claims", "Claim": ".claims", "compare_claim": ".claims",
+    "decimals_of": ".claims",
+    "ALLOWED_FUNCTIONS": ".expressions", "CONSTANTS": ".expressions", "MAX_LENGTH": ".expressions",
+    "MAX_NODES": ".expressions", "MAX_DEPTH": ".expressions", "MAX_LITERAL": ".expressions",
+    "MAX_EXPONENT": ".expressions", "check_name": ".expressions", "names_in": ".expressions",
+    "parse_expression": ".expressions", "parse_vector": ".expressions", "parse_matrix": ".expressions",
+    "AgentModelSX": ".models", "BuiltinModel": ".models", "BUILTIN_MODELS": ".models", "build_model": ".models",
+    "model_expressions": ".models", "state_symbols": ".models", "expression_names": ".models",
+    "build_adjacency": ".graphs", "build_pinning": ".graphs", "GRAPH_KINDS": ".graphs",
+    "graph_structure": ".graph_structure", "components": ".graph_structure", "validate_graph": ".graph_structure",
+    "Fault": ".faults", "FAULT_KINDS": ".faults", "parse_faults": ".faults", "TopologyPhase": ".faults",
+    "topology_phases": ".faults", "topology_at": ".faults",
+    "Edit": ".writer", "source_document": ".writer", "apply_edits": ".writer", "dumps": ".writer",
+    "diff": ".writer", "write_text": ".writer", "toml_gain": ".writer", "toml_value": ".writer",
+    "per_q": ".writer",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

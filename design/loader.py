@@ -1,0 +1,652 @@
+"""Reading a design file: TOML -> validated structure -> resolved :class:`Design`.
+
+:func:`load_design` is the one entry point. It never evaluates text from the file:
+expressions go through the whitelisting parser of :mod:`mascot.design.expressions`.
+Errors are :class:`~mascot.design.errors.DesignError` naming the file and the key path.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import re
+import sys
+import tomllib
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from pydantic import BaseModel
+
+from .model import (
+    AgentSpec,
+    AnalysisSpec,
+    Design,
+    GraphSpec,
+    NetworkSpec,
+    ObserverSpec,
+    SimulationSpec,
+    SystemSpec,
+)
+from .errors import DesignError
+from .faults import parse_faults
+from .graphs import build_adjacency, build_pinning
+from .schema import DesignModel, validate_document
+from .expressions import MAX_LITERAL, check_name, parse_vector
+from .models import BUILTIN_MODELS, build_model, expression_names
+from .values import as_gain, as_number, as_subsystem_list, describe, per_subsystem, printable
+from .claims import KNOWN_CLAIMS
+from .graph_structure import validate_graph
+
+__all__ = ["load_design", "loads_design", "DEFAULT_DESIGN", "MAX_FILE_BYTES", "MAX_AGENTS", "MAX_ORDER", "MAX_DIM",
+           "MAX_OBSERVER_ORDER", "MAX_RULES", "MAX_STATE", "MAX_STEPS", "default_design_text"]
+
+#: The embedded default design: the paper's Section IV example.
+DEFAULT_DESIGN = "jin2023_uav.toml"
+
+# Limits on what a design may ask for (docs/design-format.md, "Limits"): a design beyond
+# them is refused with a DesignError before anything of that size is built.
+#: Design files larger than this are refused before parsing.
+MAX_FILE_BYTES = 5_000_000
+#: N, ``system.agents`` (the N x N adjacency of Lemma 4 is dense; 5 MB hold at most ~1,580 rows).
+MAX_AGENTS = 1_000
+#: n, ``system.order``.
+MAX_ORDER = 50
+#: m and s, ``system.dim`` and ``system.inputs``.
+MAX_DIM = 100
+#: r, ``observer.order`` (Q^q of (15) is m r x m r).
+MAX_OBSERVER_ORDER = 10
+#: ι, the number of RBF centres (rules) of ``network.centers``.
+MAX_RULES = 10_000
+#: The closed loop's state size, N (n m + observer r m + network ι m + filters (n - 1) m).
+MAX_STATE = 100_000
+#: Integration steps of ``[simulation]``, t_final / step.
+MAX_STEPS = 1_000_000_000
+
+
+def default_design_text() -> str:
+    """The text of the embedded default design (``examples/jin2023_uav.toml``)."""
+    return resources.files("mascot.design.data").joinpath(DEFAULT_DESIGN).read_text(encoding="utf-8")
+
+
+def load_design(path: str | Path | None = None) -> Design:
+    """Load and resolve a design file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The TOML file. ``None`` loads the embedded paper example.
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    DesignError
+        Missing, unreadable, non-UTF-8, non-TOML or invalid files.
+    """
+    if path is None:
+        return loads_design(default_design_text(), source=f"<embedded: {DEFAULT_DESIGN}>")
+    p = Path(path)
+    source = printable(str(path))
+    try:
+        exists, is_dir = p.exists(), p.is_dir()
+    except (OSError, ValueError) as exc:  # a name too long, or holding a NUL byte
+        raise DesignError(f"cannot open: {getattr(exc, 'strerror', None) or exc}", source=source) from None
+    if not exists:
+        raise DesignError("no such file", source=source)
+    if is_dir:
+        raise DesignError("is a directory, expected a design file (.toml)", source=source)
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise DesignError(f"file is {size} bytes, more than the limit of {MAX_FILE_BYTES}", source=source)
+        with p.open("rb") as f:  # bounded: a device such as /dev/zero reports size 0
+            data = f.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise DesignError(f"file is more than the limit of {MAX_FILE_BYTES} bytes", source=source)
+    except OSError as exc:
+        raise DesignError(f"cannot read: {exc.strerror or exc}", source=source) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DesignError(f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+                          source=source) from None
+    return loads_design(text, source=source)
+
+
+def loads_design(text: str, source: str = "<string>") -> Design:
+    """Resolve a design from its TOML text; see :func:`load_design`."""
+    try:
+        if text.startswith("\ufeff"):
+            raise DesignError("not valid TOML: the file starts with a byte-order mark (save it as UTF-8 without BOM)")
+        try:
+            document = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise DesignError(f"not valid TOML: {exc}") from None
+        except RecursionError:
+            raise DesignError("not valid TOML: nested too deeply") from None
+        except ValueError:  # an integer beyond Python's int_max_str_digits
+            limit = sys.get_int_max_str_digits()
+            raise DesignError(f"not valid TOML: an integer has more than {limit} digits") from None
+        if not document:
+            raise DesignError("empty design: expected at least name, [system], [graph], [leader], [controller] "
+                              "and [[agents]] (see docs/design-format.md)")
+        model = validate_document(document)
+        sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
+        return _Resolver(model, source, sha, text).design()
+    except DesignError as exc:
+        raise exc.with_source(source) from None
+
+
+class _Merged:
+    """A per-agent section: global keys, overridden by [agents_default]'s, then the agent's; with origins."""
+
+    def __init__(self, name: str, layers: list[tuple[str, BaseModel | None]]):
+        self.values: dict[str, Any] = {}
+        self.keys: dict[str, str] = {}
+        self.name = name
+        for prefix, section in layers:
+            if section is not None:
+                for k, v in section.model_dump(exclude_none=True).items():
+                    self.values[k] = v
+                    self.keys[k] = f"{prefix}.{k}"
+        self.present = any(section is not None for _, section in layers)
+
+    def get(self, k: str, default: Any = None) -> Any:
+        return self.values.get(k, default)
+
+    def key(self, k: str) -> str:
+        return self.keys.get(k, f"{self.name}.{k}")
+
+    def require(self, k: str) -> Any:
+        if k not in self.values:
+            raise DesignError("missing required key", key=self.key(k))
+        return self.values[k]
+
+
+class _Resolver:
+    """Resolve a validated :class:`DesignModel` against its own dimensions."""
+
+    def __init__(self, model: DesignModel, source: str, sha: str, text: str = ""):
+        self.m_ = model
+        self.source = source
+        self.sha = sha
+        self.text = text
+        sysm = model.system
+        self.N, self.n, self.m = sysm.agents, sysm.order, sysm.dim
+        self.s = sysm.inputs if sysm.inputs is not None else self.m
+        self._models: dict[tuple, Any] = {}
+        self._memo: dict[tuple, Any] = {}  # identical agents resolve once (1000 agents cost one)
+
+    # -- whole design -------------------------------------------------------------
+    def design(self) -> Design:
+        self._limits()
+        system = self._system()
+        graph = self._graph()
+        leader = self._leader(system)
+        self._entries = self._agent_entries()
+        agents = tuple(self._agent(i, system) for i in range(1, self.N + 1))
+        state = sum(self._state_size(a) for a in agents)
+        if state > MAX_STATE:
+            raise DesignError(f"the closed loop has {state} states (x, observers, networks and filters of every "
+                              f"agent), more than the limit of {MAX_STATE}", key="agents")
+        sim = self.m_.simulation
+        if sim.step > sim.t_final:
+            raise DesignError(f"step {sim.step:g} is longer than t_final = {sim.t_final:g}", key="simulation.step")
+        if sim.t_final / sim.step > MAX_STEPS:
+            raise DesignError(f"t_final / step = {sim.t_final / sim.step:.3g} integration steps, more than the limit "
+                              f"of {MAX_STEPS:.0e}", key="simulation.step")
+        claims = self._claims()
+        return Design(
+            name=self.m_.name,
+            source=self.source,
+            text_sha256=self.sha,
+            system=system,
+            graph=graph,
+            leader=leader,
+            agents=agents,
+            simulation=SimulationSpec(float(sim.t_final), float(sim.step)),
+            claims=claims,
+            text=self.text,
+            faults=parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
+                                pinning=graph.pinning),
+        )
+
+    def _agent_entries(self) -> list[tuple[str | None, Any]]:
+        """Per agent: (the key of its [[agents]] entry or None, the entry or None).
+
+        Without ``[agents_default]`` there must be exactly N entries, in order. With it,
+        entries are optional: either N entries in order, or entries naming their agent
+        with ``index = i`` (every entry then), the other agents taking the defaults.
+        """
+        entries = self.m_.agents
+        defaults = self.m_.agents_default
+        indexed = [e.index is not None for e in entries]
+        out: list[tuple[str | None, Any]] = [(None, None)] * self.N
+        if any(indexed):
+            if not all(indexed):
+                k = indexed.index(False) + 1
+                raise DesignError("either every [[agents]] entry names its agent with index = i, or none does",
+                                  key=f"agents[{k}].index")
+            if defaults is None:
+                raise DesignError("index = i needs [agents_default] for the agents not listed", key="agents")
+            for k, e in enumerate(entries, start=1):
+                if e.index > self.N:
+                    raise DesignError(f"expected an agent number in 1..{self.N}, found {e.index}", key=f"agents[{k}].index")
+                if out[e.index - 1][0] is not None:
+                    raise DesignError(f"agent {e.index} is listed twice", key=f"agents[{k}].index")
+                out[e.index - 1] = (f"agents[{k}]", e)
+            return out
+        if len(entries) == self.N:
+            return [(f"agents[{k}]", e) for k, e in enumerate(entries, start=1)]
+        if defaults is not None and not entries:
+            return out
+        raise DesignError(
+            f"expected {self.N} [[agents]] entries (system.agents = {self.N}), found {len(entries)}"
+            + ("; or name the agents that differ from [agents_default] with index = i" if defaults else ""),
+            key="agents",
+        )
+
+    def _agent_field(self, i: int, name: str) -> tuple[Any, str]:
+        """An agent's value of an [[agents]] key (entry, else [agents_default]) and its key path."""
+        key, entry = self._entries[i - 1]
+        if entry is not None and name in entry.model_fields_set and getattr(entry, name) is not None:
+            return getattr(entry, name), f"{key}.{name}"
+        d = self.m_.agents_default
+        if d is not None and name in d.model_fields_set and getattr(d, name) is not None:
+            value = getattr(d, name)
+            if name == "initial_state" and value and isinstance(value[0], list):
+                if len(value) != self.N:
+                    raise DesignError(f"expected one list per agent ({self.N}) or one list for all, found "
+                                      f"{len(value)} lists", key="agents_default.initial_state")
+                return value[i - 1], f"agents_default.initial_state[{i}]"
+            return value, f"agents_default.{name}"
+        if name == "initial_state":
+            raise DesignError(f"missing required key for agent {i}", key=f"{key or 'agents_default'}.initial_state")
+        return {}, f"{key or 'agents_default'}.{name}"
+
+    def _layers(self, i: int, name: str) -> list[tuple[str, Any]]:
+        key, entry = self._entries[i - 1]
+        d = self.m_.agents_default
+        return [(name, getattr(self.m_, name)), (f"agents_default.{name}", getattr(d, name) if d else None),
+                (f"{key}.{name}", getattr(entry, name) if entry is not None else None)]
+
+    def _limits(self) -> None:
+        """Refuse dimensions beyond the documented limits before building anything of that size."""
+        for name, value, cap in (("agents", self.N, MAX_AGENTS), ("order", self.n, MAX_ORDER),
+                                 ("dim", self.m, MAX_DIM), ("inputs", self.s, MAX_DIM)):
+            if value > cap:
+                raise DesignError(f"expected at most {cap} (the limit of mascot), found {value}", key=f"system.{name}")
+        least = self.N * (2 * self.n - 1) * self.m  # x and the DSC filters alone
+        if least > MAX_STATE:
+            raise DesignError(f"N (2n - 1) m = {least} states (x and the filters alone), more than the limit of "
+                              f"{MAX_STATE}", key="system")
+
+    def _state_size(self, a: AgentSpec) -> int:
+        """The closed-loop states of agent ``a``: x, η (9), W (5), ᾱ (19); as symbolic.agent lays them out."""
+        n, m = self.n, self.m
+        size = n * m + (n - 1) * m
+        if a.observer:
+            size += len(a.observer.subsystems) * a.observer.order * m
+        if a.network:
+            size += len(a.network.subsystems) * a.network.rules * m
+        return size
+
+    def _build_model(self, params: Mapping[str, float], F: tuple, G: tuple) -> Any:
+        """:func:`build_model` once per distinct set of parameters (agents usually share one)."""
+        memo = tuple(sorted(params.items()))
+        if memo not in self._models:
+            self._models[memo] = build_model(self.m_.system.model, self.n, self.m, self.s, params, F, G, key="system")
+        return self._models[memo]
+
+    def _parameters(self, params: Mapping[str, float], key: str) -> None:
+        """Parameter names must be usable in expressions and not shadow t or the states x1..xn."""
+        for name in params:
+            check_name(name, "parameter", f"{key}.{printable(name)}")
+            if name == "t" or re.fullmatch(r"x[0-9]+", name):
+                raise DesignError(f"parameter name '{name}' is reserved (t is time, x1..xn are the states)",
+                                  key=f"{key}.{name}")
+
+    def _system(self) -> SystemSpec:
+        sysm = self.m_.system
+        if sysm.model != "expressions" and sysm.model not in BUILTIN_MODELS:
+            allowed = sorted([*BUILTIN_MODELS, "expressions"])
+            hint = difflib.get_close_matches(sysm.model, allowed, n=1)
+            raise DesignError(f"unknown model {sysm.model!r}" + (f" (did you mean '{hint[0]}'?)" if hint else "")
+                              + f"; allowed: {', '.join(allowed)}", key="system.model")
+        self._parameters(sysm.parameters, "system.parameters")
+        if self.s < self.m:
+            raise DesignError(
+                f"expected inputs >= dim = {self.m} (G^n must have a right inverse, Assumption 3), found {self.s}",
+                key="system.inputs",
+            )
+        F: tuple = ()
+        G: tuple = ()
+        if sysm.model == "expressions":
+            F = tuple(tuple(self._texts(v, self.m, f"system.F.{q}")) for q, v in self._by_q(sysm.F, "system.F"))
+            G = tuple(
+                tuple(tuple(self._texts(r, self.s if q == self.n else self.m, f"system.G.{q}[{j + 1}]"))
+                      for j, r in enumerate(self._rows(v, f"system.G.{q}")))
+                for q, v in self._by_q(sysm.G, "system.G")
+            )
+        else:
+            for name in ("F", "G"):
+                if getattr(sysm, name) is not None:
+                    raise DesignError(f"only used with model = \"expressions\", found model = {sysm.model!r}",
+                                      key=f"system.{name}")
+        spec = SystemSpec(self.N, self.n, self.m, self.s, sysm.model, dict(sysm.parameters), F, G)
+        self._build_model(spec.parameters, F, G)
+        return spec
+
+    def _by_q(self, table: Mapping[str, Any] | None, key: str) -> list[tuple[int, Any]]:
+        if table is None:
+            raise DesignError(f"missing required table (model = \"expressions\" needs entries 1..{self.n})", key=key)
+        want = [str(q) for q in range(1, self.n + 1)]
+        extra = sorted(set(table) - set(want))
+        if extra:
+            raise DesignError(f"unknown subsystem {extra[0]!r} (expected 1..{self.n})",
+                              key=f"{key}.{printable(extra[0])}")
+        missing = [q for q in want if q not in table]
+        if missing:
+            raise DesignError(f"missing entry for subsystem {missing[0]} (expected 1..{self.n})", key=key)
+        return [(q, table[str(q)]) for q in range(1, self.n + 1)]
+
+    @staticmethod
+    def _rows(value: Any, key: str) -> list[Any]:
+        if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
+            raise DesignError(f"expected a matrix (a list of rows), found {describe(value)}", key=key)
+        return value
+
+    @staticmethod
+    def _texts(value: Any, length: int, key: str) -> list[str]:
+        """A list of ``length`` expressions; bare numbers become their text."""
+        if not isinstance(value, list):
+            raise DesignError(f"expected a list of {length} expressions, found {describe(value)}", key=key)
+        if len(value) != length:
+            raise DesignError(f"expected {length} expressions, found {len(value)}", key=key)
+        out = []
+        for j, v in enumerate(value):
+            if isinstance(v, bool) or not isinstance(v, (str, int, float)):
+                raise DesignError(f"expected an expression (a string) or a number, found {describe(v)}",
+                                  key=f"{key}[{j + 1}]")
+            if not isinstance(v, str) and not abs(v) <= MAX_LITERAL:
+                raise DesignError(f"expected a finite number of magnitude at most {MAX_LITERAL:g}, found {describe(v)}",
+                                  key=f"{key}[{j + 1}]")
+            out.append(v if isinstance(v, str) else repr(v))
+        return out
+
+    def _graph(self) -> GraphSpec:
+        g = self.m_.graph
+        A = build_adjacency(g, self.N)
+        h = build_pinning(g.pinning, self.N)
+        validate_graph(A, h)
+        return GraphSpec(A, h)
+
+    def _leader(self, system: SystemSpec) -> tuple[str, ...]:
+        texts = self._texts(self.m_.leader.output, self.m, "leader.output")
+        t = ca.SX.sym("t")
+        parse_vector(texts, scalars={"t": t, **system.parameters}, vectors={}, key="leader.output", length=self.m)
+        return tuple(texts)
+
+    # -- one agent ----------------------------------------------------------------
+    def _agent(self, i: int, system: SystemSpec) -> AgentSpec:
+        n, m = self.n, self.m
+        own_params, params_key = self._agent_field(i, "parameters")
+        self._parameters(own_params, params_key)
+        params = {**system.parameters, **own_params}
+        model = self._build_model(params, system.F, system.G)
+        x0, x0_key = self._agent_field(i, "initial_state")
+        if len(x0) != n * m:
+            raise DesignError(
+                f"expected n*m = {n}*{m} = {n * m} values (x^1 then x^2 ...), found {len(x0)}",
+                key=x0_key,
+            )
+        t = ca.SX.sym("t")
+        terms: dict[str, dict[int, tuple[str, ...]]] = {}
+        for what, with_t in (("uncertainty", False), ("disturbance", True)):
+            table: dict[int, tuple[str, ...]] = {}
+            values, at_what = self._agent_field(i, what)
+            for name, texts in values.items():
+                key = f"{at_what}.{printable(name)}"
+                q = self._q_key(name, key)
+                texts = self._texts(texts, m, key)
+                scalars = {**params, **({"t": t} if with_t else {})}
+                memo = ("expr", tuple(texts), q, with_t, id(model))
+                if memo not in self._memo:
+                    parse_vector(texts, scalars=scalars, vectors=expression_names(model.x, q), key=key, length=m)
+                    self._memo[memo] = True
+                table[q] = tuple(texts)
+            terms[what] = table
+
+        ctrl = _Merged("controller", self._layers(i, "controller"))
+        k = as_number(ctrl.require("k"), ctrl.key("k"), positive=True)
+        C = self._gains_per_q(ctrl.require("C"), n, ctrl.key("C"), "C_i^q, q = 1..n")
+        if n >= 2:
+            ups = self._gains_per_q(ctrl.require("filter_time_constants"), n - 1, ctrl.key("filter_time_constants"),
+                                    "Υ_i^q, q = 1..n-1")
+        else:
+            if ctrl.get("filter_time_constants") not in (None, []):
+                raise DesignError("n = 1 has no DSC filter; remove this key", key=ctrl.key("filter_time_constants"))
+            ups = ()
+        g_bounds, g_computed = self._g_bounds(model.G, ctrl.get("g_bounds"), ctrl.key("g_bounds"), n)
+
+        observer = self._observer(_Merged("observer", self._layers(i, "observer")))
+        network = self._network(_Merged("network", self._layers(i, "network")))
+        analysis = self._analysis(_Merged("analysis", self._layers(i, "analysis")), observer, network)
+        return AgentSpec(
+            index=i,
+            initial_state=np.array(x0, dtype=float),
+            parameters=params,
+            uncertainty=terms["uncertainty"],
+            disturbance=terms["disturbance"],
+            k=k,
+            C=C,
+            Upsilon=ups,
+            g_bounds=g_bounds,
+            g_bounds_computed=g_computed,
+            variant=ctrl.get("variant", "as-printed"),
+            observer=observer,
+            network=network,
+            analysis=analysis,
+        )
+
+    def _q_key(self, name: str, key: str) -> int:
+        if not (name.isascii() and name.isdigit()) or not 1 <= int(name) <= self.n:
+            raise DesignError(f"expected a subsystem number 1..{self.n} as key, found {name!r}", key=key)
+        return int(name)
+
+    def _gains_per_q(self, value: Any, count: int, key: str, what: str) -> tuple[np.ndarray, ...]:
+        """Memoised :meth:`_gains_per_q_resolve` (the first agent with a value reports its errors)."""
+        memo = ("gains", repr(value), count)
+        if memo not in self._memo:
+            self._memo[memo] = self._gains_per_q_resolve(value, count, key, what)
+        return self._memo[memo]
+
+    def _gains_per_q_resolve(self, value: Any, count: int, key: str, what: str) -> tuple[np.ndarray, ...]:
+        """One SPD m x m gain per subsystem: a list of ``count`` gains, or one for all."""
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = [value] * count
+        if not isinstance(value, list) or len(value) != count:
+            found = f"a list of {len(value)}" if isinstance(value, list) else describe(value)
+            raise DesignError(f"expected {count} gains ({what}), found {found}", key=key)
+        return tuple(as_gain(v, self.m, f"{key}[{q + 1}]", spd=True) for q, v in enumerate(value))
+
+    def _g_bounds(self, G: tuple[ca.SX, ...], given: Any, key: str, n: int) -> tuple[tuple[float, ...], tuple[bool, ...]]:
+        """Memoised :meth:`_g_bounds_resolve` (per model and given bounds)."""
+        memo = ("g_bounds", id(G), repr(given), n)
+        if memo not in self._memo:
+            self._memo[memo] = self._g_bounds_resolve(G, given, key, n)
+        return self._memo[memo]
+
+    def _g_bounds_resolve(self, G: tuple[ca.SX, ...], given: Any, key: str, n: int) -> tuple[tuple[float, ...], tuple[bool, ...]]:
+        """λ̄^q >= λ_max(G^q G^qT) (Assumption 3): computed where G^q is constant."""
+        if given is not None and len(given) != n:
+            raise DesignError(f"expected {n} values (λ̄^q, q = 1..n), found {len(given)}", key=key)
+        bounds, computed = [], []
+        for q in range(1, n + 1):
+            Gq = G[q - 1]
+            value = float("nan")
+            if not ca.symvar(Gq):
+                Gn = np.array(ca.evalf(Gq), dtype=float)
+                lam = float(np.linalg.eigvalsh(Gn @ Gn.T).max())
+                rank = np.linalg.matrix_rank(Gn)
+                if rank < self.m:
+                    what = "invertible" if q < n else "of full row rank (a right inverse)"
+                    raise DesignError(f"G^{q} must be {what} (Assumption 3); its rank is {rank} < {self.m}",
+                                      key="system.model" if self.m_.system.model != "expressions" else f"system.G.{q}")
+                value = lam
+            if given is not None:
+                user = as_number(given[q - 1], f"{key}[{q}]", positive=True)
+                if np.isfinite(value) and user < value * (1 - 1e-12):
+                    raise DesignError(
+                        f"λ̄^{q} = {user:.10g} is below λ_max(G^{q} G^{q}ᵀ) = {value:.10g}; Assumption 3 needs "
+                        "λ̄ >= λ_max (omit the key to use the computed value)",
+                        key=f"{key}[{q}]",
+                    )
+                bounds.append(user)
+                computed.append(False)
+            else:
+                needed = q < n
+                if not np.isfinite(value) and needed:
+                    raise DesignError(
+                        f"G^{q} depends on the state, so λ̄^{q} >= sup λ_max(G^{q} G^{q}ᵀ) cannot be computed; "
+                        f"give it here (a list of {n} values)",
+                        key=key,
+                    )
+                bounds.append(value)
+                computed.append(bool(np.isfinite(value)))
+        return tuple(bounds), tuple(computed)
+
+    def _observer(self, sec: _Merged) -> ObserverSpec | None:
+        """Memoised :meth:`_observer_resolve`: equal merged values give the same spec."""
+        memo = ("_observer", sec.present, repr(sorted(sec.values.items())))
+        if memo not in self._memo:
+            self._memo[memo] = self._observer_resolve(sec)
+        return self._memo[memo]
+
+    def _observer_resolve(self, sec: _Merged) -> ObserverSpec | None:
+        if not sec.present:
+            return None
+        r = sec.require("order")
+        if r > MAX_OBSERVER_ORDER:
+            raise DesignError(f"expected at most {MAX_OBSERVER_ORDER} (the limit of mascot), found {r}",
+                              key=sec.key("order"))
+        subs = as_subsystem_list(sec.require("subsystems"), self.n, sec.key("subsystems"))
+        if not subs:
+            return None
+        gains_in = sec.require("gains")
+        if len(gains_in) != len(subs):
+            raise DesignError(
+                f"expected one list of r = {r} gains per observer subsystem ({len(subs)}), found {len(gains_in)}",
+                key=sec.key("gains"),
+            )
+        gains: dict[int, tuple[np.ndarray, ...]] = {}
+        for j, (q, row) in enumerate(zip(subs, gains_in)):
+            key = f"{sec.key('gains')}[{j + 1}]"
+            if len(row) != r:
+                raise DesignError(f"expected r = {r} gains k^{{{q}1}}..k^{{{q}{r}}}, found {len(row)}", key=key)
+            gains[q] = tuple(as_gain(g, self.m, f"{key}[{ell + 1}]") for ell, g in enumerate(row))
+        return ObserverSpec(int(r), subs, gains)
+
+    def _network(self, sec: _Merged) -> NetworkSpec | None:
+        """Memoised :meth:`_network_resolve`: equal merged values give the same spec."""
+        memo = ("_network", sec.present, repr(sorted(sec.values.items())))
+        if memo not in self._memo:
+            self._memo[memo] = self._network_resolve(sec)
+        return self._memo[memo]
+
+    def _network_resolve(self, sec: _Merged) -> NetworkSpec | None:
+        if not sec.present:
+            return None
+        subs = as_subsystem_list(sec.require("subsystems"), self.n, sec.key("subsystems"))
+        if not subs:
+            return None
+        c = sec.require("centers")
+        count = c["count"] if isinstance(c, dict) else len(c)
+        if count > MAX_RULES:
+            raise DesignError(f"expected at most {MAX_RULES} centres (rules ι, the limit of mascot), found {count}",
+                              key=sec.key("centers") + (".count" if isinstance(c, dict) else ""))
+        if isinstance(c, dict):
+            low = as_number(c["low"], sec.key("centers") + ".low")
+            high = as_number(c["high"], sec.key("centers") + ".high")
+            if c["count"] > 1 and not high > low:
+                raise DesignError(f"expected high > low, found low = {low:g}, high = {high:g}", key=sec.key("centers"))
+            centers = np.linspace(low, high, int(c["count"]))
+        else:
+            if not c:
+                raise DesignError("expected at least one centre", key=sec.key("centers"))
+            centers = np.array([as_number(v, f"{sec.key('centers')}[{j + 1}]") for j, v in enumerate(c)])
+        width = as_number(sec.require("width"), sec.key("width"), positive=True)
+        gam = per_subsystem(sec.require("learning_gain"), subs, sec.key("learning_gain"))
+        lam = per_subsystem(sec.require("leakage"), subs, sec.key("leakage"))
+        return NetworkSpec(
+            subsystems=subs,
+            centers=centers,
+            width=width,
+            learning_gain={q: as_gain(v, self.m, self._sub_key(sec, "learning_gain", q), spd=True) for q, v in gam.items()},
+            leakage={q: as_number(v, self._sub_key(sec, "leakage", q), positive=True) for q, v in lam.items()},
+        )
+
+    @staticmethod
+    def _sub_key(sec: _Merged, name: str, q: int) -> str:
+        return f"{sec.key(name)}.{q}" if isinstance(sec.get(name), dict) else sec.key(name)
+
+    def _analysis(self, sec: _Merged, obs: ObserverSpec | None, net: NetworkSpec | None) -> AnalysisSpec:
+        """Memoised :meth:`_analysis_resolve`."""
+        memo = ("analysis", repr(sorted(sec.values.items())), id(obs), id(net))
+        if memo not in self._memo:
+            self._memo[memo] = self._analysis_resolve(sec, obs, net)
+        return self._memo[memo]
+
+    def _analysis_resolve(self, sec: _Merged, obs: ObserverSpec | None, net: NetworkSpec | None) -> AnalysisSpec:
+        n = self.n
+        obs_q = obs.subsystems if obs else ()
+        net_q = net.subsystems if net else ()
+        Q: dict[int, np.ndarray] = {}
+        if obs:
+            for q, v in per_subsystem(sec.get("Q", 1.0), obs_q, sec.key("Q")).items():
+                Q[q] = as_gain(v, self.m * obs.order, self._sub_key(sec, "Q", q), spd=True)
+        consts = {}
+        for name in ("a", "b", "pi"):
+            v = sec.get(name, 1.0)
+            key = sec.key(name)
+            if isinstance(v, list):
+                if len(v) != n:
+                    raise DesignError(f"expected a number or {n} numbers (q = 1..n), found {len(v)}", key=key)
+                consts[name] = {q: as_number(x, f"{key}[{q}]", positive=True) for q, x in enumerate(v, start=1)}
+            else:
+                x = as_number(v, key, positive=True)
+                consts[name] = {q: x for q in range(1, n + 1)}
+        bounds = sec.get("bounds", {}) or {}
+        bkey = sec.key("bounds")
+        filt: dict[int, float] = {}
+        if bounds.get("filter") is not None:
+            v = bounds["filter"]
+            vals = v if isinstance(v, list) else [v] * (n - 1)
+            if len(vals) != n - 1:
+                raise DesignError(f"expected a number or {n - 1} numbers (q = 1..n-1), found {len(vals)}",
+                                  key=f"{bkey}.filter")
+            filt = {q: as_number(x, f"{bkey}.filter", nonnegative=True) for q, x in enumerate(vals, start=1)}
+        dist = self._bound_table(bounds.get("disturbance"), obs_q, f"{bkey}.disturbance")
+        weight = self._bound_table(bounds.get("weight"), net_q, f"{bkey}.weight")
+        return AnalysisSpec(Q=Q, a=consts["a"], b=consts["b"], pi=consts["pi"],
+                            filter_bound=filt, disturbance_bound=dist, weight_bound=weight)
+
+    @staticmethod
+    def _bound_table(value: Any, subs: tuple[int, ...], key: str) -> dict[int, float]:
+        if value is None:
+            return {}
+        return {q: as_number(v, key, nonnegative=True) for q, v in per_subsystem(value, subs, key).items()}
+
+    def _claims(self) -> dict[str, float]:
+        for name in self.m_.claims:
+            if name not in KNOWN_CLAIMS:
+                hint = difflib.get_close_matches(name, KNOWN_CLAIMS, n=1)
+                raise DesignError(f"unknown claim {name!r}" + (f" (did you mean '{hint[0]}'?)" if hint else "")
+                                  + f"; known: {', '.join(sorted(KNOWN_CLAIMS))}", key=f"claims.{printable(name)}")
+        return dict(self.m_.claims)

@@ -1,0 +1,66 @@
+"""The report's "Generated code" section: the two validation figures of the generated C.
+
+:func:`codegen_text` words the figures (also printed by ``mascot codegen --build``);
+:func:`report_section` builds the design's code (cached), validates it and returns the
+section's text.
+"""
+
+from __future__ import annotations
+
+__all__ = ["codegen_text", "report_section"]
+
+
+def _g(x) -> str:
+    return "inf" if x == float("inf") else f"{x:.3g}"
+
+
+def codegen_text(ctrl: dict, sim: dict) -> list[str]:
+    """The two validation figures as sentences (the command's output and the report's section)."""
+    per = ", ".join(f"controller {r['controller']} (agents {', '.join(map(str, r['agents']))}): {_g(r['max'])}"
+                    for r in ctrl["controllers"])
+    if ctrl["real"] == "double":
+        verdict = "within" if ctrl["passed"] else "ABOVE"
+        first = (f"Compiled controller vs the CasADi Function on {ctrl['samples']} random inputs per controller "
+                 f"(u, dxi, xi0 and one update step): max |C - CasADi| / max(1, |CasADi|) = {_g(ctrl['max'])}, "
+                 f"{verdict} the tolerance {ctrl['tolerance']:g} ({per}).")
+    else:
+        first = (f"Float build (casadi_real = float) vs the double CasADi Function on {ctrl['samples']} random "
+                 f"inputs per controller: max |C - CasADi| / max(1, |CasADi|) = {_g(ctrl['max'])} ({per}).")
+    kind = "the default validation horizon" if sim.get("horizon_kind", "default") == "default" else "as requested"
+    span = (f"the design's full horizon {sim['horizon']:g} s" if sim["is_full"] else
+            f"a {sim['horizon']:g} s horizon ({kind}; the design's is "
+            f"{sim['full_horizon']:g} s: mascot codegen --build --full-validation runs it)")
+    div = (f"; the loop diverges at t = {sim['diverged_at']:g} s in both backends"
+           + ("" if sim["same_divergence"] else " (NOT at the same sample)")
+           + f", so samples up to {sim['compared_until']:g} s are compared") if sim["diverged"] else ""
+    second = (f"Compiled closed-loop simulation vs the CasADi RK4 backend, same step {sim['step']:g} s, over {span}"
+              f"{div}: max relative deviation {_g(sim['max_rel_deviation'])} over {sim['samples']} samples, "
+              f"{'within' if sim['passed'] else 'ABOVE'} the tolerance {sim['tolerance']:g} "
+              f"(wall time {sim['wall_c']:.3g} s C vs {sim['wall_python']:.3g} s CasADi).")
+    return [first, second]
+
+
+
+def report_section(design) -> dict:
+    """The report's "Generated code" section: ``{"text": ...}`` with both validation figures.
+
+    Builds (cached) the design's generated code with its own variant and the observer,
+    validates it on the default horizon; without a C compiler the text says so.
+    """
+    from mascot.codegen.build import cached_build, have_compiler
+    from mascot.codegen.spec import network_spec
+    from mascot.codegen.validate import validate_controllers, validate_simulation
+    from mascot.simulate.trajectory import json_safe
+
+    if not have_compiler():
+        return {"text": "No C compiler (cc, gcc, clang or $CC) and make were found, so the generated code was "
+                        "neither compiled nor validated."}
+    project = cached_build(design)
+    spec = network_spec(design)
+    ctrl = validate_controllers(project, spec, "double", 1000, design.simulation.step)
+    sim = validate_simulation(design, project=project)
+    head = (f"mascot codegen generates {len(spec.controllers)} distinct controller(s) for the {spec.N} agents "
+            f"(C prefix {spec.prefix}; one discrete update = one RK4 step of the internal states with the "
+            f"measurements held).")
+    return json_safe({"text": " ".join([head, *codegen_text(ctrl, sim)]), "controller_max": ctrl["max"],
+                      "simulation_max": sim["max_rel_deviation"]})

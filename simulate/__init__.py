@@ -1,0 +1,34 @@
+"""Simulation of the closed loop: integration, trajectories, faults, metrics, the Lyapunov audit.
+
+- :mod:`.backends`: the one dispatch of a run to its backend (python, c, through faults).
+- :mod:`.simulation`: the CasADi backend (fixed-step RK4, CVODES, BDF), chunked, with checks.
+- :mod:`.integrators`: fixed-step RK4 as CasADi Functions (mapaccum chunks).
+- :mod:`.sampling`: the output sampling rule.
+- :mod:`.methods`: the integration methods of each backend.
+- :mod:`.trajectory`: the result of a run and its ``.npz`` file.
+- :mod:`.fault_run`: a design with ``[[faults]]`` run phase by phase.
+- :mod:`.metrics`: final-window tracking and consensus errors, the simulation claims.
+- :mod:`.lyapunov_audit`: V̇ ≤ −κV + M of (77) checked along a run.
+"""
+
+from mascot.design._exports import lazy_exports
+
+_EXPORTS = {
+    "BACKENDS": ".backends", "PYTHON_METHODS": ".methods", "C_METHODS": ".methods", "Run": ".backends",
+    "register_backend": ".backends", "check_backend": ".backends", "simulate_design": ".backends",
+    "simulate": ".simulation", "METHODS": ".simulation",
+    "SimulationResult": ".trajectory", "save_npz": ".trajectory", "load_npz": ".trajectory",
+    "DEFAULT_OUTPUT_STEP": ".trajectory", "json_safe": ".trajectory", "FORMAT": ".trajectory",
+    "VERSION": ".trajectory",
+    "output_step_for": ".sampling",
+    "phase_cuts": ".fault_run", "simulate_with_faults": ".fault_run", "phase_metrics": ".fault_run",
+    "Metrics": ".metrics", "compute_metrics": ".metrics", "claims_audit": ".metrics",
+    "SIMULATION_CLAIMS": ".metrics", "FINAL_WINDOW": ".metrics",
+    "BoundCheck": ".lyapunov_audit", "LyapunovAudit": ".lyapunov_audit", "audit": ".lyapunov_audit",
+    "audit_values": ".lyapunov_audit", "violation_intervals": ".lyapunov_audit", "summary": ".lyapunov_audit",
+    "run_audit": ".lyapunov_audit",
+    "rk4_step": ".integrators", "rk4_chunk": ".integrators",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -1,0 +1,134 @@
+"""The one dispatch of a closed-loop simulation to its backend: python, c, or through faults.
+
+Every command that simulates a design (``mascot simulate``, ``mascot report``, the cases
+of ``mascot sweep``) calls :func:`simulate_design`:
+
+* ``"python"``: the CasADi closed loop integrated by :func:`.simulation.simulate`
+  (RK4, CVODES or BDF);
+* ``"c"``: the generated, compiled simulator (RK4 or Dormand-Prince). It lives in
+  :mod:`mascot.codegen.csim`, a layer above this one, so this module never imports it:
+  a backend is a plug-in, found in the ``mascot.backends`` entry-point group of the
+  installed distributions (pyproject.toml declares ``c = "mascot.codegen.csim:simulate_c"``)
+  or registered at run time with :func:`register_backend`;
+* a design with ``[[faults]]`` runs phase by phase (:mod:`.fault_run`), on the python
+  backend only (:func:`check_backend` refuses ``"c"`` for it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from mascot.design.errors import DesignError, UsageError
+
+from .methods import C_METHODS, PYTHON_METHODS
+from .trajectory import SimulationResult
+
+__all__ = ["BACKENDS", "PYTHON_METHODS", "C_METHODS", "Run", "register_backend", "check_backend",
+           "simulate_design"]
+
+#: The simulation backends: CasADi in Python, or the generated C simulator.
+BACKENDS = ("python", "c")
+
+#: The entry-point group where backends are found.
+ENTRY_POINTS = "mascot.backends"
+
+_REGISTERED: dict[str, Callable[..., SimulationResult]] = {}
+
+
+def register_backend(name: str, runner: Callable[..., SimulationResult]) -> None:
+    """Register ``runner(design, t_final, step, *, variant, observer, network, output_step, progress, loop,
+    method)`` as the backend ``name`` (used by :mod:`mascot.codegen` for ``"c"``)."""
+    if name not in BACKENDS:
+        raise UsageError(f"unknown backend {name!r}, expected one of {', '.join(BACKENDS)}", option="backend")
+    _REGISTERED[name] = runner
+
+
+def _runner(name: str) -> Callable[..., SimulationResult]:
+    """The registered runner of backend ``name``, else the one its entry point names."""
+    if name not in _REGISTERED:
+        from importlib.metadata import entry_points
+
+        found = [ep for ep in entry_points(group=ENTRY_POINTS) if ep.name == name]
+        if not found:
+            raise DesignError(f"the {name} backend is not installed (no {ENTRY_POINTS!r} entry point {name!r}; "
+                              "reinstall mascot)")
+        _REGISTERED[name] = found[0].load()
+    return _REGISTERED[name]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One simulation: its result and, for a design with faults, the phases it ran through."""
+
+    result: SimulationResult
+    phases: list[tuple[float, float]] | None = None
+
+
+def check_backend(design, backend: str, method: str, option: str = "--backend") -> None:
+    """Refuse an unknown backend, a method the backend lacks, or ``"c"`` for a design with faults.
+
+    Raises
+    ------
+    UsageError
+        Naming ``option`` (the backend) or ``--method``.
+    """
+    if backend not in BACKENDS:
+        raise UsageError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}", option=option)
+    methods = C_METHODS if backend == "c" else PYTHON_METHODS
+    if method not in methods:
+        raise UsageError(f"unknown method {method!r} for the {backend} backend, expected one of "
+                         f"{', '.join(methods)}", option="--method")
+    if design.faults and backend != "python":
+        raise UsageError("the design schedules [[faults]], which only the python backend simulates", option=option)
+
+
+def simulate_design(design, *, variant: str | None, observer: bool, network: bool, t_final: float, step: float,
+                    output_step: float, backend: str = "python", method: str = "rk4",
+                    progress: Callable[[float], None] | None = None, loop: Any = None,
+                    **c_options: Any) -> Run:
+    """Simulate ``design``'s closed loop on ``backend``; see the module docstring.
+
+    Parameters
+    ----------
+    design : Design
+    variant : str, optional
+        Controller variant (None: each agent's own).
+    observer, network : bool
+        With the HODO, with the RBF networks.
+    t_final, step, output_step : float
+        Horizon, integration step (the grid for adaptive methods) and sample spacing, s.
+    backend : {"python", "c"}
+    method : str
+        One of :data:`PYTHON_METHODS` or :data:`C_METHODS`.
+    progress : callable(t), optional
+        Called as the simulation advances.
+    loop : ClosedLoop, optional
+        The loop of these options, when the caller has built it already.
+    **c_options
+        Passed to the C backend (``project``: a built simulator's folder).
+
+    Returns
+    -------
+    Run
+    """
+    check_backend(design, backend, method)
+    if backend == "c":
+        runner = _runner("c")
+        return Run(runner(design, t_final, step, variant=variant, observer=observer, network=network,
+                          output_step=output_step, progress=progress, loop=loop, method=method, **c_options))
+    if design.faults:
+        from .fault_run import simulate_with_faults
+
+        _, result, phases = simulate_with_faults(design, variant, observer=observer, network=network,
+                                                 t_final=t_final, step=step, output_step=output_step,
+                                                 method=method, progress=progress)
+        return Run(result, phases)
+    from .simulation import simulate
+
+    if loop is None:
+        from mascot.symbolic.closed_loop import build_closed_loop
+
+        loop = build_closed_loop(design, variant, observer=observer, network=network)
+    return Run(simulate(loop, t_final, step, method=method, output_step=output_step, progress=progress))

@@ -1,0 +1,209 @@
+r"""Audit of Theorem 1's inequality V̇ ≤ −κV + M (77) along a simulated trajectory.
+
+:func:`audit` evaluates V of (68), its components and V̇ (from
+:func:`mascot.symbolic.lyapunov.lyapunov_terms`) on every sample with ``Function.map``, and
+:func:`audit_values` (pure numpy, also usable on its own) compares V̇ with the bound
+−κV + M for each κ given (the printed κ of (77) and the rigorous rate of
+:mod:`mascot.verify.theorem1`). Per κ it reports the samples where V̇ exceeds the bound,
+their fraction, the time intervals they form (maximal runs of consecutive violating
+samples, as (first time, last time)), and
+
+.. math:: M_{required}(\kappa) = \max_k \big(\dot V(t_k) + \kappa V(t_k)\big),
+
+the smallest M for which (77) holds at every sample with that κ. M = None means "unknown"
+(the design gives no bounds B̄, β, ‖W*‖): the bound is then computed with M = 0 and a note
+says so. A sample where V or V̇ is not finite counts as a violation (nothing is verified).
+
+References
+----------
+F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eqs. (68), (77), (78).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mascot.symbolic.lyapunov import TERM_NAMES, LyapunovFunctions
+
+__all__ = ["BoundCheck", "LyapunovAudit", "audit", "audit_values", "violation_intervals", "summary", "run_audit"]
+
+
+@dataclass(frozen=True, eq=False)
+class BoundCheck:
+    """V̇ against −κV + M for one κ.
+
+    Attributes
+    ----------
+    label : str
+        ``"printed"`` (κ of (77)) or ``"rigorous"``.
+    kappa, M : float
+        The κ and the M used (0 when M is unknown).
+    M_known : bool
+    bound : ndarray (K,)
+        −κV + M.
+    exceeds : ndarray of bool (K,)
+        V̇ > bound + atol, or a non-finite sample.
+    fraction : float
+        Share of samples in ``exceeds``.
+    intervals : tuple of (float, float)
+        Maximal runs of violating samples, (first t, last t).
+    M_required : float
+        max_k (V̇ + κV) over the finite samples (NaN if none).
+    """
+
+    label: str
+    kappa: float
+    M: float
+    M_known: bool
+    bound: np.ndarray
+    exceeds: np.ndarray
+    fraction: float
+    intervals: tuple[tuple[float, float], ...]
+    M_required: float
+
+    @property
+    def holds(self) -> bool:
+        """No sample violates the bound."""
+        return not bool(self.exceeds.any())
+
+
+@dataclass(frozen=True, eq=False)
+class LyapunovAudit:
+    """V, its components and V̇ on the samples, and one :class:`BoundCheck` per κ given."""
+
+    t: np.ndarray
+    V: np.ndarray
+    components: dict[str, np.ndarray]
+    Vdot: np.ndarray
+    M: float | None
+    checks: tuple[BoundCheck, ...]
+    notes: tuple[str, ...] = field(default=())
+
+    def check(self, label: str) -> BoundCheck | None:
+        """The check labelled ``label``, or None."""
+        return next((c for c in self.checks if c.label == label), None)
+
+
+def violation_intervals(t: np.ndarray, mask: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """Maximal runs of True in ``mask`` as (t[first], t[last]) pairs."""
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return ()
+    edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return tuple((float(t[a]), float(t[b])) for a, b in zip(starts, stops))
+
+
+def _vector(a: object, name: str, K: int | None = None) -> np.ndarray:
+    v = np.asarray(a, dtype=float)
+    if v.ndim != 1 or (K is not None and v.size != K):
+        want = f"({K},)" if K is not None else "1-D"
+        raise ValueError(f"{name} must have shape {want}; found {v.shape}")
+    return v
+
+
+def audit_values(t: np.ndarray, V: np.ndarray, Vdot: np.ndarray, kappa: float | None,
+                 kappa_rigorous: float | None, M: float | None, *,
+                 components: Mapping[str, np.ndarray] | None = None, atol: float = 0.0) -> LyapunovAudit:
+    """Compare sampled V̇ with −κV + M (77); the numeric part of :func:`audit`.
+
+    Parameters
+    ----------
+    t, V, Vdot : ndarray (K,)
+        Sample times (non-decreasing), V and V̇ there.
+    kappa, kappa_rigorous : float or None
+        The printed and the rigorous κ; None skips that check.
+    M : float or None
+        M of (77); None: unknown, 0 is used.
+    components : mapping of str to ndarray (K,), optional
+        Kept in the result (V_consensus ... V_D).
+    atol : float
+        A sample violates the bound when V̇ > −κV + M + atol.
+    """
+    t = _vector(t, "t")
+    if t.size == 0 or np.any(np.diff(t) < 0):
+        raise ValueError("t must be a non-empty, non-decreasing array of sample times")
+    V, Vdot = _vector(V, "V", t.size), _vector(Vdot, "Vdot", t.size)
+    comps = {k: _vector(v, k, t.size) for k, v in (components or {}).items()}
+    notes = []
+    if M is None:
+        notes.append("M unknown (the design gives no bounds B̄, β, ‖W*‖): the bound is −κV, i.e. M = 0")
+    elif not np.isfinite(M):
+        raise ValueError(f"M must be finite or None; found {M!r}")
+    finite = np.isfinite(V) & np.isfinite(Vdot)
+    if not finite.all():
+        notes.append(f"{int((~finite).sum())} samples with non-finite V or V̇ count as violations")
+    checks = []
+    for label, kap in (("printed", kappa), ("rigorous", kappa_rigorous)):
+        if kap is None:
+            continue
+        if not kap > 0:
+            notes.append(f"{label} κ = {kap:.6g} <= 0: (77) then claims no decay")
+        Mu = 0.0 if M is None else float(M)
+        bound = -kap * V + Mu  # (77)
+        with np.errstate(invalid="ignore"):
+            exceeds = ~finite | (Vdot > bound + atol)
+        s = Vdot[finite] + kap * V[finite]
+        checks.append(BoundCheck(label, float(kap), Mu, M is not None, bound, exceeds, float(exceeds.mean()),
+                                 violation_intervals(t, exceeds), float(s.max()) if s.size else float("nan")))
+    return LyapunovAudit(t, V, comps, Vdot, None if M is None else float(M), tuple(checks), tuple(notes))
+
+
+def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | None,
+          kappa_rigorous: float | None, M: float | None, *, atol: float = 0.0) -> LyapunovAudit:
+    """V, its components, V̇ and the check of (77) along a trajectory.
+
+    Parameters
+    ----------
+    lyap : LyapunovFunctions
+        From :func:`mascot.symbolic.lyapunov.lyapunov_terms` for the simulated loop.
+    t : ndarray (K,)
+    w : ndarray (K, size)
+        The closed-loop state at the times t (``SimulationResult.t``, ``.w``).
+    kappa, kappa_rigorous, M, atol
+        As in :func:`audit_values` (e.g. ``check_design(design).kappa``, ``.kappa_rigorous``,
+        ``.bounds.M``).
+    """
+    t = _vector(t, "t")
+    w = np.asarray(w, dtype=float)
+    if w.shape != (t.size, lyap.size):
+        raise ValueError(f"w must have shape ({t.size}, {lyap.size}); found {w.shape}")
+    K = t.size
+    with np.errstate(all="ignore"):
+        out = [np.array(v).ravel() for v in lyap.terms.map(K)(t[None, :], w.T)]
+        Vdot = np.array(lyap.Vdot.map(K)(t[None, :], w.T)).ravel()
+    comps = dict(zip(TERM_NAMES[:-1], out[:-1]))
+    return audit_values(t, out[-1], Vdot, kappa, kappa_rigorous, M, components=comps, atol=atol)
+
+
+def summary(result: LyapunovAudit) -> dict:
+    """The audit as plain JSON: V(0), V(end), and per κ whether (77) held and the M it needs."""
+    def f(x: float) -> float | None:
+        return float(x) if np.isfinite(x) else None
+
+    return {
+        "V_initial": f(result.V[0]),
+        "V_final": f(result.V[-1]),
+        "components_final": {k: f(v[-1]) for k, v in result.components.items()},
+        "M": result.M,
+        "checks": [{"kappa_kind": c.label, "kappa": c.kappa, "M_used": c.M, "M_known": c.M_known,
+                    "holds": c.holds, "fraction_violated": c.fraction, "intervals": len(c.intervals),
+                    "first_violation": c.intervals[0][0] if c.intervals else None,
+                    "M_required": f(c.M_required)} for c in result.checks],
+        "notes": list(result.notes),
+    }
+
+
+def run_audit(design, loop, t: np.ndarray, w: np.ndarray) -> LyapunovAudit:
+    """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded)."""
+    from mascot.symbolic.lyapunov import lyapunov_terms
+    from mascot.verify.check import check_design
+
+    report = check_design(design)
+    P = {(o.agent, o.subsystem): o.check.P for o in report.observers if o.check.P is not None}
+    lyap = lyapunov_terms(design, loop, P=P or None)
+    M = report.bounds.M if report.bounds is not None else None
+    return audit(lyap, t, w, report.kappa, report.kappa_rigorous, M)

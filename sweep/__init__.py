@@ -1,0 +1,29 @@
+"""Parameter sweeps and Monte Carlo campaigns over a design (``mascot sweep``; docs/sweep.md).
+
+- :mod:`.spec`: the sweep file format.
+- :mod:`.cases`: the cases of a sweep, each a design text with its hash.
+- :mod:`.builds`: one compiled simulator per structure, shipped to the workers.
+- :mod:`.run`: the cases run serially or on Dask, one row each.
+- :mod:`.journal`: finished rows appended as they arrive; reruns skip them.
+- :mod:`.results`: the results table, its files, and what a failed case is.
+- :mod:`.figure`: the summary figure.
+"""
+
+from mascot.design._exports import lazy_exports
+
+_EXPORTS = {
+    "SweepSpec": ".spec", "VarySpec": ".spec", "RunSpec": ".spec", "GridRange": ".spec", "UniformRange": ".spec",
+    "NormalRange": ".spec", "load_sweep": ".spec", "loads_sweep": ".spec", "MAX_CASES": ".spec", "MODES": ".spec",
+    "WHATS": ".spec", "BACKENDS": ".spec",
+    "Case": ".cases", "parse_key": ".cases", "set_key": ".cases", "expand": ".cases", "vary_values": ".cases",
+    "case_hash": ".cases", "base_document": ".cases",
+    "SimBuild": ".builds", "prepare_simulator": ".builds", "runtime_key": ".builds",
+    "run_case": ".run", "run_cases": ".run", "run_sweep": ".run", "failed_row": ".run",
+    "journal_path": ".journal", "read_journal": ".journal",
+    "RESULT_COLUMNS": ".results", "OUTPUT_SUFFIXES": ".results", "results_table": ".results",
+    "write_results": ".results", "is_divergence": ".results", "is_failed": ".results",
+    "summary_figure": ".figure",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

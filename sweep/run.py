@@ -1,0 +1,294 @@
+"""Running the cases of a sweep: serially or on dask.distributed.
+
+:func:`run_case` is the unit of work: it validates the case's design with the loader,
+runs :func:`~mascot.verify.check.check_design` and, for ``what = "simulate"``, the
+closed loop with the observer, and returns one row. It never raises: a case that is
+invalid, fails or diverges is a row with ``error`` set, so one bad case never stops
+the sweep.
+
+:func:`run_sweep` sends the cases still to run to a ``LocalCluster`` (``workers``
+processes, one thread each) or to an existing scheduler (``scheduler``), or runs them
+in this process (``serial=True``). Rows are appended to a journal
+(``<output>.cases.jsonl``) as the cases finish; a rerun with the same output skips
+every case whose hash is in the journal. At the end the results table (Parquet or
+CSV, by the output's extension) and the summary figure are written from the journal.
+Dask retries a task whose worker was lost (``retries``).
+
+With the C backend the compiled simulator is built once per build design
+(:mod:`.builds`: one for a sweep that varies only initial states and plant-only
+parameters), before the cases that need it, by one task whose result, the
+executable, dask hands to every worker that runs those cases.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from mascot.design.errors import DesignError, UsageError
+
+from .builds import SimBuild, prepare_simulator
+from .cases import Case, base_document, expand
+from .figure import summary_figure
+from .journal import journal_path, read_journal
+from .results import OUTPUT_SUFFIXES, is_failed, results_table, write_results
+from .spec import SweepSpec, load_sweep
+
+__all__ = ["run_case", "run_cases", "run_sweep", "failed_row"]
+
+
+
+def _backend(run: dict) -> str:
+    from mascot.codegen.build import have_compiler
+
+    if run["backend"] != "auto":
+        return run["backend"]
+    return "c" if have_compiler() else "python"
+
+
+def _empty_row(case: Case) -> dict[str, Any]:
+    return {"case": case.index, "feasible": None, "kappa": None, "binding": "", "tracking_error_percent": None,
+            "consensus_error_percent": None, "diverged": None, "backend": "", "wall_time": 0.0, "error": "",
+            "hash": case.hash}
+
+
+def failed_row(case: Case, exc: BaseException) -> dict[str, Any]:
+    """The row of a case that could not run (its build failed, its worker was lost): ``error`` set."""
+    return {**_empty_row(case), "error": _error_text(exc)}
+
+
+def _error_text(exc: BaseException) -> str:
+    text = str(exc) if isinstance(exc, DesignError) else f"{type(exc).__name__}: {exc}"
+    return " ".join(text.split())
+
+
+def run_case(case: Case, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
+    """Run one case; return its row (never raises for a problem of the case itself).
+
+    ``build``: the compiled simulator of the case's build design (C backend); without
+    it a C case takes (or makes) its own through the build cache.
+    """
+    start = time.perf_counter()
+    row = _empty_row(case)
+    try:
+        from mascot.design.loader import loads_design
+        from mascot.verify.check import check_design
+
+        design = loads_design(case.text, source=f"case {case.index}")
+        report = check_design(design)
+        row["feasible"] = bool(report.feasible)
+        row["kappa"] = None if report.kappa is None else float(report.kappa)
+        b = report.binding
+        if b is not None:
+            row["binding"] = f"{b.term} (agent {b.agent}" + (f", q = {b.subsystem})" if b.subsystem else ")")
+        if run["what"] == "simulate":
+            row.update(_simulate(design, run, build))
+    except Exception as exc:  # noqa: BLE001 - a case's failure is data, recorded in its row
+        row["error"] = _error_text(exc)
+    row["wall_time"] = time.perf_counter() - start
+    return row
+
+
+def run_cases(cases: list[Case], run: dict, build: SimBuild | None = None) -> list[dict[str, Any]]:
+    """Run a batch of cases (one dask task) sharing one ``build``; see :func:`run_case`.
+
+    The batch holds :data:`~mascot.symbolic.threads.casadi_lock`: tasks in threads of one
+    worker process (``dask worker --nthreads 2``, ``LocalCluster(processes=False)``) run
+    their CasADi work one at a time, since CasADi's symbolic core is not thread-safe.
+    """
+    from mascot.symbolic.threads import casadi_lock
+
+    with casadi_lock:
+        return [run_case(c, run, build) for c in cases]
+
+
+def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
+    from mascot.simulate.backends import simulate_design
+    from mascot.simulate.metrics import compute_metrics
+    from mascot.simulate.sampling import output_step_for
+
+    T = run["t_final"] if run["t_final"] is not None else design.simulation.t_final
+    h = run["step"] if run["step"] is not None else design.simulation.step
+    backend = "python" if design.faults else _backend(run)  # only the python backend simulates [[faults]]
+    c_options = {"project": build.folder() if build is not None else None} if backend == "c" else {}
+    res = simulate_design(design, variant=run["variant"], observer=True, network=True, t_final=T, step=h,
+                          output_step=output_step_for(T, h), backend=backend, **c_options).result
+    out: dict[str, Any] = {"backend": backend, "diverged": bool(res.diverged)}
+    if res.diverged:
+        out["error"] = f"diverged: {res.message}" if res.message else "diverged"
+    if len(res.t) >= 2:
+        m = compute_metrics(res)
+        out["tracking_error_percent"] = float(m.tracking_error_percent)
+        out["consensus_error_percent"] = float(m.consensus_error_percent)
+    return out
+
+
+def _needs_build(run: dict) -> bool:
+    return run["what"] == "simulate" and _backend(run) == "c"
+
+
+def _by_build(cases: list[Case]) -> dict[str, list[Case]]:
+    """The cases grouped by the text of their build design, in order of first appearance."""
+    groups: dict[str, list[Case]] = {}
+    for c in cases:
+        groups.setdefault(c.build, []).append(c)
+    return groups
+
+
+def _run_serial(todo: list[Case], run: dict, record: Callable[[dict], None]) -> int:
+    """Run ``todo`` in this process, one build per build design; return the number of builds."""
+    if not _needs_build(run):
+        for c in todo:
+            record(run_cases([c], run)[0])
+        return 0
+    groups = _by_build(todo)
+    for text, cases in groups.items():
+        try:
+            build = prepare_simulator(text, run["variant"])
+        except Exception as exc:  # noqa: BLE001 - recorded in each of its cases
+            for c in cases:
+                record(failed_row(c, exc))
+            continue
+        for c in cases:
+            record(run_cases([c], run, build)[0])
+    return len(groups)
+
+
+def _output_path(output: str | Path | None, sweep_path: str | Path) -> Path:
+    out = Path(output) if output is not None else Path(sweep_path).with_suffix(".results.parquet")
+    if out.suffix not in OUTPUT_SUFFIXES:
+        raise UsageError(f"unknown extension {out.suffix or '(none)'!r}, expected .parquet or .csv", option="-o")
+    if out.is_dir():
+        raise UsageError(f"{out} is a directory, expected a results file", option="-o")
+    return out
+
+
+def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, scheduler: str | None = None,
+              workers: int | None = None, serial: bool = False, processes: bool = True, retries: int = 2,
+              batch: int | None = None,
+              progress: Callable[[int, int], None] | None = None, spec: SweepSpec | None = None,
+              cases: list[Case] | None = None) -> dict[str, Any]:
+    """Run a sweep; return a summary (counts, output paths, cases per second).
+
+    Parameters
+    ----------
+    sweep_path : path
+        The sweep file (``base`` is relative to it).
+    output : path, optional
+        ``.parquet`` or ``.csv`` (default ``<sweep>.results.parquet``).
+    scheduler : str, optional
+        Address of a running dask scheduler (``tcp://host:8786``); default a LocalCluster.
+    workers : int, optional
+        LocalCluster workers (default: the CPU count, at most 8).
+    serial : bool
+        Run in this process, without dask.
+    processes : bool
+        LocalCluster workers as processes (True) or threads of this process.
+    retries : int
+        Dask retries of a task whose worker was lost.
+    batch : int, optional
+        Cases per dask task (default: 1 for simulate, about 10 tasks per worker for check).
+    progress : callable(done, total), optional
+    """
+    if workers is not None and workers < 1:
+        raise UsageError(f"must be >= 1, found {workers}", option="--workers")
+    if spec is None:
+        spec = load_sweep(sweep_path)
+    out = _output_path(output, sweep_path)
+    if cases is None:
+        base, _ = base_document(spec, sweep_path)
+        cases = expand(spec, sweep_path, base)
+    run = spec.run.model_dump()
+    journal = journal_path(out)
+    done = read_journal(journal)
+    todo = [c for c in cases if c.hash not in done]
+    total, finished = len(cases), len(cases) - len(todo)
+    skipped = finished
+    if progress:
+        progress(finished, total)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    with journal.open("a", encoding="utf-8") as jf:
+        def record(row: dict) -> None:
+            nonlocal finished
+            done[row["hash"]] = row
+            jf.write(json.dumps(row, allow_nan=True) + "\n")
+            jf.flush()
+            finished += 1
+            if progress:
+                progress(finished, total)
+
+        if serial or not todo:
+            builds = _run_serial(todo, run, record)
+        else:
+            builds = _run_dask(todo, run, record, scheduler=scheduler, workers=workers, processes=processes,
+                               retries=retries, batch=batch)
+    elapsed = time.perf_counter() - start
+    table = results_table(cases, done)
+    write_results(table, out)
+    figure = summary_figure(spec, cases, table, out.with_suffix(".png"))
+    return {"sweep": str(sweep_path), "mode": spec.mode, "what": spec.run.what, "cases": total, "ran": len(todo),
+            "skipped": skipped, "feasible": sum(bool(r["feasible"]) for r in table),
+            "diverged": sum(bool(r["diverged"]) for r in table), "failed": sum(is_failed(r) for r in table),
+            "simulators_built": builds,
+            "elapsed": elapsed, "cases_per_second": (len(todo) / elapsed) if todo and elapsed > 0 else None,
+            "output": str(out), "journal": str(journal), "figure": None if figure is None else str(figure),
+            "cluster": "serial" if serial else (scheduler or f"LocalCluster({workers or _default_workers()})")}
+
+
+def _default_workers() -> int:
+    return max(1, min(8, os.cpu_count() or 1))
+
+
+def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, scheduler: str | None,
+              workers: int | None, processes: bool, retries: int, batch: int | None = None) -> int:
+    """Run ``todo`` on dask; return the number of simulator builds submitted."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        logging.getLogger("distributed").setLevel(logging.ERROR)
+        cluster = LocalCluster(n_workers=workers or _default_workers(), threads_per_worker=1, processes=processes,
+                               dashboard_address=":0", silence_logs=logging.ERROR)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise UsageError(f"cannot connect to the dask scheduler {scheduler!r}: {exc}", option="--scheduler") \
+                from None
+    try:
+        if batch is None:  # check cases take ~10 ms: batch them so task overhead does not dominate
+            n = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+            batch = 1 if run["what"] == "simulate" else max(1, math.ceil(len(todo) / (n * 10)))
+        groups = _by_build(todo) if _needs_build(run) else {"": todo}
+        futures = {}
+        for text, cases in groups.items():
+            build = None
+            if text:  # one build task; its result (the executable) goes to every worker that needs it
+                build = client.submit(prepare_simulator, text, run["variant"], pure=False, retries=retries,
+                                      key=f"mascot-build-{cases[0].hash[:16]}")
+            for i in range(0, len(cases), batch):
+                ch = cases[i:i + batch]
+                fut = client.submit(run_cases, ch, run, build, key=f"mascot-cases-{ch[0].hash[:16]}-{ch[0].index}",
+                                    pure=False, retries=retries)
+                futures[fut] = ch
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a failed build, or KilledWorker after the retries
+                rows = [failed_row(c, exc) for c in futures[fut]]
+            for row in rows:
+                record(row)
+        return sum(1 for text in groups if text)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
