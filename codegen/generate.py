@@ -13,13 +13,19 @@ switches, real type) names the design the project was generated from; its
 every file but the runtime defaults ``mascot_inputs.h``, the example ``main.c`` and
 the manifest) is the same for
 every design that differs only in runtime inputs, and keys the build cache.
+
+Every file is written through :func:`mascot.design.files.write_file` (CasADi's into a
+private temporary folder first): a temporary file beside it renamed into place, never
+through a link; :func:`check_out_dir` refuses an output folder holding a symbolic link.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
+import tempfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -27,6 +33,7 @@ from pathlib import Path
 import casadi as ca
 
 from mascot.design.errors import UsageError
+from mascot.design.files import write_file
 from . import naming
 from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
@@ -93,12 +100,34 @@ def versions_line() -> str:
 
 
 def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
-    """Refuse a path that is a file, or a non-empty folder without ``force``."""
+    """Refuse a path that is a file, a non-empty folder without ``force``, or a folder holding a symbolic link.
+
+    Every generated file (and what ``make`` builds) goes directly into ``out_dir``; a link
+    there would send a write outside it, so any link among its entries is refused,
+    with or without ``force``.
+    """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"{out_dir} exists and is not a directory", option=key)
-    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+    if not out_dir.is_dir():
+        return
+    with os.scandir(out_dir) as it:
+        entries = sorted(it, key=lambda e: e.name)
+    if entries and not force:
         raise UsageError(f"{out_dir} is not empty; use --force to write into it", option=key)
+    links = [e.name for e in entries if e.is_symlink()]
+    if links:
+        raise UsageError(f"{out_dir / links[0]} is a symbolic link inside the output folder; mascot does not "
+                         "write through links (remove it or choose another folder)", option=key)
+
+
+def _write_all(out_dir: Path, contents: dict[str, bytes], key: str = "-o") -> None:
+    """Write each file of ``contents`` (name -> bytes) into ``out_dir``, atomically and never through a link."""
+    for name, data in contents.items():
+        try:
+            write_file(out_dir / name, data, option=key)
+        except OSError as exc:
+            raise UsageError(f"cannot write {out_dir / name}: {exc.strerror or exc}", option=key) from None
 
 
 def _register(spec: CodegenSpec) -> FunctionRegistry:
@@ -139,7 +168,8 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
     Raises
     ------
     UsageError
-        ``out_dir`` is a file, or not empty without ``force`` (``-o``); an unknown ``real`` (``--float``).
+        ``out_dir`` is a file, not empty without ``force``, or holds a symbolic link (``-o``); an
+        unknown ``real`` (``--float``).
     """
     if real not in REALS:
         raise UsageError(f"unknown real type {real!r}, expected one of {', '.join(REALS)}", option="--float")
@@ -148,7 +178,9 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
     spec = network_spec(design, variant, observer=observer, network=network)
     out_dir.mkdir(parents=True, exist_ok=True)
     reg = _register(spec)
-    sizes = reg.generate(out_dir, real, double=(naming.MODEL_FILE,))
+    with tempfile.TemporaryDirectory(prefix="mascot-codegen-") as tmp:  # CasADi writes here, then copied safely
+        sizes = reg.generate(Path(tmp), real, double=(naming.MODEL_FILE,))
+        generated = {f"{f}.{e}": (Path(tmp) / f"{f}.{e}").read_bytes() for f in reg.files for e in ("c", "h")}
     sim = design.simulation
     from mascot.simulate.sampling import output_step_for
 
@@ -169,8 +201,7 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
         "Makefile": _template("Makefile.in", subs),
         "CMakeLists.txt": _template("CMakeLists.txt.in", subs),
     }
-    for name, text in texts.items():
-        (out_dir / name).write_text(text, encoding="utf-8")
+    _write_all(out_dir, {**generated, **{name: text.encode("utf-8") for name, text in texts.items()}})
     files = sorted([*texts, *(f"{f}.{e}" for f in reg.files for e in ("c", "h"))])
     digests = {f: hashlib.sha256((out_dir / f).read_bytes()).hexdigest() for f in files}
     manifest = {
@@ -184,6 +215,6 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
                          "nxi": cs.nxi, "update": info[cs.index]} for cs in spec.controllers],
         "work": {k: vars(v) for k, v in sizes.items()}, "files": digests,
     }
-    (out_dir / naming.MANIFEST).write_text(json.dumps(manifest, indent=1, allow_nan=False, default=str) + "\n",
-                                           encoding="utf-8")
+    _write_all(out_dir, {naming.MANIFEST: (json.dumps(manifest, indent=1, allow_nan=False, default=str) + "\n")
+                         .encode("utf-8")})
     return Generated(out_dir, spec, tuple([*files, naming.MANIFEST]), sizes, manifest, real)

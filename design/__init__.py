@@ -14,6 +14,7 @@
 - :mod:`.faults`: the ``[[faults]]`` schedule and the topologies it produces.
 - :mod:`.claims`: the numbers a paper states, and how they are compared.
 - :mod:`.writer`: edited designs written back with the source's comments (tomlkit).
+- :mod:`.files`: safe file access: atomic writes never through a symlink, reads of regular files only.
 - :mod:`.version`: the version of mascot.
 - ``data/``: the embedded default design, the paper's Section IV example.
 """
@@ -44,6 +45,8 @@ _EXPORTS = {
     "Edit": ".writer", "source_document": ".writer", "apply_edits": ".writer", "dumps": ".writer",
     "diff": ".writer", "write_text": ".writer", "toml_gain": ".writer", "toml_value": ".writer",
     "per_q": ".writer",
+    "atomic_file": ".files", "write_file": ".files", "refuse_link": ".files", "open_append": ".files",
+    "read_regular_file": ".files", "file_kind": ".files",
 }
 
 __all__ = sorted(_EXPORTS)

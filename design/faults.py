@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from .errors import DesignError
+from .limits import check_topologies
 from .values import as_number, describe
 
 __all__ = ["Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at"]
@@ -200,6 +201,7 @@ def topology_phases(adjacency: np.ndarray, pinning: np.ndarray, faults: Sequence
     """
     cuts = sorted({0.0, t_final, *(x for f in faults if f.kind in _TOPOLOGY for x in (f.start, f.end)
                                     if 0.0 <= x <= t_final)})
+    check_topologies(len(cuts), len(pinning))  # at most one N x N matrix per interval, and the fault-free one
     phases: list[TopologyPhase] = []
     for a, b in zip(cuts[:-1], cuts[1:]):
         A, h = topology_at(a, adjacency, pinning, faults)

@@ -30,8 +30,11 @@ from .model import (
     ObserverSpec,
     SimulationSpec,
     SystemSpec,
+    agent_state_size,
 )
 from .errors import DesignError
+from .limits import MAX_STEPS, check_run_size
+from .files import read_regular_file
 from .faults import parse_faults
 from .graphs import build_adjacency, build_pinning
 from .schema import DesignModel, validate_document
@@ -60,11 +63,10 @@ MAX_DIM = 100
 #: r, ``observer.order`` (Q^q of (15) is m r x m r).
 MAX_OBSERVER_ORDER = 10
 #: ι, the number of RBF centres (rules) of ``network.centers``.
-MAX_RULES = 10_000
+MAX_RULES = 1_000
 #: The closed loop's state size, N (n m + observer r m + network ι m + filters (n - 1) m).
 MAX_STATE = 100_000
 #: Integration steps of ``[simulation]``, t_final / step.
-MAX_STEPS = 1_000_000_000
 
 
 def default_design_text() -> str:
@@ -91,26 +93,9 @@ def load_design(path: str | Path | None = None) -> Design:
     """
     if path is None:
         return loads_design(default_design_text(), source=f"<embedded: {DEFAULT_DESIGN}>")
-    p = Path(path)
     source = printable(str(path))
-    try:
-        exists, is_dir = p.exists(), p.is_dir()
-    except (OSError, ValueError) as exc:  # a name too long, or holding a NUL byte
-        raise DesignError(f"cannot open: {getattr(exc, 'strerror', None) or exc}", source=source) from None
-    if not exists:
-        raise DesignError("no such file", source=source)
-    if is_dir:
-        raise DesignError("is a directory, expected a design file (.toml)", source=source)
-    try:
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise DesignError(f"file is {size} bytes, more than the limit of {MAX_FILE_BYTES}", source=source)
-        with p.open("rb") as f:  # bounded: a device such as /dev/zero reports size 0
-            data = f.read(MAX_FILE_BYTES + 1)
-        if len(data) > MAX_FILE_BYTES:
-            raise DesignError(f"file is more than the limit of {MAX_FILE_BYTES} bytes", source=source)
-    except OSError as exc:
-        raise DesignError(f"cannot read: {exc.strerror or exc}", source=source) from None
+    # regular files only (a FIFO or a device never blocks the read), bounded by the limit
+    data = read_regular_file(path, limit=MAX_FILE_BYTES, expected="a design file (.toml)", source=source)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -198,9 +183,7 @@ class _Resolver:
         sim = self.m_.simulation
         if sim.step > sim.t_final:
             raise DesignError(f"step {sim.step:g} is longer than t_final = {sim.t_final:g}", key="simulation.step")
-        if sim.t_final / sim.step > MAX_STEPS:
-            raise DesignError(f"t_final / step = {sim.t_final / sim.step:.3g} integration steps, more than the limit "
-                              f"of {MAX_STEPS:.0e}", key="simulation.step")
+        check_run_size(state, sim.t_final, sim.step, key="simulation.step")  # steps, state-steps, memory
         claims = self._claims()
         return Design(
             name=self.m_.name,
@@ -288,14 +271,8 @@ class _Resolver:
                               f"{MAX_STATE}", key="system")
 
     def _state_size(self, a: AgentSpec) -> int:
-        """The closed-loop states of agent ``a``: x, η (9), W (5), ᾱ (19); as symbolic.agent lays them out."""
-        n, m = self.n, self.m
-        size = n * m + (n - 1) * m
-        if a.observer:
-            size += len(a.observer.subsystems) * a.observer.order * m
-        if a.network:
-            size += len(a.network.subsystems) * a.network.rules * m
-        return size
+        """The closed-loop states of agent ``a`` (:func:`~.model.agent_state_size`)."""
+        return agent_state_size(a, self.n, self.m)
 
     def _build_model(self, params: Mapping[str, float], F: tuple, G: tuple) -> Any:
         """:func:`build_model` once per distinct set of parameters (agents usually share one)."""

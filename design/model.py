@@ -23,6 +23,7 @@ __all__ = [
     "AgentSpec",
     "SimulationSpec",
     "Design",
+    "agent_state_size",
 ]
 
 #: The controller variants (docs/variants.md): the laws as printed, or with z¹ in place of z¹ + ϖ.
@@ -213,6 +214,20 @@ class SimulationSpec:
     step: float
 
 
+def agent_state_size(agent: "AgentSpec", n: int, m: int) -> int:
+    """The closed-loop states of one agent, as :mod:`mascot.symbolic.agent` lays them out.
+
+    x (n m), the DSC filter states ᾱ of (19) ((n − 1) m), the HODO states η of (9)
+    (r m per observed subsystem) and the weights Ŵ of (5) (ι m per networked subsystem).
+    """
+    size = n * m + (n - 1) * m
+    if agent.observer:
+        size += len(agent.observer.subsystems) * agent.observer.order * m
+    if agent.network:
+        size += len(agent.network.subsystems) * agent.network.rules * m
+    return size
+
+
 @dataclass(frozen=True)
 class Design:
     """A validated, resolved design.
@@ -248,3 +263,8 @@ class Design:
     claims: dict[str, float]
     faults: tuple = ()
     text: str = ""
+
+    @property
+    def state_size(self) -> int:
+        """The size of the closed-loop state: :func:`agent_state_size` summed over the agents."""
+        return sum(agent_state_size(a, self.system.order, self.system.dim) for a in self.agents)

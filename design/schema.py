@@ -18,7 +18,7 @@ import difflib
 import typing
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 from .errors import DesignError
 from .values import printable as _printable
@@ -176,10 +176,19 @@ class SimulationModel(_Section):
     step: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1e-4
 
 
+def _printable_name(name: str) -> str:
+    """A design's name is printed by every command: no control characters (ESC, CR, LF, ...)."""
+    bad = next((i for i, c in enumerate(name) if not c.isprintable()), None)
+    if bad is not None:
+        raise ValueError(f"must be printable text; found the control character {repr(name[bad])[1:-1]} at "
+                         f"position {bad + 1}")
+    return name
+
+
 class DesignModel(_Section):
     """A whole design file."""
 
-    name: Annotated[str, Field(min_length=1, max_length=200)]
+    name: Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_printable_name)]
     format: Literal[1] = 1
     system: SystemModel
     graph: GraphModel
@@ -286,6 +295,8 @@ def _message(err: dict[str, Any]) -> str:
     if kind == "finite_number":
         return f"expected a finite number, found {_describe(err.get('input'))}"
     text = err["msg"]
+    if kind == "value_error":  # our own validators' messages say what was found
+        return text.removeprefix("Value error, ")
     if text.startswith("Input should be"):
         text = "expected" + text[len("Input should be"):]
     if "input" in err and kind not in ("model_type", "dict_type"):

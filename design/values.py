@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from .errors import DesignError
+from .limits import MAX_MAGNITUDE, MIN_POSITIVE
 
 __all__ = ["as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
 
@@ -59,8 +60,12 @@ def as_number(
         x = math.inf
     if not math.isfinite(x):
         raise DesignError(f"expected a finite number, found {describe(value)}", key=key)
-    if positive and not x > 0:
-        raise DesignError(f"expected a number > 0, found {describe(value)}", key=key)
+    if abs(x) > MAX_MAGNITUDE:
+        raise DesignError(f"expected a magnitude at most {MAX_MAGNITUDE:g} (what the analysis can certify), "
+                          f"found {describe(value)}", key=key)
+    if positive and not x >= MIN_POSITIVE:
+        raise DesignError(f"expected a number >= {MIN_POSITIVE:g}, found {describe(value)}" if x > 0 else
+                          f"expected a number > 0, found {describe(value)}", key=key)
     if nonnegative and not x >= 0:
         raise DesignError(f"expected a number >= 0, found {describe(value)}", key=key)
     if below is not None and not x < below:
@@ -127,6 +132,8 @@ def as_gain(
         lam = float(np.linalg.eigvalsh(0.5 * out + 0.5 * out.T).min())
         if not lam > 0:
             raise DesignError(f"expected a positive definite matrix, found smallest eigenvalue {lam:.6g}", key=key)
+        if lam < MIN_POSITIVE:  # its inverse (Γ⁻¹, Υ⁻¹ in (77)) would exceed what the analysis can certify
+            raise DesignError(f"expected a smallest eigenvalue >= {MIN_POSITIVE:g}, found {lam:.6g}", key=key)
     return out
 
 

@@ -39,6 +39,7 @@ from tomlkit.items import InlineTable, Item
 
 from .model import Design
 from .errors import DesignError, UsageError
+from .files import refuse_link, write_file
 
 __all__ = ["Edit", "source_document", "apply_edits", "dumps", "diff", "write_text", "toml_gain", "toml_value", "per_q"]
 
@@ -127,14 +128,19 @@ def diff(old: str | Mapping[str, Any], new: str | Mapping[str, Any], old_name: s
 
 
 def write_text(path: str | Path, text: str, force: bool = False) -> Path:
-    """Write ``text`` to a new file; an existing file only with ``force``."""
+    """Write ``text`` to a new file; an existing file only with ``force``, a symbolic link never.
+
+    The text goes to a temporary file beside ``path`` that replaces it atomically
+    (:func:`~mascot.design.files.write_file`).
+    """
     p = Path(path)
+    refuse_link(p, option="-o")
     if p.exists() and not force:
         raise UsageError(f"{p} exists; use --force to overwrite", option="-o")
     if p.exists() and p.is_dir():
         raise UsageError(f"{p} is a directory", option="-o")
     try:
-        p.write_text(text, encoding="utf-8")
+        write_file(p, text, option="-o")
     except OSError as exc:
         raise UsageError(f"cannot write {p}: {exc.strerror or exc}", option="-o") from None
     return p

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from mascot.design.model import Design
@@ -27,7 +28,7 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
     """Print the check verdict: Lemma 4, observers, C1, κ terms, claims, reasons."""
     con = console or Console()
     lem = report.lemma4
-    con.print(f"[bold]mascot check[/bold]  {report.design}  ({report.source})")
+    con.print(f"[bold]mascot check[/bold]  {escape(report.design)}  ({escape(str(report.source))})")
     con.print(
         f"N = {design.system.agents}, n = {design.system.order}, m = {design.system.dim}, "
         f"s = {design.system.inputs}, model = {design.system.model}"

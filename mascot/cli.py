@@ -218,21 +218,22 @@ def sweep(
     workers: Annotated[Optional[int], typer.Option("--workers", help="LocalCluster worker processes "
                                                    "(default: CPU count, at most 8).", show_default=False)] = None,
     serial: Annotated[bool, typer.Option("--serial", help="Run the cases in this process, without dask.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing -o file that is not this sweep's "
+                                        "(no <OUTPUT>.cases.jsonl beside it).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Run a parameter sweep or Monte Carlo campaign of check / simulate cases on Dask.
 
     One row per case (varied values, feasible, κ, binding term, final-window
     errors, diverged, wall time, error, hash) in the results file, written as
-    the cases finish to <OUTPUT>.cases.jsonl; a rerun skips finished cases.
+    the cases finish to <OUTPUT>.cases.jsonl; a rerun skips finished cases. An
+    existing OUTPUT without that journal is replaced only with --force.
     Exit 0 when the sweep ran (failed cases are recorded), 2 on bad input.
     """
     from mascot.sweep.run import run_sweep
 
-    if workers is not None and workers < 1:
-        raise UsageError(f"must be >= 1, found {workers}", option="--workers")
     if json_out:
-        summary = run_sweep(sweep_file, output, scheduler=scheduler, workers=workers, serial=serial)
+        summary = run_sweep(sweep_file, output, scheduler=scheduler, workers=workers, serial=serial, force=force)
         typer.echo(json.dumps(summary, indent=2, ensure_ascii=False))
         raise typer.Exit(0)
     from rich.console import Console
@@ -252,7 +253,7 @@ def sweep(
 
     try:
         summary = run_sweep(sweep_file, output, scheduler=scheduler, workers=workers, serial=serial,
-                            progress=progress)
+                            progress=progress, force=force)
     finally:
         if task:
             bar.stop()
@@ -276,8 +277,26 @@ def _emit(summary: dict, code: int, json_out: bool, view: Callable[[dict], None]
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the console script: run the app and map errors to exit codes."""
+    try:  # typer >= 0.29 vendors click: its command line raises these classes, not click's
+        from typer._click import exceptions as click
+    except ImportError:  # pragma: no cover - older typer on click
+        from click import exceptions as click
+
     try:
-        app(args=argv, standalone_mode=True)
+        code = app(args=sys.argv[1:] if argv is None else argv, prog_name="mascot", standalone_mode=False)
+        if code == 130:  # typer turns a KeyboardInterrupt into exit code 130, silently
+            _fail(130, "interrupted")
+        sys.exit(code if isinstance(code, int) else 0)
+    except click.NoArgsIsHelpError as exc:  # bare "mascot": the help, as before
+        print(exc.ctx.get_help() if exc.ctx is not None else str(exc))
+        sys.exit(2)
+    except click.UsageError as exc:  # a malformed command line: one line, naming the option
+        _fail(2, f"error: {exc.format_message()}" + (f" (see: mascot {exc.ctx.info_name} --help)"
+                                                     if exc.ctx is not None and exc.ctx.parent is not None else ""))
+    except click.ClickException as exc:
+        _fail(exc.exit_code, f"error: {exc.format_message()}")
+    except typer.Abort:
+        _fail(130, "interrupted")
     except (DesignError, UsageError) as exc:
         _fail(2, f"error: {exc}")
     except SolverError as exc:
@@ -289,6 +308,9 @@ def main(argv: list[str] | None = None) -> None:
     except Exception as exc:  # noqa: BLE001 - the top level maps every failure to a code
         if os.environ.get("MASCOT_DEBUG"):
             raise
+        if type(exc).__name__ in ("LinAlgError", "OverflowError", "FloatingPointError"):  # numpy / scipy / math
+            _fail(2, f"error: numerical failure ({type(exc).__name__}: {exc}): the design's numbers are beyond what "
+                     "the analysis can certify (limits: docs/limits.md)")
         _fail(4, f"internal error: {type(exc).__name__}: {exc} (set MASCOT_DEBUG=1 for a traceback)")
 
 

@@ -13,9 +13,12 @@ none is.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import re
+import signal
+import threading
 from pathlib import Path
 
 from mascot.design.errors import DesignError, UsageError
@@ -91,6 +94,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
     rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``).
     """
+    from mascot.design.limits import check_run_size
     from mascot.design.loader import load_design
     from mascot.simulate.backends import check_backend, simulate_design
     from mascot.simulate.metrics import claims_audit, compute_metrics
@@ -100,6 +104,9 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     design = load_design(design_path)
     check_backend(design, backend, method)
     T, h = _times(design, t_final, step)
+    if t_final is not None or step is not None:  # the design's own times were checked when it was loaded
+        check_run_size(design.state_size, T, h, output_step_for(T, h),
+                       option="--t-final" if t_final is not None else "--step")
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
@@ -107,20 +114,28 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
     runs = []
     phases: dict[bool, list[tuple[float, float]]] = {}
+    stopped = ""  # the phase a Ctrl-C stopped, when one did
     for obs, fname in configs:
-        loop = build_closed_loop(design, variant, observer=obs, network=network)
+        try:
+            loop = build_closed_loop(design, variant, observer=obs, network=network)
+        except KeyboardInterrupt:
+            if not runs:
+                raise  # nothing computed yet: nothing to keep
+            stopped = "building the run without the observer"
+            break
         label = f"simulating ({'with' if obs else 'without'} observer{', C' if backend == 'c' else ''})"
 
         def run(cb, lp=loop, o=obs):
             r = simulate_design(design, variant=variant, observer=o, network=network, t_final=T, step=h,
                                 output_step=output_step_for(T, h), backend=backend, method=method, progress=cb,
-                                loop=lp)
+                                loop=lp, partial=True)
             if r.phases is not None:
                 phases[o] = r.phases
             return r.result
         res = _with_progress(run, T, label, quiet)
         runs.append((loop, res, compute_metrics(res), fname))
         if res.interrupted:
+            stopped = f"the run {'with' if obs else 'without'} the observer at t = {float(res.t[-1]):.6g} s"
             break
     main, comp = runs[0], (runs[1] if len(runs) > 1 else None)
     with_obs = main[2] if observer else None
@@ -140,14 +155,21 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     lyap = None
     if lyapunov and design.faults:
         summary["lyapunov_note"] = "not audited: V of (68) and (77) describe the fault-free closed loop"
+    elif lyapunov and stopped:
+        summary["lyapunov_note"] = "not audited: interrupted"
     elif lyapunov:
         from mascot.simulate.lyapunov_audit import run_audit
         from mascot.simulate.lyapunov_audit import summary as audit_summary
 
-        lyap = run_audit(design, main[0], main[1].t, main[1].w)
+        try:
+            lyap = run_audit(design, main[0], main[1].t, main[1].w)
+        except KeyboardInterrupt:
+            stopped = "the Lyapunov audit"
+            summary["lyapunov_note"] = "not audited: interrupted"
     summary["lyapunov"] = None if lyap is None else audit_summary(lyap)
-    _write(out, design, runs, claims, summary, lyap, backend)
-    code = 130 if any(r[1].interrupted for r in runs) else 1 if any(r[1].diverged for r in runs) else 0
+    summary["stopped"] = stopped or None
+    stopped = _write(out, design, runs, claims, summary, lyap, backend) or stopped
+    code = 130 if stopped else 1 if any(r[1].diverged for r in runs) else 0
     return summary, code
 
 
@@ -165,28 +187,69 @@ def _with_progress(fn, total: float, label: str, quiet: bool):
     return res
 
 
-def _write(out: Path, design, runs, claims, summary: dict, lyap=None, backend: str = "python") -> None:
+@contextlib.contextmanager
+def _deferred_interrupt():
+    """Hold a Ctrl-C (SIGINT) until the block has finished, then raise it: files are never half written."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
+def _write(out: Path, design, runs, claims, summary: dict, lyap=None, backend: str = "python") -> str:
+    """Write the trajectories and ``metrics.json``, then the figures; return what a Ctrl-C stopped, or "".
+
+    The trajectories and ``metrics.json`` are written with Ctrl-C held until they are
+    complete; a Ctrl-C while the figures are drawn stops the drawing, and
+    ``metrics.json`` then says so (key ``stopped``).
+    """
+    from mascot.design.files import write_file
     from mascot.reports.figures import write_figures
     from mascot.reports.lyapunov_figure import draw_lyapunov
     from mascot.simulate.simulation import save_npz
 
-    out.mkdir(parents=True, exist_ok=True)
-    for loop, res, _, fname in runs:
-        meta = {"design": design.name, "source": design.source, "design_sha256": design.text_sha256,
-                "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
-                "layout": _layout_json(loop), "backend": backend}
-        save_npz(res, out / fname, meta)
+    def write_summary() -> None:
+        write_file(out / "metrics.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n", option="--out")
+
+    stopped = ""
+    try:
+        with _deferred_interrupt():
+            out.mkdir(parents=True, exist_ok=True)
+            for loop, res, _, fname in runs:
+                meta = {"design": design.name, "source": design.source, "design_sha256": design.text_sha256,
+                        "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
+                        "layout": _layout_json(loop), "backend": backend}
+                save_npz(res, out / fname, meta, option="--out")
+            write_summary()
+    except KeyboardInterrupt:  # held until the files above were complete
+        stopped = "writing the trajectories"
+    if stopped:
+        summary["stopped"] = summary.get("stopped") or stopped
+        return stopped
     loop, res, metrics, _ = runs[0]
     A = metrics.amplitude
     bands = {_BANDS[c.name]: c.claimed / 100.0 * A for c in claims}
     comparison = runs[1][1] if len(runs) > 1 else None
     title = f"{design.name}, variant {loop.variant}" + ("" if loop.network else ", no network") + (
         "" if loop.observer else ", no observer")
-    write_figures(out, res, title=title, comparison=comparison, model=design.system.model, bands=bands,
-                  window=metrics.window)
-    if lyap is not None:
-        draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
-    (out / "metrics.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    try:
+        write_figures(out, res, title=title, comparison=comparison, model=design.system.model, bands=bands,
+                      window=metrics.window)
+        if lyap is not None:
+            draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
+    except KeyboardInterrupt:
+        stopped = "drawing the figures"
+        summary["stopped"] = summary.get("stopped") or stopped
+        with _deferred_interrupt():
+            write_summary()
+    return stopped
 
 
 def _fmt(x, digits: int = 4) -> str:
@@ -196,6 +259,7 @@ def _fmt(x, digits: int = 4) -> str:
 def print_simulate(summary: dict, console=None) -> None:
     """Print the summary of ``mascot simulate`` as rich tables."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     con = console or Console()
@@ -204,7 +268,7 @@ def print_simulate(summary: dict, console=None) -> None:
             continue
         flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
         backend = " (C)" if summary.get("backend") == "c" else ""
-        con.print(f"[bold]{run['design']}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
+        con.print(f"[bold]{escape(run['design'])}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
                   f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
         if run["diverged"]:
             agent = f", agent {run['diverged_agent']}" if run["diverged_agent"] else ""
@@ -236,4 +300,7 @@ def print_simulate(summary: dict, console=None) -> None:
             t.add_row(c["name"], _fmt(c["claimed"]), _fmt(c["computed"]),
                       "[green]agrees[/green]" if c["agrees"] else "[red]DISAGREES[/red]")
         con.print(t)
-    con.print(f"wrote {summary['out']}")
+    if summary.get("stopped"):
+        con.print(f"[yellow]interrupted ({escape(summary['stopped'])}): {escape(summary['out'])} holds what was "
+                  "computed before Ctrl-C[/yellow]")
+    con.print(f"wrote {escape(summary['out'])}")

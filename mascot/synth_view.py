@@ -30,11 +30,12 @@ def _eig(M: Any, last: bool = False) -> float | None:
 
 def print_summary(s: dict[str, Any]) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     con = Console()
     what = "rigorous rate" if s["objective"] == "rigorous" else "printed κ of (77)"
-    con.print(f"[bold]mascot synth[/bold]: {s['design']} ({s['source']}) — {what}, solver {s['solver']}, "
+    con.print(f"[bold]mascot synth[/bold]: {escape(s['design'])} ({escape(str(s['source']))}) — {what}, solver {s['solver']}, "
               f"caps a ≤ {_g(s['caps']['a_max'])}, π ≤ {_g(s['caps']['pi_max'])}")
     if s["gains_reason"]:
         con.print(f"[red]No gains within the caps:[/red] {s['gains_reason']}")

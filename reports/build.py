@@ -21,6 +21,7 @@ from typing import Any
 
 from mascot.design.model import Design
 from mascot.design.errors import UsageError
+from mascot.design.files import atomic_file, refuse_link
 from mascot.verify.check import check_design
 from .context import report_context
 from .graph_figure import draw_graph
@@ -71,6 +72,7 @@ def build_report(
     import typst
 
     out = Path(out)
+    refuse_link(out, option="--output")
     if out.exists() and not force:
         raise UsageError(f"{out} exists; use --force to overwrite it", option="--output")
     if out.exists() and out.is_dir():
@@ -100,7 +102,9 @@ def build_report(
         stamp = int(epoch) if epoch and epoch.isdigit() else 0
         typst.compile(str(work / "report.typ"), output=str(pdf), root=str(work), ignore_system_fonts=True,
                       timestamp=stamp)
-        tmp_out = out.with_name(f".{out.name}.partial")
-        shutil.copyfile(pdf, tmp_out)
-        os.replace(tmp_out, out)
+        try:  # a new, unpredictable temporary file renamed over ``out``, never through a link
+            with pdf.open("rb") as src, atomic_file(out, option="--output") as dst:
+                shutil.copyfileobj(src, dst)
+        except OSError as exc:
+            raise UsageError(f"cannot write {out}: {exc.strerror or exc}", option="--output") from None
     return data

@@ -86,7 +86,7 @@ def check_backend(design, backend: str, method: str, option: str = "--backend") 
 
 def simulate_design(design, *, variant: str | None, observer: bool, network: bool, t_final: float, step: float,
                     output_step: float, backend: str = "python", method: str = "rk4",
-                    progress: Callable[[float], None] | None = None, loop: Any = None,
+                    progress: Callable[[float], None] | None = None, loop: Any = None, partial: bool = False,
                     **c_options: Any) -> Run:
     """Simulate ``design``'s closed loop on ``backend``; see the module docstring.
 
@@ -106,13 +106,33 @@ def simulate_design(design, *, variant: str | None, observer: bool, network: boo
         Called as the simulation advances.
     loop : ClosedLoop, optional
         The loop of these options, when the caller has built it already.
+    partial : bool
+        On Ctrl-C (SIGINT) during the run, return the samples computed so far, marked
+        ``interrupted`` (``mascot simulate`` documents this). By default an interrupted
+        run raises :class:`KeyboardInterrupt` instead, so that no caller can mistake a
+        truncated run for a finished one (a report, a sweep case).
     **c_options
         Passed to the C backend (``project``: a built simulator's folder).
 
     Returns
     -------
     Run
+
+    Raises
+    ------
+    KeyboardInterrupt
+        The run was interrupted and ``partial`` is False.
     """
+    run = _dispatch(design, variant=variant, observer=observer, network=network, t_final=t_final, step=step,
+                    output_step=output_step, backend=backend, method=method, progress=progress, loop=loop,
+                    **c_options)
+    if run.result.interrupted and not partial:
+        raise KeyboardInterrupt
+    return run
+
+
+def _dispatch(design, *, variant, observer, network, t_final, step, output_step, backend, method, progress, loop,
+              **c_options) -> Run:
     check_backend(design, backend, method)
     if backend == "c":
         runner = _runner("c")

@@ -28,7 +28,6 @@ False, ``method`` "unknown"), beside the caller's own keys (design, variant, ...
 from __future__ import annotations
 
 import json
-import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.errors import DesignError
+from mascot.design.files import atomic_file
 
 __all__ = ["SimulationResult", "save_npz", "load_npz", "json_safe", "DEFAULT_OUTPUT_STEP", "FORMAT", "VERSION"]
 
@@ -123,11 +123,13 @@ def json_safe(value):
     return value
 
 
-def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = None) -> Path:
+def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = None, *, option: str = "-o") -> Path:
     """Write ``result`` and ``meta`` (JSON-serialisable) in the layout above.
 
     The same inputs give the same bytes (fixed zip timestamps, no pickle); the file
-    is written beside ``path`` first and then renamed over it. NaN/Inf in ``meta``
+    is written to a new temporary file beside ``path`` first and then renamed over it
+    (:func:`mascot.design.files.atomic_file`); a ``path`` that is a symbolic link is a
+    :class:`~mascot.design.errors.UsageError` naming ``option``. NaN/Inf in ``meta``
     are stored as ``null``.
     """
     meta = dict(meta or {})
@@ -137,15 +139,13 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
     doc = json_safe({"format": FORMAT, "version": VERSION, "result": result.scalars(), **meta})
     blob = np.frombuffer(json.dumps(doc, ensure_ascii=False, sort_keys=True, allow_nan=False).encode(), np.uint8)
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED) as zf:
+    with atomic_file(path, option=option) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as zf:
         for name, arr in [*((n, np.ascontiguousarray(getattr(result, n), dtype="<f8")) for n in _ARRAYS),
                           ("meta", blob)]:
             info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.external_attr = 0o644 << 16
             with zf.open(info, "w", force_zip64=True) as fh:
                 np.lib.format.write_array(fh, arr, version=(1, 0), allow_pickle=False)
-    os.replace(tmp, path)
     return path
 
 

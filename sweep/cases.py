@@ -30,6 +30,9 @@ import numpy as np
 from mascot.design.errors import DesignError
 from .spec import MAX_CASES, SweepSpec, VarySpec
 
+#: Memory for the design texts of a sweep's cases (each case carries its design's TOML text).
+MAX_CASE_BYTES = 512 * 1024 ** 2
+
 __all__ = ["Case", "parse_key", "set_key", "expand", "vary_values", "case_hash", "base_document"]
 
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)|\[(\d+)\]|(\.)")
@@ -154,17 +157,19 @@ def case_hash(document: dict, run: dict) -> str:
 
 def base_document(spec: SweepSpec, sweep_path: str | Path | None) -> tuple[dict, str]:
     """The parsed base design and its source name (``base`` is relative to the sweep file)."""
-    from mascot.design.loader import default_design_text, load_design
+    from mascot.design.files import read_regular_file
+    from mascot.design.loader import MAX_FILE_BYTES, default_design_text, load_design
 
     if spec.base is None:
         return tomllib.loads(default_design_text()), "<embedded paper example>"
     root = Path(sweep_path).parent if sweep_path is not None else Path.cwd()
     path = (root / spec.base)
     try:
-        load_design(path)  # the base itself must be a valid design
+        load_design(path)  # the base itself must be a valid design (a regular file: a FIFO never blocks)
+        data = read_regular_file(path, limit=MAX_FILE_BYTES, expected="a design file (.toml)")
     except DesignError as exc:
         raise DesignError(f"base design {path}: {exc}", key="base") from None
-    return tomllib.loads(path.read_text(encoding="utf-8")), str(path)
+    return tomllib.loads(data.decode("utf-8")), str(path)
 
 
 def _combos(spec: SweepSpec) -> list[tuple[Any, ...]]:
@@ -221,8 +226,14 @@ def expand(spec: SweepSpec, sweep_path: str | Path | None = None, base: dict | N
     runtime = [spec.run.what == "simulate" and runtime_key(parse_key(v.key), base, plant_only) for v in spec.vary]
     run = spec.run.model_dump()
     shared_build = tomli_w.dumps(base) if all(runtime) else None
+    combos = _combos(spec)
+    need = len(combos) * len(tomli_w.dumps(base)) * (1 if shared_build is not None or not any(runtime) else 2)
+    if need > MAX_CASE_BYTES:  # every case holds its design text (and its build design's) until it has run
+        raise DesignError(f"{len(combos)} cases of a {len(tomli_w.dumps(base))}-byte design need about "
+                          f"{need / 1024 ** 2:.0f} MiB of design texts, at most {MAX_CASE_BYTES / 1024 ** 2:.0f} MiB",
+                          key="samples" if spec.mode == "monte-carlo" else "vary")
     cases = []
-    for n, combo in enumerate(_combos(spec), 1):
+    for n, combo in enumerate(combos, 1):
         doc = copy.deepcopy(base)
         for i, (v, value) in enumerate(zip(spec.vary, combo), 1):
             set_key(doc, v.key, value, where=f"vary[{i}].key")

@@ -13,6 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from mascot.design.files import atomic_file
+
 from .cases import Case
 
 __all__ = ["RESULT_COLUMNS", "OUTPUT_SUFFIXES", "results_table", "write_results", "is_divergence", "is_failed"]
@@ -55,13 +57,19 @@ def results_table(cases: list[Case], rows: dict[str, dict]) -> list[dict[str, An
     return table
 
 
-def write_results(table: list[dict[str, Any]], output: Path) -> None:
-    """Write the table as Parquet (``.parquet``) or CSV (``.csv``)."""
+def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o") -> None:
+    """Write the table as Parquet (``.parquet``) or CSV (``.csv``).
+
+    Through a temporary file beside ``output`` renamed over it
+    (:func:`mascot.design.files.atomic_file`): a failed write leaves ``output`` as it was,
+    and an ``output`` that is a symbolic link is a :class:`~mascot.design.errors.UsageError`
+    naming ``option``.
+    """
     output.parent.mkdir(parents=True, exist_ok=True)
     if output.suffix == ".csv":
         import csv
 
-        with output.open("w", newline="", encoding="utf-8") as f:
+        with atomic_file(output, option=option, text=True, newline="") as f:
             if table:
                 w = csv.DictWriter(f, fieldnames=list(table[0]))
                 w.writeheader()
@@ -71,7 +79,8 @@ def write_results(table: list[dict[str, Any]], output: Path) -> None:
     import pyarrow.parquet as pq
 
     if not table:
-        pq.write_table(pa.table({}), output)
+        with atomic_file(output, option=option) as f:
+            pq.write_table(pa.table({}), f)
         return
     cols = {k: [r[k] for r in table] for k in table[0]}
     types = {"case": pa.int64(), "feasible": pa.bool_(), "diverged": pa.bool_(), "binding": pa.string(),
@@ -82,4 +91,5 @@ def write_results(table: list[dict[str, Any]], output: Path) -> None:
         if t is None:
             t = pa.string() if any(isinstance(x, str) for x in v) else pa.float64()
         arrays[k] = pa.array(v, type=t)
-    pq.write_table(pa.table(arrays), output)
+    with atomic_file(output, option=option) as f:
+        pq.write_table(pa.table(arrays), f)

@@ -31,11 +31,13 @@ from pathlib import Path
 from typing import Any
 
 from mascot.design.errors import DesignError, UsageError
+from mascot.design.limits import MAX_WORKERS_PER_CPU
+from mascot.design.files import refuse_link
 
 from .builds import SimBuild, prepare_simulator
 from .cases import Case, base_document, expand
 from .figure import summary_figure
-from .journal import journal_path, read_journal
+from .journal import journal_path, open_journal, read_journal
 from .results import OUTPUT_SUFFIXES, is_failed, results_table, write_results
 from .spec import SweepSpec, load_sweep
 
@@ -168,11 +170,22 @@ def _output_path(output: str | Path | None, sweep_path: str | Path) -> Path:
     return out
 
 
+def _check_output(out: Path, journal: Path, force: bool) -> None:
+    """Refuse links, and an existing ``out`` that is not this sweep's (no journal beside it) unless ``force``."""
+    refuse_link(out, option="-o")
+    refuse_link(journal, option="-o")
+    if os.path.lexists(journal):
+        return
+    if out.exists() and not force:
+        raise UsageError(f"{out} exists and is not the results of a sweep (no {journal.name} beside it); "
+                         "use --force to replace it", option="-o")
+
+
 def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, scheduler: str | None = None,
               workers: int | None = None, serial: bool = False, processes: bool = True, retries: int = 2,
               batch: int | None = None,
               progress: Callable[[int, int], None] | None = None, spec: SweepSpec | None = None,
-              cases: list[Case] | None = None) -> dict[str, Any]:
+              cases: list[Case] | None = None, force: bool = False) -> dict[str, Any]:
     """Run a sweep; return a summary (counts, output paths, cases per second).
 
     Parameters
@@ -194,17 +207,22 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     batch : int, optional
         Cases per dask task (default: 1 for simulate, about 10 tasks per worker for check).
     progress : callable(done, total), optional
+    force : bool
+        Replace an existing ``output`` that is not this sweep's (no journal
+        ``<output>.cases.jsonl`` beside it); one with its journal is resumed without it.
     """
-    if workers is not None and workers < 1:
-        raise UsageError(f"must be >= 1, found {workers}", option="--workers")
+    if workers is not None and not 1 <= workers <= _max_workers():
+        raise UsageError(f"must be between 1 and {_max_workers()} ({MAX_WORKERS_PER_CPU} worker processes per CPU "
+                         f"of this machine), found {workers}", option="--workers")
     if spec is None:
         spec = load_sweep(sweep_path)
     out = _output_path(output, sweep_path)
+    journal = journal_path(out)
+    _check_output(out, journal, force)
     if cases is None:
         base, _ = base_document(spec, sweep_path)
         cases = expand(spec, sweep_path, base)
     run = spec.run.model_dump()
-    journal = journal_path(out)
     done = read_journal(journal)
     todo = [c for c in cases if c.hash not in done]
     total, finished = len(cases), len(cases) - len(todo)
@@ -213,7 +231,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
         progress(finished, total)
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    with journal.open("a", encoding="utf-8") as jf:
+    with open_journal(journal) as jf:  # a torn last line is ended first; never through a link
         def record(row: dict) -> None:
             nonlocal finished
             done[row["hash"]] = row
@@ -239,6 +257,11 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
             "elapsed": elapsed, "cases_per_second": (len(todo) / elapsed) if todo and elapsed > 0 else None,
             "output": str(out), "journal": str(journal), "figure": None if figure is None else str(figure),
             "cluster": "serial" if serial else (scheduler or f"LocalCluster({workers or _default_workers()})")}
+
+
+def _max_workers() -> int:
+    """The most LocalCluster workers this machine runs: :data:`~mascot.design.limits.MAX_WORKERS_PER_CPU` per CPU."""
+    return MAX_WORKERS_PER_CPU * max(1, os.cpu_count() or 1)
 
 
 def _default_workers() -> int:

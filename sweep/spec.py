@@ -19,13 +19,14 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
 from mascot.design.errors import DesignError
+from mascot.design.files import read_regular_file
 from mascot.design.schema import format_key
 
 __all__ = ["SweepSpec", "VarySpec", "RunSpec", "GridRange", "UniformRange", "NormalRange", "load_sweep",
            "loads_sweep", "MAX_CASES", "MODES", "WHATS", "BACKENDS"]
 
 #: The largest number of cases a sweep may expand to.
-MAX_CASES = 1_000_000
+MAX_CASES = 100_000
 MODES = ("grid", "monte-carlo")
 WHATS = ("check", "simulate")
 BACKENDS = ("auto", "c", "python")
@@ -221,19 +222,9 @@ def loads_sweep(text: str, source: str = "<string>") -> SweepSpec:
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file (see :func:`loads_sweep`)."""
-    p = Path(path)
     source = str(path)
-    if not p.exists():
-        raise DesignError("no such file", source=source)
-    if p.is_dir():
-        raise DesignError("is a directory, expected a sweep file (.toml)", source=source)
-    try:
-        with p.open("rb") as f:
-            data = f.read(_MAX_BYTES + 1)
-    except OSError as exc:
-        raise DesignError(f"cannot read: {exc.strerror or exc}", source=source) from None
-    if len(data) > _MAX_BYTES:
-        raise DesignError(f"file is more than the limit of {_MAX_BYTES} bytes", source=source)
+    # regular files only: a FIFO or a device is refused before it could block the read
+    data = read_regular_file(path, limit=_MAX_BYTES, expected="a sweep file (.toml)", source=source)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -123,8 +123,8 @@ def test_bytes_that_are_not_a_design(tmp_path, name):
 def test_missing_files_directories_and_devices(tmp_path):
     cases = [(tmp_path / "missing.toml", "no such file"), (tmp_path, "is a directory"),
              (tmp_path / ("x" * 5000), "cannot open")]
-    if Path("/dev/zero").exists():  # reports size 0 and never ends: the read is bounded
-        cases.append((Path("/dev/zero"), f"more than the limit of {loader.MAX_FILE_BYTES} bytes"))
+    if Path("/dev/zero").exists():  # a device would never end: only regular files are read
+        cases.append((Path("/dev/zero"), "is a character device"))
     for path, fragment in cases:
         with pytest.raises(DesignError) as info:
             load_design(path)
@@ -151,7 +151,7 @@ def test_a_file_name_with_control_characters_is_printed_escaped(tmp_path):
 # -- limits ----------------------------------------------------------------------------------
 
 LIMITS = {"MAX_FILE_BYTES": 5_000_000, "MAX_AGENTS": 1_000, "MAX_ORDER": 50, "MAX_DIM": 100,
-          "MAX_OBSERVER_ORDER": 10, "MAX_RULES": 10_000, "MAX_STATE": 100_000, "MAX_STEPS": 1_000_000_000}
+          "MAX_OBSERVER_ORDER": 10, "MAX_RULES": 1_000, "MAX_STATE": 100_000, "MAX_STEPS": 100_000_000}
 
 
 def test_limits_are_the_documented_ones():

@@ -21,7 +21,7 @@ from mascot.codegen import naming
 from mascot.codegen.build import have_compiler, make
 from mascot.codegen.generate import generate_project
 from mascot.codegen.validate import CONTROLLER_TOL, _Lib, validate_controllers
-from mascot.design.errors import UsageError
+from mascot.design.errors import DesignError, UsageError
 from mascot.design.loader import default_design_text, load_design, loads_design
 
 DESIGNS = Path(__file__).parent / "data" / "designs"
@@ -53,12 +53,14 @@ def test_c_identifier_sanitises_everything() -> None:
 
 
 def test_hostile_design_name_stays_out_of_paths_and_code(tmp_path) -> None:
-    text = default_design_text().replace('name = "jin2023-uav-attitude"', 'name = "../x */ evil\\n#define y"', 1)
+    text = default_design_text().replace('name = "jin2023-uav-attitude"', 'name = "../x */ evil #define y"', 1)
+    with pytest.raises(DesignError, match="name: must be printable"):  # a newline never reaches the C code
+        loads_design(text.replace("evil #define", "evil\\n#define"))
     d = loads_design(text)
     gen = generate_project(d, tmp_path / "gen")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gen"]  # nothing written beside the folder
     assert all("/" not in f and "evil" not in f for f in gen.files)
-    assert gen.spec.prefix == "mascot_x_evil_define_y"  # TOML's \\n is a newline
+    assert gen.spec.prefix == "mascot_x_evil_define_y"
     for f in gen.files:  # C, make and CMake text (the JSON manifest keeps the name, escaped)
         if f.endswith(".json"):
             continue

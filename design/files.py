@@ -1,0 +1,238 @@
+"""Reading and writing files safely: regular files only, no writes through symbolic links.
+
+Every file mascot writes goes through :func:`atomic_file` (or :func:`write_file`): the
+bytes go to a new temporary file in the destination's folder, created exclusively
+(``O_CREAT | O_EXCL | O_NOFOLLOW``) under an unpredictable name, and that file is
+renamed over the destination with :func:`os.replace` only when it is complete. A
+destination that is a symbolic link is refused (:class:`~.errors.UsageError` naming the
+caller's option) instead of being written through; since a rename replaces a link
+planted after that check rather than following it, no write ever reaches a link's
+target. A failed write removes its temporary file and leaves the destination as it was.
+:func:`open_append` opens a file for appending the same way (never through a link,
+regular files only).
+
+Every design or sweep file mascot reads goes through :func:`read_regular_file`: the path
+must be a regular file (a FIFO, a device, a socket or a directory is a
+:class:`~.errors.DesignError` naming the file, so nothing blocks on a pipe that never
+delivers), it is opened with ``O_NONBLOCK`` where the platform has it, checked again on
+the open descriptor and read up to a limit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import secrets
+import stat
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+from .errors import DesignError, UsageError
+
+__all__ = ["atomic_file", "write_file", "refuse_link", "open_append", "read_regular_file", "file_kind"]
+
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_BINARY = getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
+_NONBLOCK = getattr(os, "O_NONBLOCK", 0)
+_NOCTTY = getattr(os, "O_NOCTTY", 0)
+_MISSING = (errno.ENOENT, errno.ENOTDIR, errno.ELOOP)
+
+
+def file_kind(mode: int) -> str:
+    """What a ``st_mode`` is, in words: ``"a regular file"``, ``"a named pipe (FIFO)"``, ..."""
+    for test, name in ((stat.S_ISREG, "a regular file"), (stat.S_ISDIR, "a directory"),
+                       (stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+                       (stat.S_ISLNK, "a symbolic link")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def refuse_link(path: str | Path, option: str) -> None:
+    """Raise :class:`~.errors.UsageError` (naming ``option``) if ``path`` itself is a symbolic link."""
+    try:
+        link = os.path.islink(path)
+    except (OSError, ValueError):
+        link = False
+    if link:
+        raise UsageError(f"{path} is a symbolic link; mascot does not write through links "
+                         "(remove it or give another path)", option=option)
+
+
+def _temporary(dest: Path, option: str) -> tuple[int, Path]:
+    """A new file beside ``dest``, created exclusively under an unpredictable name: (descriptor, path)."""
+    folder = dest.parent
+    stem = dest.name[:80]
+    for _ in range(16):
+        tmp = folder / f".{stem}.{secrets.token_hex(8)}.tmp"
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _BINARY, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise UsageError(f"cannot create a temporary file in {folder}", option=option)
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: str = "utf-8",
+                newline: str | None = None, fsync: bool = False) -> Iterator[IO]:
+    """Open a new temporary file that replaces ``path`` when the ``with`` block ends without error.
+
+    Parameters
+    ----------
+    path : str or Path
+        The destination. A symbolic link there is refused; an existing regular file is
+        replaced (keeping its permission bits).
+    option : str
+        The option that named the destination (``"-o"``), for the :class:`~.errors.UsageError`.
+    text : bool
+        Yield a text file (``encoding``, ``newline`` as for :func:`open`) instead of a binary one.
+    fsync : bool
+        Flush the file to the disk before the rename.
+
+    Yields
+    ------
+    file object
+        Write the destination's content to it.
+
+    Raises
+    ------
+    UsageError
+        ``path`` is a symbolic link, or its folder has no room for a temporary file.
+    OSError
+        The folder does not exist or cannot be written (the caller words it).
+    """
+    dest = Path(path)
+    refuse_link(dest, option)
+    try:
+        st = os.stat(dest)
+        keep = stat.S_IMODE(st.st_mode) if stat.S_ISREG(st.st_mode) else None
+    except (OSError, ValueError):
+        keep = None
+    fd, tmp = _temporary(dest, option)
+    try:
+        if keep is not None and hasattr(os, "fchmod"):
+            os.fchmod(fd, keep)
+        mode = "w" if text else "wb"
+        with os.fdopen(fd, mode, encoding=encoding if text else None, newline=newline if text else None) as f:
+            fd = -1  # the file object owns it now
+            yield f
+            f.flush()
+            if fsync:
+                os.fsync(f.fileno())
+        refuse_link(dest, option)
+        os.replace(tmp, dest)
+    except BaseException:
+        if fd >= 0:
+            os.close(fd)
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_file(path: str | Path, data: bytes | str, *, option: str, encoding: str = "utf-8",
+               fsync: bool = False) -> Path:
+    """Write ``data`` (bytes, or text in ``encoding``) to ``path`` through :func:`atomic_file`; return the path."""
+    blob = data.encode(encoding) if isinstance(data, str) else bytes(data)
+    with atomic_file(path, option=option, fsync=fsync) as f:
+        f.write(blob)
+    return Path(path)
+
+
+def open_append(path: str | Path, *, option: str) -> int:
+    """A descriptor of ``path`` opened for reading and appending (created if missing), never through a link.
+
+    Raises
+    ------
+    UsageError
+        ``path`` is a symbolic link or not a regular file.
+    OSError
+        It cannot be opened.
+    """
+    flags = os.O_RDWR | os.O_APPEND | os.O_CREAT | _NOFOLLOW | _BINARY | _NONBLOCK | _NOCTTY
+    refuse_link(path, option)
+    try:
+        fd = os.open(path, flags, 0o666)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            refuse_link(path, option)
+        raise
+    try:
+        kind = os.fstat(fd).st_mode
+        if not stat.S_ISREG(kind):
+            raise UsageError(f"{path} is {file_kind(kind)}, expected a regular file", option=option)
+        if _NONBLOCK and hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def read_regular_file(path: str | Path, *, limit: int, expected: str = "a regular file", key: str | None = None,
+                      source: str | None = None) -> bytes:
+    """The bytes of ``path`` if it is a regular file of at most ``limit`` bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (a symbolic link to a regular file is read).
+    limit : int
+        The largest size accepted, in bytes.
+    expected : str
+        What the file should be, for the messages (``"a design file (.toml)"``).
+    key : str, optional
+        The key or option that named the file (``"base"``), for the :class:`~.errors.DesignError`.
+    source : str, optional
+        How to name the file in messages (default ``str(path)``).
+
+    Raises
+    ------
+    DesignError
+        Missing, not a regular file (a FIFO, a device, a directory: checked before the
+        open, which never blocks, and again on the open file), larger than ``limit``, or
+        unreadable.
+    """
+    source = str(path) if source is None else source
+
+    def fail(message: str) -> DesignError:
+        return DesignError(message, key=key, source=source)
+
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        if exc.errno in _MISSING:
+            raise fail("no such file") from None
+        raise fail(f"cannot open: {exc.strerror or exc}") from None
+    except ValueError as exc:  # a NUL byte in the name
+        raise fail(f"cannot open: {exc}") from None
+    _require_regular(st.st_mode, expected, fail)
+    if st.st_size > limit:
+        raise fail(f"file is {st.st_size} bytes, more than the limit of {limit}")
+    try:
+        fd = os.open(path, os.O_RDONLY | _BINARY | _NONBLOCK | _NOCTTY)
+    except OSError as exc:
+        raise fail(f"cannot read: {exc.strerror or exc}") from None
+    try:
+        _require_regular(os.fstat(fd).st_mode, expected, fail)  # the path may have changed since the stat
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise fail(f"cannot read: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise fail(f"file is more than the limit of {limit} bytes")
+    return b"".join(chunks)
+
+
+def _require_regular(mode: int, expected: str, fail) -> None:
+    if not stat.S_ISREG(mode):
+        raise fail(f"is {file_kind(mode)}, expected {expected}")
