@@ -14,7 +14,7 @@ and BuildError 3.
 
 from __future__ import annotations
 
-__all__ = ["MascotError", "DesignError", "UsageError", "SolverError", "BuildError"]
+__all__ = ["MascotError", "DesignError", "UsageError", "SolverError", "BuildError", "MascotWarning"]
 
 
 class MascotError(Exception):
@@ -87,3 +87,7 @@ class UsageError(MascotError, ValueError):
 
 class BuildError(SolverError):
     """The C compiler or make failed, or is missing (exit code 3 on the command line)."""
+
+
+class MascotWarning(UserWarning):
+    """Something in a valid design that is probably not what was meant (the command line prints it as one line)."""

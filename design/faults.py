@@ -40,7 +40,7 @@ from .errors import DesignError
 from .limits import check_topologies
 from .values import as_number, describe
 
-__all__ = ["Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at"]
+__all__ = ["fault_notes", "Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at"]
 
 #: kind -> (required fields, optional fields)
 FAULT_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -92,6 +92,56 @@ def _agents(value: Any, N: int, key: str, count: int | None = None) -> tuple[int
     if count is not None and len(out) != count:
         raise DesignError(f"expected {count} agents, found {len(out)}", key=key)
     return tuple(out)
+
+
+#: At most this many notes about one schedule (then a count of the rest).
+MAX_NOTES = 10
+
+
+def fault_notes(faults: Sequence[Fault], t_final: float) -> list[str]:
+    """What a valid schedule probably did not mean: faults that never act, and overlaps decided by list order.
+
+    * a fault starting at or after the horizon never acts;
+    * two faults that set the same quantity at the same time (the same edge's weight, the
+      same pinned agent's h_i, one agent's dropout, saturation, rate limit or noise)
+      overlap: the later entry of the list is the one in force (for ``saturation``,
+      ``rate-limit`` and ``noise`` of one agent; for an edge, ``link-loss`` and
+      ``link-weight`` are applied in list order, so the later one wins).
+    """
+    notes = []
+    for k, f in enumerate(faults, start=1):
+        if f.start >= t_final:
+            notes.append(f"faults[{k}]: starts at {f.start:g} s, at or after the horizon t_final = {t_final:g} s: "
+                         "it never acts")
+
+    def targets(f: Fault) -> set[tuple]:
+        if f.kind in ("link-loss", "link-weight"):
+            return {("edge", tuple(sorted(f.agents)))}
+        if f.kind == "disturbance-step":
+            return set()  # steps add: overlapping ones are a sum, not a conflict
+        return {(f.kind if f.kind not in ("leader-loss", "dropout") else "topology", a) for a in f.agents}
+
+    by_target: dict[tuple, list[int]] = {}
+    for k, f in enumerate(faults, start=1):
+        for target in targets(f):
+            by_target.setdefault(target, []).append(k)
+    pairs: dict[tuple[int, int], tuple] = {}
+    for target, ks in by_target.items():  # within one target, in list order
+        for a, k in enumerate(ks):
+            f = faults[k - 1]
+            for j in ks[:a]:
+                g = faults[j - 1]
+                if f.start < g.end and g.start < f.end and (k, j) not in pairs:
+                    pairs[(k, j)] = target
+    for (k, j), what in sorted(pairs.items()):
+        f, g = faults[k - 1], faults[j - 1]
+        where = f"the edge {what[1][0]}–{what[1][1]}" if what[0] == "edge" else f"agent {what[1]}"
+        notes.append(f"faults[{k}] overlaps faults[{j}] on {where} during "
+                     f"[{max(f.start, g.start):g}, {min(f.end, g.end):g}) s: faults[{k}], later in the list, "
+                     "is the one in force")
+    if len(notes) > MAX_NOTES:
+        notes = notes[:MAX_NOTES] + [f"... and {len(notes) - MAX_NOTES} more such notes about [[faults]]"]
+    return notes
 
 
 def parse_faults(raw: Sequence[dict[str, Any]], *, N: int, n: int, m: int, adjacency: np.ndarray,

@@ -31,7 +31,8 @@ from typing import IO
 
 from .errors import DesignError, UsageError
 
-__all__ = ["atomic_file", "write_file", "refuse_link", "open_append", "read_regular_file", "file_kind"]
+__all__ = ["atomic_file", "write_file", "refuse_link", "open_append", "read_regular_file", "file_kind",
+           "check_writable"]
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _BINARY = getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
@@ -60,6 +61,48 @@ def refuse_link(path: str | Path, option: str) -> None:
     if link:
         raise UsageError(f"{path} is a symbolic link; mascot does not write through links "
                          "(remove it or give another path)", option=option)
+
+
+def check_writable(path: str | Path, *, option: str, folder: bool = False) -> None:
+    """Refuse, before any work, a destination mascot could not write.
+
+    ``path`` is a file to write (``folder=False``: its folder must exist and take a new
+    file; ``path`` must not be a folder) or a folder to write into (``folder=True``: it,
+    or the nearest existing folder above it, must take a new file; it must not be a
+    file). Writability is tested by creating and removing a probe file, not by
+    permission bits, so it holds for root and on read-only mounts too.
+
+    Raises
+    ------
+    UsageError
+        Naming ``option``, with the reason.
+    """
+    p = Path(path)
+    refuse_link(p, option)
+    if folder:
+        if p.exists() and not p.is_dir():
+            raise UsageError(f"{p} exists and is not a directory", option=option)
+        target = p
+        while not target.exists():
+            if target.parent == target:
+                break
+            target = target.parent
+        if not target.is_dir():
+            raise UsageError(f"cannot create {p}: {target} is not a directory", option=option)
+    else:
+        if p.is_dir():
+            raise UsageError(f"{p} is a directory, expected a file", option=option)
+        target = p.parent if str(p.parent) else Path(".")
+        if not target.is_dir():
+            why = "is not a directory" if target.exists() else "does not exist"
+            raise UsageError(f"cannot write {p}: the folder {target} {why}", option=option)
+    try:
+        fd, probe = _temporary(target / ".mascot-write-probe", option)
+    except OSError as exc:
+        raise UsageError(f"cannot write {p}: {target} is not writable ({exc.strerror or exc})", option=option) from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
 
 
 def _temporary(dest: Path, option: str) -> tuple[int, Path]:

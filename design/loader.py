@@ -12,6 +12,7 @@ import hashlib
 import re
 import sys
 import tomllib
+import warnings
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -32,10 +33,10 @@ from .model import (
     SystemSpec,
     agent_state_size,
 )
-from .errors import DesignError
+from .errors import DesignError, MascotWarning
 from .limits import MAX_STEPS, check_run_size
 from .files import read_regular_file
-from .faults import parse_faults
+from .faults import fault_notes, parse_faults
 from .graphs import build_adjacency, build_pinning
 from .schema import DesignModel, validate_document
 from .expressions import MAX_LITERAL, check_name, parse_vector
@@ -128,6 +129,21 @@ def loads_design(text: str, source: str = "<string>") -> Design:
         raise exc.with_source(source) from None
 
 
+def _finite_at_start(expr: ca.SX, symbols: list[ca.SX], values: list, key: str, where: str) -> None:
+    """Refuse expressions that are not finite where the simulation starts (NaN or inf at t = 0, x(0)).
+
+    ``sqrt(-1 - t)``, ``log(t)``, ``acos(2 + t)`` parse but are NaN at t = 0: every
+    simulation, metric and figure would be built on NaN.
+    """
+    f = ca.Function("f", [ca.vertcat(*[ca.vec(s) for s in symbols])], [expr])
+    with np.errstate(all="ignore"):
+        out = np.asarray(f(np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in values])), dtype=float).ravel()
+    bad = np.flatnonzero(~np.isfinite(out))
+    if bad.size:
+        raise DesignError(f"is {out[bad[0]]} {where}; a simulation must start from finite "
+                          "values", key=f"{key}[{bad[0] + 1}]")
+
+
 class _Merged:
     """A per-agent section: global keys, overridden by [agents_default]'s, then the agent's; with origins."""
 
@@ -185,6 +201,10 @@ class _Resolver:
             raise DesignError(f"step {sim.step:g} is longer than t_final = {sim.t_final:g}", key="simulation.step")
         check_run_size(state, sim.t_final, sim.step, key="simulation.step")  # steps, state-steps, memory
         claims = self._claims()
+        faults = parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
+                              pinning=graph.pinning)
+        for note in fault_notes(faults, float(sim.t_final)):
+            warnings.warn(f"{self.source}: {note}", MascotWarning, stacklevel=2)
         return Design(
             name=self.m_.name,
             source=self.source,
@@ -196,8 +216,7 @@ class _Resolver:
             simulation=SimulationSpec(float(sim.t_final), float(sim.step)),
             claims=claims,
             text=self.text,
-            faults=parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
-                                pinning=graph.pinning),
+            faults=faults,
         )
 
     def _agent_entries(self) -> list[tuple[str | None, Any]]:
@@ -367,7 +386,8 @@ class _Resolver:
     def _leader(self, system: SystemSpec) -> tuple[str, ...]:
         texts = self._texts(self.m_.leader.output, self.m, "leader.output")
         t = ca.SX.sym("t")
-        parse_vector(texts, scalars={"t": t, **system.parameters}, vectors={}, key="leader.output", length=self.m)
+        yd = parse_vector(texts, scalars={"t": t, **system.parameters}, vectors={}, key="leader.output", length=self.m)
+        _finite_at_start(yd, [t], [0.0], "leader.output", "at t = 0")
         return tuple(texts)
 
     # -- one agent ----------------------------------------------------------------
@@ -394,9 +414,12 @@ class _Resolver:
                 texts = self._texts(texts, m, key)
                 scalars = {**params, **({"t": t} if with_t else {})}
                 memo = ("expr", tuple(texts), q, with_t, id(model))
-                if memo not in self._memo:
-                    parse_vector(texts, scalars=scalars, vectors=expression_names(model.x, q), key=key, length=m)
-                    self._memo[memo] = True
+                if memo not in self._memo:  # the expression and the t it was built with
+                    self._memo[memo] = (parse_vector(texts, scalars=scalars, vectors=expression_names(model.x, q),
+                                                     key=key, length=m), t)
+                expr, t_expr = self._memo[memo]
+                _finite_at_start(expr, [t_expr, *model.x], [0.0, *np.reshape(x0, (n, m))], key,
+                                 f"at t = 0 and the initial state of agent {i}")
                 table[q] = tuple(texts)
             terms[what] = table
 

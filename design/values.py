@@ -16,13 +16,25 @@ import numpy as np
 from .errors import DesignError
 from .limits import MAX_MAGNITUDE, MIN_POSITIVE
 
-__all__ = ["as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
+__all__ = ["figure_text", "as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
 
 
 def printable(text: str) -> str:
     """``text`` with control and other non-printable characters escaped (``\\x1b``), for a
     key path or name from the file: it can neither break the one-line message nor drive a terminal."""
     return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def figure_text(text: str) -> str:
+    """User text (a design's or a sweep's name, a key) for a matplotlib string: ``$`` escaped.
+
+    Matplotlib reads text between two ``$`` as mathtext, and a name like ``$\\frac{1}$``
+    makes drawing fail; escaped, it is printed as written.
+
+    >>> figure_text("cost $5 or $6")
+    'cost \\\\$5 or \\\\$6'
+    """
+    return str(text).replace("$", r"\$")
 
 
 def describe(value: Any) -> str:

@@ -26,12 +26,14 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
     """Run ``mascot codegen``; return (summary, exit code). See the module docstring."""
     from mascot.codegen.generate import generate_project
     from mascot.codegen.validate import DEFAULT_HORIZON, validate_project
+    from mascot.design.files import check_writable
     from mascot.design.loader import load_design
 
     if validation_horizon is not None and not validation_horizon > 0:
         raise UsageError(f"must be > 0, found {validation_horizon}", option="--validation-horizon")
     if samples < 1:
         raise UsageError(f"must be >= 1, found {samples}", option="--samples")
+    check_writable(out, option="-o", folder=True)
     design = load_design(design_path)
     gen = generate_project(design, Path(out), variant=variant, observer=observer, network=network, real=real,
                            force=force)

@@ -50,6 +50,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     from mascot.design.loader import load_design
     from mascot.reports.build import build_report
     from mascot.reports.sweep_section import read_results, sweep_section
+    from mascot.design.files import check_writable
     from mascot.reports.simulation_section import simulation_section
     from mascot.simulate.backends import check_backend
 
@@ -61,6 +62,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
     if out.exists() and not force:
         raise UsageError(f"{out} exists; use --force to overwrite it", option="--output")
+    check_writable(out, option="--output")  # before the simulations, not after them
     tables = [read_results(p) for p in sweeps]  # bad --sweep input fails before the simulations run
     from mascot.reports.codegen_section import report_section
 

@@ -94,6 +94,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
     rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``).
     """
+    from mascot.design.files import check_writable
     from mascot.design.limits import check_run_size
     from mascot.design.loader import load_design
     from mascot.simulate.backends import check_backend, simulate_design
@@ -111,6 +112,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
     _check_out(out, force)
+    check_writable(out, option="--out", folder=True)  # before the runs, not after them
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
     runs = []
     phases: dict[bool, list[tuple[float, float]]] = {}

@@ -80,6 +80,7 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
               a_max: float | None = None, pi_max: float | None = None, target_kappa: float | None = None,
               solver: str = "clarabel", rigorous: bool = False) -> tuple[dict[str, Any], int]:
     """Run ``mascot synth``; returns (summary, exit code). See docs/synth.md."""
+    from mascot.design.files import check_writable
     from mascot.design.loader import load_design, loads_design
     from mascot.verify.lmi import solver_order
     from mascot.verify.synth.constants import A_MAX, PI_MAX, synth_constants
@@ -91,6 +92,8 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         raise UsageError("only used with --gains", option="--target-kappa")
     if out is not None and Path(out).exists() and not force:
         raise UsageError(f"{out} exists; use --force to overwrite", option="-o")
+    if out is not None:
+        check_writable(out, option="-o")  # before the synthesis, not after it
     d0 = load_design(path)
     design, changes, reason, doc, doc1 = d0, [], None, None, None
     if gains:

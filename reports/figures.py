@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mascot.design.values import figure_text
+
 __all__ = ["write_figures", "MODEL_LABELS", "DPI"]
 
 DPI = 150
@@ -121,6 +123,7 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     -------
     list of Path
     """
+    title = figure_text(title)  # the design name is user text, never mathtext
     import matplotlib
 
     out_dir, bands = Path(out_dir), bands or {}

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mascot.design.values import figure_text
+
 __all__ = ["draw_lyapunov"]
 
 _LABELS = {"V_consensus": r"$\frac{1}{2}X^T\mathcal{L}(\tilde L)X$", "V_z": r"$\sum\frac{1}{2}|z^q|^2$",
@@ -30,7 +32,7 @@ def draw_lyapunov(audit, path: Path, title: str) -> Path:
     ax1.set_ylabel("V and its parts")
     ax1.legend(fontsize=7, ncol=3, loc="upper right")
     ax1.grid(True, alpha=0.3)
-    ax1.set_title(title, fontsize=9)
+    ax1.set_title(figure_text(title), fontsize=9)  # the design name is user text, never mathtext
     ax2.plot(t, audit.Vdot, color="k", lw=1.0, label=r"$\dot V$")
     styles = {"printed": ("tab:red", "--"), "rigorous": ("tab:blue", ":")}
     for c in audit.checks:

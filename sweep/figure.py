@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from mascot.design.values import figure_text
+
 from .cases import Case
 from .spec import SweepSpec
 
@@ -47,9 +49,9 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
         if feas:
             ax.scatter(*zip(*feas), marker="o", s=12, facecolors="none", edgecolors="white", label="feasible")
             ax.legend(loc="upper right")
-        ax.set_xlabel(keys[0])
-        ax.set_ylabel(keys[1])
-        ax.set_title(f"{spec.name or 'sweep'}: κ and feasibility ({sum(bool(r['feasible']) for r in table)}"
+        ax.set_xlabel(figure_text(keys[0]))
+        ax.set_ylabel(figure_text(keys[1]))
+        ax.set_title(f"{figure_text(spec.name or 'sweep')}: κ and feasibility ({sum(bool(r['feasible']) for r in table)}"
                      f"/{len(table)} feasible)")
     elif spec.mode == "monte-carlo" and table:
         metrics = [m for m in ("kappa", "tracking_error_percent", "consensus_error_percent")
@@ -66,7 +68,7 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
             ax.set_ylabel("cases")
         diverged = sum(bool(r["diverged"]) for r in table)
         failed = sum(bool(r["error"]) for r in table)
-        fig.suptitle(f"{spec.name or 'sweep'}: {len(table)} cases, {diverged} diverged, {failed} with an error")
+        fig.suptitle(f"{figure_text(spec.name or 'sweep')}: {len(table)} cases, {diverged} diverged, {failed} with an error")
     else:
         return None
     fig.tight_layout()

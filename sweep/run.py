@@ -32,7 +32,7 @@ from typing import Any
 
 from mascot.design.errors import DesignError, UsageError
 from mascot.design.limits import MAX_WORKERS_PER_CPU
-from mascot.design.files import refuse_link
+from mascot.design.files import check_writable, refuse_link
 
 from .builds import SimBuild, prepare_simulator
 from .cases import Case, base_document, expand
@@ -219,6 +219,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     out = _output_path(output, sweep_path)
     journal = journal_path(out)
     _check_output(out, journal, force)
+    check_writable(out, option="-o")  # before the cases, not after them
     if cases is None:
         base, _ = base_document(spec, sweep_path)
         cases = expand(spec, sweep_path, base)

@@ -77,7 +77,7 @@ def test_a_design_asking_too_much_is_refused_when_loaded(tmp_path):
 def test_many_faults_on_many_agents_are_refused_before_the_topologies_are_built(tmp_path):
     ring = (ROOT / "examples" / "uav_ring1000.toml").read_text(encoding="utf-8")
     faults = "".join(f'\n[[faults]]\nkind = "link-loss"\nagents = [{1 + i % 999}, {2 + i % 999}]\n'
-                     f'start = {0.001 * (i + 1):.3f}\nend = {0.001 * (i + 1) + 0.0005:.4f}\n' for i in range(3000))
+                     f'start = {0.0003 * (i + 1):.4f}\nend = {0.0003 * (i + 1) + 0.0002:.4f}\n' for i in range(3000))
     p = tmp_path / "ring_faults.toml"
     p.write_text(ring + faults, encoding="utf-8")
     _one_line(_mascot("check", str(p), timeout=300), "faults: ")
