@@ -20,6 +20,12 @@ def _fmt(x: float | None, digits: int = 6) -> str:
     return f"{x:.{digits}g}".replace("-", "−")
 
 
+_VERDICT = {"certified": "[bold green]CERTIFIED[/bold green] (the rigorous rate of Theorem 1 is positive)",
+            "printed-only": "[bold yellow]PRINTED-ONLY[/bold yellow] (the paper's inequality holds, the sound one "
+                            "does not)",
+            "not feasible": "[bold red]NOT FEASIBLE[/bold red]"}
+
+
 def _ok(flag: bool) -> str:
     return "[green]pass[/green]" if flag else "[red]FAIL[/red]"
 
@@ -29,6 +35,7 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
     con = console or Console()
     lem = report.lemma4
     con.print(f"[bold]mascot check[/bold]  {escape(report.design)}  ({escape(str(report.source))})")
+    con.print(f"Verdict: {_VERDICT[report.verdict]}")
     con.print(
         f"N = {design.system.agents}, n = {design.system.order}, m = {design.system.dim}, "
         f"s = {design.system.inputs}, model = {design.system.model}"
@@ -107,8 +114,9 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
     con.print(f"κ printed = {kap}{where}; κ rigorous = {kap_r}")
     for r in report.reasons:
         con.print(f"  • {r}")
-    verdict = "[bold green]FEASIBLE[/bold green]" if report.feasible else "[bold red]NOT FEASIBLE[/bold red]"
-    con.print(f"Verdict: {verdict} as printed; rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}.")
+    con.print(f"Verdict: {_VERDICT[report.verdict].split(' (')[0]}: printed κ {'> 0' if report.feasible else 'not > 0'}, "
+              f"rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}"
+              + (", a term of V̇ is left unbounded" if report.unbounded_terms else "") + ".")
 
 
 def _generic(formula: str, agent: int) -> str:

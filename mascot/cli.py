@@ -1,7 +1,7 @@
 """The ``mascot`` command line.
 
-Exit codes (every command): 0 success / feasible, 1 a negative answer (not
-feasible, diverged), 2 bad input (one line on stderr, no traceback), 3 a solver
+Exit codes (every command): 0 success / certified, 1 a negative answer (not
+certified, diverged), 2 bad input (one line on stderr, no traceback), 3 a solver
 failure, 4 an internal error (set ``MASCOT_DEBUG=1`` for the traceback).
 Heavy modules are imported inside the commands so ``--help`` stays fast.
 """
@@ -46,10 +46,15 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object ins
 
 
 @app.command()
-def check(design: DesignArg = None, json_out: JsonOpt = False) -> None:
-    """Check Lemma 4, the observer Lyapunov equations (15) and Theorem 1's κ > 0.
+def check(design: DesignArg = None, json_out: JsonOpt = False,
+          printed: Annotated[bool, typer.Option("--printed", help="Exit 0 when the paper's printed inequality "
+                                                "holds (κ of (77) > 0), even if the sound one does not.")] = False,
+          ) -> None:
+    """Check Lemma 4, the observer Lyapunov equations (15) and Theorem 1: certified, printed-only or not feasible.
 
-    Exit 0 when the design is feasible as printed, 1 when not, 2 on bad input.
+    Exit 0 when the design is certified (the rigorous rate is positive and nothing in
+    V̇ is left unbounded), 1 when not, 2 on bad input. With --printed: exit 0 when the
+    printed κ > 0 (the meaning before the verdicts).
     """
     from mascot.design.loader import load_design
     from mascot.verify.check import check_design
@@ -62,7 +67,7 @@ def check(design: DesignArg = None, json_out: JsonOpt = False) -> None:
         from .check_view import print_check
 
         print_check(report, d)
-    raise typer.Exit(0 if report.feasible else 1)
+    raise typer.Exit(0 if (report.feasible if printed else report.certified) else 1)
 
 
 @app.command()
@@ -145,8 +150,8 @@ def report(
     finally:
         if bar is not None:
             bar.stop()
-    verdict = "feasible" if data["check"]["feasible"] else "NOT feasible"
-    typer.echo(f"wrote {path} ({verdict} as printed; κ = {data['check']['kappa']})")
+    typer.echo(f"wrote {path} (verdict: {data['check']['verdict']}; κ as printed = {data['check']['kappa']}, "
+               f"rigorous rate = {data['check']['kappa_rigorous']})")
 
 
 @app.command()
@@ -260,7 +265,8 @@ def sweep(
             bar.stop()
     rate = summary["cases_per_second"]
     typer.echo(f"{summary['cases']} cases ({summary['ran']} ran, {summary['skipped']} already done) on "
-               f"{summary['cluster']}: {summary['feasible']} feasible, {summary['diverged']} diverged, "
+               f"{summary['cluster']}: {summary['certified']} certified, {summary['feasible']} feasible as printed, "
+               f"{summary['diverged']} diverged, "
                f"{summary['failed']} failed otherwise" + (f"; {rate:.2f} cases/s" if rate else "")
                + (f"; {summary['simulators_built']} simulator build(s)" if summary["simulators_built"] else ""))
     typer.echo(f"wrote {summary['output']}" + (f" and {summary['figure']}" if summary["figure"] else ""))

@@ -288,6 +288,8 @@ def print_simulate(summary: dict, console=None) -> None:
             t.add_row(str(i), *(_fmt(v) for v in row))
         con.print(t)
     lyap = summary.get("lyapunov")
+    if lyap and lyap.get("verdict"):
+        con.print(f"Theorem 1 verdict (mascot check): {lyap['verdict']}")
     if lyap:
         for c in lyap["checks"]:
             state = "holds" if c["holds"] else f"violated on {100 * c['fraction_violated']:.3g} % of samples"

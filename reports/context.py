@@ -179,6 +179,7 @@ def _check(report: CheckReport) -> dict[str, Any]:
         bounds = {"M": num(bb.M), "X": num(bb.X_radius), "X_printed": num(bb.X_radius_printed),
                   "z": num(bb.z_radius), "W": num(bb.W_radius)}
     return {
+        "verdict": report.verdict, "certified": report.certified, "unbounded": list(report.unbounded_terms),
         "feasible": report.feasible, "feasible_rigorous": report.feasible_rigorous,
         "kappa": num(report.kappa), "kappa_rigorous": num(report.kappa_rigorous),
         "binding": None if b is None else {"term": b.term, "agent": b.agent, "q": b.subsystem, "formula": b.formula},
@@ -215,8 +216,14 @@ def _claims(claims) -> list[dict[str, Any]]:
 
 
 def verdict(design: Design, report: CheckReport) -> str:
-    """One paragraph: is the design stable in the sense of Theorem 1, and why."""
+    """One paragraph: the verdict (certified, printed-only, not feasible), and why."""
     lem = report.lemma4
+    word = {"certified": "CERTIFIED", "printed-only": "PRINTED-ONLY", "not feasible": "NOT FEASIBLE"}[report.verdict]
+    lead = (f"Verdict: {word}. " + {
+        "certified": "The rate that follows from the Lyapunov function (68) is positive and no term of V̇ is left "
+                     "unbounded. ",
+        "printed-only": "The paper's printed inequality holds, the sound one does not. ",
+        "not feasible": ""}[report.verdict])
     if report.feasible:
         head = (f"The design “{design.name}” satisfies Theorem 1 as printed: every condition holds and "
                 f"κ = {num(report.kappa)} > 0")
@@ -230,7 +237,8 @@ def verdict(design: Design, report: CheckReport) -> str:
            + (" (> 0)." if report.feasible_rigorous else " (not > 0)."))
     lemma = (f" Lemma 4 {'holds' if lem.positive_definite else 'fails'}: the smallest eigenvalue of 𝓛(L̃) is "
              f"{num(lem.lambda_min)} and λmax(Δ) = {num(lem.lambda_max_delta)}.")
-    return head + "." + lemma + rig
+    gaps = "".join(f" Not certified: {g}." for g in report.unbounded_terms)
+    return lead + head + "." + lemma + rig + gaps
 
 
 def report_context(

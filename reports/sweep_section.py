@@ -42,7 +42,7 @@ WORST_ROWS = 10
 _TABLE_KEYS = 4
 _BOOL = ("feasible", "diverged")
 _FLOAT = ("kappa", "tracking_error_percent", "consensus_error_percent", "wall_time")
-_TEXT = ("binding", "backend", "error", "hash")
+_TEXT = ("verdict", "binding", "backend", "error", "hash")
 _METRICS = (("tracking_error_percent", "tracking error"), ("consensus_error_percent", "consensus error"))
 _KEY = "--sweep"
 

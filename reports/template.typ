@@ -138,7 +138,7 @@ function (68) (V weighs $z$, $epsilon$, $tilde(W)$ by $1/2$ and $tilde(cal(D))$ 
 In the observer term $c = 1\/a + 1\/b$ where the subsystem also carries a network, else $1\/a$.
 
 $kappa = #chk.kappa$ as printed#if chk.binding != none [, bound by the *#chk.binding.term* term of agent #chk.binding.agent#if chk.binding.q != none [ (q = #chk.binding.q)]]; rigorous rate #chk.kappa_rigorous.
-Feasible as printed: #ok(chk.feasible); rigorous rate positive: #ok(chk.feasible_rigorous).
+Verdict: *#chk.verdict*. Feasible as printed: #ok(chk.feasible); rigorous rate positive: #ok(chk.feasible_rigorous).
 #if chk.reasons.len() > 0 [
   #list(..chk.reasons)
 ]

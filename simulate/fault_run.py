@@ -23,7 +23,7 @@ from .simulation import simulate
 from mascot.symbolic.closed_loop import ClosedLoop, PhaseFaults, build_closed_loop
 from .trajectory import SimulationResult
 
-__all__ = ["phase_cuts", "simulate_with_faults", "phase_metrics"]
+__all__ = ["phase_cuts", "simulate_with_faults", "phase_metrics", "shifted_loop"]
 
 
 def phase_cuts(design: Design, t_final: float, output_step: float) -> list[float]:
@@ -33,7 +33,7 @@ def phase_cuts(design: Design, t_final: float, output_step: float) -> list[float
     return sorted({0.0, *grid, t_final})
 
 
-def _shifted(loop: ClosedLoop, t0: float, w0: np.ndarray) -> ClosedLoop:
+def shifted_loop(loop: ClosedLoop, t0: float, w0: np.ndarray) -> ClosedLoop:
     """The same loop seen from time t0: rhs(τ, w) = rhs(t0 + τ, w), starting at w0."""
     tau, w = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
     rhs = ca.Function("mascot_phase_rhs", [tau, w], [loop.rhs(tau + t0, w)], ["t", "w"], ["dw"])
@@ -95,7 +95,7 @@ def simulate_with_faults(design: Design, variant: str | None, *, observer: bool,
         loop = build_closed_loop(phase_design, variant, observer=observer, network=network,
                                  faults=_phase_faults(design, mid, frozen))
         cb = (lambda tau, a=a: progress(a + tau)) if progress else None
-        res = simulate(_shifted(loop, a, w), b - a, step, method=method, output_step=output_step, progress=cb)
+        res = simulate(shifted_loop(loop, a, w), b - a, step, method=method, output_step=output_step, progress=cb)
         pieces.append((a, res))
         steps += res.steps
         w = res.w[-1]

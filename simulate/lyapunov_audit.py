@@ -21,6 +21,7 @@ F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eqs. (68)
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -81,6 +82,8 @@ class LyapunovAudit:
     M: float | None
     checks: tuple[BoundCheck, ...]
     notes: tuple[str, ...] = field(default=())
+    verdict: str | None = None
+    """The design's verdict (:data:`mascot.verify.check.VERDICTS`) when the audit knows the design."""
 
     def check(self, label: str) -> BoundCheck | None:
         """The check labelled ``label``, or None."""
@@ -106,7 +109,7 @@ def _vector(a: object, name: str, K: int | None = None) -> np.ndarray:
 
 
 def audit_values(t: np.ndarray, V: np.ndarray, Vdot: np.ndarray, kappa: float | None,
-                 kappa_rigorous: float | None, M: float | None, *,
+                 kappa_rigorous: float | None, M: float | None, *, M_rigorous: float | None = None,
                  components: Mapping[str, np.ndarray] | None = None, atol: float = 0.0) -> LyapunovAudit:
     """Compare sampled V̇ with −κV + M (77); the numeric part of :func:`audit`.
 
@@ -117,7 +120,10 @@ def audit_values(t: np.ndarray, V: np.ndarray, Vdot: np.ndarray, kappa: float | 
     kappa, kappa_rigorous : float or None
         The printed and the rigorous κ; None skips that check.
     M : float or None
-        M of (77); None: unknown, 0 is used.
+        M of (77) for the printed κ; None: unknown, 0 is used.
+    M_rigorous : float or None
+        M for the rigorous rate (the rigorous bounds' M: its network part differs); None:
+        unknown, 0 is used. Each κ is checked against its own M, never the other's.
     components : mapping of str to ndarray (K,), optional
         Kept in the result (V_consensus ... V_D).
     atol : float
@@ -129,31 +135,34 @@ def audit_values(t: np.ndarray, V: np.ndarray, Vdot: np.ndarray, kappa: float | 
     V, Vdot = _vector(V, "V", t.size), _vector(Vdot, "Vdot", t.size)
     comps = {k: _vector(v, k, t.size) for k, v in (components or {}).items()}
     notes = []
-    if M is None:
-        notes.append("M unknown (the design gives no bounds B̄, β, ‖W*‖): the bound is −κV, i.e. M = 0")
-    elif not np.isfinite(M):
-        raise ValueError(f"M must be finite or None; found {M!r}")
+    for value in (M, M_rigorous):
+        if value is not None and not np.isfinite(value):
+            raise ValueError(f"M must be finite or None; found {value!r}")
     finite = np.isfinite(V) & np.isfinite(Vdot)
     if not finite.all():
         notes.append(f"{int((~finite).sum())} samples with non-finite V or V̇ count as violations")
     checks = []
-    for label, kap in (("printed", kappa), ("rigorous", kappa_rigorous)):
+    for label, kap, M_k in (("printed", kappa, M), ("rigorous", kappa_rigorous, M_rigorous)):
         if kap is None:
             continue
         if not kap > 0:
-            notes.append(f"{label} κ = {kap:.6g} <= 0: (77) then claims no decay")
-        Mu = 0.0 if M is None else float(M)
+            notes.append(f"{label} κ = {kap:.6g} ≤ 0: (77) then claims no decay")
+        elif M_k is None:
+            notes.append(f"M of the {label} rate unknown (the design gives no bounds B̄, β, ‖W*‖): its bound is −κV, "
+                         "i.e. M = 0")
+        Mu = 0.0 if M_k is None else float(M_k)
         bound = -kap * V + Mu  # (77)
         with np.errstate(invalid="ignore"):
             exceeds = ~finite | (Vdot > bound + atol)
         s = Vdot[finite] + kap * V[finite]
-        checks.append(BoundCheck(label, float(kap), Mu, M is not None, bound, exceeds, float(exceeds.mean()),
+        checks.append(BoundCheck(label, float(kap), Mu, M_k is not None, bound, exceeds, float(exceeds.mean()),
                                  violation_intervals(t, exceeds), float(s.max()) if s.size else float("nan")))
     return LyapunovAudit(t, V, comps, Vdot, None if M is None else float(M), tuple(checks), tuple(notes))
 
 
 def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | None,
-          kappa_rigorous: float | None, M: float | None, *, atol: float = 0.0) -> LyapunovAudit:
+          kappa_rigorous: float | None, M: float | None, *, M_rigorous: float | None = None,
+          atol: float = 0.0) -> LyapunovAudit:
     """V, its components, V̇ and the check of (77) along a trajectory.
 
     Parameters
@@ -163,9 +172,9 @@ def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | 
     t : ndarray (K,)
     w : ndarray (K, size)
         The closed-loop state at the times t (``SimulationResult.t``, ``.w``).
-    kappa, kappa_rigorous, M, atol
+    kappa, kappa_rigorous, M, M_rigorous, atol
         As in :func:`audit_values` (e.g. ``check_design(design).kappa``, ``.kappa_rigorous``,
-        ``.bounds.M``).
+        ``.bounds.M``, ``.bounds_rigorous.M``).
     """
     t = _vector(t, "t")
     w = np.asarray(w, dtype=float)
@@ -176,7 +185,8 @@ def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | 
         out = [np.array(v).ravel() for v in lyap.terms.map(K)(t[None, :], w.T)]
         Vdot = np.array(lyap.Vdot.map(K)(t[None, :], w.T)).ravel()
     comps = dict(zip(TERM_NAMES[:-1], out[:-1]))
-    return audit_values(t, out[-1], Vdot, kappa, kappa_rigorous, M, components=comps, atol=atol)
+    return audit_values(t, out[-1], Vdot, kappa, kappa_rigorous, M, M_rigorous=M_rigorous, components=comps,
+                        atol=atol)
 
 
 def summary(result: LyapunovAudit) -> dict:
@@ -194,6 +204,7 @@ def summary(result: LyapunovAudit) -> dict:
                     "first_violation": c.intervals[0][0] if c.intervals else None,
                     "M_required": f(c.M_required)} for c in result.checks],
         "notes": list(result.notes),
+        "verdict": result.verdict,
     }
 
 
@@ -206,4 +217,6 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray) -> LyapunovAudit:
     P = {(o.agent, o.subsystem): o.check.P for o in report.observers if o.check.P is not None}
     lyap = lyapunov_terms(design, loop, P=P or None)
     M = report.bounds.M if report.bounds is not None else None
-    return audit(lyap, t, w, report.kappa, report.kappa_rigorous, M)
+    M_rigorous = report.bounds_rigorous.M if report.bounds_rigorous is not None else None  # its own M, (c)
+    result = audit(lyap, t, w, report.kappa, report.kappa_rigorous, M, M_rigorous=M_rigorous)
+    return dataclasses.replace(result, verdict=report.verdict)

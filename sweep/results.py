@@ -20,7 +20,7 @@ from .cases import Case
 __all__ = ["RESULT_COLUMNS", "OUTPUT_SUFFIXES", "results_table", "write_results", "is_divergence", "is_failed"]
 
 #: The columns of every row after the varied keys.
-RESULT_COLUMNS = ("case", "feasible", "kappa", "binding", "tracking_error_percent", "consensus_error_percent",
+RESULT_COLUMNS = ("case", "verdict", "feasible", "kappa", "binding", "tracking_error_percent", "consensus_error_percent",
                   "diverged", "backend", "wall_time", "error", "hash")
 #: The results file formats, by extension.
 OUTPUT_SUFFIXES = (".parquet", ".csv")
@@ -83,7 +83,7 @@ def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o")
             pq.write_table(pa.table({}), f)
         return
     cols = {k: [r[k] for r in table] for k in table[0]}
-    types = {"case": pa.int64(), "feasible": pa.bool_(), "diverged": pa.bool_(), "binding": pa.string(),
+    types = {"case": pa.int64(), "verdict": pa.string(), "feasible": pa.bool_(), "diverged": pa.bool_(), "binding": pa.string(),
              "backend": pa.string(), "error": pa.string(), "hash": pa.string()}
     arrays = {}
     for k, v in cols.items():

@@ -54,7 +54,7 @@ def _backend(run: dict) -> str:
 
 
 def _empty_row(case: Case) -> dict[str, Any]:
-    return {"case": case.index, "feasible": None, "kappa": None, "binding": "", "tracking_error_percent": None,
+    return {"case": case.index, "verdict": "", "feasible": None, "kappa": None, "binding": "", "tracking_error_percent": None,
             "consensus_error_percent": None, "diverged": None, "backend": "", "wall_time": 0.0, "error": "",
             "hash": case.hash}
 
@@ -83,6 +83,7 @@ def run_case(case: Case, run: dict, build: SimBuild | None = None) -> dict[str, 
 
         design = loads_design(case.text, source=f"case {case.index}")
         report = check_design(design)
+        row["verdict"] = report.verdict  # certified | printed-only | not feasible (mascot.verify.check.VERDICTS)
         row["feasible"] = bool(report.feasible)
         row["kappa"] = None if report.kappa is None else float(report.kappa)
         b = report.binding
@@ -252,7 +253,8 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     write_results(table, out)
     figure = summary_figure(spec, cases, table, out.with_suffix(".png"))
     return {"sweep": str(sweep_path), "mode": spec.mode, "what": spec.run.what, "cases": total, "ran": len(todo),
-            "skipped": skipped, "feasible": sum(bool(r["feasible"]) for r in table),
+            "skipped": skipped, "certified": sum(r.get("verdict") == "certified" for r in table),
+            "feasible": sum(bool(r["feasible"]) for r in table),
             "diverged": sum(bool(r["diverged"]) for r in table), "failed": sum(is_failed(r) for r in table),
             "simulators_built": builds,
             "elapsed": elapsed, "cases_per_second": (len(todo) / elapsed) if todo and elapsed > 0 else None,

@@ -40,7 +40,7 @@ def test_write_check_and_force(capsys, tmp_path):
     code, text, _ = run(capsys, "synth", SCALAR, "-o", str(out), "--json")
     s = json.loads(text)
     assert code == 0 and s["feasible"] and s["out"] == str(out) and s["check"]["feasible"]
-    code, text, _ = run(capsys, "check", str(out), "--json")
+    code, text, _ = run(capsys, "check", str(out), "--json", "--printed")
     assert code == 0 and json.loads(text)["kappa"] == pytest.approx(s["kappa"], rel=1e-6)
     before = out.read_text()
     code, _, err = run(capsys, "synth", SCALAR, "-o", str(out))

@@ -157,7 +157,7 @@ def test_synth_gains_on_agents_default_design_writes_a_feasible_file(capsys, tmp
     src.write_text(ring(12), encoding="utf-8")
     code, text = run(capsys, "synth", "--gains", str(src), "-o", str(out), "--json")
     assert code == 0 and json.loads(text)["check"]["feasible"]
-    code, text = run(capsys, "check", str(out), "--json")
+    code, text = run(capsys, "check", str(out), "--json", "--printed")
     rep = json.loads(text)
     # The paper's agents: docs/synth.md §6 reaches κ = 2 (bound by k_i = 2) with λ → 13.4, Γ → 257 I.
     assert code == 0 and rep["feasible"] and rep["kappa"] == pytest.approx(2.0, rel=1e-6)

@@ -201,7 +201,7 @@ def test_audit_on_hand_made_violations() -> None:
     V = np.full(11, 1.0)
     Vdot = np.full(11, -2.0)
     Vdot[[2, 3, 10]] = [0.0, 0.5, 5.0]  # κ = 2, M = 1: bound −2·1 + 1 = −1
-    a = audit(_fake(), t, np.c_[V, Vdot], 2.0, 4.0, 1.0)
+    a = audit(_fake(), t, np.c_[V, Vdot], 2.0, 4.0, 1.0, M_rigorous=1.0)
     pr, rg = a.check("printed"), a.check("rigorous")
     np.testing.assert_allclose(pr.bound, -1.0)
     np.testing.assert_array_equal(np.flatnonzero(pr.exceeds), [2, 3, 10])
@@ -215,7 +215,13 @@ def test_audit_on_hand_made_violations() -> None:
     b = audit_values(t, V, Vdot, -1.0, None, None)
     assert len(b.checks) == 1 and b.M is None and not b.checks[0].M_known
     np.testing.assert_array_equal(b.checks[0].exceeds, Vdot > 1.0)
-    assert any("M unknown" in n for n in b.notes) and any("<= 0" in n for n in b.notes)
+    assert any("≤ 0: (77) then claims no decay" in n for n in b.notes)
+    # the rigorous rate is checked against its own M (M_rigorous), never the printed M
+    d = audit_values(t, V, Vdot, 2.0, 4.0, 1.0, M_rigorous=None)
+    assert d.check("printed").M_known and not d.check("rigorous").M_known and d.check("rigorous").M == 0.0
+    assert any("M of the rigorous rate unknown" in n for n in d.notes)
+    e = audit_values(t, V, Vdot, 2.0, 4.0, None, M_rigorous=3.0)
+    assert not e.check("printed").M_known and e.check("rigorous").M == 3.0
     # non-finite samples are violations
     Vn = V.copy()
     Vn[5] = np.nan

@@ -32,7 +32,8 @@ values = [10.0, 100.0]
 what = "check"
 """
 
-HEADER = ["network.leakage", "label", *RESULT_COLUMNS]
+#: A results file written before the verdict column existed: it is still read (verdict empty).
+HEADER = ["network.leakage", "label", *(c for c in RESULT_COLUMNS if c != "verdict")]
 #: Five cases: 1 and 5 feasible, 3 diverged, 4 invalid (failed: no κ, no metrics).
 HAND = [
     [1.0, '"a"', 1, True, 0.5, "k (agent 1)", 2.0, 1.0, False, "python", 0.1, "", "h1"],

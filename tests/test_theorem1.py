@@ -141,15 +141,17 @@ def test_case_B_printed_terms():
 
 
 def test_case_B_rigorous_terms():
-    # λ_max(Δ) = 2: consensus = 2(10 − (2 + 1)/2)/2 = 8.5; virtual 12, final 9, filters 2, 8;
+    # λ_max(Δ) = 2: consensus = 2(10 − (2 + 1)/2)/2 = 8.5; final 9, filter q=2: 8;
+    # virtual q=2 (v = 6) and filter q=1 (f = 1) share z²ᵀ(Υ¹)⁻¹ε¹ (module notes item 5), σ = 1/0.5 = 2:
+    #   ρ = (v − f) + sqrt((v − f)² + σ²) = 5 + √29; v − ρ/2 = f − σ²/(2ρ) = (7 − √29)/2, doubled: 7 − √29;
     # network: 2·3(1/4 − (1/4)/(2·2)) = 6·3/16 = 1.125;
     # observer: smallest root of det(S − μP) = det(P)μ² − (s11 p22 + s22 p11 − 2 s12 p12)μ + det(S)
     #   with det P = 26/9, middle = 1267/108 + 125/108 + 1 = 125/9, det S = 4201/1296.
     A, B, C = 26 / 9, 125 / 9, 4201 / 1296
     mu = (B - math.sqrt(B * B - 4 * A * C)) / (2 * A)
     got = _by(rigorous_terms(_case_B(), {1: P_B}, 2.0))
-    want = {("consensus", 1): 8.5, ("virtual", 2): 12.0, ("final", 3): 9.0, ("filter", 1): 2.0,
-            ("filter", 2): 8.0, ("observer", 1): mu, ("network", 3): 1.125}
+    want = {("consensus", 1): 8.5, ("virtual", 2): 7 - math.sqrt(29), ("final", 3): 9.0,
+            ("filter", 1): 7 - math.sqrt(29), ("filter", 2): 8.0, ("observer", 1): mu, ("network", 3): 1.125}
     assert got.keys() == want.keys()
     for key, value in want.items():
         assert got[key] == pytest.approx(value, rel=1e-10), key

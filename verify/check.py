@@ -24,9 +24,17 @@ from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
+from .proof_gaps import unbounded_terms
 from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
 
-__all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list"]
+__all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list", "VERDICTS"]
+
+#: The three verdicts, used by every command (docs/check.md, "Verdicts"):
+#: ``certified``: the rigorous rate is positive, no term of V̇ is left unbounded
+#: (:mod:`.proof_gaps`) and M is finite where the design bounds the unknown constants;
+#: ``printed-only``: the paper's printed inequality holds but the sound one does not;
+#: ``not feasible``: neither.
+VERDICTS = ("certified", "printed-only", "not feasible")
 
 _PAIR = {"k": "consensus"}
 
@@ -72,6 +80,18 @@ class CheckReport:
     bounds_rigorous: Any = None
     reasons: list[str] = field(default_factory=list)
     topologies: list[dict[str, Any]] = field(default_factory=list)
+    unbounded_terms: list[str] = field(default_factory=list)
+
+    @property
+    def certified(self) -> bool:
+        """The rigorous rate is positive, nothing in V̇ is unbounded, and M is finite where it is computed."""
+        M = None if self.bounds_rigorous is None else self.bounds_rigorous.M
+        return bool(self.feasible_rigorous and not self.unbounded_terms and (M is None or math.isfinite(M)))
+
+    @property
+    def verdict(self) -> str:
+        """One of :data:`VERDICTS`."""
+        return "certified" if self.certified else "printed-only" if self.feasible else "not feasible"
 
     def to_json(self) -> dict[str, Any]:
         """The documented ``mascot check --json`` object."""
@@ -79,6 +99,8 @@ class CheckReport:
         return {
             "design": self.design,
             "source": self.source,
+            "verdict": self.verdict,
+            "certified": self.certified,
             "feasible": self.feasible,
             "feasible_rigorous": self.feasible_rigorous,
             "kappa": _num(self.kappa),
@@ -121,6 +143,7 @@ class CheckReport:
             "bounds": _bounds(self.bounds),
             "bounds_rigorous": _bounds(self.bounds_rigorous),
             "topologies": [dict(t) for t in self.topologies],
+            "unbounded_terms": list(self.unbounded_terms),
         }
 
 
@@ -243,6 +266,9 @@ def check_design(design: Design) -> CheckReport:
             bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, lem.lambda_min, lem.lambda_max, rigorous=True)
 
     claims = _claims(design, lem, conditions, kap)
+    gaps = unbounded_terms(design)
+    if gaps and feasible_rig:
+        reasons += [f"not certified: {g}" for g in gaps]
     topologies = _topologies(design, lem)
     for t in topologies[1:]:
         if not t["positive_definite"]:
@@ -268,6 +294,7 @@ def check_design(design: Design) -> CheckReport:
         bounds_rigorous=bounds_rig,
         reasons=reasons,
         topologies=topologies,
+        unbounded_terms=gaps,
     )
 
 

@@ -25,6 +25,16 @@ coupling of (14) exists (observer and network on the same q).
    and W̃ᵀΓ⁻¹W* ≤ (1/(2π))W̃ᵀΓ⁻¹W̃ + (π/2)W*ᵀΓ⁻¹W* this is at most
    −λ(λ_min(Γ⁻¹) − λ_max(Γ⁻¹)/(2π))|W̃|² + (λπ/2)λ_max(Γ⁻¹)|W*|²: for Γ = 10I the leakage
    term is 10 times weaker than printed, and the network part of M changes likewise.
+5. Filter coupling, a term (73) drops (n ≥ 3): (45) and (54) carry no feed-forward of
+   ᾱ̇^{q−1}, so ż^q = ... − ᾱ̇^{q−1} and, with ᾱ̇^{q−1} = −(Υ^{q−1})⁻¹ε^{q−1} (19), (65),
+   z^{qT}ż^q keeps z^{qT}(Υ^{q−1})⁻¹ε^{q−1} for q = 2..n−1 (the final step (63) has the
+   feed-forward). Young's inequality with σ = λ_max((Υ^{q−1})⁻¹) bounds it by
+   (ρ/2)|z^q|² + (σ²/(2ρ))|ε^{q−1}|²; :func:`filter_coupling` takes the ρ that leaves the
+   two coefficients equal, and the rigorous virtual and filter rates are twice what is
+   left. No term moves into M.
+
+Terms that are not bounded at all (the leader term ϖ where the laws and the proof
+disagree) are listed by :mod:`.proof_gaps`; a design carrying one is not certified.
 
 κ is the minimum over all entries. A negative entry means no rate follows; its value then
 only says so (for c_i < 0 the exact figure would involve λ_min(Δ)).
@@ -215,6 +225,26 @@ def _backstepping(agent: AgentSpec, factor: float) -> list[Term]:
     return out
 
 
+def _filter_coupled(agent: AgentSpec, printed: list[Term]) -> list[Term]:
+    """The rigorous virtual, final and filter rates: twice the coefficients, after :func:`filter_coupling`.
+
+    For q = 2..n−1 the virtual coefficient of z^q and the filter coefficient of ε^{q−1}
+    share the cross term of item 5; the final step (63) has the feed-forward and keeps
+    its coefficient.
+    """
+    i = agent.index
+    coef = {(t.term, t.subsystem): t.value for t in printed}
+    form = {(t.term, t.subsystem): t.formula for t in printed}
+    for q in range(2, len(agent.C)):
+        sigma = _lmax(np.linalg.inv(np.atleast_2d(agent.Upsilon[q - 2])))
+        v, f, _ = filter_coupling(coef[("virtual", q)], coef[("filter", q - 1)], sigma)
+        coef[("virtual", q)], coef[("filter", q - 1)] = v, f
+        form[("virtual", q)] += f" − ρ_{i}^{q}/2"
+        form[("filter", q - 1)] += f" − λ_max((Υ_{i}^{q-1})^-1)²/(2ρ_{i}^{q})"
+    return [Term(t.term, i, t.subsystem, 2 * coef[(t.term, t.subsystem)], f"2[{form[(t.term, t.subsystem)]}]")
+            for t in printed]
+
+
 def c1_condition(agent: AgentSpec, lambda_max_delta: float) -> Condition:
     r"""Condition C1 (below (37)) for one agent, λ_max(Δ) of (28) given.
 
@@ -254,6 +284,22 @@ def printed_terms(agent: AgentSpec, P: Mapping[int, np.ndarray]) -> list[Term]:
     return terms
 
 
+def filter_coupling(v: float, f: float, sigma: float) -> tuple[float, float, float]:
+    r"""Young's inequality for the cross term z^{qT}(Υ^{q−1})^{-1}ε^{q−1} that (73) drops (module notes item 5).
+
+    With |z^{qT}Υ^{-1}ε| ≤ (ρ/2)|z^q|² + (σ²/(2ρ))|ε|², σ = λ_max(Υ^{-1}), the coefficients
+    v of |z^q|² and f of |ε^{q−1}|² in −V̇ become v − ρ/2 and f − σ²/(2ρ). The ρ that
+    maximises the smaller of the two makes them equal:
+    ρ = (v − f) + sqrt((v − f)² + σ²). Returns (v − ρ/2, f − σ²/(2ρ), ρ).
+
+    >>> v, f, rho = filter_coupling(100.0, 99.0, 100.0)  # Υ = 0.01 I: ρ = 1 + √10001
+    >>> round(rho, 4), round(v, 4), round(f, 4)
+    (101.005, 49.4975, 49.4975)
+    """
+    rho = (v - f) + math.hypot(v - f, sigma)
+    return v - rho / 2, f - sigma ** 2 / (2 * rho), rho
+
+
 def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_delta: float) -> list[Term]:
     """The largest rates that follow from V of (68) and the bounds (72)-(76).
 
@@ -265,7 +311,7 @@ def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_del
     i, delta = agent.index, _positive(lambda_max_delta, "lambda_max_delta")
     c = _lmin(agent.C[0]) - (_g_bound(agent, 1) + 1) / 2  # (72)
     terms = [Term("consensus", i, 1, 2 * c / delta,  # (28), (72)
-                  f"2[λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2]/λ_max(Δ)")] + _backstepping(agent, 2.0)
+                  f"2[λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2]/λ_max(Δ)")] + _filter_coupled(agent, _backstepping(agent, 1.0))
     for q in agent.observer.subsystems if agent.observer else ():
         S, Pq, f = _observer_S(agent, q, P.get(q))
         mu = float(scipy.linalg.eigh((S + S.T) / 2, Pq, eigvals_only=True)[0])  # S − μP ⪰ 0
