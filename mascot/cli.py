@@ -155,6 +155,30 @@ def report(
 
 
 @app.command()
+def refute(
+    design: DesignArg = None,
+    rate: Annotated[str, typer.Option("--rate", help="The rate to attack: printed, rigorous or both.")] = "both",
+    region: Annotated[float, typer.Option("--region", help="R: search t in [0, t_final] and every closed-loop "
+                                          "state in [−R, R].")] = 1e6,
+    starts: Annotated[int, typer.Option("--starts", help="IPOPT starts per rate.")] = 9,
+    samples: Annotated[int, typer.Option("--samples", help="Random states sampled per rate.")] = 512,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the samples and directions.")] = 0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Search for a state where V̇ + κV − M > 0, breaking (77) for the printed κ or the rigorous rate.
+
+    M is taken at that state: the smallest M for which the theorem's hypotheses hold
+    there. Exit 0 when nothing was refuted (no counterexample found in the region with
+    these starts: not a proof), 1 when a rate was refuted, 2 on bad input.
+    """
+    from .refute_cmd import print_refute, run_refute
+
+    summary, code = run_refute(design, rate=rate, region=region, starts=starts, samples=samples, seed=seed,
+                               quiet=json_out)
+    _emit(summary, code, json_out, print_refute)
+
+
+@app.command()
 def synth(
     design: DesignArg = None,
     gains: Annotated[bool, typer.Option("--gains", help="Also search gains (C, Υ, observer poles, Γ, λ).")] = False,

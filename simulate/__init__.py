@@ -9,6 +9,7 @@
 - :mod:`.fault_run`: a design with ``[[faults]]`` run phase by phase.
 - :mod:`.metrics`: final-window tracking and consensus errors, the simulation claims.
 - :mod:`.lyapunov_audit`: V̇ ≤ −κV + M of (77) checked along a run.
+- :mod:`.refute`: a state where V̇ + κV − M > 0, M taken at that state (``mascot refute``).
 """
 
 from mascot.design._exports import lazy_exports
@@ -22,12 +23,14 @@ _EXPORTS = {
     "VERSION": ".trajectory",
     "output_step_for": ".sampling",
     "phase_cuts": ".fault_run", "simulate_with_faults": ".fault_run", "phase_metrics": ".fault_run",
+    "shifted_loop": ".fault_run",
     "Metrics": ".metrics", "compute_metrics": ".metrics", "claims_audit": ".metrics",
     "SIMULATION_CLAIMS": ".metrics", "FINAL_WINDOW": ".metrics",
     "BoundCheck": ".lyapunov_audit", "LyapunovAudit": ".lyapunov_audit", "audit": ".lyapunov_audit",
     "audit_values": ".lyapunov_audit", "violation_intervals": ".lyapunov_audit", "summary": ".lyapunov_audit",
     "run_audit": ".lyapunov_audit",
     "rk4_step": ".integrators", "rk4_chunk": ".integrators",
+    "RateRefutation": ".refute", "Refutation": ".refute", "refute": ".refute", "gap_function": ".refute",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -1,0 +1,119 @@
+"""mascot refute: a state that breaks V̇ ≤ −κV + M (77), M taken at that state.
+
+References: the paper example after ``mascot synth --gains`` (printed κ = 2; its rigorous
+rate is negative, so the printed inequality cannot hold everywhere) must be refuted, and
+the refuting state is re-evaluated here with an independent algorithm: V̇ and the time
+derivatives inside M(t, w) by central finite differences along the closed loop's own
+right-hand side, not CasADi's automatic differentiation that the search uses. A design
+whose rigorous rate is positive and which is certified (y^d ≡ 0) is not refuted with the
+same budget.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mascot.cli import main
+
+DESIGNS = Path(__file__).parent / "data" / "designs"
+
+
+def _cli(capsys, *args: str) -> tuple[int, str]:
+    with pytest.raises(SystemExit) as exc:
+        main(list(args))
+    return int(exc.value.code or 0), capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def fixed(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("refute") / "fixed.toml"
+    with pytest.raises(SystemExit) as exc:
+        main(["synth", "--gains", "-o", str(out), "--json"])
+    assert exc.value.code == 0
+    return out
+
+
+def _independent_g(design, kappa: float, t: float, w: np.ndarray) -> tuple[float, float, float, float]:
+    """g = V̇ + κV − M(t, w) with every time derivative by central differences along rhs (step h)."""
+    from mascot.symbolic.closed_loop import build_closed_loop
+    from mascot.symbolic.lyapunov import lyapunov_terms
+    from mascot.verify.check import check_design
+
+    rep = check_design(design)
+    P = {(o.agent, o.subsystem): o.check.P for o in rep.observers if o.check.P is not None}
+    loop = build_closed_loop(design, None, observer=True, network=True)
+    lyap = lyapunov_terms(design, loop, P=P)
+    f = np.asarray(loop.rhs(t, w)).ravel()
+
+    def along(fun, h):  # d/dt of fun(t, w) along the flow, central difference
+        return (fun(t + h, w + h * f) - fun(t - h, w - h * f)) / (2 * h)
+
+    def V(tt, ww):
+        return float(lyap.terms(tt, ww)[5])
+
+    h = 1e-7 / max(1.0, float(np.linalg.norm(f)) / max(1.0, float(np.linalg.norm(w))))
+    Vdot = along(V, h)
+    M = 0.0
+    for agent, lay in zip(design.agents, loop.layout):
+        for q, sl in lay.alpha_bar.items():
+            U = np.atleast_2d(agent.Upsilon[q - 1])
+
+            def alpha(tt, ww, sl=sl, U=U):  # α = ᾱ + Υᾱ̇ (19), (65)
+                return ww[sl] + U @ np.asarray(loop.rhs(tt, ww)).ravel()[sl]
+            M += 0.5 * float(np.sum(along(alpha, h) ** 2))
+    off = 0
+    for i, q in lyap.blocks:
+        agent = design.agents[i - 1]
+        m, r = design.system.dim, agent.observer.order
+
+        def last(tt, ww, off=off, m=m, r=r):
+            return np.asarray(lyap.disturbance(tt, ww)[0]).ravel()[off + (r - 1) * m: off + r * m]
+        M += float(agent.analysis.a[q]) * float(np.sum(along(last, h) ** 2))
+        off += m * r
+    for fit in lyap.fits:
+        agent = design.agents[fit.agent - 1]
+        M += agent.network.leakage[fit.subsystem] * agent.analysis.pi[fit.subsystem] / 2 * float(np.sum(fit.W ** 2))
+    v = V(t, w)
+    return Vdot + kappa * v - M, v, Vdot, M
+
+
+def test_the_printed_rate_of_the_synthesised_paper_design_is_refuted_and_confirmed(fixed, capsys):
+    from mascot.design.loader import load_design
+
+    code, out = _cli(capsys, "refute", str(fixed), "--rate", "printed", "--json")
+    doc = json.loads(out)
+    r = doc["rates"]["printed"]
+    assert code == 1 and doc["refuted"] and r["refuted"] and r["kappa"] == pytest.approx(2.0, rel=1e-6)
+    assert r["trajectory_confirms"] is True
+    assert {"g", "t", "state", "errors", "V", "Vdot", "M", "kappa", "trajectory_confirms"} <= r.keys()
+    g, V, Vdot, M = _independent_g(load_design(fixed), r["kappa"], r["t"], np.asarray(r["state"]))
+    assert g > 0
+    assert V == pytest.approx(r["V"], rel=1e-9)
+    assert Vdot == pytest.approx(r["Vdot"], rel=1e-4) and M == pytest.approx(r["M"], rel=1e-4)
+    assert g == pytest.approx(r["g"], rel=1e-3)
+
+
+def test_a_certified_design_is_not_refuted_with_the_same_budget(capsys, tmp_path):
+    """feasible_scalar with y^d ≡ 0: certified, rigorous rate 3 (test_verdicts); neither rate is refuted."""
+    p = tmp_path / "regulate.toml"
+    p.write_text((DESIGNS / "feasible_scalar.toml").read_text().replace('output = ["0.5*sin(t)"]', 'output = ["0"]'))
+    code, out = _cli(capsys, "check", str(p), "--json")
+    assert code == 0 and json.loads(out)["verdict"] == "certified"
+    code, out = _cli(capsys, "refute", str(p), "--json")
+    doc = json.loads(out)
+    assert code == 0 and not doc["refuted"]
+    for r in doc["rates"].values():
+        assert not r["refuted"] and r["trajectory_confirms"] is None
+        assert r["note"].startswith("no counterexample found in region R = 1e+06 with 512 samples")
+
+
+@pytest.mark.parametrize("args, option", [(["--rate", "fast"], "--rate"), (["--region", "0"], "--region"),
+                                          (["--starts", "0"], "--starts"), (["--samples", "1000000"], "--samples")])
+def test_bad_options(capsys, args, option):
+    with pytest.raises(SystemExit) as exc:
+        main(["refute", *args])
+    assert exc.value.code == 2 and capsys.readouterr().err.startswith(f"error: {option}: ")
