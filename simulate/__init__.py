@@ -9,6 +9,7 @@
 - :mod:`.fault_run`: a design with ``[[faults]]`` run phase by phase.
 - :mod:`.metrics`: final-window tracking and consensus errors, the simulation claims.
 - :mod:`.lyapunov_audit`: V̇ ≤ −κV + M of (77) checked along a run.
+- :mod:`.bounded_signals`: the signals the constants of M bound, and whether a run stays inside them.
 - :mod:`.refute`: a state where V̇ + κV − M > 0, M taken at that state (``mascot refute``).
 """
 
@@ -30,6 +31,8 @@ _EXPORTS = {
     "audit_values": ".lyapunov_audit", "violation_intervals": ".lyapunov_audit", "summary": ".lyapunov_audit",
     "run_audit": ".lyapunov_audit",
     "rk4_step": ".integrators", "rk4_chunk": ".integrators",
+    "Signal": ".bounded_signals", "bounded_signals": ".bounded_signals", "BoundsAlongRun": ".bounded_signals",
+    "check_bounds_along": ".bounded_signals",
     "RateRefutation": ".refute", "Refutation": ".refute", "refute": ".refute", "gap_function": ".refute",
 }
 

@@ -120,33 +120,23 @@ class Refutation:
 
 def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Function:
     """``g(t, w) -> (g, V, Vdot, M)`` of the module docstring, as one CasADi Function (MX)."""
+    from .bounded_signals import bounded_signals
+
     t, w = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
-    f = loop.rhs(t, w)
-
-    def ddt(e: ca.MX) -> ca.MX:  # total derivative along the closed loop
-        return ca.jtimes(e, w, f) + ca.jacobian(e, t)
-
     V = lyap.terms(t, w)[5]
     Vd = lyap.Vdot(t, w)
     M = ca.MX(0)
-    for agent, lay in zip(design.agents, loop.layout):
-        for q, sl in lay.alpha_bar.items():  # (66), (67): B = −α̇, α = ᾱ + Υᾱ̇
-            alpha = w[sl] + ca.DM(np.atleast_2d(agent.Upsilon[q - 1])) @ f[sl]
-            M += 0.5 * ca.sumsqr(ddt(alpha))
-    D, _ = lyap.disturbance(t, w)
-    off = 0
-    for agent_index, q in lyap.blocks:  # (76): a |D^{(r)}|²
-        agent = design.agents[agent_index - 1]
-        m, r = design.system.dim, agent.observer.order
-        last = D[off + (r - 1) * m: off + r * m]
-        M += float(agent.analysis.a[q]) * ca.sumsqr(ddt(last))
-        off += m * r
-    for fit in lyap.fits:  # (74): (λπ/2) c |W*|²
-        agent = design.agents[fit.agent - 1]
-        lam, pi = agent.network.leakage[fit.subsystem], agent.analysis.pi[fit.subsystem]
-        c = float(np.linalg.eigvalsh(np.linalg.inv(np.atleast_2d(agent.network.learning_gain[fit.subsystem])))[-1]) \
-            if rigorous else 1.0
-        M += lam * pi / 2 * c * float(np.sum(fit.W ** 2))
+    for s in bounded_signals(design, loop, lyap, t, w):  # M of (77) with each bound at its value here
+        agent = design.agents[s.agent - 1]
+        if s.kind == "filter":  # (75)
+            M += 0.5 * s.norm2
+        elif s.kind == "disturbance":  # (76)
+            M += float(agent.analysis.a[s.subsystem]) * s.norm2
+        else:  # (74): (λπ/2) c |W*|²
+            lam, pi = agent.network.leakage[s.subsystem], agent.analysis.pi[s.subsystem]
+            Gi = np.linalg.inv(np.atleast_2d(agent.network.learning_gain[s.subsystem]))
+            c = float(np.linalg.eigvalsh(Gi)[-1]) if rigorous else 1.0
+            M += lam * pi / 2 * c * s.norm2
     g = Vd + kappa * V - M
     return ca.Function("mascot_refute_gap", [t, w], [g, V, Vd, M], ["t", "w"], ["g", "V", "Vdot", "M"])
 

@@ -1,0 +1,110 @@
+r"""The closed-loop signals that the unknown constants of M (77) bound, as CasADi expressions.
+
+M of (77) holds only where its constants bound these signals (66)-(67), (76), (6):
+
+* ``filter`` (B̄_i^q): B_i^q = −α̇_i^q, the derivative of the virtual control the DSC
+  filter (19) sees; α = ᾱ + Υᾱ̇ since ε = ᾱ − α = −Υᾱ̇ (65);
+* ``disturbance`` (β_i^{qr}): D_i^{q(r)}, the r-th total derivative of the compounded
+  disturbance, D^{(r−1)} from :mod:`mascot.symbolic.lyapunov` differentiated once more
+  along the closed loop;
+* ``weight`` (‖W_i^{q*}‖): the least-squares W* of (6), a constant.
+
+So M is a constant only on the set where the bounds hold, and the bounds describe
+closed-loop signals: :func:`check_bounds_along` evaluates the signals along a run and
+says whether and when they leave the design's ``[analysis.bounds]``;
+:mod:`.refute` builds M(t, w) from the same expressions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["Signal", "bounded_signals", "BoundsAlongRun", "check_bounds_along"]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One bounded signal: its kind, agent and subsystem, and its norm's square as an MX of (t, w)."""
+
+    kind: str  # "filter" | "disturbance" | "weight"
+    agent: int
+    subsystem: int
+    norm2: ca.MX
+
+
+def bounded_signals(design, loop, lyap, t: ca.MX, w: ca.MX) -> list[Signal]:
+    """Every signal of the module docstring for ``loop`` (MX symbols ``t``, ``w``), in a fixed order."""
+    f = loop.rhs(t, w)
+
+    def ddt(e: ca.MX) -> ca.MX:  # total derivative along the closed loop
+        return ca.jtimes(e, w, f) + ca.jacobian(e, t)
+
+    out = []
+    for agent, lay in zip(design.agents, loop.layout):
+        for q, sl in lay.alpha_bar.items():  # (66), (67)
+            alpha = w[sl] + ca.DM(np.atleast_2d(agent.Upsilon[q - 1])) @ f[sl]
+            out.append(Signal("filter", agent.index, q, ca.sumsqr(ddt(alpha))))
+    D, _ = lyap.disturbance(t, w)
+    off = 0
+    for agent_index, q in lyap.blocks:  # (76)
+        agent = design.agents[agent_index - 1]
+        m, r = design.system.dim, agent.observer.order
+        out.append(Signal("disturbance", agent_index, q, ca.sumsqr(ddt(D[off + (r - 1) * m: off + r * m]))))
+        off += m * r
+    for fit in lyap.fits:  # (6)
+        out.append(Signal("weight", fit.agent, fit.subsystem, ca.MX(float(np.sum(fit.W ** 2)))))
+    return out
+
+
+_KEY = {"filter": ("filter_bound", "filter"), "disturbance": ("disturbance_bound", "disturbance"),
+        "weight": ("weight_bound", "weight")}
+
+
+@dataclass(frozen=True)
+class BoundsAlongRun:
+    """Whether the run stays where the design's bounds hold.
+
+    Attributes
+    ----------
+    checked : int
+        Signals with a bound in the design (others are not checked).
+    holds : bool
+        Every checked signal stays within its bound at every sample.
+    first : dict or None
+        The first sample where one does not: ``{"t", "key", "value", "bound"}``.
+    worst : dict of str to float
+        Per key, the largest value / bound over the run.
+    """
+
+    checked: int
+    holds: bool
+    first: dict | None
+    worst: dict[str, float]
+
+
+def check_bounds_along(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> BoundsAlongRun:
+    """Evaluate the bounded signals on the samples (t, w) against ``[analysis.bounds]``."""
+    ts, ws = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
+    chosen = []
+    for s in bounded_signals(design, loop, lyap, ts, ws):
+        attr, name = _KEY[s.kind]
+        bound = getattr(design.agents[s.agent - 1].analysis, attr).get(s.subsystem)
+        if bound is not None:
+            chosen.append((s, float(bound), f"agents[{s.agent}].analysis.bounds.{name}[{s.subsystem}]"))
+    if not chosen:
+        return BoundsAlongRun(0, True, None, {})
+    fun = ca.Function("mascot_bounded_signals", [ts, ws], [ca.vertcat(*[ca.sqrt(s.norm2) for s, _, _ in chosen])])
+    with np.errstate(all="ignore"):
+        vals = np.asarray(fun.map(len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)  # (signals, K)
+    bounds = np.array([b for _, b, _ in chosen])[:, None]
+    over = ~(vals <= bounds)  # NaN counts as over
+    worst = {key: float(np.nanmax(vals[j] / bounds[j, 0])) for j, (_, _, key) in enumerate(chosen)}
+    if not over.any():
+        return BoundsAlongRun(len(chosen), True, None, worst)
+    k = int(np.argmax(over.any(axis=0)))
+    j = int(np.argmax(over[:, k]))
+    first = {"t": float(t[k]), "key": chosen[j][2], "value": float(vals[j, k]), "bound": chosen[j][1]}
+    return BoundsAlongRun(len(chosen), False, first, worst)

@@ -1,0 +1,67 @@
+"""The signals M's constants bound, along a run: computed by CasADi, checked against finite differences.
+
+Reference: α_i^q = ᾱ + Υᾱ̇ sampled along a simulated run and differentiated in time with
+numpy's central differences (np.gradient), independent of the automatic differentiation
+(jtimes) in mascot.simulate.bounded_signals.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mascot.design.loader import loads_design
+from mascot.simulate.bounded_signals import check_bounds_along
+from mascot.simulate.simulation import simulate
+from mascot.symbolic.closed_loop import build_closed_loop
+from mascot.symbolic.lyapunov import lyapunov_terms
+
+SCALAR = (Path(__file__).parent / "data" / "designs" / "feasible_scalar.toml").read_text(encoding="utf-8")
+
+
+def _run(text: str):
+    design = loads_design(text)
+    loop = build_closed_loop(design, None, observer=True, network=True)
+    lyap = lyapunov_terms(design, loop)
+    res = simulate(loop, 0.5, 1e-4, output_step=1e-4)
+    return design, loop, lyap, res
+
+
+def _bounds(filter_: float, disturbance: float = 1e9, weight: float = 1e9) -> str:
+    return SCALAR.replace("filter = 1.0\ndisturbance = 0.5\nweight = 2.0",
+                          f"filter = {filter_!r}\ndisturbance = {disturbance!r}\nweight = {weight!r}")
+
+
+def _filter_fd(design, loop, res) -> np.ndarray:
+    """|B_1^1| = |α̇| of agent 1 by central differences of α = ᾱ + Υᾱ̇ sampled along the run."""
+    lay, agent = loop.layout[0], design.agents[0]
+    sl = lay.alpha_bar[1]
+    f = np.array([np.asarray(loop.rhs(t, w)).ravel()[sl] for t, w in zip(res.t, res.w)])
+    alpha = res.w[:, sl] + f @ np.atleast_2d(agent.Upsilon[0]).T
+    return np.abs(np.gradient(alpha[:, 0], res.t))
+
+
+KEY = "agents[1].analysis.bounds.filter[1]"
+
+
+def test_the_filter_signal_matches_finite_differences():
+    design, loop, lyap, res = _run(_bounds(1.0))
+    along = check_bounds_along(design, loop, lyap, res.t, res.w)
+    B = _filter_fd(design, loop, res)[5:-5]  # interior samples
+    assert along.checked == 9 and along.worst[KEY] == pytest.approx(B.max() / 1.0, rel=2e-2)
+    # the test design's own bound B̄ = 1 does not hold along its run: |B| reaches about 9.9 at t = 0
+    assert not along.holds and along.first["t"] == 0.0 and along.first["key"] == KEY
+
+
+def test_generous_bounds_hold_and_a_tight_one_is_reported_with_its_first_time():
+    design, loop, lyap, res = _run(_bounds(1e9))
+    assert check_bounds_along(design, loop, lyap, res.t, res.w).holds
+    B = _filter_fd(design, loop, res)
+    tight = float(np.max(B[5:-5])) / 2
+    design, loop, lyap, res = _run(_bounds(tight))
+    along = check_bounds_along(design, loop, lyap, res.t, res.w)
+    first_fd = float(res.t[int(np.argmax(B > tight * 1.02))])  # first sample clearly over, by differences
+    assert not along.holds and along.first["key"].endswith(".analysis.bounds.filter[1]")  # B̄ is every agent's
+    assert along.first["value"] > tight and along.first["t"] <= first_fd  # no later than agent 1 crosses it
