@@ -97,11 +97,9 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
     d0 = load_design(path)
     design, changes, reason, doc, doc1 = d0, [], None, None, None
     if gains:
-        if rigorous:
-            raise UsageError("--gains searches gains for the printed κ only", option="--rigorous")
         from mascot.verify.synth.gains import synth_gains
 
-        g = synth_gains(d0, target=target_kappa, a_max=a_max, pi_max=pi_max, solver=solver)
+        g = synth_gains(d0, target=target_kappa, a_max=a_max, pi_max=pi_max, solver=solver, rigorous=rigorous)
         target_kappa, changes, reason = g.target, list(g.changes), g.reason
         if g.reachable:
             _, doc = source_document(d0)

@@ -89,3 +89,23 @@ def test_target_above_k_raises_k_and_C1(tmp_path):
 def test_unreachable_target():
     g = synth_gains(load_design(), target=1e6)
     assert not g.reachable and g.reason
+
+
+def test_rigorous_gains_for_the_paper_example_reach_the_rigorous_target(tmp_path):
+    """synth --gains --rigorous: the checker (theorem1.rigorous_terms, a generalised eigenvalue per observer
+    block, an independent path from the search's LMI bisection) finds the rigorous rate ≥ the target 2."""
+    out = tmp_path / "rigorous.toml"
+    s, code = run_synth(None, gains=True, rigorous=True, out=out)
+    assert code == 0 and s["objective"] == "rigorous" and s["target_kappa"] == pytest.approx(2.0)
+    rep = check_design(load_design(out))
+    assert rep.feasible_rigorous and rep.kappa_rigorous >= 2.0 * (1 - 1e-6)
+    assert s["check"]["feasible_rigorous"] and s["check"]["kappa_rigorous"] == pytest.approx(rep.kappa_rigorous)
+    # n = 2 with the laws as printed: ϖᵀG¹z² stays unbounded, so the verdict is printed-only (docs/check.md §4b)
+    assert rep.verdict == "printed-only" and rep.unbounded_terms
+    gains = {c["gain"] for c in s["gains_changed"]}
+    assert "network.leakage" in gains  # the rigorous leakage 2λ(λ_min(Γ⁻¹) − …) needs λ far above 2
+
+
+def test_rigorous_gains_when_the_caps_are_not_enough():
+    r = synth_gains(load_design(), rigorous=True, target=50.0, caps=GainCaps(leakage_max=10.0, gamma_max=20.0))
+    assert not r.reachable and r.reason

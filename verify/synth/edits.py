@@ -33,8 +33,8 @@ def _changed(old, new) -> bool:
     return not np.array_equal(np.asarray(old, dtype=float), np.asarray(new, dtype=float))
 
 
-def build_edits(design: Design, fixed, plans, searches, target: float):
-    """Per-agent new values -> (list of GainChange, list of Edit)."""
+def build_edits(design: Design, fixed, plans, searches, target: float, rigorous: bool = False):
+    """Per-agent new values -> (list of GainChange, list of Edit); ``rigorous`` words the reasons for that rate."""
     from .design import blocks_of
 
     vals: dict[tuple[str, str], dict[int, object]] = {}
@@ -51,12 +51,15 @@ def build_edits(design: Design, fixed, plans, searches, target: float):
         i = ag.index
         k, C, U = fixed[i]
         put("controller", "k", i, k, k != ag.k, "controller.k", ag.k, f"κ ≤ k_i: raised to the target {_g(target)}")
-        whyC = ["C1: λ_min(C^1) ≥ (k_i/2)λ_max(Δ) + (λ̄^1 + 1)/2"] + [f"term of q = {q} ≥ κ" for q in range(2, len(C) + 1)]
+        whyC = (["consensus rate 2[λ_min(C^1) − (λ̄^1 + 1)/2]/λ_max(Δ) ≥ κ"]
+                + [f"rigorous rate of q = {q} ≥ κ" for q in range(2, len(C) + 1)]) if rigorous else (
+            ["C1: λ_min(C^1) ≥ (k_i/2)λ_max(Δ) + (λ̄^1 + 1)/2"] + [f"term of q = {q} ≥ κ" for q in range(2, len(C) + 1)])
         put("controller", "C", i, [toml_gain(c) for c in C], any(_changed(a, b) for a, b in zip(C, ag.C)),
             "controller.C", [toml_gain(c) for c in ag.C], "; ".join(w for w, a, b in zip(whyC, C, ag.C) if _changed(a, b)))
         if ag.Upsilon:
             put("controller", "filter_time_constants", i, [toml_gain(u) for u in U],
                 any(_changed(a, b) for a, b in zip(U, ag.Upsilon)), None, [toml_gain(u) for u in ag.Upsilon],
+                f"rigorous filter rate ≥ κ = {_g(target)} (with the coupling of theorem1 item 5)" if rigorous else
                 f"filter term λ_min(Υ⁻¹) − 1 ≥ κ = {_g(target)}")
         obs_g = {q: list(g) for q, g in (ag.observer.gains.items() if ag.observer else [])}
         gam = dict(ag.network.learning_gain) if ag.network else {}
@@ -65,8 +68,11 @@ def build_edits(design: Design, fixed, plans, searches, target: float):
         for q, blk in blocks_of(ag):
             sub, cost, poles, lam, sig = plans[blk.key()]
             m = design.system.dim
-            words = (f"q = {q}: (λe − κ)(φ*(K)/(1/2 + κ) − 1/a_max) ≥ s at κ = {_g(target)} needs "
-                     f"{', '.join(sub)} (log-ratio norm {_g(cost)})")
+            words = (f"q = {q}: the rigorous observer and network rates (S − κP ⪰ 0, "
+                     f"2[λ(λ_min(Γ⁻¹) − λ_max(Γ⁻¹)/(2π)) − b s] ≥ κ) at κ = {_g(target)} need "
+                     f"{', '.join(sub) or 'nothing'} (log-ratio norm {_g(cost)})") if rigorous else (
+                f"q = {q}: (λe − κ)(φ*(K)/(1/2 + κ) − 1/a_max) ≥ s at κ = {_g(target)} needs "
+                f"{', '.join(sub)} (log-ratio norm {_g(cost)})")
             if "poles" in sub:
                 obs_g[q] = [float(f"{c:.12g}") * np.eye(m) for c in coefficients(poles)]
                 why_q[("observer", q)] = words + f"; observer poles −{', −'.join(_g(p) for p in poles)}"

@@ -93,8 +93,57 @@ class _BlockSearch:
     def _pole_cost2(self, poles) -> float:
         return 0.0 if poles is None else float(np.sum(np.log(coefficients(poles) / self.c0) ** 2))
 
+    def _scaled(self, poles, lam: float | None, sig: float) -> Block:
+        """The block with these poles, leakage λ and Γ scaled by σ (Γ⁻¹'s eigenvalues and s shrink)."""
+        blk = self.blk
+        K = blk.K if poles is None or blk.K is None else observer_block(coefficients(poles))
+        g_min = None if blk.g_min is None else blk.g_min / sig
+        g_max = None if blk.g_max is None else blk.g_max / sig
+        return replace(blk, K=K, lam=lam if blk.lam is not None else None, g_min=g_min, g_max=g_max,
+                       s=self._s(poles) / sig ** 2 if blk.kind == "both" else blk.s)
+
+    def _continuous_rigorous(self, poles, level: float, free_lam: bool, free_sigma: bool):
+        """As :meth:`continuous` for the rigorous rate: exact block feasibility, scan over σ, bisection in λ.
+
+        The rigorous network term 2[λ(λ_min(Γ⁻¹) − λ_max(Γ⁻¹)/(2π)) − b s] weakens as Γ grows
+        (Γ⁻¹ ∝ 1/σ) while the coupling s falls as 1/σ², so σ is scanned (41 points of
+        log σ); for each σ the feasible λ form an interval [λ*, cap] (the terms grow with
+        λ), λ* found by bisection.
+        """
+        lam0, blk = self.blk.lam, self.blk
+        feasible = self.bs.feasible
+        if blk.kind == "observer":
+            return (self._pole_cost2(poles), None, 1.0) if feasible(self._scaled(poles, None, 1.0), level) else None
+        x_cap = math.log(self.caps.leakage_max / lam0) if free_lam and self.caps.leakage_max > lam0 else 0.0
+        ys = np.linspace(0.0, math.log(self.sigma_cap), 41) if free_sigma and self.sigma_cap > 1 else [0.0]
+        best = None
+        for y in ys:
+            sig = math.exp(y)
+
+            def ok(x: float) -> bool:
+                return feasible(self._scaled(poles, lam0 * math.exp(x), sig), level)
+
+            if not ok(x_cap):
+                continue
+            lo, hi = 0.0, x_cap
+            if not ok(0.0):
+                for _ in range(48):
+                    mid = (lo + hi) / 2
+                    lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+                x = hi
+            else:
+                x = 0.0
+            cost = x * x + y * y
+            if best is None or cost < best[0]:
+                best = (cost, lam0 * math.exp(x), sig)
+        if best is None:
+            return None
+        return self._pole_cost2(poles) + best[0], best[1], best[2]
+
     def continuous(self, poles, level: float, free_lam: bool, free_sigma: bool):
         """(cost², λ, σ) reaching ``level`` with these poles, or None."""
+        if self.bs.rigorous:
+            return self._continuous_rigorous(poles, level, free_lam, free_sigma)
         lam0, blk = self.blk.lam, self.blk
         D = self.phi(poles) / (0.5 + level) - 1 / self.bs.a_max if blk.K is not None else None
         if blk.kind == "observer":
@@ -137,7 +186,8 @@ class _BlockSearch:
                     if out is not None:
                         found.append((out[0], sub, None, out[1], out[2]))
                     continue
-                if self.blk.kind == "both" and "leakage" not in sub and self.blk.lam * self.e <= level:
+                if not self.bs.rigorous and self.blk.kind == "both" and "leakage" not in sub \
+                        and self.blk.lam * self.e <= level:
                     continue  # the network term stays below the level whatever the poles
                 for p in self.grid():
                     if found and self._pole_cost2(p) >= min(f[0] for f in found):
@@ -164,12 +214,53 @@ class _BlockSearch:
 
     def _reaches(self, poles, level, lam, sig) -> bool:
         blk = self.blk
+        if self.bs.rigorous:
+            return self.bs.feasible(self._scaled(poles, lam, sig), level)
         if blk.kind == "network":
             return lam * self.e >= level
         D = self.phi(poles) / (0.5 + level) - 1 / self.bs.a_max
         if blk.kind == "observer":
             return D >= 0
         return D > 0 and (lam * self.e - level) * D * sig ** 2 >= self._s(poles)
+
+
+def _fixed_changes_rigorous(design: Design, target: float, caps: GainCaps, lmd: float):
+    """New k, C, Υ per agent for the rigorous rates (k unchanged: it is in no rigorous term).
+
+    With τ = target/2 (the rates are twice the coefficients, :mod:`mascot.verify.theorem1`):
+    consensus 2[λ_min(C¹) − (λ̄¹+1)/2]/λ_max(Δ) ≥ target; final λ_min(Cⁿ) − 1/2 ≥ τ; the
+    last filter λ_min((Υ^{n−1})⁻¹) − 1 ≥ τ. For q = 2..n−1 the virtual q and the filter
+    q−1 share the coupling of theorem1 item 5: after it both are
+    (v + f − √((v − f)² + σ²))/2 ≥ τ iff f > τ and v ≥ τ + σ²/(4(f − τ)); the cheapest
+    scalar choice is f = 2τ + 1 (Υ = 1/(2τ + 2)), then v ≥ τ + σ²/(4(f − τ)) with the σ and
+    f of the Υ actually chosen.
+    """
+    out, tau = {}, target / 2
+    for ag in design.agents:
+        n = len(ag.C)
+        C, U = list(ag.C), list(ag.Upsilon)
+        for q in range(1, n):  # Υ^q: coupled filters (q ≤ n−2) need f ≥ 2τ + 1, the last f ≥ τ
+            need_f = 2 * tau + 1 if q <= n - 2 else tau
+            w, V = np.linalg.eigh(U[q - 1])
+            cap = 1 / (need_f + 1)
+            if cap < caps.upsilon_min:
+                return None, f"Υ_{ag.index}^{q} would fall below upsilon_min = {_g(caps.upsilon_min)}"
+            U[q - 1] = V @ np.diag(np.minimum(w, cap)) @ V.T if w.max() > cap else U[q - 1]
+        needs = {1: (target * lmd / 2 + (ag.g_bounds[0] + 1) / 2, "consensus rate")}
+        for q in range(2, n):
+            inv = np.linalg.eigvalsh(np.linalg.inv(U[q - 2]))
+            f, sig = float(inv[0]) - 1, float(inv[-1])
+            needs[q] = (tau + sig ** 2 / (4 * (f - tau)) + (ag.g_bounds[q - 1] + 1) / 2, "virtual rate")
+        if n >= 2:
+            needs[n] = (tau + 0.5, "final rate")
+        for q, (need, what) in needs.items():
+            low = float(np.linalg.eigvalsh(C[q - 1])[0])
+            if low < need:
+                C[q - 1] = C[q - 1] + (need * (1 + 1e-9) - low) * np.eye(len(C[q - 1]))
+                if float(np.linalg.eigvalsh(C[q - 1])[-1]) > caps.C_max:
+                    return None, f"C_{ag.index}^{q} would exceed C_max = {_g(caps.C_max)} for the {what}"
+        out[ag.index] = (ag.k, C, U)
+    return out, []
 
 
 def _fixed_changes(design: Design, target: float, caps: GainCaps, lmd: float):
@@ -201,8 +292,13 @@ def _fixed_changes(design: Design, target: float, caps: GainCaps, lmd: float):
 
 
 def synth_gains(design: Design, *, target: float | None = None, caps: GainCaps = GainCaps(),
-                a_max: float = A_MAX, pi_max: float = PI_MAX, solver: str = "clarabel") -> GainsResult:
+                a_max: float = A_MAX, pi_max: float = PI_MAX, solver: str = "clarabel",
+                rigorous: bool = False) -> GainsResult:
     """Gains reaching a printed κ ≥ ``target`` (default: min k_i, if reachable within the caps).
+
+    ``rigorous``: the rigorous rate of :func:`mascot.verify.theorem1.rigorous_terms` instead
+    (same caps and log-ratio norm; the observer term is a generalised eigenvalue problem,
+    decided per level by the LMI of :mod:`mascot.verify.lmi` and bisection).
 
     Returns the changes and the design-file :class:`~mascot.design.writer.Edit` objects;
     the caller loads the edited design and runs :func:`.constants.constants`.
@@ -212,7 +308,7 @@ def synth_gains(design: Design, *, target: float | None = None, caps: GainCaps =
     if target is not None and not (math.isfinite(target) and target > 0):
         raise UsageError(f"expected a finite number > 0, found {target!r}", option="--target-kappa")
     lmd = graph_spectrum(design).lambda_max_delta
-    bs = BlockSolver(False, float(a_max), float(pi_max), solver)
+    bs = BlockSolver(bool(rigorous), float(a_max), float(pi_max), solver)
     searches = {}
     for ag in design.agents:
         for q, blk in blocks_of(ag):
@@ -222,10 +318,10 @@ def synth_gains(design: Design, *, target: float | None = None, caps: GainCaps =
                 rules = ag.network.rules if blk.lam is not None else 0
                 searches[blk.key()] = _BlockSearch(blk, gains, Gam, rules, caps, bs)
     if target is None:
-        target, why = default_target(design, caps, searches, lmd)
+        target, why = default_target(design, caps, searches, lmd, rigorous=rigorous)
         if target is None:
             return GainsResult(float("nan"), False, (), (), why)
-    fixed, why = _fixed_changes(design, target, caps, lmd)
+    fixed, why = (_fixed_changes_rigorous if rigorous else _fixed_changes)(design, target, caps, lmd)
     if fixed is None:
         return GainsResult(target, False, (), (), why)
     level = target * (1 + 1e-6) + 1e-12
@@ -235,7 +331,7 @@ def synth_gains(design: Design, *, target: float | None = None, caps: GainCaps =
             blk = searches[k].blk
             return GainsResult(target, False, (), (), f"no gains within the caps bring the {blk.kind} block to "
                                f"κ = {_g(target)}")
-    changes, edits = build_edits(design, fixed, plans, searches, target)
+    changes, edits = build_edits(design, fixed, plans, searches, target, rigorous=rigorous)
     return GainsResult(target, True, tuple(changes), tuple(edits), None)
 
 
@@ -248,15 +344,27 @@ def _block_max_at_caps(search) -> float:
         if p is not None:
             K = observer_block(coefficients(p))
         lam = caps.leakage_max if blk.lam is not None else None
+        if bs.rigorous:  # a larger Γ weakens the rigorous leakage: try both ends of σ
+            best = max([best] + [bs.max_level(search._scaled(p, lam, sig)) for sig in (1.0, search.sigma_cap)])
+            continue
         s = search._s(p) / search.sigma_cap ** 2 if blk.kind == "both" else 0.0
         best = max(best, bs.max_level(replace(blk, K=K, lam=lam, s=s)))
     return best
 
 
-def default_target(design: Design, caps, searches, lmd: float) -> tuple[float | None, str]:
+def default_target(design: Design, caps, searches, lmd: float, rigorous: bool = False) -> tuple[float | None, str]:
     """min k_i (k is not raised by default), lowered to what the caps allow."""
     limits = [(min(ag.k for ag in design.agents), "min k_i")]
-    for ag in design.agents:
+    if rigorous:  # the rigorous rates at the caps (twice the coefficients; consensus over λ_max(Δ))
+        for ag in design.agents:
+            n = len(ag.C)
+            limits.append((2 * (caps.C_max - (ag.g_bounds[0] + 1) / 2) / lmd, "consensus rate at C_max"))
+            if n >= 2:
+                limits.append((2 * (caps.C_max - 0.5), "final rate at C_max"))
+            if ag.Upsilon:
+                limits.append((2 * (1 / caps.upsilon_min - 1) / (2 if n >= 3 else 1) - (1 if n >= 3 else 0),
+                               "filter rate at upsilon_min"))
+    for ag in design.agents if not rigorous else ():
         n = len(ag.C)
         if ag.k / 2 * lmd + (ag.g_bounds[0] + 1) / 2 > caps.C_max:
             return None, f"C1 for agent {ag.index} needs λ_min(C^1) above C_max = {_g(caps.C_max)}"
