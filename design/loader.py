@@ -634,8 +634,10 @@ class _Resolver:
             filt = {q: as_number(x, f"{bkey}.filter", nonnegative=True) for q, x in enumerate(vals, start=1)}
         dist = self._bound_table(bounds.get("disturbance"), obs_q, f"{bkey}.disturbance")
         weight = self._bound_table(bounds.get("weight"), net_q, f"{bkey}.weight")
+        leader = None if bounds.get("leader") is None else as_number(bounds["leader"], f"{bkey}.leader",
+                                                                     nonnegative=True)
         return AnalysisSpec(Q=Q, a=consts["a"], b=consts["b"], pi=consts["pi"],
-                            filter_bound=filt, disturbance_bound=dist, weight_bound=weight)
+                            filter_bound=filt, disturbance_bound=dist, weight_bound=weight, leader_bound=leader)
 
     @staticmethod
     def _bound_table(value: Any, subs: tuple[int, ...], key: str) -> dict[int, float]:

@@ -145,6 +145,9 @@ class AnalysisSpec:
         q -> beta_i^{qr}, a bound on ||D_i^{q(r)}||, observer q, when given.
     weight_bound : dict of int to float or None
         q -> a bound on ||W_i^{q*}||, network q, when given.
+    leader_bound : float or None
+        Y-bar >= sup_t |y^d(t)|, when given (needed for M where the leader term of
+        docs/check.md section 4b is bounded into it).
     """
 
     Q: dict[int, np.ndarray]
@@ -154,6 +157,7 @@ class AnalysisSpec:
     filter_bound: dict[int, float] = field(default_factory=dict)
     disturbance_bound: dict[int, float] = field(default_factory=dict)
     weight_bound: dict[int, float] = field(default_factory=dict)
+    leader_bound: float | None = None
 
 
 @dataclass(frozen=True)

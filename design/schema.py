@@ -129,6 +129,7 @@ class BoundsModel(_Section):
     filter: Any = None
     disturbance: Any = None
     weight: Any = None
+    leader: Any = None
 
 
 class AnalysisModel(_Section):

@@ -7,7 +7,9 @@ M of (77) holds only where its constants bound these signals (66)-(67), (76), (6
 * ``disturbance`` (β_i^{qr}): D_i^{q(r)}, the r-th total derivative of the compounded
   disturbance, D^{(r−1)} from :mod:`mascot.symbolic.lyapunov` differentiated once more
   along the closed loop;
-* ``weight`` (‖W_i^{q*}‖): the least-squares W* of (6), a constant.
+* ``weight`` (‖W_i^{q*}‖): the least-squares W* of (6), a constant;
+* ``leader`` (Ȳ): |y^d(t)|, for each agent whose ϖ_iᵀG_i¹z_i² theorem1 bounds into M
+  (item 6: n = 2, laws as printed, pinned).
 
 So M is a constant only on the set where the bounds hold, and the bounds describe
 closed-loop signals: :func:`check_bounds_along` evaluates the signals along a run and
@@ -56,11 +58,16 @@ def bounded_signals(design, loop, lyap, t: ca.MX, w: ca.MX) -> list[Signal]:
         off += m * r
     for fit in lyap.fits:  # (6)
         out.append(Signal("weight", fit.agent, fit.subsystem, ca.MX(float(np.sum(fit.W ** 2)))))
+    from mascot.verify.proof_gaps import leader_coupled_agents
+
+    yd = loop.signals(t, w)[1]
+    for agent_index in leader_coupled_agents(design):  # theorem1 item 6
+        out.append(Signal("leader", agent_index, 1, ca.sumsqr(yd)))
     return out
 
 
 _KEY = {"filter": ("filter_bound", "filter"), "disturbance": ("disturbance_bound", "disturbance"),
-        "weight": ("weight_bound", "weight")}
+        "weight": ("weight_bound", "weight"), "leader": ("leader_bound", "leader")}
 
 
 @dataclass(frozen=True)
@@ -91,9 +98,11 @@ def check_bounds_along(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> Boun
     chosen = []
     for s in bounded_signals(design, loop, lyap, ts, ws):
         attr, name = _KEY[s.kind]
-        bound = getattr(design.agents[s.agent - 1].analysis, attr).get(s.subsystem)
+        value = getattr(design.agents[s.agent - 1].analysis, attr)
+        bound = value if s.kind == "leader" else value.get(s.subsystem)
         if bound is not None:
-            chosen.append((s, float(bound), f"agents[{s.agent}].analysis.bounds.{name}[{s.subsystem}]"))
+            where = "" if s.kind == "leader" else f"[{s.subsystem}]"
+            chosen.append((s, float(bound), f"agents[{s.agent}].analysis.bounds.{name}{where}"))
     if not chosen:
         return BoundsAlongRun(0, True, None, {})
     fun = ca.Function("mascot_bounded_signals", [ts, ws], [ca.vertcat(*[ca.sqrt(s.norm2) for s, _, _ in chosen])])

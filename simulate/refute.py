@@ -120,6 +120,8 @@ class Refutation:
 
 def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Function:
     """``g(t, w) -> (g, V, Vdot, M)`` of the module docstring, as one CasADi Function (MX)."""
+    from mascot.verify.theorem1 import leader_coupling_rho
+
     from .bounded_signals import bounded_signals
 
     t, w = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
@@ -132,11 +134,14 @@ def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Func
             M += 0.5 * s.norm2
         elif s.kind == "disturbance":  # (76)
             M += float(agent.analysis.a[s.subsystem]) * s.norm2
-        else:  # (74): (λπ/2) c |W*|²
+        elif s.kind == "weight":  # (74): (λπ/2) c |W*|²
             lam, pi = agent.network.leakage[s.subsystem], agent.analysis.pi[s.subsystem]
             Gi = np.linalg.inv(np.atleast_2d(agent.network.learning_gain[s.subsystem]))
             c = float(np.linalg.eigvalsh(Gi)[-1]) if rigorous else 1.0
             M += lam * pi / 2 * c * s.norm2
+        elif rigorous:  # theorem1 item 6 (the printed proof has no such term): λ̄¹h²|y^d|²/(2ρ) ≥ |G¹ᵀϖ|²/(2ρ)
+            h = float(design.graph.pinning[s.agent - 1])
+            M += float(agent.g_bounds[0]) * h * h * s.norm2 / (2 * leader_coupling_rho(agent))
     g = Vd + kappa * V - M
     return ca.Function("mascot_refute_gap", [t, w], [g, V, Vd, M], ["t", "w"], ["g", "V", "Vdot", "M"])
 

@@ -100,8 +100,8 @@ def test_rigorous_gains_for_the_paper_example_reach_the_rigorous_target(tmp_path
     rep = check_design(load_design(out))
     assert rep.feasible_rigorous and rep.kappa_rigorous >= 2.0 * (1 - 1e-6)
     assert s["check"]["feasible_rigorous"] and s["check"]["kappa_rigorous"] == pytest.approx(rep.kappa_rigorous)
-    # n = 2 with the laws as printed: ϖᵀG¹z² stays unbounded, so the verdict is printed-only (docs/check.md §4b)
-    assert rep.verdict == "printed-only" and rep.unbounded_terms
+    # n = 2 with the laws as printed: ϖᵀG¹z² is bounded into half the final rate (docs/check.md §4b): certified
+    assert rep.verdict == "certified" and not rep.unbounded_terms
     gains = {c["gain"] for c in s["gains_changed"]}
     assert "network.leakage" in gains  # the rigorous leakage 2λ(λ_min(Γ⁻¹) − …) needs λ far above 2
 

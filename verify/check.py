@@ -24,7 +24,7 @@ from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
-from .proof_gaps import unbounded_terms
+from .proof_gaps import leader_coupled_agents, unbounded_terms
 from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
 
 __all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list", "VERDICTS"]
@@ -210,6 +210,7 @@ def check_design(design: Design) -> CheckReport:
     terms_rig: list[Term] = []
     undefined = False
     P_all: dict[tuple[int, int], np.ndarray] = {}
+    pins = leader_coupled_agents(design)  # item 6 of theorem1: ϖᵀG¹z² bounded by Young (n = 2, as printed)
     for agent in design.agents:
         P: dict[int, np.ndarray] = {}
         if agent.observer is not None:
@@ -234,7 +235,7 @@ def check_design(design: Design) -> CheckReport:
         if len(P) == (len(agent.observer.subsystems) if agent.observer else 0):
             terms.extend(printed_terms(agent, P))
             if lmd is not None:
-                terms_rig.extend(rigorous_terms(agent, P, lmd))
+                terms_rig.extend(rigorous_terms(agent, P, lmd, leader_coupled=agent.index in pins))
     failing: dict[tuple[str, str, str], list[int]] = {}
     for c in conditions:
         if not c.holds:
@@ -263,7 +264,8 @@ def check_design(design: Design) -> CheckReport:
         if kap is not None and kap > 0:
             bounds = ultimate_bounds(design.agents, P_all, kap, lem.lambda_min, lem.lambda_max, rigorous=False)
         if kap_r is not None and kap_r > 0:
-            bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, lem.lambda_min, lem.lambda_max, rigorous=True)
+            bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, lem.lambda_min, lem.lambda_max, rigorous=True,
+                                         leader_pins=pins)
 
     claims = _claims(design, lem, conditions, kap)
     gaps = unbounded_terms(design)

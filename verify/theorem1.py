@@ -33,8 +33,14 @@ coupling of (14) exists (observer and network on the same q).
    two coefficients equal, and the rigorous virtual and filter rates are twice what is
    left. No term moves into M.
 
-Terms that are not bounded at all (the leader term ϖ where the laws and the proof
-disagree) are listed by :mod:`.proof_gaps`; a design carrying one is not certified.
+6. Leader coupling (n = 2, laws as printed, ϖ_i = h_i y^d ≠ 0): (63) couples G¹ᵀz¹ where
+   (45) and the proof use G¹ᵀ(z¹ + ϖ), so (72) leaves ϖ_iᵀG_i¹z_i². With
+   |G_i¹ᵀϖ_i|² ≤ λ̄_i¹h_i²Ȳ² (Ȳ ≥ sup|y^d|, ``[analysis.bounds] leader``) and Young's
+   inequality with ρ = v = λ_min(C_i²) − 1/2 (:func:`leader_coupling_rho`), it costs half
+   the final coefficient and adds λ̄_i¹h_i²Ȳ²/(2ρ) to M.
+
+Terms that are not bounded at all (the leader term of the ``tracking`` variant) are
+listed by :mod:`.proof_gaps`; a design carrying one is not certified.
 
 κ is the minimum over all entries. A negative entry means no rate follows; its value then
 only says so (for c_i < 0 the exact figure would involve λ_min(Δ)).
@@ -64,7 +70,7 @@ from mascot.design.model import AgentSpec
 from mascot.design.errors import DesignError
 
 __all__ = ["Term", "Condition", "Bounds", "c1_condition", "printed_terms", "rigorous_terms",
-           "kappa", "ultimate_bounds"]
+           "kappa", "ultimate_bounds", "filter_coupling", "leader_coupling_rho"]
 
 
 @dataclass(frozen=True)
@@ -300,11 +306,23 @@ def filter_coupling(v: float, f: float, sigma: float) -> tuple[float, float, flo
     return v - rho / 2, f - sigma ** 2 / (2 * rho), rho
 
 
-def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_delta: float) -> list[Term]:
+def leader_coupling_rho(agent: AgentSpec) -> float:
+    """ρ of item 6 (n = 2, as printed): ρ = λ_min(C_i²) − 1/2, the final coefficient v itself.
+
+    |ϖ_iᵀG_i¹z_i²| ≤ (ρ/2)|z_i²|² + λ̄_i¹h_i²Ȳ²/(2ρ) leaves v − ρ/2 = v/2 of the final
+    coefficient (rate v, half the rate without the term) and adds λ̄_i¹h_i²Ȳ²/(2ρ) to M.
+    """
+    return _lmin(agent.C[1]) - 0.5
+
+
+def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_delta: float, *,
+                   leader_coupled: bool = False) -> list[Term]:
     """The largest rates that follow from V of (68) and the bounds (72)-(76).
 
     ``consensus`` 2[λ_min(C^1) − (λ̄^1+1)/2]/λ_max(Δ) replaces k; virtual, final and filter
-    are twice the printed values; observer is λ_min(P^-1/2 S P^-1/2); network is
+    are twice the printed values (after the filter coupling of item 5; with
+    ``leader_coupled``, n = 2 and the laws as printed with ϖ_i ≠ 0, the final rate is
+    halved by item 6's Young bound, :func:`leader_coupling_rho`); observer is λ_min(P^-1/2 S P^-1/2); network is
     2[λ(λ_min(Γ^-1) − λ_max(Γ^-1)/(2π)) − b Σ_ℓ ι λ_max(Γ^-1 kᵀk Γ^-1)]. See the module notes.
     Parameters as :func:`printed_terms`, plus λ_max(Δ) > 0 of (28).
     """
@@ -312,6 +330,10 @@ def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_del
     c = _lmin(agent.C[0]) - (_g_bound(agent, 1) + 1) / 2  # (72)
     terms = [Term("consensus", i, 1, 2 * c / delta,  # (28), (72)
                   f"2[λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2]/λ_max(Δ)")] + _filter_coupled(agent, _backstepping(agent, 1.0))
+    if leader_coupled and len(agent.C) == 2:  # item 6: ϖᵀG¹z² absorbed with ρ = v
+        terms = [Term(t.term, t.agent, t.subsystem, t.value / 2 if t.value > 0 else t.value,
+                      f"{t.formula}/2 (ϖ_{i}ᵀG_{i}¹z_{i}² by Young, ρ = λ_min(C_{i}^2) − 1/2)")
+                 if t.term == "final" else t for t in terms]
     for q in agent.observer.subsystems if agent.observer else ():
         S, Pq, f = _observer_S(agent, q, P.get(q))
         mu = float(scipy.linalg.eigh((S + S.T) / 2, Pq, eigvals_only=True)[0])  # S − μP ⪰ 0
@@ -338,7 +360,7 @@ def kappa(terms: Sequence[Term]) -> tuple[float, Term]:
 
 def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.ndarray],
                     kappa: float, lambda_min_L: float, lambda_max_L: float, *,
-                    rigorous: bool = False) -> Bounds | None:
+                    rigorous: bool = False, leader_pins: Mapping[int, float] | None = None) -> Bounds | None:
     r"""M of (77) and the radii (79)-(82).
 
     .. math::
@@ -358,6 +380,9 @@ def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.
         Extreme eigenvalues of L(L̃) = (L + H) ⊗ I_m (Lemma 4).
     rigorous : bool
         Use the corrected network part of M (module notes, item 4).
+    leader_pins : mapping of int to float, optional
+        Agent -> h_i for the agents whose ϖ_iᵀG_i¹z_i² is bounded into M (item 6, rigorous
+        only): adds λ̄_i¹h_i²Ȳ²/(2ρ_i), Ȳ from ``[analysis.bounds] leader`` (None without it).
 
     Returns
     -------
@@ -384,6 +409,10 @@ def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.
                 return None
             lam, pi, Gi, _ = _network(ag, q)
             M += lam * pi / 2 * (_lmax(Gi) if rigorous else 1.0) * an.weight_bound[q] ** 2  # (74)
+        if rigorous and leader_pins and ag.index in leader_pins:  # item 6
+            if an.leader_bound is None:
+                return None
+            M += _g_bound(ag, 1) * leader_pins[ag.index] ** 2 * an.leader_bound ** 2 / (2 * leader_coupling_rho(ag))
     for ag in agents:
         for q in ag.observer.subsystems if ag.observer else ():
             Pq = _check_P(ag, q, P.get((ag.index, q)))
