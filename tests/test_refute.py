@@ -117,3 +117,16 @@ def test_bad_options(capsys, args, option):
     with pytest.raises(SystemExit) as exc:
         main(["refute", *args])
     assert exc.value.code == 2 and capsys.readouterr().err.startswith(f"error: {option}: ")
+
+
+def test_the_rigorous_rate_of_the_rigorous_paper_design_is_not_refuted(capsys, tmp_path):
+    """synth --gains --rigorous on the paper example (certified, rigorous rate ≈ 2): the same budget finds nothing."""
+    from mascot.synth_cmd import run_synth
+
+    out = tmp_path / "certified.toml"
+    s, code = run_synth(None, gains=True, rigorous=True, out=out)
+    assert code == 0 and s["check"]["feasible_rigorous"]
+    code, text = _cli(capsys, "refute", str(out), "--rate", "rigorous", "--json")
+    r = json.loads(text)["rates"]["rigorous"]
+    assert code == 0 and not r["refuted"] and r["kappa"] == pytest.approx(s["check"]["kappa_rigorous"])
+    assert r["g"] < 0  # the best state found still satisfies (77) with M taken there
