@@ -4,7 +4,8 @@
 - :mod:`.context`: the report's data as JSON for the template.
 - :mod:`.mathfmt`: numbers, matrices and design expressions as Typst math.
 - :mod:`.simulation_section`: the simulation section (runs, metrics, claims, Lyapunov audit).
-- :mod:`.figures`: the simulation figures (the paper's Figs. 3-15).
+- :mod:`.figures`: the simulation figures (the paper's Figs. 3-15) of `mascot simulate`.
+- :mod:`.report_figures`: the report's condensed figures (small multiples, decimated).
 - :mod:`.graph_figure`, :mod:`.lyapunov_figure`: the graph and the Lyapunov audit drawn.
 - :mod:`.synthesis_section`: the synthesis section (constants, certificate, gains).
 - :mod:`.codegen_section`: the generated-code section (validation figures).
@@ -15,7 +16,9 @@
 from mascot.design._exports import lazy_exports
 
 _EXPORTS = {
-    "build_report": ".build", "report_date": ".build",
+    "build_report": ".build", "report_date": ".build", "report_timestamp": ".build",
+    "report_figures": ".report_figures", "envelope": ".report_figures", "symlog_ticks": ".report_figures",
+    "prose": ".mathfmt", "num_column": ".mathfmt", "plain": ".mathfmt",
     "simulation_section": ".simulation_section",
     "codegen_text": ".codegen_section", "report_section": ".codegen_section",
     "synthesis_section": ".synthesis_section",

@@ -26,15 +26,18 @@ from mascot.verify.check import check_design
 from .context import report_context
 from .graph_figure import draw_graph
 
-__all__ = ["build_report", "report_date"]
+__all__ = ["build_report", "report_date", "report_timestamp"]
+
+
+def report_timestamp() -> int:
+    """Seconds since 1970 (UTC) of the report: ``SOURCE_DATE_EPOCH`` when set (reproducible builds), else now."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    return int(epoch) if epoch.isdigit() else int(_dt.datetime.now(_dt.timezone.utc).timestamp())
 
 
 def report_date() -> str:
     """The report's date: today (UTC), or ``SOURCE_DATE_EPOCH`` when set (reproducible builds)."""
-    epoch = os.environ.get("SOURCE_DATE_EPOCH")
-    when = (_dt.datetime.fromtimestamp(int(epoch), _dt.timezone.utc) if epoch and epoch.isdigit()
-            else _dt.datetime.now(_dt.timezone.utc))
-    return when.strftime("%Y-%m-%d")
+    return _dt.datetime.fromtimestamp(report_timestamp(), _dt.timezone.utc).strftime("%Y-%m-%d")
 
 
 def build_report(
@@ -98,8 +101,7 @@ def build_report(
         template = resources.files("mascot.reports").joinpath("template.typ").read_text(encoding="utf-8")
         (work / "report.typ").write_text(template, encoding="utf-8")
         pdf = work / "report.pdf"
-        epoch = os.environ.get("SOURCE_DATE_EPOCH")
-        stamp = int(epoch) if epoch and epoch.isdigit() else 0
+        stamp = report_timestamp()  # the PDF's CreationDate: now, or SOURCE_DATE_EPOCH when set
         typst.compile(str(work / "report.typ"), output=str(pdf), root=str(work), ignore_system_fonts=True,
                       timestamp=stamp)
         try:  # a new, unpredictable temporary file renamed over ``out``, never through a link

@@ -19,7 +19,7 @@ from mascot.design.model import Design
 from mascot.design.models import model_expressions
 from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
 from mascot.design.claims import KNOWN_CLAIMS
-from .mathfmt import expression, matrix, num, num_math
+from .mathfmt import expression, matrix, num, num_math, prose
 
 __all__ = ["report_context", "versions", "assumptions_from_text", "TOOL_CHOICES"]
 
@@ -101,7 +101,7 @@ def _system(design: Design) -> dict[str, Any]:
     for a in design.agents[:MAX_PRINTED]:
         agents.append({
             "index": a.index,
-            "x0": matrix(a.initial_state, 6),
+            "x0": "(" + ", ".join(num_math(v, 6) for v in np.ravel(a.initial_state)) + ")^T",
             "uncertainty": [{"q": q, "math": "mat(" + "; ".join(expression(e) for e in v) + ")"}
                             for q, v in sorted(a.uncertainty.items())],
             "disturbance": [{"q": q, "math": "mat(" + "; ".join(expression(e) for e in v) + ")"}
@@ -115,6 +115,19 @@ def _system(design: Design) -> dict[str, Any]:
         "agents": agents,
         "agents_omitted": max(0, len(design.agents) - MAX_PRINTED),
     }
+
+
+def _analysis(an) -> str:
+    """The proof's constants of one agent as Typst math, per subsystem as they are (Q, a, b, π)."""
+    qs = sorted(set(an.a) | set(an.b) | set(an.pi) | set(an.Q))
+    same = len({(an.a.get(q), an.b.get(q), an.pi.get(q)) for q in qs}) == 1 and not an.Q
+    parts = []
+    for q in (qs[:1] if same else qs):
+        vals = [f"{sym} = {num_math(d[q])}" for sym, d in (("a", an.a), ("b", an.b), ("pi", an.pi)) if q in d]
+        if q in an.Q:
+            vals.append(f"Q = {matrix(an.Q[q], 4, compact=True)}")
+        parts.append(("" if same else f"q = {q}: ") + ", ".join(vals))
+    return "; ".join(parts) if parts else "\"—\""
 
 
 def _gains(design: Design) -> list[dict[str, Any]]:
@@ -132,7 +145,7 @@ def _gains(design: Design) -> list[dict[str, Any]]:
                 f"q = {q}: Gamma = {matrix(a.network.learning_gain[q], 4, compact=True)}, "
                 f"lambda = {num_math(a.network.leakage[q])}, iota = {a.network.rules}"
                 for q in a.network.subsystems),
-            "analysis": ", ".join(f"{name} = {num_math(getattr(a.analysis, name)[1])}" for name in ("a", "b", "pi")),
+            "analysis": _analysis(a.analysis),
         }
         key = repr(sorted(g.items()))
         rows.setdefault(key, []).append(a.index)
@@ -171,6 +184,8 @@ def _check(report: CheckReport) -> dict[str, Any]:
             "term": term.term, "agents": _agents(agents), "q": "" if term.subsystem is None else str(term.subsystem),
             "printed": num(term.value), "rigorous": num(other.value if other else None),
             "holds": bool(term.value > 0), "rigorous_holds": bool(other is not None and other.value > 0),
+            "status": ("pass" if term.value > 0 and other is not None and other.value > 0
+                       else "printed only" if term.value > 0 else "FAIL"),
         })
     b = report.binding
     bounds = None
@@ -183,7 +198,11 @@ def _check(report: CheckReport) -> dict[str, Any]:
         "feasible": report.feasible, "feasible_rigorous": report.feasible_rigorous,
         "kappa": num(report.kappa), "kappa_rigorous": num(report.kappa_rigorous),
         "binding": None if b is None else {"term": b.term, "agent": b.agent, "q": b.subsystem, "formula": b.formula},
-        "reasons": list(report.reasons),
+        "reasons": [prose(r) for r in report.reasons],
+        "unbounded_text": [prose(u) for u in report.unbounded_terms],
+        "binding_rigorous": None if report.binding_rigorous is None else {
+            "term": report.binding_rigorous.term, "agent": report.binding_rigorous.agent,
+            "q": report.binding_rigorous.subsystem},
         "lemma4": {
             "pd": bool(lem.positive_definite), "lambda_min": num(lem.lambda_min), "lambda_max": num(lem.lambda_max),
             "lmd": num(lem.lambda_max_delta), "identity": bool(lem.identity_verified),
@@ -210,7 +229,7 @@ def _claims(claims) -> list[dict[str, Any]]:
         spec = KNOWN_CLAIMS.get(c.name)
         kind = spec.kind if spec else "value"
         show = (lambda v: "true" if v else "false") if kind == "bool" else num
-        out.append({"name": c.name, "meaning": c.meaning, "claimed": show(c.claimed), "computed": show(c.computed),
+        out.append({"name": c.name, "meaning": prose(c.meaning), "claimed": show(c.claimed), "computed": show(c.computed),
                     "agrees": bool(c.agrees), "kind": kind})
     return out
 
@@ -237,8 +256,35 @@ def verdict(design: Design, report: CheckReport) -> str:
            + (" (> 0)." if report.feasible_rigorous else " (not > 0)."))
     lemma = (f" Lemma 4 {'holds' if lem.positive_definite else 'fails'}: the smallest eigenvalue of 𝓛(L̃) is "
              f"{num(lem.lambda_min)} and λmax(Δ) = {num(lem.lambda_max_delta)}.")
-    gaps = "".join(f" Not certified: {g}." for g in report.unbounded_terms)
-    return lead + head + "." + lemma + rig + gaps
+    return lead + head + "." + lemma + rig
+
+
+def _rich_synthesis(syn: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The synthesis section with its prose (summary, headline, table cells) as :func:`.mathfmt.prose` segments."""
+    if syn is None:
+        return None
+    out = dict(syn)
+    for key in ("summary", "headline"):
+        if isinstance(out.get(key), str):
+            out[key] = prose(out[key])
+    if out.get("table"):
+        out["table"] = {**out["table"], "cells": [prose(c) for c in out["table"]["cells"]]}
+    return out
+
+
+def _rich_simulation(sim: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The simulation section with its prose as :func:`.mathfmt.prose` segments."""
+    if sim is None:
+        return None
+    out = dict(sim)
+    for key in ("summary", "description", "observer_notes"):
+        if isinstance(out.get(key), str):
+            out[key] = prose(out[key])
+    if out.get("lyapunov"):
+        out["lyapunov"] = {**out["lyapunov"], "text": prose(out["lyapunov"]["text"])}
+    out["claims"] = [{**c, "meaning": prose(c["meaning"]) if isinstance(c["meaning"], str) else c["meaning"]}
+                     for c in out.get("claims", [])]
+    return out
 
 
 def report_context(
@@ -262,17 +308,17 @@ def report_context(
     return {
         "meta": {
             "name": design.name, "source": design.source, "sha256": design.text_sha256, "date": date,
-            "versions": versions(), "verdict": verdict(design, report),
+            "versions": versions(), "verdict": prose(verdict(design, report)),
         },
         "system": _system(design),
         "gains": _gains(design),
         "check": _check(report),
         "claims": _claims(report.claims),
-        "simulation": simulation,
-        "synthesis": synthesis,
-        "codegen": codegen,
+        "simulation": _rich_simulation(simulation),
+        "synthesis": _rich_synthesis(synthesis),
+        "codegen": None if codegen is None else {**codegen, "text": prose(codegen["text"])},
         "sweeps": list(sweeps or []),
         "figures": figures or {},
-        "assumptions": assumptions_from_text(text),
-        "choices": [{"what": w, "choice": c} for w, c in TOOL_CHOICES],
+        "assumptions": [prose(a) for a in assumptions_from_text(text)],
+        "choices": [{"what": prose(w), "choice": prose(c)} for w, c in TOOL_CHOICES],
     }

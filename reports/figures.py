@@ -13,7 +13,8 @@ file                                   paper       content
 =====================================  ==========  ======================================
 
 (Fig. 7 of the paper has no caption in the extracted text and is not reproduced.)
-Error figures can carry the claimed bound ± (claim % x A) as dotted lines over the
+Curves are decimated to a min/max envelope per pixel column
+(:func:`.report_figures.envelope`). Error figures can carry the claimed bound ± (claim % x A) as dotted lines over the
 final window. Rendering is deterministic: Agg canvas, fixed sizes and 150 dpi, no
 software/date metadata, a fixed ``svg.hashsalt``; the same run gives the same bytes.
 """
@@ -25,12 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.values import figure_text
+from .report_figures import MODEL_LABELS, envelope
 
 __all__ = ["write_figures", "MODEL_LABELS", "DPI"]
 
 DPI = 150
-#: Per built-in model: names of the output components, unit of y, unit of u.
-MODEL_LABELS = {"quadrotor_attitude": (("φ", "θ", "ψ"), "rad", "N·m")}
 _MAX_POINTS = 20000
 _RC = {"svg.hashsalt": "mascot", "svg.fonttype": "path", "font.size": 9, "axes.grid": True,
        "grid.alpha": 0.3, "legend.fontsize": 8, "path.simplify": True}
@@ -73,7 +73,7 @@ def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[s
         for c in range(cols):
             ax = axes[j, c]
             for values, style in lines:
-                ax.plot(t if c == 0 else t[sel], values if c == 0 else values[sel], **style)
+                ax.plot(*envelope(t if c == 0 else t[sel], values if c == 0 else values[sel]), **style)
             for bound, color, label in bands or []:
                 if window is not None and bound is not None and np.isfinite(bound):
                     for sgn in (1, -1):

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.values import figure_text
+from .report_figures import PAGE_WIDTH, envelope, symlog_ticks
 
 __all__ = ["draw_lyapunov"]
 
@@ -16,40 +17,44 @@ _LABELS = {"V_consensus": r"$\frac{1}{2}X^T\mathcal{L}(\tilde L)X$", "V_z": r"$\
 
 
 def draw_lyapunov(audit, path: Path, title: str) -> Path:
-    """Two panels: V and its components (log scale); V̇ and −κV + M per κ (symlog), violations shaded."""
+    """Two panels: V and its components (log scale); V̇ and −κV + M per κ (symlog), violations shaded.
+
+    Curves are decimated with :func:`.report_figures.envelope`; the symlog axis is labelled
+    by :func:`.report_figures.symlog_ticks` (labels never overlap).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
     t = audit.t
-    fig = Figure(figsize=(7.0, 5.4), dpi=150)
+    fig = Figure(figsize=(PAGE_WIDTH, 3.9), dpi=200)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ax1.semilogy(t, np.where(audit.V > 0, audit.V, np.nan), color="k", lw=1.4, label="$V$ (68)")
+        ax1.semilogy(*envelope(t, np.where(audit.V > 0, audit.V, np.nan)), color="k", lw=1.4, label="$V$ (68)")
         for k, (name, v) in enumerate(audit.components.items()):
-            ax1.semilogy(t, np.where(v > 0, v, np.nan), lw=0.9, color=f"C{k}", label=_LABELS.get(name, name))
+            ax1.semilogy(*envelope(t, np.where(v > 0, v, np.nan)), lw=0.9, color=f"C{k}",
+                         label=_LABELS.get(name, figure_text(name)))
     ax1.set_ylabel("V and its parts")
-    ax1.legend(fontsize=7, ncol=3, loc="upper right")
+    ax1.legend(fontsize=6.5, ncol=3, loc="upper right")
     ax1.grid(True, alpha=0.3)
     ax1.set_title(figure_text(title), fontsize=9)  # the design name is user text, never mathtext
-    ax2.plot(t, audit.Vdot, color="k", lw=1.0, label=r"$\dot V$")
+    ax2.plot(*envelope(t, audit.Vdot), color="k", lw=1.0, label=r"$\dot V$")
     styles = {"printed": ("tab:red", "--"), "rigorous": ("tab:blue", ":")}
     for c in audit.checks:
         color, ls = styles.get(c.label, ("0.5", "-"))
-        ax2.plot(t, c.bound, color=color, ls=ls, lw=1.2, label=rf"$-\kappa V + M$, {c.label} κ = {c.kappa:.4g}")
+        ax2.plot(*envelope(t, c.bound), color=color, ls=ls, lw=1.2, label=rf"$-\kappa V + M$, {figure_text(c.label)} κ = {c.kappa:.4g}")
         for a, b in c.intervals[:200]:
             ax2.axvspan(a, b if b > a else a + 1e-9, color=color, alpha=0.15, lw=0)
     finite = audit.Vdot[np.isfinite(audit.Vdot)]
     scale = float(np.median(np.abs(finite))) if finite.size else 1.0
-    from matplotlib.ticker import SymmetricalLogLocator
-
     linthresh = max(scale, 1.0)
     ax2.set_yscale("symlog", linthresh=linthresh)
-    ax2.yaxis.set_major_locator(SymmetricalLogLocator(base=1000.0, linthresh=linthresh))
+    shown = np.concatenate([finite, *(np.asarray(c.bound, dtype=float) for c in audit.checks)])
+    symlog_ticks(ax2, shown, linthresh, max_ticks=3)
     ax2.set_ylabel(r"$\dot V$ and the bound")
     ax2.set_xlabel("t (s)")
-    ax2.legend(fontsize=7, loc="lower right")
+    ax2.legend(fontsize=6.5, loc="lower right")
     ax2.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})

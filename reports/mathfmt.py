@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-__all__ = ["num", "num_math", "matrix", "expression", "GREEK"]
+__all__ = ["num", "num_math", "matrix", "expression", "GREEK", "prose", "plain", "num_column"]
 
 MINUS = "\u2212"
 
@@ -144,3 +144,117 @@ def expression(text: str | float) -> str:
     if not isinstance(text, str):
         return num_math(float(text), 12)
     return _walk(ast.parse(text.strip(), mode="eval"))
+
+
+# ---------------------------------------------------------------- prose with pseudo-TeX
+_MODS = "ᵢⱼᵀ⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁺"
+_GREEK_WORD = "|".join(sorted((g.capitalize() for g in GREEK), key=len, reverse=True)) + "|" + \
+    "|".join(sorted(GREEK, key=len, reverse=True))
+_BASE = rf"(?:{_GREEK_WORD}|[A-Za-zΑ-Ωα-ωϖϑϕ𝓛])[{_MODS}]*"
+_SCRIPT = rf"[_^](?:\{{[^{{}}$#\\\"]{{1,12}}\}}|[A-Za-z0-9ℓα-ωϖ]+)[{_MODS}]*"
+_ATOM = re.compile(rf"(?<![A-Za-z0-9_.])(?P<atom>{_BASE}(?:{_SCRIPT})+)")
+_CODE = re.compile(r"`([^`]+)`")
+_OPS = {"min", "max", "inf", "sup", "det", "exp", "log"}
+_ASCII = (("<=", "≤"), (">=", "≥"), ("!=", "≠"), (" -> ", " → "))
+_NBSP_UNIT = re.compile(r"(?<=\d) (%|s\b|rad\b|N·m)")
+
+
+def _script(body: str) -> str:
+    """One sub- or superscript's body as Typst math (letters spaced, words upright)."""
+    body = body.strip("{}")
+    if body in _OPS or re.fullmatch(r"[0-9]+", body) or len(body) == 1:
+        return body
+    if re.fullmatch(r"[A-Za-z]{4,}", body):
+        return f'"{body}"'
+    chars = [("T" if ch == "T" and k == len(body) - 1 and len(body) > 1 else ch) for k, ch in enumerate(body)]
+    return " ".join(c for c in chars if c != " ")
+
+
+_MOD_MAP = {"ᵢ": ("_", "i"), "ⱼ": ("_", "j"), "ᵀ": ("^", "T"), "⁻": ("^", "−"), "⁺": ("^", "+"),
+            **{c: ("^", str(k)) for k, c in enumerate("⁰¹²³⁴⁵⁶⁷⁸⁹")}}
+
+
+def _atom_math(atom: str) -> str:
+    m = re.match(_BASE, atom)
+    base, rest = m.group(0), atom[m.end():]
+    parts: dict[str, list[str]] = {"_": [], "^": []}
+    letters = base.rstrip(_MODS)
+    for ch in base[len(letters):]:
+        kind, v = _MOD_MAP[ch]
+        parts[kind].append(v)
+    for sm in re.finditer(rf"([_^])(\{{[^}}]*\}}|[A-Za-z0-9ℓα-ωϖ]+)([{_MODS}]*)", rest):
+        parts[sm.group(1)].append(_script(sm.group(2)))
+        for ch in sm.group(3):
+            kind, v = _MOD_MAP[ch]
+            parts[kind].append(v)
+    out = letters
+    for kind in ("_", "^"):
+        if parts[kind]:
+            body = " ".join(parts[kind]).replace("− ", "−")
+            out += kind + (body if len(body) == 1 or body in _OPS else f"({body})")
+    return out
+
+
+def plain(text: str) -> str:
+    """Text for the PDF: ASCII relations as symbols, a number and its unit never split."""
+    for a, b in _ASCII:
+        text = text.replace(a, b)
+    return _NBSP_UNIT.sub("\u00a0\\1", text)
+
+
+def prose(text: str) -> list[dict[str, str]]:
+    """Tool-written prose as segments the template typesets: ``t`` text, ``m`` math, ``c`` code.
+
+    Pseudo-TeX identifiers (``K_i^2``, ``λ_min``, ``k^{qℓ}``, ``Upsilon_i^1``) become Typst
+    math, backtick spans code, ``<=`` ≤. Math segments hold only letters, digits, ``_``,
+    ``^``, parentheses, spaces and quoted words, so no text can run Typst code.
+
+    >>> prose("needs K_i^2 <= 1")
+    [{'t': 'needs '}, {'m': 'K_i^2'}, {'t': ' ≤ 1'}]
+    >>> prose("run `mascot synth`")
+    [{'t': 'run '}, {'c': 'mascot synth'}]
+    """
+    out: list[dict[str, str]] = []
+    pos = 0
+    for cm in _CODE.finditer(text):
+        out += _math_split(text[pos:cm.start()])
+        out.append({"c": cm.group(1)})
+        pos = cm.end()
+    out += _math_split(text[pos:])
+    return [seg for seg in out if seg.get("t", seg.get("m", seg.get("c"))) != ""]
+
+
+def _math_split(text: str) -> list[dict[str, str]]:
+    out: list[dict[str, str]] = []
+    pos = 0
+    for am in _ATOM.finditer(text):
+        out.append({"t": plain(text[pos:am.start()])})
+        out.append({"m": _atom_math(am.group("atom"))})
+        pos = am.end()
+    out.append({"t": plain(text[pos:])})
+    return out
+
+
+def num_column(values, digits: int = 4) -> list[str]:
+    """Numbers of one table column in one notation: all plain, or all ``m × 10ⁿ`` when any needs it.
+
+    >>> num_column([1.5, 0.00002])
+    ['1.5 × 10⁰', '2 × 10⁻⁵']
+    >>> num_column([1.5, 250])
+    ['1.5', '250']
+    """
+    xs = [None if v is None or not math.isfinite(float(v)) else float(v) for v in values]
+    big = any(x is not None and x != 0 and not (1e-3 <= abs(x) < 1e5) for x in xs)
+    if not big:
+        return [num(x, digits) for x in xs]
+    out = []
+    for x in xs:
+        if x is None:
+            out.append("—")
+        elif x == 0:
+            out.append("0")
+        else:
+            mant, exp = f"{x:.{digits - 1}e}".split("e")
+            mant = mant.rstrip("0").rstrip(".")
+            out.append(f"{mant} × 10{str(int(exp)).translate(_SUPERSCRIPT)}".replace("-", MINUS))
+    return out

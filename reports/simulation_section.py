@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .mathfmt import num
+from .mathfmt import num, num_column
 
 __all__ = ["simulation_section"]
 
@@ -37,20 +37,26 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     from mascot.simulate.sampling import output_step_for
     from mascot.symbolic.closed_loop import build_closed_loop
 
-    from .figures import write_figures
+    from .report_figures import MODEL_LABELS, report_figures
 
     T, h = design.simulation.t_final, design.simulation.step
     variants = [design.agents[0].variant]
     if variants[0] == "as-printed":
         variants.append("tracking")
-    rows: list[str] = ["variant", "observer", "agent", "tracking error (max, final window)", "% of A",
-                       "consensus error", "% of A", "peak |u|"]
-    cells: list[str] = []
+    units = MODEL_LABELS.get(design.system.model or "", ((), "", ""))
+    yu, uu = (f" ({units[1]})" if units[1] else ""), (f" ({units[2]})" if units[2] else "")
+    rows: list[str] = ["variant", "observer", "agent", f"tracking error{yu}", "% of A",
+                       f"consensus error{yu}", "% of A", f"peak |u|{uu}"]
+    raw_rows: list[list] = []
     figures: list[dict[str, str]] = []
     claims_out: list[dict[str, Any]] = []
     summary: list[str] = []
     phase_rows: list[list[str]] = []
     lyap = None
+    observer_notes: list[str] = []
+    brief: list[str] = ["variant", "observer", "tracking error, % of A (max over agents)",
+                        "consensus error, % of A (max over agents)"]
+    unit = MODEL_LABELS.get(design.system.model or "", ((), "", ""))[1]
     for v_index, variant in enumerate(variants):
         runs = {}
         for obs in (True, False):
@@ -70,43 +76,53 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             lyap = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True), res, work)
         sub = work / f"sim{v_index}"
         sub.mkdir()
-        title = f"{design.name}, variant {variant}"
         bands = {}
         claims = claims_audit(met, met0, design.claims)
         for c in claims:
             key = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
                    "network_only_error_percent": "network_only"}[c.name]
             bands[key] = c.claimed / 100.0 * met.amplitude
-        per_agent = len(design.agents) <= 12  # beyond that, no per-agent comparison figures (2 per agent)
-        paths = write_figures(sub, res, title=title, comparison=res0 if per_agent else None,
-                              model=design.system.model, bands=bands, window=met.window)
-        for p in paths:
-            stem = p.stem
-            name = f"sim{v_index}-{stem}"
-            if stem in _LABEL:
-                caption = f"Variant {variant}: {_LABEL[stem]}."
-            elif stem.startswith("compare_tracking_agent"):
-                caption = (f"Variant {variant}, agent {stem.rsplit('agent', 1)[1]}: tracking error with (solid) and "
-                           "without (dashed) the observer (Figs. 8–11).")
-            else:
-                caption = (f"Variant {variant}, agent {stem.rsplit('agent', 1)[1]}: consensus error with (solid) and "
-                           "without (dashed) the observer (Figs. 12–15).")
-            figures.append({"name": name, "file": f"{sub.name}/{p.name}", "caption": caption})
+        per_agent = len(design.agents) <= 12  # beyond that, no observer comparison (one panel per agent)
+        drawn = report_figures(sub, res, res0 if per_agent else None, model=design.system.model, bands=bands,
+                               window=met.window)
+        captions = {
+            "overview": f"Variant {variant}: outputs yᵢ and the leader yᵈ (Fig. 3, top) and control inputs uᵢ "
+                        "on a log-time axis (Fig. 6, bottom; their motion is over within about 0.1 s).",
+            "errors": f"Variant {variant}: tracking errors yᵢ − yᵈ (Fig. 4) and consensus errors zᵢ¹ (Fig. 5) per "
+                      "component, the whole run on a log-time axis and the final window zoomed, with the claimed "
+                      "bounds (dotted).",
+            "observer": f"Variant {variant}: the observer's effect (Figs. 8–15), per agent the largest |with − "
+                        "without| over the components of the tracking and the consensus error, log scale (on "
+                        "linear axes the two runs overlap).",
+        }
+        for p in drawn["paths"]:
+            figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
+                            "caption": captions[p.stem], "variant": variant})
+        if drawn["observer"]:
+            worst = max(drawn["observer"], key=lambda d: d["tracking"])
+            observer_notes.append(
+                f"Variant {variant}: with and without the observer the outputs differ by at most "
+                f"{num(worst['tracking'], 3)} {unit} (agent {worst['agent']}; largest consensus-error difference "
+                f"{num(max(d['consensus'] for d in drawn['observer']), 3)} {unit}).")
+        brief += [variant, "on", num(met.tracking_error_percent, 4), num(met.consensus_error_percent, 4),
+                  variant, "off", num(met0.tracking_error_percent, 4), num(met0.consensus_error_percent, 4)]
         for obs, (r, m) in ((True, runs[True]), (False, runs[False])):
             for i in range(min(len(design.agents), 12)):  # the first 12 agents, then the worst over all
-                cells += [variant, "on" if obs else "off", str(i + 1), num(m.tracking_error_final[i], 4),
-                          num(m.tracking_error_final_percent[i], 4), num(m.consensus_error_final[i], 4),
-                          num(m.consensus_error_final_percent[i], 4), num(m.peak_input[i], 4)]
+                raw_rows.append([variant, "on" if obs else "off", str(i + 1), m.tracking_error_final[i],
+                                 m.tracking_error_final_percent[i], m.consensus_error_final[i],
+                                 m.consensus_error_final_percent[i], m.peak_input[i]])
             if len(design.agents) > 12:
-                cells += [variant, "on" if obs else "off", "max, all", num(m.tracking_error_final.max(), 4),
-                          num(m.tracking_error_final_percent.max(), 4), num(m.consensus_error_final.max(), 4),
-                          num(m.consensus_error_final_percent.max(), 4), num(m.peak_input.max(), 4)]
+                raw_rows.append([variant, "on" if obs else "off", "max, all", m.tracking_error_final.max(),
+                                 m.tracking_error_final_percent.max(), m.consensus_error_final.max(),
+                                 m.consensus_error_final_percent.max(), m.peak_input.max()])
         for c in claims:
             claims_out.append({"name": f"{c.name} ({variant})", "meaning": c.meaning, "claimed": num(c.claimed),
                                "computed": num(c.computed, 4), "agrees": bool(c.agrees), "kind": "bound"})
-        state = "diverged" if res.diverged else f"{num(met.tracking_error_percent, 3)} %"
+        state = "diverged" if res.diverged else f"{num(met.tracking_error_percent, 3)}\u00a0%"
         summary.append(f"{variant}: final tracking error {state} of the leader's amplitude"
-                       f" (without the observer {num(met0.tracking_error_percent, 3)} %)")
+                       f" (without the observer {num(met0.tracking_error_percent, 3)}\u00a0%)")
+    columns = [num_column([r[k] for r in raw_rows], 4) if k >= 3 else [r[k] for r in raw_rows] for k in range(8)]
+    cells = [columns[k][i] for i in range(len(raw_rows)) for k in range(8)]
     A = num(compute_metrics(res).amplitude, 4)
     description = (
         f"Fixed-step RK4 ({'compiled C, generated by mascot codegen' if backend == 'c' else 'CasADi'}), step {num(h)} s, horizon {num(T)} s, samples every "
@@ -120,6 +136,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
         "summary": "Simulation (" + "; ".join(summary) + ").",
         "description": description,
         "metrics": {"columns": len(rows), "cells": rows + cells},
+        "brief": {"columns": 4, "cells": brief},
+        "observer_notes": " ".join(observer_notes),
         "figures": figures,
         "claims": claims_out,
         "lyapunov": lyap,

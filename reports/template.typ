@@ -9,6 +9,13 @@
 #let fig(name, caption, width: 100%) = if name in data.figures {
   figure(image(data.figures.at(name), width: width), caption: caption)
 }
+// Tool prose: segments of text (t), Typst math (m, from reports/mathfmt.py) and code (c).
+#let rich(x) = if type(x) == str { x } else if type(x) == array { x.map(s => if "m" in s { m(s.m) } else if "c" in s { raw(s.c) } else { s.t }).join() } else { x }
+#let status(s) = if s == "pass" { text(fill: rgb("#1a7f37"))[pass] } else if s == "printed only" { text(fill: rgb("#9a6700"), weight: "bold")[printed only] } else { text(fill: rgb("#cf222e"), weight: "bold")[FAIL] }
+#let agree(flag) = if flag { text(fill: rgb("#1a7f37"))[agrees] } else { text(fill: rgb("#cf222e"), weight: "bold")[disagrees] }
+#let word = (certified: "CERTIFIED", "printed-only": "PRINTED-ONLY", "not feasible": "NOT FEASIBLE").at(chk.verdict)
+#let tone = (certified: rgb("#1a7f37"), "printed-only": rgb("#9a6700"), "not feasible": rgb("#cf222e")).at(chk.verdict)
+#let allclaims = data.claims + if data.simulation != none { data.simulation.claims } else { () }
 
 #set document(title: "Stability report: " + meta.name, author: "mascot")
 #set page(paper: "a4", margin: (x: 2cm, y: 2.2cm), numbering: "1",
@@ -20,31 +27,41 @@
 #show raw: set text(font: "DejaVu Sans Mono", size: 8.5pt)
 #set table(stroke: 0.4pt + gray, inset: 4pt)
 #show table: set text(size: 8.5pt)
+#show table: it => block(breakable: false, it)  // a table is never split from its header
+#show figure: set block(breakable: false)
+#set figure(placement: auto)
+#show figure.caption: set text(size: 8.5pt)
+#show heading.where(level: 1): set block(above: 1.2em, below: 0.7em)
 
-// ---------------------------------------------------------------- 1. title page
-#align(center)[
-  #v(3cm)
-  #text(22pt, weight: "bold")[Stability report]
-  #v(0.3cm)
-  #text(15pt)[#meta.name]
-  #v(0.8cm)
-  #text(10pt)[Distributed adaptive NN / HODO consensus control \ after Jin, Chen, Sun, Wang, _IEEE Access_ 11 (2023) 104393–104404]
-  #v(1cm)
+// ---------------------------------------------------------------- page 1: the answer
+#text(17pt, weight: "bold")[Stability report: #meta.name] \
+#text(9pt)[Distributed adaptive NN / HODO consensus control after Jin, Chen, Sun, Wang, _IEEE Access_ 11 (2023)
+  104393–104404 · #meta.date · design #raw(meta.source), SHA-256 #raw(meta.sha256.slice(0, 16))…]
+#v(0.2cm)
+#block(fill: luma(245), stroke: 1.5pt + tone, inset: 10pt, radius: 3pt, width: 100%)[
+  #text(16pt, weight: "bold", fill: tone)[Verdict: #word]
+  #h(1fr) #text(9pt)[certified · printed-only · not feasible]
+  #v(0.1cm)
+  #set par(justify: false)
+  #table(columns: (auto, 1fr), stroke: none, inset: (x: 0pt, y: 3pt), column-gutter: 8pt,
+    [*κ as printed* (77)], [#chk.kappa#if chk.binding != none [; binding term: *#chk.binding.term*, agent #chk.binding.agent#if chk.binding.q != none [, $q = #chk.binding.q$]]],
+    [*rigorous rate* (68)], [#chk.kappa_rigorous#if chk.binding_rigorous != none [; binding term: *#chk.binding_rigorous.term*, agent #chk.binding_rigorous.agent#if chk.binding_rigorous.q != none [, $q = #chk.binding_rigorous.q$]]],
+    [*unbounded terms*], [#if chk.unbounded_text.len() == 0 [none: the proof bounds every term of $dot(V)$] else { chk.unbounded_text.map(rich).join(linebreak()) }],
+    [*synthesis*], [#if data.synthesis == none [not run] else if "headline" in data.synthesis { rich(data.synthesis.headline) } else [see the Synthesis section]],
+    ..if data.simulation != none { ([*simulation*], rich(data.simulation.summary)) } else { () },
+  )
+  #text(9pt)[#rich(meta.verdict)]
 ]
-#block(fill: luma(245), inset: 10pt, radius: 3pt, width: 100%)[
-  *Verdict.* #meta.verdict
-  #if data.simulation != none [ #data.simulation.summary ]
-]
-#v(0.5cm)
-#table(columns: (auto, 1fr),
-  [design], [#meta.name],
-  [source], [#raw(meta.source)],
-  [SHA-256 of the design file], [#raw(meta.sha256)],
-  [date], [#meta.date],
-  [produced by], [#meta.versions.map(v => v.name + " " + v.version).join(", ")],
-)
+#v(0.2cm)
+*Every claim of the design, one line each* (details: Theorem 1, Simulation):
+#table(columns: (auto, 1fr, auto, auto, auto), align: (left, left, right, right, center),
+  table.header([*claim*], [*meaning*], [*claimed*], [*computed*], []),
+  ..allclaims.map(c => (raw(c.name), rich(c.meaning), c.claimed, c.computed, agree(c.agrees))).flatten())
+#if allclaims.len() == 0 [The design states no claims.]
+#v(0.2cm)
+#text(9pt)[*Contents.* 1 The system · 2 Lemma 4 · 3 Observers · 4 Theorem 1 · 5 Synthesis · 6 Claims audit ·
+  7 Simulation · 8 Generated code · 9 Sweep · 10 Assumptions · Appendix (per-agent metrics, tool choices, versions).]
 #pagebreak()
-#outline(depth: 1)
 
 // ---------------------------------------------------------------- 2. the system
 = The system
@@ -75,17 +92,23 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
 
 #if sys.agents_omitted > 0 [(The table shows the first #sys.agents.len() agents; #sys.agents_omitted more are not printed.)]
 
-*Gains.*
-#table(columns: (auto, auto, 1fr, auto, 1fr, 1fr, auto),
-  [*agents*], [$k_i$], [$C_i^1, ..., C_i^n$], [$Upsilon_i^q$], [*observer* $k_i^(q ell)$], [*network*], [*a, b, π*],
-  ..data.gains.map(g => (g.agents, g.k, m(g.C), m(g.Upsilon), m(g.observer), m(g.network), m(g.analysis))).flatten()
+*Gains* and the proof's free constants ($Q_i^q$, $a_i^q$, $b_i^q$, $pi_i^q$ per subsystem, as the design gives them):
+#table(columns: (auto, auto, auto, auto, auto, 1fr),
+  table.header([*agents*], [$k_i$], [$C_i^1, ..., C_i^n$], [$Upsilon_i^q$], [*observer* $k_i^(q ell)$], [*network*]),
+  ..data.gains.map(g => (g.agents, g.k, m(g.C), m(g.Upsilon), m(g.observer), m(g.network))).flatten()
 )
-
-#fig("graph", [The communication graph: followers 1…N (blue), the virtual leader 0 (red) and its pinning links $h_i$ (dashed).], width: 45%)
+#table(columns: (auto, 1fr),
+  table.header([*agents*], [*constants of the proof* ($Q$, $a$, $b$, $pi$)]),
+  ..data.gains.map(g => (g.agents, m(g.analysis))).flatten()
+)
 
 // ---------------------------------------------------------------- 3. Lemma 4
 = Lemma 4: the graph
-#if lem.L != none [ $ L = #m(lem.L), quad H = #m(lem.H) $ ] else [ ($L$ and $H$ are not printed for #sys.N agents.) ]
+#grid(columns: (1fr, 4.2cm), gutter: 8pt,
+  [#if lem.L != none [ $ L = #m(lem.L), quad H = #m(lem.H) $ ] else [ ($L$ and $H$ are not printed for #sys.N agents.) ]],
+  if "graph" in data.figures { image(data.figures.graph, width: 100%) })
+#text(8.5pt)[The communication graph (right): followers 1…N (blue), the virtual leader 0 (red), pinning links $h_i$ (dashed).]
+
 $cal(L)(tilde(L)) = (L + H) times.o I_m$ has the eigenvalues #lem.eigs (each $m$ times);
 it is positive definite: #ok(lem.pd). $lambda_min = #lem.lambda_min$, $lambda_max = #lem.lambda_max$,
 $lambda_max (Delta) = 1 \/ lambda_min = #lem.lmd$ with $Delta = cal(L)(tilde(L))^(-1)$ (28).
@@ -118,7 +141,7 @@ vanish to #lem.residual. #ok(lem.identity)
 // ---------------------------------------------------------------- 5. Theorem 1
 = Theorem 1: the inequalities and κ
 Condition C1 of Section III: $lambda_min (C_i^1) >= k_i/2 lambda_max (Delta) + 1/2 (overline(lambda)_i^1 + 1)$.
-#table(columns: 6, [*condition*], [*agents*], [*lhs*], [*rhs*], [*margin*], [],
+#table(columns: 6, table.header([*condition*], [*agents*], [*lhs*], [*rhs*], [*margin*], []),
   ..chk.conditions.map(c => (c.name, c.agents, c.lhs, c.rhs, c.margin, ok(c.holds))).flatten())
 
 The terms of $kappa$ in (77), as printed, and beside each the rate that actually follows from the Lyapunov
@@ -132,15 +155,16 @@ function (68) (V weighs $z$, $epsilon$, $tilde(W)$ by $1/2$ and $tilde(cal(D))$ 
   "network": $lambda_i^q (1 - 1\/(2 pi_i^q)) - b_i^q sum_ell iota lambda_max (Gamma^(-1) k^(q ell T) k^(q ell) Gamma^(-1))$,
 )
 #table(columns: (auto, 1fr, auto, auto, auto, auto), align: (left, left, center, right, right, center),
-  [*term*], [*formula (printed)*], [*agents, q*], [*printed*], [*rigorous*], [],
+  table.header([*term*], [*formula (printed)*], [*agents, q*], [*printed*], [*rigorous*], [*both > 0*]),
   ..chk.terms.map(t => (t.term, formula.at(t.term, default: t.term), t.agents + (if t.q != "" { ", " + t.q } else { "" }),
-    t.printed, t.rigorous, ok(t.holds))).flatten())
+    t.printed, t.rigorous, status(t.status))).flatten())
 In the observer term $c = 1\/a + 1\/b$ where the subsystem also carries a network, else $1\/a$.
 
 $kappa = #chk.kappa$ as printed#if chk.binding != none [, bound by the *#chk.binding.term* term of agent #chk.binding.agent#if chk.binding.q != none [ (q = #chk.binding.q)]]; rigorous rate #chk.kappa_rigorous.
-Verdict: *#chk.verdict*. Feasible as printed: #ok(chk.feasible); rigorous rate positive: #ok(chk.feasible_rigorous).
+Verdict: *#chk.verdict*. The printed κ is #if chk.feasible [positive] else [*not* positive] and the rigorous
+rate is #if chk.feasible_rigorous [positive.] else [*not* positive.]
 #if chk.reasons.len() > 0 [
-  #list(..chk.reasons)
+  #list(..chk.reasons.map(rich))
 ]
 #if chk.bounds != none [
   With the design's bounds on the unknown constants, $M = #chk.bounds.M$ and the ultimate bounds (79)–(81) are
@@ -160,23 +184,16 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   Not run for this report.
 ] else [
   #let syn = data.synthesis
-  #syn.summary
-  #if "table" in syn [ #table(columns: syn.table.columns, ..syn.table.cells) ]
+  #rich(syn.summary)
+  #if "table" in syn [ #table(columns: syn.table.columns, table.header(..syn.table.cells.slice(0, syn.table.columns).map(c => strong(rich(c)))), ..syn.table.cells.slice(syn.table.columns).map(rich)) ]
 ]
 
 // ---------------------------------------------------------------- 7. claims
 = Claims audit
-#if data.claims.len() == 0 and (data.simulation == none or data.simulation.claims.len() == 0) [
-  The design states no claims.
-] else [
-  Every number the design's `[claims]` states, beside the value mascot computed. Value claims agree when the
-  computed value rounds to the claim at the claim's precision; bound claims ("within ±x %") when the computed
-  value is at most the claim.
-  #let all = data.claims + if data.simulation != none { data.simulation.claims } else { () }
-  #table(columns: (auto, 1fr, auto, auto, auto),
-    [*claim*], [*meaning*], [*claimed*], [*computed*], [],
-    ..all.map(c => (raw(c.name), c.meaning, c.claimed, c.computed,
-      if c.agrees { text(fill: rgb("#1a7f37"))[agrees] } else { text(fill: rgb("#cf222e"), weight: "bold")[disagrees] })).flatten())
+#if allclaims.len() == 0 [The design states no claims.] else [
+  The table on page 1 sets every number the design's `[claims]` states beside the value mascot computed. Value
+  claims agree when the computed value rounds to the claim at the claim's precision; bound claims ("within ±x %")
+  when the computed value is at most the claim.
 ]
 
 // ---------------------------------------------------------------- 8. simulation
@@ -185,8 +202,11 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   Not run for this report (`--no-simulate`).
 ] else [
   #let sim = data.simulation
-  #sim.description
-  #table(columns: sim.metrics.columns, ..sim.metrics.cells)
+  #rich(sim.description) Per agent and run the final-window numbers are in the appendix; the largest over the
+  agents:
+  #table(columns: sim.brief.columns, align: (left, left, right, right),
+    table.header(..sim.brief.cells.slice(0, sim.brief.columns).map(strong)), ..sim.brief.cells.slice(sim.brief.columns))
+  #if "observer_notes" in sim [ #rich(sim.observer_notes) ]
   #if "phases" in sim and sim.phases != none [
     *Per phase of the faults:*
     #table(columns: sim.phases.columns, ..sim.phases.cells)
@@ -194,9 +214,10 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   #for f in sim.figures [ #fig(f.name, f.caption) ]
   #if "lyapunov" in sim and sim.lyapunov != none [
     == Lyapunov audit
-    #sim.lyapunov.text
+    #rich(sim.lyapunov.text)
     #fig("lyapunov", [$V(t)$, $dot(V)(t)$ and the bound $-kappa V + M$ along the simulated trajectory.])
   ]
+  #place.flush()  // the section's figures before the next section
 ]
 
 // ---------------------------------------------------------------- 9. generated code
@@ -204,7 +225,7 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
 #if data.codegen == none [
   No generated-code validation was run for this report.
 ] else [
-  #data.codegen.text
+  #rich(data.codegen.text)
 ]
 
 // ---------------------------------------------------------------- 10. sweep
@@ -232,7 +253,23 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
 // ---------------------------------------------------------------- 11. assumptions
 = Assumptions
 Values the design file marks as assumptions (the paper does not give them):
-#if data.assumptions.len() == 0 [ none. ] else [ #list(..data.assumptions) ]
+#if data.assumptions.len() == 0 [ none. ] else [ #list(..data.assumptions.map(rich)) ]
 
-Choices mascot makes where the paper is silent or ambiguous:
-#table(columns: (auto, 1fr), [*what*], [*choice*], ..data.choices.map(c => (c.what, c.choice)).flatten())
+// ---------------------------------------------------------------- appendix
+#set heading(numbering: "A.1")
+#counter(heading).update(0)
+= Appendix
+#if data.simulation != none [
+  == Final-window metrics per agent
+  #let sim = data.simulation
+  The largest |component| over the final window (the last 25 % of the horizon), per agent and run; percent of the
+  leader's amplitude $A$; peak $|u|$ over the whole run.
+  #show table: it => it
+  #table(columns: sim.metrics.columns, align: (left, left, left, right, right, right, right, right),
+    table.header(repeat: true, ..sim.metrics.cells.slice(0, sim.metrics.columns).map(strong)),
+    ..sim.metrics.cells.slice(sim.metrics.columns))
+]
+== Choices mascot makes where the paper is silent or ambiguous
+#table(columns: (auto, 1fr), table.header([*what*], [*choice*]), ..data.choices.map(c => (rich(c.what), rich(c.choice))).flatten())
+== Versions
+Produced by #meta.versions.map(v => v.name + " " + v.version).join(", "). Design #raw(meta.source), SHA-256 #raw(meta.sha256).

@@ -42,7 +42,7 @@ def test_paper_report_without_simulation(tmp_path):
     assert f"{check['lemma4']['lambda_max_delta']:.6g}" in text  # 5.78339
     assert "−1399" in text and check["kappa"] == -1399.0
     assert "4.4142" in text and "disagrees" in text  # the paper's λ_max(Δ) claim
-    assert "Upsilon_i^1 of (19) is not given" in text  # the design's ASSUMPTION comments are listed
+    assert "of (19) is not given" in text  # the design's ASSUMPTION comments are listed (Υ typeset as math)
     assert check["design"] in text and "--no-simulate" in text
 
 
@@ -52,12 +52,13 @@ def test_report_beyond_the_paper_with_simulation(tmp_path):
     assert p.returncode == 0, p.stderr
     text = pdf_text(out)
     check = json.loads(run("check", str(DESIGNS / "feasible_scalar.toml"), "--json").stdout)
+    text = " ".join(text.split())  # the verdict paragraph is set in a box: a phrase may wrap
     assert check["feasible"] and "satisfies Theorem 1 as printed" in text
     assert f"{check['kappa']:.6g}" in text  # 0.49975
     assert "Lyapunov audit" in text and "Fig. 3" in text
     assert "M = 57" in text  # the design bounds its constants: M of (77), hand-derived in test_check.py
-    # graph + Figs. 3-6 + per agent the two observer comparisons (3 agents) + the Lyapunov audit
-    assert text.replace("\xa0", " ").count("Figure ") >= 1 + 4 + 2 * 3 + 1
+    # condensed (issue 16): Figs. 3 + 6, Figs. 4 + 5, the observer difference (Figs. 8-15), the Lyapunov audit
+    assert text.replace("\xa0", " ").count("Figure ") >= 3 + 1 and "Figs. 8–15" in text
 
 
 def test_bad_design_gives_exit_2_and_no_pdf(tmp_path):

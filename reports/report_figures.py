@@ -1,0 +1,292 @@
+"""The report's condensed simulation figures: small multiples, decimated to what a page shows.
+
+Per run (a variant with and without the observer) three figures, each one text-width wide:
+
+================  ==============  ================================================================
+file              paper           content
+================  ==============  ================================================================
+``overview.png``  Figs. 3 and 6   row 1: y_i and y^d per component; row 2: u_i per input on a
+                                  log-time axis (all of their motion is in the first 0.1 s)
+``errors.png``    Figs. 4 and 5   tracking and consensus errors per component: the whole horizon
+                                  on a log-time axis and the final window zoomed, with the bands
+``observer.png``  Figs. 8-15      per agent, |with − without observer| of both errors on a log
+                                  scale (the two curves overlap to the eye on linear axes)
+================  ==============  ================================================================
+
+Every curve is decimated with :func:`envelope`: per pixel column of the panel the first,
+minimum, maximum and last sample, so peaks survive and a 20 001-sample run is drawn from
+a few thousand points. Design names are passed through
+:func:`mascot.design.values.figure_text` (never mathtext).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mascot.design.values import figure_text
+
+__all__ = ["envelope", "report_figures", "symlog_ticks", "PAGE_WIDTH", "MODEL_LABELS"]
+
+#: Per built-in model: names of the output components, unit of y, unit of u.
+MODEL_LABELS = {"quadrotor_attitude": (("φ", "θ", "ψ"), "rad", "N·m")}
+
+#: The report's text width (inches): figures are drawn at the size they are printed.
+PAGE_WIDTH = 6.7
+_DPI = 200
+_RC = {"font.size": 7, "axes.titlesize": 7, "axes.labelsize": 7, "xtick.labelsize": 6.5, "ytick.labelsize": 6.5,
+       "legend.fontsize": 6.5, "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 0.9,
+       "svg.hashsalt": "mascot", "path.simplify": True}
+
+
+def envelope(t: np.ndarray, v: np.ndarray, columns: int = 600) -> tuple[np.ndarray, np.ndarray]:
+    """Decimate ``v(t)`` to at most ``4 * columns`` points keeping every column's extremes.
+
+    The samples are cut into ``columns`` consecutive groups; each contributes its first,
+    smallest, largest and last sample, in time order. Short series are returned as they are.
+
+    >>> t = np.arange(10.0); v = np.array([0, 5, 0, 0, -3, 0, 0, 0, 0, 1.0])
+    >>> tt, vv = envelope(t, v, columns=2)
+    >>> float(vv.max()), float(vv.min()), tt.size <= 8
+    (5.0, -3.0, True)
+    """
+    t, v = np.asarray(t, dtype=float), np.asarray(v, dtype=float)
+    K = t.size
+    if K <= 4 * columns:
+        return t, v
+    width = -(-K // columns)
+    cols = -(-K // width)
+    pad = np.full(cols * width, np.nan)
+    pad[:K] = v
+    block = pad.reshape(cols, width)
+    base = np.arange(cols) * width
+    with np.errstate(invalid="ignore"):
+        safe_lo = np.where(np.isfinite(block), block, np.inf)
+        safe_hi = np.where(np.isfinite(block), block, -np.inf)
+    lo = base + np.argmin(safe_lo, axis=1)
+    hi = base + np.argmax(safe_hi, axis=1)
+    last = np.minimum(base + width - 1, K - 1)
+    sel = np.unique(np.concatenate([base, lo, hi, last]))
+    return t[sel], v[sel]
+
+
+def symlog_ticks(ax, values: np.ndarray, linthresh: float, max_ticks: int = 3) -> None:
+    """Put a symlog y axis's major ticks at 0 and ±10^k, at most ``max_ticks`` per sign.
+
+    Decades are skipped evenly so two labels are never closer than the linear region's
+    height; ±``linthresh`` itself is not labelled (it would sit on top of 0).
+    """
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    top = float(np.max(np.abs(finite))) if finite.size else linthresh
+    k0 = int(np.floor(np.log10(linthresh))) + 1
+    k1 = max(k0, int(np.ceil(np.log10(max(top, linthresh)))))
+    step = max(1, int(np.ceil((k1 - k0 + 1) / max_ticks)))
+    decades = list(range(k1, k0 - 1, -step))[::-1]
+    ticks = [0.0]
+    if finite.size and finite.max() > linthresh:
+        ticks += [10.0 ** k for k in decades]
+    if finite.size and finite.min() < -linthresh:
+        ticks += [-(10.0 ** k) for k in decades]
+    ax.yaxis.set_major_locator(FixedLocator(sorted(ticks)))
+    ax.yaxis.set_minor_locator(NullLocator())
+
+    def label(x, _pos) -> str:
+        if x == 0:
+            return "0"
+        k = int(round(np.log10(abs(x))))
+        return ("−" if x < 0 else "") + f"$10^{{{k}}}$"
+
+    ax.yaxis.set_major_formatter(FuncFormatter(label))
+
+
+def _figure(rows: int, cols: int, height: float, sharex: bool = False):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(PAGE_WIDTH, height), dpi=_DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False, sharex="row" if sharex else False)
+    return fig, axes
+
+
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, format="png", dpi=_DPI, metadata={"Software": None})
+    return path
+
+
+def _positive_time(t: np.ndarray) -> np.ndarray:
+    """The samples drawn on a log-time axis: t > 0."""
+    return t > 0
+
+
+def _agent_styles(N: int) -> list[dict]:
+    return [{"color": f"C{i % 10}", "label": f"agent {i + 1}"} for i in range(N)]
+
+
+def _overview(path: Path, res, comp, yu, uu, shown: int) -> Path:
+    t, y, yd, u = res.t, res.y, res.yd, res.u
+    m, s = y.shape[2], u.shape[2]
+    cols = max(m, s)
+    fig, axes = _figure(2, cols, 3.3)
+    styles = _agent_styles(shown)
+    for j in range(cols):
+        ax = axes[0, j]
+        if j < m:
+            for i in range(shown):
+                ax.plot(*envelope(t, y[:, i, j]), **styles[i])
+            ax.plot(*envelope(t, yd[:, j]), color="k", ls="--", lw=1.1, label="leader")
+            ax.set_title(f"output {comp[j]}" + (f" ({yu})" if yu else ""))
+            ax.set_xlabel("t (s)")
+        else:
+            ax.set_visible(False)
+        ax = axes[1, j]
+        if j < s:
+            pos = _positive_time(t)
+            vals = u[pos, :shown, j]
+            for i in range(shown):
+                ax.plot(*envelope(t[pos], u[pos, i, j]), **styles[i])
+            ax.set_xscale("log")
+            finite = vals[np.isfinite(vals)]
+            tail = np.abs(u[t >= 0.5 * t[-1], :shown, j])
+            lin = max(float(np.nanmax(tail)) if tail.size else 1.0, 1e-6)
+            if finite.size and np.nanmax(np.abs(finite)) > 100 * lin:
+                ax.set_yscale("symlog", linthresh=lin)
+                symlog_ticks(ax, finite, lin)
+            ax.set_title(f"input {j + 1}" + (f" ({uu})" if uu else "") + ", log time")
+            ax.set_xlabel("t (s), log scale")
+        else:
+            ax.set_visible(False)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), frameon=False)
+    fig.subplots_adjust(left=0.07, right=0.99, top=0.87, bottom=0.11, hspace=0.55, wspace=0.28)
+    return _save(fig, path)
+
+
+def _errors(path: Path, res, comp, yu, bands, window, shown: int) -> Path:
+    t = res.t
+    series = [("tracking y − yᵈ", res.y - res.yd[:, None, :], bands.get("tracking")),
+              ("consensus z¹", res.z1, bands.get("consensus"))]
+    m = res.y.shape[2]
+    fig, axes = _figure(4, m, 5.6)
+    styles = _agent_styles(shown)
+    pos = _positive_time(t)
+    fin = (t >= window[0]) if window is not None else np.ones_like(t, dtype=bool)
+    for r, (what, data, band) in enumerate(series):
+        for j in range(m):
+            ax = axes[2 * r, j]
+            for i in range(shown):
+                ax.plot(*envelope(t[pos], data[pos, i, j]), **styles[i])
+            ax.set_xscale("log")
+            if r == 0:
+                ax.set_title(comp[j] + (f" ({yu})" if yu else ""))
+            ax = axes[2 * r + 1, j]
+            for i in range(shown):
+                ax.plot(*envelope(t[fin], data[fin, i, j]), **styles[i])
+            top = float(np.nanmax(np.abs(data[fin, :shown, j]))) if fin.any() else 1.0
+            if band is not None and np.isfinite(band):
+                for sgn in (1, -1):
+                    ax.axhline(sgn * band, color="0.25", ls=":", lw=1.0, label="claimed bound" if sgn > 0 else None)
+                top = max(top, band)
+            top = top if np.isfinite(top) and top > 0 else 1.0
+            ax.set_ylim(-1.15 * top, 1.15 * top)
+    for r, (what, _, _) in enumerate(series):
+        axes[2 * r, 0].set_ylabel(f"{what}\nwhole run (log t)")
+        axes[2 * r + 1, 0].set_ylabel(f"{what}\nfinal window")
+    for j in range(m):
+        axes[-1, j].set_xlabel("t (s)")
+        axes[0, j].set_xlabel("t (s), log scale")
+    handles, labels = axes[1, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), frameon=False)
+    fig.subplots_adjust(left=0.1, right=0.99, top=0.92, bottom=0.06, hspace=0.5, wspace=0.25)
+    return _save(fig, path)
+
+
+def _observer(path: Path, res, res0, shown: int) -> tuple[Path, list[dict[str, float]]]:
+    K = min(res.t.size, res0.t.size)
+    t = res.t[:K]
+    track = np.abs((res.y - res.yd[:, None, :])[:K] - (res0.y - res0.yd[:, None, :])[:K]).max(axis=2)
+    cons = np.abs(res.z1[:K] - res0.z1[:K]).max(axis=2)
+    cols = min(shown, 4)
+    rows = -(-shown // cols)
+    fig, axes = _figure(rows, cols, 1.75 * rows + 0.5)
+    from matplotlib.ticker import NullFormatter
+
+    finite = np.concatenate([track[:, :shown].ravel(), cons[:, :shown].ravel()])
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    stats = []
+    for i in range(shown):
+        ax = axes[i // cols, i % cols]
+        for data, style in ((track[:, i], {"color": "tab:red", "label": "tracking error"}),
+                            (cons[:, i], {"color": "tab:blue", "ls": "--", "label": "consensus error"})):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tt, vv = envelope(t, data)
+                ax.semilogy(tt, np.where(vv > 0, vv, np.nan), **style)
+        stats.append({"agent": i + 1, "tracking": float(np.nanmax(track[:, i])),
+                      "consensus": float(np.nanmax(cons[:, i]))})
+        if not np.any(track[:, i] > 0) and not np.any(cons[:, i] > 0):
+            ax.text(0.5, 0.5, "identical", transform=ax.transAxes, ha="center")
+        ax.set_title(f"agent {i + 1}")
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        if finite.size:
+            ax.set_ylim(0.7 * finite.min(), 1.4 * finite.max())
+        if i % cols:
+            ax.set_yticklabels([])
+        ax.set_xlabel("t (s)")
+    for k in range(shown, rows * cols):
+        axes[k // cols, k % cols].set_visible(False)
+    axes[0, 0].set_ylabel("|with − without|")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=2, frameon=False)
+    fig.subplots_adjust(left=0.08, right=0.99, top=1 - 0.5 / (1.75 * rows + 0.5), bottom=0.5 / (1.75 * rows + 0.5),
+                        hspace=0.6, wspace=0.3)
+    return _save(fig, path), stats
+
+
+def report_figures(out_dir: Path, result, comparison=None, *, model: str | None = None,
+                   bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
+                   max_agents: int = 12) -> dict[str, object]:
+    """Draw the report's figures of one run (see the module docstring) into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : Path
+        An existing folder.
+    result : SimulationResult
+        The run with the observer.
+    comparison : SimulationResult, optional
+        The same loop without the observer (adds ``observer.png``).
+    model : str, optional
+        For component names and units (:data:`MODEL_LABELS`).
+    bands : dict, optional
+        ``{"tracking": e, "consensus": e}``: claimed absolute bounds drawn in the final window.
+    window : (float, float), optional
+        The final window.
+    max_agents : int
+        Agents drawn (the first ones).
+
+    Returns
+    -------
+    dict
+        ``paths`` (list of Path, in print order) and ``observer`` (per agent the largest
+        |with − without| of both errors; empty without ``comparison``).
+    """
+    import matplotlib
+
+    out_dir = Path(out_dir)
+    names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
+    m = result.y.shape[2]
+    comp = [figure_text(names[j]) if j < len(names) else f"component {j + 1}" for j in range(m)]
+    shown = min(result.y.shape[1], max_agents)
+    paths: list[Path] = []
+    stats: list[dict[str, float]] = []
+    with matplotlib.rc_context(_RC):
+        paths.append(_overview(out_dir / "overview.png", result, comp, yu, uu, shown))
+        paths.append(_errors(out_dir / "errors.png", result, comp, yu, bands or {}, window, shown))
+        if comparison is not None:
+            p, stats = _observer(out_dir / "observer.png", result, comparison, shown)
+            paths.append(p)
+    return {"paths": paths, "observer": stats}
