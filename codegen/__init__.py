@@ -7,8 +7,11 @@ One module per concept: :mod:`.naming` (names fixed by rule, sanitised), :mod:`.
 :mod:`.network_c` (``mascot_network.h``), :mod:`.example` (``main.c``), :mod:`.generate`
 (a whole project and its manifest hash), :mod:`.build` (make, the build cache),
 :mod:`.samples` (operating points, random inputs), :mod:`.csim` (the C simulation
-backend), :mod:`.validate` (C against CasADi). C templates: ``templates/`` (simulator,
-Dormand-Prince, Makefile, CMakeLists.txt).
+backend), :mod:`.validate` (C against CasADi), :mod:`.ctext` (finishing CasADi's text:
+warning-free, true single precision), :mod:`.targets` (Cortex-M targets, the test-image
+folder), :mod:`.target_image` (its test program and data), :mod:`.target_run` (build, QEMU,
+comparison, sizes). C templates: ``templates/`` (simulator, Dormand-Prince, Makefile,
+CMakeLists.txt, ``target_*`` for the test image).
 See docs/codegen.md.
 """
 
@@ -28,6 +31,9 @@ _EXPORTS = {
     "deviation": ".validate",
     "RuntimeInputs": ".inputs", "runtime_inputs": ".inputs", "write_inputs": ".inputs", "read_inputs": ".inputs",
     "inputs_header": ".inputs",
+    "finish_source": ".ctext", "Target": ".targets", "TARGETS": ".targets", "get_target": ".targets",
+    "missing_tools": ".targets", "write_target": ".targets", "run_target": ".target_run", "TARGET_TOL": ".target_run",
+    "FLOAT_CONTROLLER_TOL": ".validate",
 }
 
 __all__ = sorted(_EXPORTS)

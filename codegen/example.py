@@ -15,18 +15,26 @@ import numpy as np
 from . import naming
 from .spec import CodegenSpec
 
-__all__ = ["example_source", "STEPS"]
+__all__ = ["example_source", "literal", "STEPS"]
 
 STEPS = 1000
 
 
-def _arr(name: str, values) -> str:
-    vals = [repr(float(v)) for v in np.asarray(values, dtype=float).ravel()]
+def literal(value: float, real: str) -> str:
+    """``value`` as a C literal of type ``real``: ``repr`` for double, 9 digits and ``f`` for float (exact)."""
+    if real == "float":
+        text = f"{float(np.float32(value)):.9g}"
+        return text + ("f" if any(ch in text for ch in ".e") else ".f")
+    return repr(float(value))
+
+
+def _arr(name: str, values, real: str) -> str:
+    vals = [literal(v, real) for v in np.asarray(values, dtype=float).ravel()]
     return f"  static const casadi_real {name}[{max(1, len(vals))}] = {{{', '.join(vals) or '0'}}};"
 
 
-def example_source(spec: CodegenSpec, design, step: float) -> str:
-    """The text of ``main.c`` for ``spec``."""
+def example_source(spec: CodegenSpec, design, step: float, real: str = "double") -> str:
+    """The text of ``main.c`` for ``spec`` (literals of type ``real``)."""
     m = spec.m
     yd0 = np.asarray(spec.leader(0.0), dtype=float).ravel()
     x0 = [np.asarray(a.initial_state, dtype=float).ravel() for a in design.agents]
@@ -36,9 +44,9 @@ def example_source(spec: CodegenSpec, design, step: float) -> str:
         c, M = cs.controller, cs.name.upper()
         xn0 = np.concatenate([x0[j - 1][:m] for j in c.neighbours]) if c.neighbours else np.zeros(0)
         blocks.append(f"""  {{ /* controller {cs.index}, measurements of agent {i} at t = 0 */
-{_arr("x", x0[i - 1])}
-{_arr("xn", xn0)}
-{_arr("yd", yd0)}
+{_arr("x", x0[i - 1], real)}
+{_arr("xn", xn0, real)}
+{_arr("yd", yd0, real)}
     casadi_real xi[{max(1, cs.nxi)}], u[{max(1, spec.s)}];
     casadi_int iw[{M}_SZ_IW];
     casadi_real w[{M}_SZ_W];
@@ -73,7 +81,7 @@ static void print_vec(const char* label, const casadi_real* v, int n) {{
 }}
 
 int main(void) {{
-  const casadi_real h = {step!r};
+  const casadi_real h = {literal(step, real)};
   int bad = 0;
 {body}
   printf(bad ? "NOT FINITE\\n" : "ok: all outputs finite\\n");

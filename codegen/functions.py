@@ -6,7 +6,8 @@
 under its fixed name and writes one ``<file>.c`` + ``<file>.h`` per file with
 ``casadi.CodeGenerator`` (``with_header``, ``casadi_real`` double or float,
 ``casadi_int`` ``long long int``: both are ``#ifndef`` defaults, so ``-Dcasadi_int=int``
-makes an embedded build). Internal symbols of each file carry their own prefix
+makes an embedded build); each ``.c`` is then finished by :func:`.ctext.finish_source`
+(unused parameters, float literals and float libm calls for ``float``). Internal symbols of each file carry their own prefix
 ``<prefix>_<file stem>`` so that several files (and several designs) link together.
 
 The work sizes come from the generated header's ``<name>_SZ_ARG/RES/IW/W`` macros,
@@ -20,6 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
+
+from .ctext import finish_source
 
 __all__ = ["WorkSize", "FunctionRegistry", "REALS"]
 
@@ -99,6 +102,8 @@ class FunctionRegistry:
             for f in self.functions(file):
                 cg.add(f)
             cg.generate(str(out_dir) + "/")
+            source = out_dir / f"{file}.c"  # strict-C99 clean, true single precision for float (.ctext)
+            source.write_text(finish_source(source.read_text(), "double" if file in double else real))
             found: dict[str, dict[str, int]] = {}
             for name, kind, value in _SZ.findall((out_dir / f"{file}.h").read_text()):
                 found.setdefault(name, {})[kind.lower()] = int(value)

@@ -192,10 +192,10 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
             "CTRL_SRC": ctrl_src}
     texts = {
         naming.AGENT_HEADER: agent_header(spec, sizes, info, real, versions),
-        naming.AGENT_SOURCE: agent_source(spec, versions),
+        naming.AGENT_SOURCE: agent_source(spec, versions, design.graph.adjacency, design.graph.pinning, real),
         naming.NETWORK_HEADER: network_header(spec, sizes, sim.step, sim.t_final, output_step),
         naming.INPUTS_HEADER: inputs_header(spec, design),
-        naming.EXAMPLE_SOURCE: example_source(spec, design, sim.step),
+        naming.EXAMPLE_SOURCE: example_source(spec, design, sim.step, real),
         naming.SIM_SOURCE: _template("mascot_sim.c", {}),
         "mascot_dopri.h": _template("mascot_dopri.h", {}),
         "Makefile": _template("Makefile.in", subs),

@@ -18,11 +18,12 @@ elements, one pair per thread).
 
 from __future__ import annotations
 
+from .ctext import PRECISION_BLOCK
 from .functions import WorkSize
 from .spec import ControllerSpec, CodegenSpec
 from .update import METHOD, RK4_STABILITY
 
-__all__ = ["agent_header", "agent_source", "PAPER"]
+__all__ = ["agent_header", "agent_source", "PAPER", "table_name"]
 
 PAPER = "F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404"
 
@@ -140,7 +141,8 @@ def agent_header(spec: CodegenSpec, sizes: dict[str, WorkSize], info: dict[int, 
 extern "C" {{
 #endif
 #define MASCOT_MAX(a, b) ((a) > (b) ? (a) : (b))
-{blocks}
+{PRECISION_BLOCK if real == "float" else ""}{blocks}
+{_table_decl(spec)}
 #ifdef __cplusplus
 }} /* extern "C" */
 #endif
@@ -175,7 +177,7 @@ int {f}_update(const casadi_real* x, const casadi_real* xn, const casadi_real* y
     casadi_real h, casadi_real* u, casadi_int* iw, casadi_real* w) {{
   const casadi_real* arg[{f}_step_SZ_ARG];
   casadi_real* res[{f}_step_SZ_RES];
-  casadi_real* next = w + {f}_step_SZ_W; /* ξ⁺ after the step's own work */
+  casadi_real* next = w + {f}_step_SZ_W; /* xi+ after the step's own work */
   int k = 0, j, flag;
   arg[k++] = x; arg[k++] = xn; {yd}arg[k++] = xi; arg[k++] = &h;
   res[0] = u; res[1] = next;
@@ -186,10 +188,89 @@ int {f}_update(const casadi_real* x, const casadi_real* xn, const casadi_real* y
 """
 
 
-def agent_source(spec: CodegenSpec, versions: str) -> str:
-    """The text of ``mascot_agent.c``: the wrappers declared in ``mascot_agent.h``."""
+def table_name(spec: CodegenSpec) -> str:
+    """The C name of the agents table, ``<prefix>_agents``."""
+    return f"{spec.prefix}_agents"
+
+
+def _table_decl(spec: CodegenSpec) -> str:
+    p, P = spec.prefix, spec.prefix.upper()
+    return f"""/* ------------------------------------------------------------------------------------------
+ * The agents table: {table_name(spec)}[i - 1] is agent i's controller (its three functions), its
+ * neighbours j (1-based, increasing: the order of xn) with their a_ij, and its pinning gain h_i
+ * (pinned = h_i > 0: pass yd). Agents that share a controller share its functions, not their
+ * neighbour lists. Defined in mascot_agent.c.
+ */
+#define {P}_N_AGENTS {spec.N}
+typedef int (*{p}_eval_fn)(const casadi_real* x, const casadi_real* xn, const casadi_real* yd,
+    const casadi_real* xi, casadi_real* u, casadi_real* dxi, casadi_int* iw, casadi_real* w);
+typedef int (*{p}_xi0_fn)(const casadi_real* x, const casadi_real* xn, const casadi_real* yd,
+    casadi_real* xi0, casadi_int* iw, casadi_real* w);
+typedef int (*{p}_update_fn)(const casadi_real* x, const casadi_real* xn, const casadi_real* yd,
+    casadi_real* xi, casadi_real h, casadi_real* u, casadi_int* iw, casadi_real* w);
+typedef struct {{
+  int agent;                  /* i, 1-based */
+  int controller;             /* c of mascot_ctrl<c>, 1-based */
+  {p}_eval_fn eval;
+  {p}_xi0_fn xi0;
+  {p}_update_fn update;
+  int pinned;                 /* 1 if h_i > 0 (the functions read yd) */
+  casadi_real pinning;        /* h_i */
+  int n_neighbours;           /* deg_i; xn holds deg_i * m values */
+  const int* neighbours;      /* j, 1-based, increasing (NULL if none) */
+  const casadi_real* weights; /* a_ij, same order (NULL if none) */
+  int nxi;                    /* internal states */
+  int sz_iw, sz_w;            /* work sizes of this controller */
+}} {p}_agent_t;
+extern const {p}_agent_t {table_name(spec)}[{P}_N_AGENTS];
+"""
+
+
+def _table_def(spec: CodegenSpec, adjacency, pinning, real: str) -> str:
+    def lit(v: float) -> str:
+        return f"MASCOT_F({float(v)!r})" if real == "float" else repr(float(v))
+
+    lists, rows = [], []
+    for i in range(spec.N):
+        cs = spec.controllers[spec.agent_ctrl[i] - 1]
+        nb = [j + 1 for j in spec.col[spec.row_ptr[i]:spec.row_ptr[i + 1]]]
+        nbs, ws = "NULL", "NULL"
+        if nb:
+            lists.append(f"static const int {spec.prefix}_nb{i + 1}[{len(nb)}] = {{{', '.join(map(str, nb))}}};")
+            lists.append(f"static const casadi_real {spec.prefix}_a{i + 1}[{len(nb)}] = "
+                         f"{{{', '.join(lit(adjacency[i][j - 1]) for j in nb)}}};")
+            nbs, ws = f"{spec.prefix}_nb{i + 1}", f"{spec.prefix}_a{i + 1}"
+        M, f = _macros(cs), cs.name
+        rows.append(f"  {{{i + 1}, {cs.index}, {f}_eval, {f}_xi0, {f}_update, {M}_PINNED, {lit(pinning[i])}, "
+                    f"{len(nb)}, {nbs}, {ws}, {M}_NXI, {M}_SZ_IW, {M}_SZ_W}}")
+    body = ",\n".join(rows)
+    return "\n".join(lists) + f"""
+const {spec.prefix}_agent_t {table_name(spec)}[{spec.prefix.upper()}_N_AGENTS] = {{
+{body}
+}};
+"""
+
+
+def agent_source(spec: CodegenSpec, versions: str, adjacency=None, pinning=None, real: str = "double") -> str:
+    """The text of ``mascot_agent.c``: the wrappers declared in ``mascot_agent.h`` and the agents table.
+
+    ``adjacency`` (N x N) and ``pinning`` (N) are the design's a_ij and h_i; without them
+    the weights are the controllers' own and h_i is 1 for pinned agents, 0 otherwise.
+    """
+    import numpy as np
+
+    if adjacency is None or pinning is None:
+        adjacency, pinning = np.zeros((spec.N, spec.N)), np.zeros(spec.N)
+        for i in range(spec.N):
+            c = spec.controllers[spec.agent_ctrl[i] - 1].controller
+            pinning[i] = 1.0 if c.pinned else 0.0
+            for j, a in zip(spec.col[spec.row_ptr[i]:spec.row_ptr[i + 1]], c.weights):
+                adjacency[i][j] = a
     body = "".join(_wrappers(cs) for cs in spec.controllers)
-    return f"""/* mascot_agent.c: wrappers of the generated controllers (see mascot_agent.h).
+    return f"""/* mascot_agent.c: wrappers of the generated controllers and the agents table (see mascot_agent.h).
  * Generated by {versions}. Do not edit. */
+#include <stddef.h>
+
 #include "mascot_agent.h"
-{body}"""
+{body}
+{_table_def(spec, np.asarray(adjacency, dtype=float), np.asarray(pinning, dtype=float).ravel(), real)}"""

@@ -6,7 +6,8 @@ called through ctypes on ``samples`` random inputs (:func:`.samples.random_input
 compared with the CasADi Functions they were generated from. The figure is
 max over inputs k and output components c of |C − CasADi| / max(1, max_k |CasADi_c|):
 the largest difference relative to each component's scale. Double builds must stay
-within :data:`CONTROLLER_TOL`; a float build reports its error against double.
+within :data:`CONTROLLER_TOL`; a float build (true single precision, :mod:`.ctext`) within
+:data:`FLOAT_CONTROLLER_TOL` = 128 float epsilons against the double Functions.
 
 Simulation (:func:`validate_simulation`): the compiled closed loop against the CasADi
 RK4 backend (:func:`mascot.simulate.simulation.simulate`) on the same step and output grid.
@@ -32,10 +33,13 @@ from .samples import random_inputs
 from .spec import CodegenSpec
 from .update import update_expressions
 
-__all__ = ["validate_project", "CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation",
+__all__ = ["validate_project", "CONTROLLER_TOL", "FLOAT_CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation",
            "deviation"]
 
 CONTROLLER_TOL = 1e-12
+#: The float build against the double CasADi Function: 128 float epsilons (2^-23) relative, room for the
+#: rounding of the inputs to float and of a few hundred float operations (measured on the paper: 5e-7).
+FLOAT_CONTROLLER_TOL = 128 * float(np.finfo(np.float32).eps)
 SIMULATION_TOL = 1e-9
 DEFAULT_HORIZON = 1.0
 _LIB = "libmascot_agent.so"
@@ -119,9 +123,9 @@ def validate_controllers(project: Path, spec: CodegenSpec, real: str = "double",
         rows.append({"controller": cs.index, "agents": list(cs.agents), "samples": K, "errors": errs,
                      "max": max(errs.values()), "ctypes_call_s": per_call})
     worst = max(r["max"] for r in rows)
+    tol = CONTROLLER_TOL if real == "double" else FLOAT_CONTROLLER_TOL
     return {"real": real, "samples": samples, "step": step, "controllers": rows, "max": worst,
-            "tolerance": CONTROLLER_TOL if real == "double" else None,
-            "passed": bool(worst <= CONTROLLER_TOL) if real == "double" else None}
+            "tolerance": tol, "passed": bool(worst <= tol)}
 
 
 def deviation(w_c: np.ndarray, w_ref: np.ndarray) -> float:

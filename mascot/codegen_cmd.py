@@ -6,7 +6,10 @@ into the output folder (new or empty unless ``force``); with ``build`` it runs
 CasADi on ``samples`` random inputs each and the compiled closed loop with the CasADi
 RK4 backend (:mod:`mascot.codegen.validate`), over ``validation_horizon`` seconds
 (default :data:`~mascot.codegen.validate.DEFAULT_HORIZON`, or the design's horizon if
-shorter; ``None`` with ``full=True``: the design's whole horizon). Returns the summary
+shorter; ``None`` with ``full=True``: the design's whole horizon). With ``target``
+(``--target cortex-m4f|cortex-m3``) it also writes the test image folder ``target/``
+(:mod:`mascot.codegen.targets`) and, with ``build``, builds it, runs it in QEMU and
+compares with the host build (:mod:`mascot.codegen.target_run`). Returns the summary
 ``--json`` prints and the exit code: 0, or 1 when a validation figure exceeds its
 tolerance or the example fails.
 """
@@ -17,12 +20,12 @@ from pathlib import Path
 
 from mascot.design.errors import UsageError
 
-__all__ = ["run_codegen", "print_codegen"]
+__all__ = ["run_codegen", "print_codegen", "target_lines"]
 
 
 def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str = "double", variant: str | None = None,
                 observer: bool = True, network: bool = True, validation_horizon: float | None = None,
-                full: bool = False, samples: int = 1000) -> tuple[dict, int]:
+                full: bool = False, samples: int = 1000, target: str | None = None) -> tuple[dict, int]:
     """Run ``mascot codegen``; return (summary, exit code). See the module docstring."""
     from mascot.codegen.generate import generate_project
     from mascot.codegen.validate import DEFAULT_HORIZON, validate_project
@@ -33,6 +36,11 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         raise UsageError(f"must be > 0, found {validation_horizon}", option="--validation-horizon")
     if samples < 1:
         raise UsageError(f"must be >= 1, found {samples}", option="--samples")
+    tgt = None
+    if target is not None:
+        from mascot.codegen.targets import get_target
+
+        tgt = get_target(target)
     check_writable(out, option="-o", folder=True)
     design = load_design(design_path)
     gen = generate_project(design, Path(out), variant=variant, observer=observer, network=network, real=real,
@@ -41,8 +49,13 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
     summary = {
         "design": design.name, "out": str(out), "real": real, "files": list(gen.files), "prefix": spec.prefix,
         "hash": gen.manifest["hash"], "variant": variant, "observer": observer, "network": network,
-        "controllers": gen.manifest["controllers"], "built": False,
+        "controllers": gen.manifest["controllers"], "built": False, "target": None,
     }
+    if tgt is not None:
+        from mascot.codegen.targets import write_target
+
+        summary["files"] += write_target(gen, tgt)
+        summary["target"] = {"target": tgt.name, "machine": tgt.machine, "built": False}
     if not build:
         return summary, 0
     horizon = None if full else (validation_horizon if validation_horizon is not None else DEFAULT_HORIZON)
@@ -51,6 +64,11 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
                                              else "requested")
     ok = summary["example"]["ok"] and summary["controller"]["max"] <= (
         summary["controller"]["tolerance"] or float("inf")) and summary["simulation"]["passed"]
+    if tgt is not None:
+        from mascot.codegen.target_run import run_target
+
+        summary["target"] = {**run_target(gen, tgt), "built": True}
+        ok = ok and summary["target"]["passed"]
     return summary, 0 if ok else 1
 
 
@@ -77,3 +95,26 @@ def print_codegen(summary: dict, console=None) -> None:
               + (f": {ex['output'][0]}" if ex["output"] else ""), markup=False)
     for line in codegen_text(summary["controller"], summary["simulation"]):
         con.print(line, highlight=False, markup=False)
+    if summary.get("target") and summary["target"].get("built"):
+        for line in target_lines(summary["target"]):
+            con.print(line, highlight=False, markup=False)
+
+
+def target_lines(t: dict) -> list[str]:
+    """The lines ``mascot codegen --build --target`` prints about the target image."""
+    lines = [f"target {t['target']} ({t['fpu']}), qemu-system-arm -machine {t['machine']}: image ran in "
+             f"{t['qemu_s']:.2f} s; casadi_real {t['real']}; target vs host build of the same precision: max "
+             f"{t['max_target_vs_host']:.3g} relative ({'bit-identical' if t['bit_identical'] else 'not bit-identical'}; "
+             f"tolerance {t['tolerance']:.3g}): {'PASSED' if t['passed'] else 'FAILED'}"]
+    for r in t["controllers"]:
+        insns = (f"{r['instructions']:.0f} instructions per update (qemu -icount shift=0, SysTick)"
+                 if r["instructions"] is not None else "instructions not counted")
+        lines.append(f"  controller {r['controller']}: {r['steps']} updates, vs host {r['target_vs_host']:.3g}, "
+                     f"vs CasADi (double) {r['vs_casadi']:.3g}; flash {r['flash']} B (mascot_ctrl{r['controller']}.o), "
+                     f"RAM {r['static_ram']} B static + {r['agent_ram']} B per agent (xi, work); stack "
+                     f"{r['stack_measured']} B measured, {r['stack_static']} B static (-fstack-usage); {insns}; "
+                     f"software-double helpers: {', '.join(r['double_helpers']) or 'none'}")
+    a = t["agent_object"]
+    lines.append(f"  mascot_agent.o (wrappers, agents table): flash {a['text']} B, RAM {a['data'] + a['bss']} B; "
+                 f"test image: {t['image']['text']} B text")
+    return lines

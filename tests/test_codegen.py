@@ -127,7 +127,14 @@ def test_library_allocates_nothing_and_writes_no_globals(built) -> None:
         objs = sorted(str(p) for p in (gen.out_dir / "build" / "lib").glob("*.o") if p.name != "main.o")
         out = subprocess.run(["nm", *objs], capture_output=True, text=True, check=True).stdout
         kinds = [line.split()[-2] for line in out.splitlines() if len(line.split()) >= 2]
-        assert not set(kinds) & {"b", "B", "d", "D", "C"}, out  # no writable data or bss
+        assert not set(kinds) & {"b", "B", "C"}, out  # no bss
+        # writable data: only the agents table (function pointers: .data.rel.ro under -fPIC, read-only after
+        # relocation), never a variable
+        data = {ln.split()[-1] for ln in out.splitlines() if len(ln.split()) == 3 and ln.split()[1] in "dD"}
+        assert data <= {f"{gen.spec.prefix}_agents"}, out
+        table = subprocess.run(["objdump", "-t", str(gen.out_dir / "build" / "lib" / "mascot_agent.o")],
+                               capture_output=True, text=True, check=True).stdout
+        assert all(".data.rel.ro" in ln for ln in table.splitlines() if ln.endswith(f" {gen.spec.prefix}_agents"))
         undefined = {ln.split()[-1] for ln in out.splitlines() if ln.strip().startswith("U ")}
         assert {u for u in undefined if not u.startswith(gen.spec.prefix)} <= allowed, undefined
 
@@ -191,4 +198,5 @@ def test_float_build_reports_its_error(tmp_path) -> None:
     assert "#define casadi_real double" in (gen.out_dir / "mascot_model.h").read_text()  # simulator: double
     make(gen.out_dir, ("shared",))
     r = validate_controllers(gen.out_dir, gen.spec, "float", 200, d.simulation.step)
-    assert r["passed"] is None and 1e-9 < r["max"] < 1e-5, r  # float rounding, ~2^-24 relative
+    # float rounding, ~2^-24 relative; since issue 17 the float build has its own tolerance (128 float eps)
+    assert r["passed"] is True and r["tolerance"] == 128 * 2.0 ** -23 and 1e-9 < r["max"] < 1e-5, r

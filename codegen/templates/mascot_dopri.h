@@ -119,7 +119,7 @@ static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
                          double atol, double limit, long progress, mascot_sim_work* k) {
   static mascot_dp_work d;
   static casadi_real out[NW];
-  double t = 0, h, done, t_end = samples * dt;
+  double t = 0, h, done, t_end = (double)samples * dt;
   long s = 1, evals = 1, j;
   if (mascot_sim_rhs(0, w, d.k[0], k) || mascot_dp_initial(w, d.k[0], rtol, atol, &h, k, &d)) return 3;
   evals = 2;
@@ -127,9 +127,9 @@ static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
   while (s <= samples) {
     if (mascot_dp_step(t, t_end, w, rtol, atol, &h, &done, k, &d, &evals)) return 3;
     hd->steps++;
-    if (s <= samples && s * dt < t + done) mascot_dp_coefficients(&d);
-    for (; s <= samples && s * dt <= (t + done) * (1 + 1e-12); ++s) {
-      double ts = s * dt;
+    if (s <= samples && (double)s * dt < t + done) mascot_dp_coefficients(&d);
+    for (; s <= samples && (double)s * dt <= (t + done) * (1 + 1e-12); ++s) {
+      double ts = (double)s * dt;
       if (ts >= t + done) for (j = 0; j < NW; ++j) out[j] = d.ynew[j];
       else mascot_dp_dense(w, done, (ts - t) / done, &d, out);
       if ((j = mascot_sim_record(f, ts, out, k))) return (int)j;

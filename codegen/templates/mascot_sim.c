@@ -247,7 +247,7 @@ int main(int argc, char** argv) {
   setvbuf(f, NULL, _IOFBF, 1 << 20); /* fewer, larger writes */
   memset(&hd, 0, sizeof hd);
   memcpy(hd.magic, "MASCOTTR", 8);
-  hd.version = 2; hd.nw = NW; hd.step = h; hd.output_step = every * h; hd.status = -1;
+  hd.version = 2; hd.nw = NW; hd.step = h; hd.output_step = (double)every * h; hd.status = -1;
   hd.record = 1 + NW + NU; hd.state_limit = limit;
   signal(SIGINT, mascot_sim_on_signal);
   signal(SIGTERM, mascot_sim_on_signal);
@@ -259,17 +259,17 @@ int main(int argc, char** argv) {
   if (!status && reltol > 0) status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress,
                                                  &work);
   for (s = 1; s <= samples && !status && reltol == 0; ++s) {
-    t = (s - 1) * hd.output_step;
+    t = (double)(s - 1) * hd.output_step;
     for (j = 0; j < every; ++j, t += h) {
       if (mascot_sim_step(t, h, w, &work)) { status = 3; break; }
       hd.steps++;
     }
     if (status) break;
-    if ((status = mascot_sim_record(f, s * hd.output_step, w, &work))) break;
+    if ((status = mascot_sim_record(f, (double)s * hd.output_step, w, &work))) break;
     hd.samples++;
     if (mascot_sim_bad(w, limit)) status = 1;
     else if (mascot_sim_stop) status = 2;
-    if (progress > 0 && s % progress == 0) { printf("t %.17g\n", s * hd.output_step); fflush(stdout); }
+    if (progress > 0 && s % progress == 0) { printf("t %.17g\n", (double)s * hd.output_step); fflush(stdout); }
   }
   hd.status = status == 4 ? 3 : status;
   printf("evals %ld\n", reltol > 0 ? mascot_dp_evals : 4 * (long)hd.steps);
