@@ -14,9 +14,10 @@ import sys
 import warnings
 from pathlib import Path
 from collections.abc import Callable
-from typing import Annotated, NoReturn, Optional
+from typing import Annotated, Literal, NoReturn, Optional
 
 import typer
+from typer.core import TyperCommand, TyperGroup
 
 from mascot.design.errors import DesignError, MascotWarning, SolverError, UsageError
 
@@ -31,6 +32,33 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+#: The choices the help lists (tests/test_cli_latency_features.py checks them against the library's).
+Variant = Literal["as-printed", "tracking"]
+Backend = Literal["python", "c", "auto"]
+Method = Literal["rk4", "rk45", "cvodes", "bdf"]
+
+
+def _no_bool_placeholder(params: list) -> list:
+    for p in params:
+        if getattr(p, "is_flag", False) and p.metavar is None:
+            p.metavar = ""  # typer shows the metavar, when one is set, instead of "<bool>"
+    return params
+
+
+class _Command(TyperCommand):
+    """A command whose flags show no ``<bool>`` placeholder in ``--help`` (typer's rich help prints one)."""
+
+    def get_params(self, ctx):  # noqa: ANN001, ANN201 - click's signature
+        return _no_bool_placeholder(super().get_params(ctx))
+
+
+class _Group(TyperGroup):
+    """The ``mascot`` group, its ``--help`` without ``<bool>``."""
+
+    def get_params(self, ctx):  # noqa: ANN001, ANN201 - click's signature
+        return _no_bool_placeholder(super().get_params(ctx))
+
+
 DesignArg = Annotated[
     Optional[Path],
     typer.Argument(help="Design file (TOML). Default: the embedded Section IV example.", show_default=False),
@@ -43,6 +71,7 @@ def _root() -> None:
 
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines on stderr.")]
 
 
 @app.command()
@@ -73,20 +102,26 @@ def check(design: DesignArg = None, json_out: JsonOpt = False,
 @app.command()
 def simulate(
     design: DesignArg = None,
-    variant: Annotated[Optional[str], typer.Option("--variant", help="Controller variant (default: the design's).")] = None,
+    variant: Annotated[Optional[Variant], typer.Option("--variant", help="Controller variant (default: the design's).")] = None,
     no_observer: Annotated[bool, typer.Option("--no-observer", help="Simulate without the HODO only.")] = False,
     no_network: Annotated[bool, typer.Option("--no-network", help="Switch the RBF networks off.")] = False,
     t_final: Annotated[Optional[float], typer.Option("--t-final", help="Horizon, s (default: the design's).")] = None,
     step: Annotated[Optional[float], typer.Option("--step", help="Integration step, s (default: the design's).")] = None,
-    method: Annotated[str, typer.Option("--method", help="rk4 (fixed step), cvodes or bdf (adaptive); with "
-                                        "--backend c: rk4 or rk45 (adaptive Dormand-Prince).")] = "rk4",
+    method: Annotated[Method, typer.Option("--method", help="rk4 (fixed step, both backends), rk45 (adaptive "
+                                           "Dormand-Prince, c), cvodes or bdf (adaptive, python).")] = "rk4",
     json_out: JsonOpt = False,
     out: Annotated[Optional[Path], typer.Option(
-        "--out", help="Output directory (default: mascot-out/<design>/<variant>).", show_default=False)] = None,
+        "--out", help="Output directory (default: <design>-simulation/<variant> in the current folder).",
+        show_default=False)] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into a non-empty output directory.")] = False,
     no_lyapunov: Annotated[bool, typer.Option("--no-lyapunov", help="Skip the Lyapunov audit of (77).")] = False,
-    backend: Annotated[str, typer.Option("--backend", help="python (CasADi) or c (generated and compiled "
-                                         "simulator, cached).")] = "python",
+    backend: Annotated[Backend, typer.Option("--backend", help="python (CasADi), c (generated and compiled "
+                                             "simulator, cached) or auto: c when a C compiler is found and the run "
+                                             "is long enough, else python.")] = "auto",
+    full_trajectory: Annotated[bool, typer.Option("--full-trajectory", help="Store the trajectories in float64 "
+                                                  "(default float32: half the size; metrics always use the "
+                                                  "full-precision run).")] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Simulate the closed loop: trajectories, Figs. 3-15, metrics, claims, Lyapunov audit.
 
@@ -94,17 +129,21 @@ def simulate(
     without the observer: the comparison Figs. 8-15 and the claim
     network_only_error_percent come from that second run. Samples every
     1e-3 s (the largest multiple of the step not above it). Writes
-    trajectory.npz (trajectory_no_observer.npz), PNG figures,
-    lyapunov.png (V, V̇ and −κV + M along the run with the observer) and
-    metrics.json into --out, which must be new or empty unless --force.
+    trajectory.npz (trajectory_no_observer.npz; float32 unless
+    --full-trajectory), PNG figures, lyapunov.png (V, V̇ and −κV + M along
+    the run with the observer) and metrics.json into --out (default
+    <design>-simulation/<variant> here), which must be new or empty unless
+    --force. The output names the backend that ran (--backend auto: the
+    compiled simulator when a C compiler is found and the run is long enough).
     Exit 0, 1 when a run diverged, 2 on bad input, 130 after Ctrl-C
     (the samples before it are written).
     """
     from .simulate_cmd import print_simulate, run_simulate
 
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
-                                 t_final=t_final, step=step, method=method, out=out, force=force, quiet=json_out,
-                                 lyapunov=not no_lyapunov, backend=backend)
+                                 t_final=t_final, step=step, method=method, out=out, force=force,
+                                 quiet=json_out or quiet, lyapunov=not no_lyapunov, backend=backend,
+                                 full_trajectory=full_trajectory)
     _emit(summary, code, json_out, print_simulate)
 
 
@@ -114,11 +153,13 @@ def report(
     output: Annotated[Optional[Path], typer.Option("-o", "--output", help="PDF to write "
                                                    "(default: <design name>-report.pdf).")] = None,
     no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Leave out the simulation section.")] = False,
-    backend: Annotated[str, typer.Option("--backend", help="Simulation backend: python or c.")] = "python",
+    backend: Annotated[Backend, typer.Option("--backend", help="Simulation backend: python, c, or auto (c when a "
+                                             "C compiler is found).")] = "auto",
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PDF.")] = False,
     sweeps: Annotated[Optional[list[Path]], typer.Option(
         "--sweep", metavar="RESULTS", help="Sweep results (.parquet or .csv of mascot sweep) to summarise in the "
         "Sweep section; repeatable.", show_default=False)] = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, sweep, assumptions.
 
@@ -126,38 +167,25 @@ def report(
     (including a --sweep file that is missing or not a results file).
     """
     from .report_cmd import run_report
+    from .simulate_cmd import Screen
 
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    console = Console(stderr=True)
-    bar: Progress | None = None  # opened at the first simulation, so a bad design prints only its error
-    tasks: dict[str, int] = {}
-
-    def progress(label: str, t: float, total: float) -> None:
-        nonlocal bar
-        if bar is None:
-            bar = Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console,
-                           transient=True)
-            bar.start()
-        if label not in tasks:
-            tasks[label] = bar.add_task(f"simulating {label}", total=total)
-        bar.update(tasks[label], completed=t)
-
+    screen = Screen(quiet)  # its first line appears at the first phase, so a bad design prints only its error
     try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
-                                progress=progress, sweeps=sweeps or ())
+                                screen=screen, sweeps=sweeps or ())
     finally:
-        if bar is not None:
-            bar.stop()
+        screen.close()
+    used = data.get("simulation_backend")
     typer.echo(f"wrote {path} (verdict: {data['check']['verdict']}; κ as printed = {data['check']['kappa']}, "
-               f"rigorous rate = {data['check']['kappa_rigorous']})")
+               f"rigorous rate = {data['check']['kappa_rigorous']}"
+               + (f"; simulations on the {used} backend" if used else "") + ")")
 
 
 @app.command()
 def refute(
     design: DesignArg = None,
-    rate: Annotated[str, typer.Option("--rate", help="The rate to attack: printed, rigorous or both.")] = "both",
+    rate: Annotated[Literal["printed", "rigorous", "both"], typer.Option(
+        "--rate", help="The rate to attack: printed, rigorous or both.")] = "both",
     region: Annotated[float, typer.Option("--region", help="R: search t in [0, t_final] and every closed-loop "
                                           "state in [−R, R].")] = 1e6,
     starts: Annotated[int, typer.Option("--starts", help="IPOPT starts per rate.")] = 9,
@@ -189,7 +217,8 @@ def synth(
     pi_max: Annotated[Optional[float], typer.Option("--pi-max", help="Cap on π_i^q (default 100).")] = None,
     target_kappa: Annotated[Optional[float], typer.Option(
         "--target-kappa", help="With --gains: the κ to reach (default: min k_i within the gain caps).")] = None,
-    solver: Annotated[str, typer.Option("--solver", help="clarabel or scs (the other is the fallback).")] = "clarabel",
+    solver: Annotated[Literal["clarabel", "scs"], typer.Option(
+        "--solver", help="clarabel or scs (the other is the fallback).")] = "clarabel",
     rigorous: Annotated[bool, typer.Option("--rigorous", help="Optimise the rigorous rate instead of the printed κ.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
@@ -212,12 +241,15 @@ def codegen(
     build: Annotated[bool, typer.Option("--build", help="Compile, run the example and validate against CasADi.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Write into a non-empty folder.")] = False,
     single: Annotated[bool, typer.Option("--float", help="casadi_real = float in the controller library.")] = False,
-    variant: Annotated[Optional[str], typer.Option("--variant", help="Controller variant (default: the design's).")] = None,
+    variant: Annotated[Optional[Variant], typer.Option("--variant", help="Controller variant (default: the design's).")] = None,
     no_observer: Annotated[bool, typer.Option("--no-observer", help="Generate without the HODO.")] = False,
     no_network: Annotated[bool, typer.Option("--no-network", help="Generate without the RBF networks.")] = False,
     horizon: Annotated[Optional[float], typer.Option("--validation-horizon", help="Seconds of closed loop "
                                                      "compared with CasADi (default 1, or the design's if shorter).")] = None,
     full: Annotated[bool, typer.Option("--full-validation", help="Compare over the design's whole horizon.")] = False,
+    target: Annotated[Optional[str], typer.Option("--target", help="Also write a Cortex-M test image: cortex-m4f "
+                                                  "(single-precision FPU) or cortex-m3 (no FPU); with --build, run "
+                                                  "it in qemu-system-arm and compare with the host.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Generate C code of the controllers (one per distinct agent), a simulator, Makefile and CMakeLists.txt.
@@ -225,13 +257,15 @@ def codegen(
     With --build: make, run ./mascot_example, and print the two validation
     figures (compiled controller vs CasADi on 1000 random inputs, compiled
     closed loop vs the CasADi RK4 backend). Exit 0, 1 when a figure is
-    above its tolerance, 2 on bad input, 3 when the build fails.
+    above its tolerance, 2 on bad input, 3 when the build fails. With --target
+    and --build also the target image in QEMU: outputs vs the host build,
+    flash, RAM, stack and instructions per update of each controller.
     """
     from .codegen_cmd import print_codegen, run_codegen
 
     summary, code = run_codegen(design, out, build=build, force=force, real="float" if single else "double",
                                 variant=variant, observer=not no_observer, network=not no_network,
-                                validation_horizon=horizon, full=full)
+                                validation_horizon=horizon, full=full, target=target)
     from mascot.simulate.trajectory import json_safe
 
     _emit(json_safe(summary), code, json_out, print_codegen)
@@ -295,6 +329,12 @@ def sweep(
                + (f"; {summary['simulators_built']} simulator build(s)" if summary["simulators_built"] else ""))
     typer.echo(f"wrote {summary['output']}" + (f" and {summary['figure']}" if summary["figure"] else ""))
     raise typer.Exit(0)
+
+
+app.info.cls = _Group  # the group's own --help, too
+for _info in app.registered_commands:  # every command: flags without "<bool>" in --help
+    if _info.cls in (None, TyperCommand):
+        _info.cls = _Command
 
 
 def _emit(summary: dict, code: int, json_out: bool, view: Callable[[dict], None]) -> NoReturn:

@@ -21,8 +21,18 @@ __all__ = ["run_report"]
 
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
                progress: Callable[[str, float, float], None] | None = None,
-               sweeps: Sequence[Path] = ()) -> tuple[Path, dict[str, Any]]:
+               sweeps: Sequence[Path] = (), screen: Any = None) -> tuple[Path, dict[str, Any]]:
     """Write the report; return (path, its data).
+
+    Independent work runs concurrently where that is safe: the synthesis section in a
+    second process (``spawn``; CasADi is not thread-safe, processes are) while this one
+    checks the design, simulates, audits and draws; the generated-code section and the
+    sections' figures stay here. With ``screen`` (:class:`mascot.simulate_cmd.Screen`)
+    every phase shows a line: compiling the simulators, each simulation, the audit and
+    figures after the runs of a variant, the synthesis, the generated code, the sweeps.
+    (The typesetting and the graph figure run inside
+    :func:`mascot.reports.build.build_report`, which takes no status hook; they take
+    well under a second here.)
 
     Parameters
     ----------
@@ -35,12 +45,16 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     simulate : bool
         Run the simulation (and generated-code) sections.
     backend : str
-        Simulation backend, one of :data:`mascot.simulate.backends.BACKENDS`.
+        Simulation backend, one of :data:`mascot.simulate.backends.BACKEND_CHOICES`
+        (``"auto"``: :func:`mascot.simulate_cmd.pick_backend`). The backend used is the
+        returned data's ``"simulation_backend"``.
     progress : callable(label, t, t_final), optional
-        Called as the simulations advance.
+        Called as the simulations advance (besides ``screen``).
     sweeps : sequence of Path
         Sweep results files (``mascot sweep -o``), each summarised in the Sweep section.
         They are read and checked before anything runs.
+    screen : Screen, optional
+        Where the phases are shown (default: nowhere).
 
     Raises
     ------
@@ -54,10 +68,12 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     from mascot.reports.simulation_section import simulation_section
     from mascot.simulate.backends import check_backend
 
-    from .simulate_cmd import sanitise
+    from .simulate_cmd import Screen, pick_backend, sanitise
 
     design = load_design(design_path)
-    check_backend(design, backend, "rk4")
+    T, h = design.simulation.t_final, design.simulation.step
+    used, reason = pick_backend(design, backend, "rk4", T, h)
+    check_backend(design, used, "rk4")
     text = design.text
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
     if out.exists() and not force:
@@ -66,11 +82,142 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     tables = [read_results(p) for p in sweeps]  # bad --sweep input fails before the simulations run
     from mascot.reports.codegen_section import report_section
 
-    sim = (lambda work: simulation_section(design, work, progress, backend)) if simulate else None
-    gen = (lambda work: report_section(design)) if simulate else None
-    from mascot.reports.synthesis_section import synthesis_section
+    screen = screen if screen is not None else Screen(quiet=True)
+    side = _SynthesisProcess(design_path, screen)
+    try:
+        from mascot.verify.check import check_design
 
-    data = build_report(design, text, out, force=force, simulation=sim, codegen=gen,
-                        synthesis=lambda work: synthesis_section(design),
-                        sweeps=[lambda work, t=t, i=i: sweep_section(t, work, i) for i, t in enumerate(tables, 1)])
+        with screen.phase("checking Lemma 4 and Theorem 1"):
+            check_design(design)  # its imports (python-control) are the cost; build_report's check is then ~10 ms
+        if simulate and used == "c":
+            _build_simulators(design, screen)
+        sim = (lambda work: _simulations(design, work, progress, used, screen, simulation_section)) if simulate \
+            else None
+
+        def gen(work):
+            with screen.phase("generated code: build and validation against CasADi"):
+                return report_section(design)
+
+        def sweep(work, t, i):
+            with screen.phase(f"sweep section {i}"):
+                return sweep_section(t, work, i)
+
+        data = build_report(design, text, out, force=force, simulation=sim, codegen=gen if simulate else None,
+                            synthesis=lambda work: side.result(),
+                            sweeps=[lambda work, t=t, i=i: sweep(work, t, i) for i, t in enumerate(tables, 1)])
+    finally:
+        side.stop()
+    if simulate:
+        data["simulation_backend"] = used
+        data["simulation_backend_reason"] = reason or None
     return out, data
+
+
+def _variants(design) -> list[str]:
+    """The variants the simulation section runs (its own rule: the design's, and tracking after as-printed)."""
+    first = design.agents[0].variant
+    return [first, "tracking"] if first == "as-printed" else [first]
+
+
+def _build_simulators(design, screen) -> None:
+    """Compile (or find in the cache) the C simulator of every run of the simulation section, each a phase."""
+    from mascot.codegen.build import cached_build
+
+    for variant in _variants(design):
+        for obs in (True, False):
+            with screen.phase(f"compiling the C simulator ({variant}, {'with' if obs else 'without'} observer)"):
+                cached_build(design, variant=variant, observer=obs, network=True)
+
+
+def _simulations(design, work: Path, progress, backend: str, screen, section) -> dict[str, Any]:
+    """The simulation section with a line per phase.
+
+    Each simulation shows its bar (the section's ``progress`` callback); the work the
+    section does between and after the runs of a variant (the Lyapunov audit, the
+    figures) shows as one phase, from the end of a variant's last run until the next
+    run starts or the section returns.
+    """
+    tasks: dict[str, int | None] = {}
+    running: list[int | None] = []  # the open phases: a run's bar, or the work after a variant's runs
+
+    def close() -> None:
+        while running:
+            screen.done(running.pop())
+
+    def cb(label: str, t: float, total: float) -> None:
+        if progress is not None:
+            progress(label, t, total)
+        if label not in tasks:
+            close()
+            tasks[label] = screen.start(f"simulating {label} ({backend})", total=total)
+            running.append(tasks[label])
+        screen.advance(tasks[label], t)
+        if t >= total * (1 - 1e-9) and tasks[label] in running:
+            close()
+            if label.endswith("without observer"):
+                running.append(screen.start(f"Lyapunov audit and figures ({label.split(',')[0]})"))
+
+    try:
+        return section(design, work, cb, backend)
+    finally:
+        close()
+
+
+def _synthesis_child(conn, design_path) -> None:
+    """The synthesis section in the second process: send ``(True, data)`` or ``(False, exception)``."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides, and ends this process
+    try:
+        from mascot.design.loader import load_design
+        from mascot.reports.synthesis_section import synthesis_section
+
+        conn.send((True, synthesis_section(load_design(design_path))))
+    except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
+        try:
+            conn.send((False, exc))
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        conn.close()
+
+
+class _SynthesisProcess:
+    """The synthesis section computed in a ``spawn`` process started now (it needs nothing of the others)."""
+
+    def __init__(self, design_path: Path | None, screen) -> None:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, theirs = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_synthesis_child, args=(theirs, design_path), name="mascot-synthesis",
+                                 daemon=True)
+        self._proc.start()
+        theirs.close()
+        self._screen = screen
+        self._task = screen.start("synthesis of the proof's constants (second process)")
+
+    def result(self) -> dict[str, Any]:
+        """The section's data; the child's exception is raised here."""
+        try:
+            try:
+                ok, value = self._conn.recv()
+            except EOFError:
+                raise RuntimeError(f"the synthesis process ended with exit code {self._proc.exitcode}") from None
+        finally:
+            self._screen.done(self._task)
+            self._task = None
+        self._proc.join()
+        if not ok:
+            raise value
+        return value
+
+    def stop(self) -> None:
+        """End the child if it still runs (ours, by its handle) and close the pipe."""
+        if self._task is not None:
+            self._screen.done(self._task)
+            self._task = None
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join()
+        self._conn.close()

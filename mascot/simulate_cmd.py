@@ -3,10 +3,13 @@
 :func:`run_simulate` validates the options, simulates the design's closed loop
 (with the observer unless ``observer=False``; then, unless ``observer=False``, the same
 variant without it, for Figs. 8-15 and the claim ``network_only_error_percent``),
-writes ``trajectory.npz`` (``trajectory_no_observer.npz``), the PNG figures and
-``metrics.json`` to the output directory, audits V̇ ≤ −κV + M (77) along the run with the
-observer (``lyapunov.png``, key ``lyapunov`` of the summary), and returns the summary that ``--json``
-prints and its exit code (0, 1 when a run diverged, 130 when interrupted).
+writes ``trajectory.npz`` (``trajectory_no_observer.npz``; float32 signals unless
+``full_trajectory``), the PNG figures and ``metrics.json`` to the output directory
+(default :func:`default_out_dir`: ``<design>-simulation/<variant>`` in the current folder),
+audits V̇ ≤ −κV + M (77) along the run with the observer (``lyapunov.png``, key ``lyapunov``
+of the summary) while a second process draws the figures, and returns the summary that
+``--json`` prints and its exit code (0, 1 when a run diverged, 130 when interrupted).
+Every phase shows a line on a terminal (:class:`Screen`); ``quiet`` shows none.
 Claims are decided only on the configuration they describe: with ``network=False``
 none is.
 """
@@ -24,7 +27,10 @@ from pathlib import Path
 from mascot.design.errors import DesignError, UsageError
 from mascot.simulate.trajectory import json_safe
 
-__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir"]
+__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "Screen", "pick_backend"]
+
+#: A phase shorter than this (s) leaves no line on the screen once it is done.
+SHOW_AFTER = 1.0
 
 _BANDS = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
           "network_only_error_percent": "network_only"}
@@ -37,8 +43,101 @@ def sanitise(name: str) -> str:
 
 
 def default_out_dir(design_name: str, variant: str) -> Path:
-    """``mascot-out/<design>/<variant>``, both sanitised."""
-    return Path("mascot-out") / sanitise(design_name) / sanitise(variant)
+    """``<design>-simulation/<variant>`` in the current folder, both sanitised: one folder per design."""
+    return Path(f"{sanitise(design_name)}-simulation") / sanitise(variant)
+
+
+def pick_backend(design, backend: str, method: str, t_final: float, step: float) -> tuple[str, str]:
+    """The backend to run (``"auto"`` resolved) and why; see :func:`mascot.simulate.backends.resolve_backend`.
+
+    The compiler is looked for only when ``backend`` is ``"auto"``.
+    """
+    from mascot.simulate.backends import resolve_backend
+
+    compiler = False
+    if backend == "auto":
+        from mascot.codegen.build import have_compiler
+
+        compiler = have_compiler()
+    return resolve_backend(design, backend, method, compiler=compiler, work=t_final / step * design.state_size)
+
+
+class Screen:
+    """The progress lines of one command on stderr (one rich display; nothing at all when ``quiet``).
+
+    Every phase gets a line with its name and elapsed time while it runs (a bar for a
+    simulation, a spinner otherwise); a phase that took less than :data:`SHOW_AFTER`
+    seconds is removed when it ends, longer ones stay, so the screen keeps where the
+    time went and is never silent for more than a moment. Like rich's own live displays,
+    it draws only on a terminal (``TTY_COMPATIBLE=1`` forces it): stderr piped to a file
+    or captured stays clean, errors aside.
+    """
+
+    def __init__(self, quiet: bool = False, console=None) -> None:
+        self.quiet = quiet
+        self._console = console
+        self._bar = None
+        self._start: dict[int, float] = {}
+
+    def _progress(self):
+        if self._bar is None and not self.quiet:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+            console = self._console or Console(stderr=True)
+            if not console.is_terminal:
+                self.quiet = True
+                return None
+            self._bar = Progress(SpinnerColumn(finished_text="✓"), TextColumn("{task.description}"), BarColumn(),
+                                 TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=console,
+                                 transient=False)
+            self._bar.start()
+        return self._bar
+
+    def start(self, label: str, total: float | None = None) -> int | None:
+        """Show a running phase (with ``total``: a bar of simulated time up to it); return its handle."""
+        bar = None if self.quiet else self._progress()
+        if bar is None:
+            return None
+        import time
+
+        task = bar.add_task(label, total=total, info="")
+        self._start[task] = time.perf_counter()
+        return task
+
+    def advance(self, task: int | None, t: float) -> None:
+        """Move a simulation's bar to the simulated time ``t``, s."""
+        if task is not None:
+            self._bar.update(task, completed=t, info=f"t = {t:.3f} s")
+
+    def done(self, task: int | None) -> None:
+        """End a phase: its line stays when it took :data:`SHOW_AFTER` s or more, else it goes."""
+        if task is None:
+            return
+        import time
+
+        bar = self._bar
+        if time.perf_counter() - self._start.pop(task, 0.0) < SHOW_AFTER:
+            bar.remove_task(task)
+        else:
+            total = bar.tasks[[t.id for t in bar.tasks].index(task)].total
+            bar.update(task, total=total or 1.0, completed=total or 1.0)
+            bar.stop_task(task)
+
+    @contextlib.contextmanager
+    def phase(self, label: str):
+        """A phase as a block: ``with screen.phase("Lyapunov audit"): ...``."""
+        task = self.start(label)
+        try:
+            yield
+        finally:
+            self.done(task)
+
+    def close(self) -> None:
+        """Stop the display (the lines kept stay on the screen)."""
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
 
 
 def _times(design, t_final: float | None, step: float | None) -> tuple[float, float]:
@@ -88,11 +187,15 @@ def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
 
 def run_simulate(design_path, *, variant: str | None, observer: bool, network: bool, t_final: float | None,
                  step: float | None, method: str, out: Path | None, force: bool, quiet: bool,
-                 lyapunov: bool = True, backend: str = "python") -> tuple[dict, int]:
+                 lyapunov: bool = True, backend: str = "auto", full_trajectory: bool = False) -> tuple[dict, int]:
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
 
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
-    rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``).
+    rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``);
+    ``"auto"`` (default) runs it when a C compiler is found and the run is long enough
+    (:func:`pick_backend`), else ``"python"``; the summary says which (``backend``,
+    ``backend_reason``). Metrics, claims and the audit use every sample; the trajectory
+    files hold the signals in float32 unless ``full_trajectory`` (float64, exactly as run).
     """
     from mascot.design.files import check_writable
     from mascot.design.limits import check_run_size
@@ -103,8 +206,9 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     from mascot.symbolic.closed_loop import build_closed_loop
 
     design = load_design(design_path)
-    check_backend(design, backend, method)
     T, h = _times(design, t_final, step)
+    used, reason = pick_backend(design, backend, method, T, h)
+    check_backend(design, used, method)
     if t_final is not None or step is not None:  # the design's own times were checked when it was loaded
         check_run_size(design.state_size, T, h, output_step_for(T, h),
                        option="--t-final" if t_final is not None else "--step")
@@ -114,79 +218,78 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     _check_out(out, force)
     check_writable(out, option="--out", folder=True)  # before the runs, not after them
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
+    # the figures are drawn in a second process while this one audits; it starts up during the runs
+    figures = _FigureProcess() if lyapunov and not design.faults else None
     runs = []
     phases: dict[bool, list[tuple[float, float]]] = {}
     stopped = ""  # the phase a Ctrl-C stopped, when one did
-    for obs, fname in configs:
-        try:
-            loop = build_closed_loop(design, variant, observer=obs, network=network)
-        except KeyboardInterrupt:
-            if not runs:
-                raise  # nothing computed yet: nothing to keep
-            stopped = "building the run without the observer"
-            break
-        label = f"simulating ({'with' if obs else 'without'} observer{', C' if backend == 'c' else ''})"
+    screen = Screen(quiet)
+    try:
+        for obs, fname in configs:
+            which = "with" if obs else "without"
+            try:
+                with screen.phase(f"building the closed loop ({which} observer)"):
+                    loop = build_closed_loop(design, variant, observer=obs, network=network)
+                c_options = {}
+                if used == "c":
+                    from mascot.codegen.build import cached_build
 
-        def run(cb, lp=loop, o=obs):
-            r = simulate_design(design, variant=variant, observer=o, network=network, t_final=T, step=h,
-                                output_step=output_step_for(T, h), backend=backend, method=method, progress=cb,
-                                loop=lp, partial=True)
-            if r.phases is not None:
-                phases[o] = r.phases
-            return r.result
-        res = _with_progress(run, T, label, quiet)
-        runs.append((loop, res, compute_metrics(res), fname))
-        if res.interrupted:
-            stopped = f"the run {'with' if obs else 'without'} the observer at t = {float(res.t[-1]):.6g} s"
-            break
-    main, comp = runs[0], (runs[1] if len(runs) > 1 else None)
-    with_obs = main[2] if observer else None
-    without = comp[2] if comp else (main[2] if not observer else None)
-    claims = claims_audit(with_obs, without, design.claims) if network else []
-    summary = _run_summary(design, main[0], main[1], main[2], claims, T)
-    summary["comparison"] = None if comp is None else _run_summary(
-        design, comp[0], comp[1], comp[2], [c for c in claims if c.name == "network_only_error_percent"], T)
-    summary["out"] = str(out)
-    if design.faults:
-        from mascot.simulate.fault_run import phase_metrics
+                    with screen.phase(f"compiling the C simulator ({which} observer)"):
+                        c_options["project"] = cached_build(design, variant=variant, observer=obs, network=network)
+            except KeyboardInterrupt:
+                if not runs:
+                    raise  # nothing computed yet: nothing to keep
+                stopped = "building the run without the observer"
+                break
+            task = screen.start(f"simulating ({which} observer, {used}, {method})", total=T)
 
-        summary["faults"] = [{"kind": f.kind, "start": f.start, "end": None if f.end == float("inf") else f.end,
-                              "agents": list(f.agents)} for f in design.faults]
-        summary["phases"] = phase_metrics(main[1], phases.get(main[0].observer, []))
-    summary["backend"] = backend
-    lyap = None
-    if lyapunov and design.faults:
-        summary["lyapunov_note"] = "not audited: V of (68) and (77) describe the fault-free closed loop"
-    elif lyapunov and stopped:
-        summary["lyapunov_note"] = "not audited: interrupted"
-    elif lyapunov:
-        from mascot.simulate.lyapunov_audit import run_audit
-        from mascot.simulate.lyapunov_audit import summary as audit_summary
+            try:
+                run = simulate_design(design, variant=variant, observer=obs, network=network, t_final=T, step=h,
+                                      output_step=output_step_for(T, h), backend=used, method=method,
+                                      progress=lambda t, k=task: screen.advance(k, t), loop=loop, partial=True,
+                                      **c_options)
+            finally:
+                screen.done(task)
+            if run.phases is not None:
+                phases[obs] = run.phases
+            res = run.result
+            runs.append((loop, res, compute_metrics(res), fname))
+            if res.interrupted:
+                stopped = f"the run {which} the observer at t = {float(res.t[-1]):.6g} s"
+                break
+        main, comp = runs[0], (runs[1] if len(runs) > 1 else None)
+        with_obs = main[2] if observer else None
+        without = comp[2] if comp else (main[2] if not observer else None)
+        claims = claims_audit(with_obs, without, design.claims) if network else []
+        summary = _run_summary(design, main[0], main[1], main[2], claims, T)
+        summary["comparison"] = None if comp is None else _run_summary(
+            design, comp[0], comp[1], comp[2], [c for c in claims if c.name == "network_only_error_percent"], T)
+        summary["out"] = str(out)
+        if design.faults:
+            from mascot.simulate.fault_run import phase_metrics
 
-        try:
-            lyap = run_audit(design, main[0], main[1].t, main[1].w)
-        except KeyboardInterrupt:
-            stopped = "the Lyapunov audit"
+            summary["faults"] = [{"kind": f.kind, "start": f.start, "end": None if f.end == float("inf") else f.end,
+                                  "agents": list(f.agents)} for f in design.faults]
+            summary["phases"] = phase_metrics(main[1], phases.get(main[0].observer, []))
+        summary["backend"] = used
+        summary["backend_requested"] = backend
+        summary["backend_reason"] = reason or None
+        summary["trajectory_precision"] = "float64" if full_trajectory else "float32"
+        audit = lyapunov and not design.faults and not stopped
+        if lyapunov and design.faults:
+            summary["lyapunov_note"] = "not audited: V of (68) and (77) describe the fault-free closed loop"
+        elif lyapunov and stopped:
             summary["lyapunov_note"] = "not audited: interrupted"
-    summary["lyapunov"] = None if lyap is None else audit_summary(lyap)
-    summary["stopped"] = stopped or None
-    stopped = _write(out, design, runs, claims, summary, lyap, backend) or stopped
+        summary["lyapunov"] = None
+        summary["stopped"] = stopped or None
+        stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen,
+                         figures=figures if audit else None, precision=summary["trajectory_precision"]) or stopped
+    finally:
+        screen.close()
+        if figures is not None:
+            figures.stop()
     code = 130 if stopped else 1 if any(r[1].diverged for r in runs) else 0
     return summary, code
-
-
-def _with_progress(fn, total: float, label: str, quiet: bool):
-    if quiet:
-        return fn(None)
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("t = {task.completed:.3f} s"),
-                  TimeElapsedColumn(), console=Console(stderr=True), transient=False) as bar:
-        task = bar.add_task(label, total=total)
-        res = fn(lambda t: bar.update(task, completed=t))
-        bar.update(task, completed=float(res.t[-1]))
-    return res
 
 
 @contextlib.contextmanager
@@ -205,30 +308,117 @@ def _deferred_interrupt():
         raise KeyboardInterrupt
 
 
-def _write(out: Path, design, runs, claims, summary: dict, lyap=None, backend: str = "python") -> str:
-    """Write the trajectories and ``metrics.json``, then the figures; return what a Ctrl-C stopped, or "".
+def _light(res):
+    """``res`` without its state w (the figures draw y, y^d, z¹, u only): cheap to send to another process."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    return replace(res, w=np.zeros((res.t.size, 0)))
+
+
+def draw_figures(out: Path, res, comparison, title: str, model: str | None, bands: dict,
+                 window: tuple[float, float]) -> list[str]:
+    """Figs. 3-15 of a run into ``out`` (:func:`mascot.reports.figures.write_figures`); run in a second process.
+
+    Module level so that a ``spawn`` process can import it; returns the files' names.
+    """
+    from mascot.reports.figures import write_figures
+
+    paths = write_figures(out, res, title=title, comparison=comparison, model=model, bands=bands, window=window)
+    return [p.name for p in paths]
+
+
+def _figures_child(conn) -> None:
+    """The second process of :class:`_FigureProcess`: import, wait for the arguments, draw, send
+    ``(True, names)`` or ``(False, exception)``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what a Ctrl-C stops, and ends this process
+    try:
+        import mascot.reports.figures  # noqa: F401 - imported while the parent simulates
+
+        try:
+            args = conn.recv()
+        except EOFError:  # the parent needs no figures after all
+            return
+        conn.send((True, draw_figures(*args)))
+    except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
+        try:
+            conn.send((False, exc))
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        conn.close()
+
+
+class _FigureProcess:
+    """A ``spawn`` process, started now, that imports matplotlib and then runs :func:`draw_figures`.
+
+    :meth:`submit` sends the arguments, :meth:`result` waits, :meth:`stop` ends it. It is
+    started before the simulations so that its start-up (~0.7 s here) is not on the
+    critical path.
+    """
+
+    def __init__(self) -> None:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, theirs = ctx.Pipe(duplex=True)
+        self._proc = ctx.Process(target=_figures_child, args=(theirs,), name="mascot-figures", daemon=True)
+        self._proc.start()
+        theirs.close()
+
+    def submit(self, *args) -> None:
+        """Send :func:`draw_figures`' arguments."""
+        self._conn.send(args)
+
+    def result(self) -> list[str]:
+        """The files' names; the child's exception is raised here."""
+        try:
+            ok, value = self._conn.recv()
+        except EOFError:
+            raise RuntimeError(f"the figure process ended with exit code {self._proc.exitcode}") from None
+        self._proc.join()
+        if not ok:
+            raise value
+        return value
+
+    def stop(self) -> None:
+        """End the child if it still runs (it is ours: by its handle), and close the pipe."""
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join()
+        self._conn.close()
+
+
+def _write(out: Path, design, runs, claims, summary: dict, backend: str = "python", *,
+           figures: _FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32") -> str:
+    """Write the trajectories and ``metrics.json``, audit, draw the figures; return what a Ctrl-C stopped, or "".
 
     The trajectories and ``metrics.json`` are written with Ctrl-C held until they are
-    complete; a Ctrl-C while the figures are drawn stops the drawing, and
-    ``metrics.json`` then says so (key ``stopped``).
+    complete. With ``figures`` (a started :class:`_FigureProcess`), the Lyapunov audit
+    (CasADi, this process) runs while the figures (matplotlib) are drawn in that second
+    process (``spawn``: nothing of this process's CasADi state is shared), so the two
+    take the time of the longer one on two cores; without it there is no audit and the
+    figures are drawn here. A Ctrl-C in the audit or the
+    drawing stops both, and ``metrics.json`` then says so (key ``stopped``).
     """
     from mascot.design.files import write_file
-    from mascot.reports.figures import write_figures
-    from mascot.reports.lyapunov_figure import draw_lyapunov
     from mascot.simulate.simulation import save_npz
+
+    screen = screen or Screen(True)
 
     def write_summary() -> None:
         write_file(out / "metrics.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n", option="--out")
 
     stopped = ""
     try:
-        with _deferred_interrupt():
+        with screen.phase("writing the trajectories"), _deferred_interrupt():
             out.mkdir(parents=True, exist_ok=True)
             for loop, res, _, fname in runs:
                 meta = {"design": design.name, "source": design.source, "design_sha256": design.text_sha256,
                         "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
                         "layout": _layout_json(loop), "backend": backend}
-                save_npz(res, out / fname, meta, option="--out")
+                save_npz(res, out / fname, meta, option="--out", precision=precision)
             write_summary()
     except KeyboardInterrupt:  # held until the files above were complete
         stopped = "writing the trajectories"
@@ -241,16 +431,41 @@ def _write(out: Path, design, runs, claims, summary: dict, lyap=None, backend: s
     comparison = runs[1][1] if len(runs) > 1 else None
     title = f"{design.name}, variant {loop.variant}" + ("" if loop.network else ", no network") + (
         "" if loop.observer else ", no observer")
+    args = (out, res, comparison, title, design.system.model, bands, metrics.window)
+    figures_task = None
     try:
-        write_figures(out, res, title=title, comparison=comparison, model=design.system.model, bands=bands,
-                      window=metrics.window)
-        if lyap is not None:
-            draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
+        if figures is not None:
+            figures.submit(out, _light(res), None if comparison is None else _light(comparison), *args[3:])
+            figures_task = screen.start("drawing the figures (second process)")
+            try:
+                from mascot.simulate.lyapunov_audit import run_audit
+                from mascot.simulate.lyapunov_audit import summary as audit_summary
+
+                with screen.phase("Lyapunov audit of (77)"):
+                    lyap = run_audit(design, loop, res.t, res.w)
+            except KeyboardInterrupt:
+                stopped = "the Lyapunov audit"
+                summary["lyapunov_note"] = "not audited: interrupted"
+                raise
+            summary["lyapunov"] = None if lyap is None else audit_summary(lyap)
+            if lyap is not None:
+                from mascot.reports.lyapunov_figure import draw_lyapunov
+
+                with screen.phase("drawing the Lyapunov figure"):
+                    draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
+            figures.result()
+        else:
+            figures_task = screen.start("drawing the figures")
+            draw_figures(*args)
     except KeyboardInterrupt:
-        stopped = "drawing the figures"
+        stopped = stopped or "drawing the figures"
         summary["stopped"] = summary.get("stopped") or stopped
-        with _deferred_interrupt():
-            write_summary()
+    finally:
+        screen.done(figures_task)
+        if figures is not None:
+            figures.stop()
+    with _deferred_interrupt():
+        write_summary()
     return stopped
 
 
@@ -269,7 +484,7 @@ def print_simulate(summary: dict, console=None) -> None:
         if run is None:
             continue
         flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
-        backend = " (C)" if summary.get("backend") == "c" else ""
+        backend = f" on the {summary.get('backend') or 'python'} backend"
         con.print(f"[bold]{escape(run['design'])}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
                   f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
         if run["diverged"]:
@@ -307,4 +522,10 @@ def print_simulate(summary: dict, console=None) -> None:
     if summary.get("stopped"):
         con.print(f"[yellow]interrupted ({escape(summary['stopped'])}): {escape(summary['out'])} holds what was "
                   "computed before Ctrl-C[/yellow]")
-    con.print(f"wrote {escape(summary['out'])}")
+    if summary.get("backend_reason"):
+        con.print(f"backend {summary['backend']} ({escape(summary['backend_reason'])})")
+    where = Path(summary["out"])
+    precision = summary.get("trajectory_precision")
+    con.print(f"wrote {escape(str(where))}" + ("" if where.is_absolute() else f" ({escape(str(where.resolve()))})")
+              + (": trajectories in float32, --full-trajectory keeps float64" if precision == "float32" else ""),
+              soft_wrap=True)  # one line, whatever the width: the path stays whole

@@ -25,11 +25,19 @@ from mascot.design.errors import DesignError, UsageError
 from .methods import C_METHODS, PYTHON_METHODS
 from .trajectory import SimulationResult
 
-__all__ = ["BACKENDS", "PYTHON_METHODS", "C_METHODS", "Run", "register_backend", "check_backend",
-           "simulate_design"]
+__all__ = ["BACKENDS", "BACKEND_CHOICES", "PYTHON_METHODS", "C_METHODS", "Run", "register_backend", "check_backend",
+           "resolve_backend", "simulate_design"]
 
 #: The simulation backends: CasADi in Python, or the generated C simulator.
 BACKENDS = ("python", "c")
+
+#: What a command line accepts: a backend, or ``"auto"`` (:func:`resolve_backend`).
+BACKEND_CHOICES = (*BACKENDS, "auto")
+
+#: Steps × states below which ``"auto"`` stays on python: 4e6 is about 1 s of the CasADi
+#: RK4 (0.24 µs per state and step for the paper example here); the paper example's
+#: 20 s run is 2.9e7.
+AUTO_MIN_WORK = 4e6
 
 #: The entry-point group where backends are found.
 ENTRY_POINTS = "mascot.backends"
@@ -82,6 +90,62 @@ def check_backend(design, backend: str, method: str, option: str = "--backend") 
                          f"{', '.join(methods)}", option="--method")
     if design.faults and backend != "python":
         raise UsageError("the design schedules [[faults]], which only the python backend simulates", option=option)
+
+
+def resolve_backend(design, backend: str, method: str, *, compiler: bool,
+                    work: float | None = None) -> tuple[str, str]:
+    """The backend ``"auto"`` stands for, and why; any other backend is returned as it is.
+
+    ``"auto"`` is ``"c"`` (the compiled simulator) when a C compiler is found, the
+    design schedules no ``[[faults]]``, ``method`` is one of :data:`C_METHODS` and the
+    run is long enough to repay a first build (``work`` = steps × states of at least
+    :data:`AUTO_MIN_WORK`, about 1 s of the CasADi RK4 here; a cold build takes
+    2-5 s, a cached one nothing); otherwise ``"python"``. This layer cannot look for a compiler itself (the C backend
+    lives in :mod:`mascot.codegen`, a layer above): the caller passes ``compiler``
+    (e.g. :func:`mascot.codegen.build.have_compiler`).
+
+    Parameters
+    ----------
+    design : Design
+    backend : {"python", "c", "auto"}
+    method : str
+    compiler : bool
+        A C compiler and make were found.
+    work : float, optional
+        Integration steps times closed-loop states (None: long enough).
+
+    Returns
+    -------
+    (str, str)
+        The backend (``"python"`` or ``"c"``) and a short reason ("" unless ``backend`` is ``"auto"``).
+
+    Raises
+    ------
+    UsageError
+        An unknown backend (option ``--backend``).
+
+    Examples
+    --------
+    >>> class D: faults = ()
+    >>> resolve_backend(D(), "auto", "rk4", compiler=True)
+    ('c', 'auto: a C compiler was found')
+    >>> resolve_backend(D(), "auto", "bdf", compiler=True)
+    ('python', 'auto: method bdf runs on the python backend only')
+    """
+    if backend not in BACKEND_CHOICES:
+        raise UsageError(f"unknown backend {backend!r}, expected one of {', '.join(BACKEND_CHOICES)}",
+                         option="--backend")
+    if backend != "auto":
+        return backend, ""
+    if design.faults:
+        return "python", "auto: the design schedules [[faults]], which only the python backend simulates"
+    if method not in C_METHODS:
+        return "python", f"auto: method {method} runs on the python backend only"
+    if not compiler:
+        return "python", "auto: no C compiler (cc, gcc, clang or $CC) and make found"
+    if work is not None and work < AUTO_MIN_WORK:
+        return "python", "auto: a short run (the CasADi backend is done before a C build would be)"
+    return "c", "auto: a C compiler was found"
 
 
 def simulate_design(design, *, variant: str | None, observer: bool, network: bool, t_final: float, step: float,

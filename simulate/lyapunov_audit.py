@@ -182,11 +182,26 @@ def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | 
         raise ValueError(f"w must have shape ({t.size}, {lyap.size}); found {w.shape}")
     K = t.size
     with np.errstate(all="ignore"):
-        out = [np.array(v).ravel() for v in lyap.terms.map(K)(t[None, :], w.T)]
-        Vdot = np.array(lyap.Vdot.map(K)(t[None, :], w.T)).ravel()
+        *out, Vdot = (np.array(v).ravel() for v in _evaluator(lyap).map(K)(t[None, :], w.T))
     comps = dict(zip(TERM_NAMES[:-1], out[:-1]))
     return audit_values(t, out[-1], Vdot, kappa, kappa_rigorous, M, M_rigorous=M_rigorous, components=comps,
                         atol=atol)
+
+
+def _evaluator(lyap: LyapunovFunctions):
+    """One SX Function of (t, w) giving the terms of V and V̇, common subexpressions shared.
+
+    V's terms and V̇ are MX Functions; expanded into one SX Function with CasADi's
+    ``cse`` they share their subexpressions (the RBF basis, the disturbance estimates),
+    and evaluating it on the paper example's 20 001 samples took 0.87 s here against
+    2.9 s for the two MX Functions mapped separately (same values to 1e-12 relative).
+    """
+    import casadi as ca
+
+    t, w = ca.MX.sym("t"), ca.MX.sym("w", lyap.size)
+    both = ca.Function("mascot_lyapunov_audit_mx", [t, w], [*lyap.terms(t, w), lyap.Vdot(t, w)]).expand()
+    ts, ws = ca.SX.sym("t"), ca.SX.sym("w", lyap.size)
+    return ca.Function("mascot_lyapunov_audit", [ts, ws], both(ts, ws), {"cse": True})
 
 
 def summary(result: LyapunovAudit) -> dict:
@@ -208,12 +223,19 @@ def summary(result: LyapunovAudit) -> dict:
     }
 
 
-def run_audit(design, loop, t: np.ndarray, w: np.ndarray) -> LyapunovAudit:
-    """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded)."""
-    from mascot.symbolic.lyapunov import lyapunov_terms
-    from mascot.verify.check import check_design
+def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None) -> LyapunovAudit:
+    """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
 
-    report = check_design(design)
+    ``report``: the design's :class:`~mascot.verify.check.CheckReport` when the caller has
+    it already (default: :func:`~mascot.verify.check.check_design`; for the paper example a
+    second check in one process takes about 10 ms, its cost is the first import of python-control).
+    """
+    from mascot.symbolic.lyapunov import lyapunov_terms
+
+    if report is None:
+        from mascot.verify.check import check_design
+
+        report = check_design(design)
     P = {(o.agent, o.subsystem): o.check.P for o in report.observers if o.check.P is not None}
     lyap = lyapunov_terms(design, loop, P=P or None)
     M = report.bounds.M if report.bounds is not None else None

@@ -1,7 +1,9 @@
 """The result of a simulation and its file layout (``trajectory.npz``).
 
 Layout (written by :func:`save_npz`, and by any other backend, e.g. the C one): a zip
-of ``.npy`` files in NPY format 1.0, float64 little-endian, C order, in this order
+of ``.npy`` files in NPY format 1.0, float64 little-endian (the signals may be float32,
+``precision = "float32"``: ``mascot simulate`` stores them so unless ``--full-trajectory``;
+t is always float64), C order, in this order
 (:func:`save_npz` writes them uncompressed, with zip64 entries and the fixed timestamp
 1980-01-01 so that equal results give equal bytes; any zip numpy reads is accepted):
 
@@ -9,11 +11,11 @@ of ``.npy`` files in NPY format 1.0, float64 little-endian, C order, in this ord
 entry      dtype, shape      content
 =========  ================  ===========================================================
 t.npy      <f8, (K,)         sample times, s, t[k] = k * output_step
-w.npy      <f8, (K, size)    closed-loop state w (agent layout: meta["layout"] if given)
-y.npy      <f8, (K, N, m)    outputs y_i = x_i^1
-yd.npy     <f8, (K, m)       leader output y^d(t)
-z1.npy     <f8, (K, N, m)    consensus errors z_i^1 of (16)
-u.npy      <f8, (K, N, s)    control inputs u_i
+w.npy      <f8|<f4, (K, size) closed-loop state w (agent layout: meta["layout"] if given)
+y.npy      <f8|<f4, (K, N, m) outputs y_i = x_i^1
+yd.npy     <f8|<f4, (K, m)   leader output y^d(t)
+z1.npy     <f8|<f4, (K, N, m) consensus errors z_i^1 of (16)
+u.npy      <f8|<f4, (K, N, s) control inputs u_i
 meta.npy   |u1, (B,)         UTF-8 bytes of one JSON object (no pickle anywhere)
 =========  ================  ===========================================================
 
@@ -21,8 +23,9 @@ The JSON object holds ``"format": "mascot-trajectory"``, ``"version": 1`` and
 ``"result"``: ``{"method", "step", "output_step", "steps", "diverged", "diverged_at",
 "diverged_agent", "interrupted", "wall_time", "message"}`` (the scalar fields of
 :class:`SimulationResult`; a missing key takes the dataclass default, ``diverged``
-False, ``method`` "unknown"), beside the caller's own keys (design, variant, ...).
-``np.load`` reads the file; :func:`load_npz` also checks it.
+False, ``method`` "unknown"), ``"precision"`` (``"float64"`` or ``"float32"``) beside the
+caller's own keys (design, variant, ...). ``np.load`` reads the file; :func:`load_npz`
+also checks it and returns float64 arrays.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ __all__ = ["SimulationResult", "save_npz", "load_npz", "json_safe", "DEFAULT_OUT
 DEFAULT_OUTPUT_STEP = 1e-3
 FORMAT, VERSION = "mascot-trajectory", 1
 _ARRAYS = ("t", "w", "y", "yd", "z1", "u")
+_PRECISION = {"float64": "<f8", "float32": "<f4"}
 _SCALARS = ("method", "step", "output_step", "steps", "diverged", "diverged_at", "diverged_agent",
             "interrupted", "wall_time", "message")
 
@@ -123,8 +127,12 @@ def json_safe(value):
     return value
 
 
-def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = None, *, option: str = "-o") -> Path:
+def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = None, *, option: str = "-o",
+             precision: str = "float64") -> Path:
     """Write ``result`` and ``meta`` (JSON-serialisable) in the layout above.
+
+    ``precision`` ``"float32"`` stores w, y, yd, z1 and u as float32 (half the bytes, about
+    7 significant digits; t stays float64); ``"float64"`` (default) stores them exactly.
 
     The same inputs give the same bytes (fixed zip timestamps, no pickle); the file
     is written to a new temporary file beside ``path`` first and then renamed over it
@@ -133,14 +141,18 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
     are stored as ``null``.
     """
     meta = dict(meta or {})
-    clash = {"format", "version", "result"} & meta.keys()
+    clash = {"format", "version", "result", "precision"} & meta.keys()
     if clash:
         raise ValueError(f"meta keys {sorted(clash)} are reserved")
-    doc = json_safe({"format": FORMAT, "version": VERSION, "result": result.scalars(), **meta})
+    if precision not in _PRECISION:
+        raise ValueError(f"precision must be one of {', '.join(_PRECISION)}; found {precision!r}")
+    doc = json_safe({"format": FORMAT, "version": VERSION, "result": result.scalars(), "precision": precision,
+                     **meta})
     blob = np.frombuffer(json.dumps(doc, ensure_ascii=False, sort_keys=True, allow_nan=False).encode(), np.uint8)
     path = Path(path)
     with atomic_file(path, option=option) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as zf:
-        for name, arr in [*((n, np.ascontiguousarray(getattr(result, n), dtype="<f8")) for n in _ARRAYS),
+        for name, arr in [*((n, np.ascontiguousarray(getattr(result, n), dtype="<f8" if n == "t" else
+                                                     _PRECISION[precision])) for n in _ARRAYS),
                           ("meta", blob)]:
             info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.external_attr = 0o644 << 16

@@ -144,16 +144,16 @@ def test_human_output_and_default_out_dir(fake_loop, capsys, tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     code, stdout, err = _run(capsys, "simulate", "--t-final", "0.01", "--no-observer", "--no-network")
     assert code == 0, err
-    expected = tmp_path / "mascot-out" / "jin2023-uav-attitude" / "as-printed"
+    expected = tmp_path / "jin2023-uav-attitude-simulation" / "as-printed"  # one folder per design, here
     assert (expected / "metrics.json").exists()
-    assert "final window" in stdout and "mascot-out" in stdout
+    assert "final window" in stdout and f"wrote jin2023-uav-attitude-simulation/as-printed ({expected})" in stdout
     doc = json.loads((expected / "metrics.json").read_text())
     assert doc["network"] is False and doc["claims"] == []  # claims are decided on their configuration only
 
 
 def test_helpers() -> None:
     assert sanitise("a b/c:d.e-f_g") == "a_b_c_d.e-f_g" and sanitise("..") == "_" and sanitise("") == "_"
-    assert str(default_out_dir("my design", "as printed")) == "mascot-out/my_design/as_printed"
+    assert str(default_out_dir("my design", "as printed")) == "my_design-simulation/as_printed"
     assert output_step_for(20.0, 1e-4) == pytest.approx(1e-3)
     assert output_step_for(20.0, 3e-4) == pytest.approx(9e-4)  # largest multiple of the step <= 1e-3
     assert output_step_for(20.0, 1e-2) == pytest.approx(1e-2)

@@ -65,7 +65,7 @@ def test_an_interrupted_run_is_not_returned_as_finished(sigint_in_chunk):
 
 def test_report_interrupted_in_a_simulation_exits_130_and_writes_nothing(sigint_in_chunk, capsys, tmp_path):
     sigint_in_chunk.append(1)
-    code, _, err = _cli(capsys, "report", "-o", str(tmp_path / "r.pdf"))
+    code, _, err = _cli(capsys, "report", "-o", str(tmp_path / "r.pdf"), "--backend", "python")
     assert code == 130 and err.strip() == "interrupted"
     assert list(tmp_path.iterdir()) == []  # no PDF, no partial file
 

@@ -116,7 +116,8 @@ def test_a_certified_design_is_not_refuted_with_the_same_budget(capsys, tmp_path
 def test_bad_options(capsys, args, option):
     with pytest.raises(SystemExit) as exc:
         main(["refute", *args])
-    assert exc.value.code == 2 and capsys.readouterr().err.startswith(f"error: {option}: ")
+    err = capsys.readouterr().err  # one line naming the option (choices are checked by the command line itself)
+    assert exc.value.code == 2 and err.startswith("error: ") and option in err and err.count("\n") == 1
 
 
 def test_the_rigorous_rate_of_the_rigorous_paper_design_is_not_refuted(capsys, tmp_path):
