@@ -168,18 +168,15 @@ def _synthesis_child(conn, design_path) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides, and ends this process
-    try:
+    from .background import send_outcome
+
+    def compute():
         from mascot.design.loader import load_design
         from mascot.reports.synthesis_section import synthesis_section
 
-        conn.send((True, synthesis_section(load_design(design_path))))
-    except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
-        try:
-            conn.send((False, exc))
-        except Exception:  # noqa: BLE001 - an exception that does not pickle
-            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
-    finally:
-        conn.close()
+        return synthesis_section(load_design(design_path))
+
+    send_outcome(conn, compute)
 
 
 class _SynthesisProcess:

@@ -333,21 +333,16 @@ def _figures_child(conn) -> None:
     """The second process of :class:`_FigureProcess`: import, wait for the arguments, draw, send
     ``(True, names)`` or ``(False, exception)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what a Ctrl-C stops, and ends this process
-    try:
-        import mascot.reports.figures  # noqa: F401 - imported while the parent simulates
+    import mascot.reports.figures  # noqa: F401 - imported while the parent simulates
 
-        try:
-            args = conn.recv()
-        except EOFError:  # the parent needs no figures after all
-            return
-        conn.send((True, draw_figures(*args)))
-    except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
-        try:
-            conn.send((False, exc))
-        except Exception:  # noqa: BLE001 - an exception that does not pickle
-            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
-    finally:
+    from .background import send_outcome
+
+    try:
+        args = conn.recv()
+    except EOFError:  # the parent needs no figures after all
         conn.close()
+        return
+    send_outcome(conn, lambda: draw_figures(*args))
 
 
 class _FigureProcess:

@@ -1,0 +1,24 @@
+"""The one way the commands hand a result back from a second process (report synthesis, simulate figures)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["send_outcome"]
+
+
+def send_outcome(conn, compute: Callable[[], Any]) -> None:
+    """Run ``compute()`` and send ``(True, result)`` or ``(False, exception)`` over ``conn``, then close it.
+
+    An exception that does not pickle is sent as a RuntimeError with its type and text.
+    """
+    try:
+        conn.send((True, compute()))
+    except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
+        try:
+            conn.send((False, exc))
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        conn.close()
