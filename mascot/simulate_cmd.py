@@ -506,6 +506,8 @@ def print_simulate(summary: dict, console=None) -> None:
             con.print(f"Lyapunov audit, {c['kappa_kind']} κ = {_fmt(c['kappa'])}: V̇ ≤ −κV + M "
                       f"(M = {_fmt(c['M_used'])}{'' if c['M_known'] else ', unknown'}) {state}; "
                       f"M required {_fmt(c['M_required'])}")
+        for note in lyap.get("notes", ()):
+            con.print(f"  note: {escape(note)}")
     if summary["claims"]:
         t = Table(title="claims (bounds: computed ≤ claimed)")
         for col in ("claim", "claimed %", "computed %", ""):

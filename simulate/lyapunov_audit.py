@@ -241,4 +241,15 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None) -> Lyapun
     M = report.bounds.M if report.bounds is not None else None
     M_rigorous = report.bounds_rigorous.M if report.bounds_rigorous is not None else None  # its own M, (c)
     result = audit(lyap, t, w, report.kappa, report.kappa_rigorous, M, M_rigorous=M_rigorous)
-    return dataclasses.replace(result, verdict=report.verdict)
+    notes = list(result.notes)
+    if M is not None or M_rigorous is not None:  # M holds only where its bounds do (docs/check.md §5)
+        from .bounded_signals import check_bounds_along
+
+        along = check_bounds_along(design, loop, lyap, t, w)
+        if along.holds:
+            notes.append(f"the {along.checked} signals [analysis.bounds] bound stay within them along the run")
+        else:
+            f = along.first
+            notes.append(f"from t = {f['t']:.6g} s the run leaves the set where M holds: {f['key']} bounds a signal "
+                         f"of {f['value']:.4g} > {f['bound']:.4g}, so (77) with this M is not guaranteed there")
+    return dataclasses.replace(result, verdict=report.verdict, notes=tuple(notes))

@@ -65,3 +65,15 @@ def test_generous_bounds_hold_and_a_tight_one_is_reported_with_its_first_time():
     first_fd = float(res.t[int(np.argmax(B > tight * 1.02))])  # first sample clearly over, by differences
     assert not along.holds and along.first["key"].endswith(".analysis.bounds.filter[1]")  # B̄ is every agent's
     assert along.first["value"] > tight and along.first["t"] <= first_fd  # no later than agent 1 crosses it
+
+
+def test_the_audit_says_where_the_run_leaves_the_bounds():
+    """run_audit adds the first exit from [analysis.bounds] to its notes (the scalar design's B̄ = 1 at t = 0)."""
+    from mascot.simulate.lyapunov_audit import run_audit
+
+    design, loop, lyap, res = _run(_bounds(1.0))
+    notes = run_audit(design, loop, res.t, res.w).notes
+    assert any(n.startswith("from t = 0 s the run leaves the set where M holds: agents[1].analysis.bounds.filter[1]")
+               for n in notes), notes
+    design, loop, lyap, res = _run(_bounds(1e9))
+    assert any("stay within them along the run" in n for n in run_audit(design, loop, res.t, res.w).notes)
