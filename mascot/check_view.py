@@ -53,7 +53,7 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
 
     if report.observers:
         t = Table(title="Observers: K_i^q of (14), Kᵀ P + P K = −Q of (15)")
-        for col in ("agents", "q", "max Re λ(K)", "λ(P) min … max", "residual", "scipy vs control", ""):
+        for col in ("agents", "q", "max Re λ(K)", "λ(P) min … max", "residual", "scipy vs Kronecker", ""):
             t.add_column(col, justify="right")
         groups: dict[tuple, list] = {}
         for o in report.observers:

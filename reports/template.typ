@@ -129,12 +129,12 @@ vanish to #lem.residual. #ok(lem.identity)
 = Observers: (14) and the Lyapunov equation (15)
 #if chk.observers.len() == 0 [The design has no disturbance observer.] else [
   For each agent and observer subsystem, $K_i^q$ is the Jacobian of the observer error dynamics derived
-  symbolically from (9)–(12); $P_i^q$ solves $K^T P + P K = -Q$ (scipy), cross-checked with python-control.
+  symbolically from (9)–(12); $P_i^q$ solves $K^T P + P K = -Q$ (scipy), cross-checked by the Kronecker form solved by LU.
   #for o in chk.observers [
     *Agents #o.agents, subsystem $q = #o.q$:* $K = #m(o.K)$
 
     eigenvalues #o.eig (Hurwitz: #ok(o.hurwitz)); $lambda(P) in [#o.P_min, #o.P_max]$; residual of (15)
-    #o.residual; scipy vs python-control #o.backend.
+    #o.residual; scipy vs Kronecker #o.backend.
   ]
 ]
 

@@ -107,3 +107,17 @@ def test_result_is_frozen() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         chk.hurwitz = False  # type: ignore[misc]
     assert not chk.P.flags.writeable
+
+
+def test_the_cross_check_is_a_second_algorithm_and_needs_no_python_control():
+    """For K up to KRONECKER_MAX the Kronecker LU solve cross-checks Bartels-Stewart; python-control is not imported
+    (it cost ~0.8 s of every `mascot check`)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from mascot.design.loader import load_design; from mascot.verify.check import check_design; "
+            "r = check_design(load_design()); print(max(o.check.backend_difference for o in r.observers), "
+            "'control' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    diff, imported = out.stdout.split()
+    assert float(diff) < 1e-10 and imported == "False"

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from mascot.design.errors import DesignError
 
-__all__ = ["ObserverCheck", "check_observer", "SPD_RTOL"]
+__all__ = ["ObserverCheck", "check_observer", "SPD_RTOL", "KRONECKER_MAX"]
 
 SPD_RTOL = 1e-12
 """A symmetric matrix S counts as positive definite when lambda_min(S) > SPD_RTOL * lambda_max(S);
@@ -52,7 +52,7 @@ class ObserverCheck:
     residual: float | None
     """||K^T P + P K + Q||_F / ||Q||_F; None when there is no P."""
     backend_difference: float | None
-    """||P_scipy - P_control||_F / ||P||_F; None when there is no P."""
+    """||P_scipy - P_other||_F / ||P||_F (the Kronecker solve, or python-control for large K); None when there is no P."""
 
 
 def _square(matrix: ArrayLike, name: str) -> np.ndarray:
@@ -87,6 +87,10 @@ def _spd(q: np.ndarray, n: int) -> np.ndarray:
     return q
 
 
+#: Up to this size of K, (15) is cross-checked by the Kronecker form (an n² x n² LU solve).
+KRONECKER_MAX = 40
+
+
 def check_observer(K: ArrayLike, Q: ArrayLike) -> ObserverCheck:
     """Check that K is Hurwitz and solve the Lyapunov equation (15).
 
@@ -95,11 +99,13 @@ def check_observer(K: ArrayLike, Q: ArrayLike) -> ObserverCheck:
     The eigenvalues of K are checked first: only for a Hurwitz K is the solution unique
     and positive definite, so for any other K no P is returned (a Lyapunov solver returns
     an indefinite P for an unstable K without complaint). P comes from
-    ``scipy.linalg.solve_continuous_lyapunov(K.T, -Q)`` and is cross-checked with
-    ``control.lyap(K.T, Q)``, which solves :math:`A X + X A^T + Q = 0`. Without slycot
-    python-control falls back to the same scipy routine, so ``backend_difference`` then
-    checks the transposition and sign conventions rather than a second algorithm; the
-    ``residual`` is the independent check.
+    ``scipy.linalg.solve_continuous_lyapunov(K.T, -Q)`` (Bartels-Stewart) and is
+    cross-checked by a second algorithm: the Kronecker form
+    :math:`(I \otimes K^T + K^T \otimes I)\,\mathrm{vec}(P) = -\mathrm{vec}(Q)` solved by LU
+    (numpy) for n ≤ :data:`KRONECKER_MAX`, else ``control.lyap(K.T, Q)`` (python-control,
+    which without slycot runs the same scipy routine, so the difference then checks the
+    conventions only). ``backend_difference`` is the relative difference; the
+    ``residual`` is a third check.
 
     Parameters
     ----------
@@ -132,12 +138,18 @@ def check_observer(K: ArrayLike, Q: ArrayLike) -> ObserverCheck:
     if not abscissa < 0:
         return ObserverCheck(k, eig, abscissa, False, None, None, None, False, None, None)
 
-    import control  # slow to import (about 1.5 s): only when needed
-
     p = scipy.linalg.solve_continuous_lyapunov(k.T, -q)  # (15): K^T P + P K = -Q
     p = (p + p.T) / 2
-    p_control = np.asarray(control.lyap(k.T, q))  # (15) as A X + X A^T + Q = 0, A = K^T
-    p_control = (p_control + p_control.T) / 2
+    n = k.shape[0]
+    if n <= KRONECKER_MAX:  # (15) as one linear system in vec(P) (column-major vec)
+        eye = np.eye(n)
+        p_other = np.linalg.solve(np.kron(eye, k.T) + np.kron(k.T, eye), -q.reshape(-1, order="F"))
+        p_other = p_other.reshape(n, n, order="F")
+    else:
+        import control  # slow to import (about 1 s): only for large blocks
+
+        p_other = np.asarray(control.lyap(k.T, q))  # (15) as A X + X A^T + Q = 0, A = K^T
+    p_control = (p_other + p_other.T) / 2
     lam = np.linalg.eigvalsh(p)
     p.setflags(write=False)
     return ObserverCheck(
