@@ -159,6 +159,9 @@ def report(
     sweeps: Annotated[Optional[list[Path]], typer.Option(
         "--sweep", metavar="RESULTS", help="Sweep results (.parquet or .csv of mascot sweep) to summarise in the "
         "Sweep section; repeatable.", show_default=False)] = None,
+    refute: Annotated[bool, typer.Option("--refute", help="Also search for a state that breaks (77) (mascot "
+                                         "refute, default budget) and show it on page 1 with V leaving the "
+                                         "bound.")] = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, sweep, assumptions.
@@ -172,7 +175,7 @@ def report(
     screen = Screen(quiet)  # its first line appears at the first phase, so a bad design prints only its error
     try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
-                                screen=screen, sweeps=sweeps or ())
+                                screen=screen, sweeps=sweeps or (), refute=refute)
     finally:
         screen.close()
     used = data.get("simulation_backend")

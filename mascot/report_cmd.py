@@ -21,7 +21,8 @@ __all__ = ["run_report"]
 
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
                progress: Callable[[str, float, float], None] | None = None,
-               sweeps: Sequence[Path] = (), screen: Any = None) -> tuple[Path, dict[str, Any]]:
+               sweeps: Sequence[Path] = (), screen: Any = None,
+               refute: bool = False) -> tuple[Path, dict[str, Any]]:
     """Write the report; return (path, its data).
 
     Independent work runs concurrently where that is safe: the synthesis section in a
@@ -104,13 +105,24 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
         data = build_report(design, text, out, force=force, simulation=sim, codegen=gen if simulate else None,
                             synthesis=lambda work: side.result(),
-                            sweeps=[lambda work, t=t, i=i: sweep(work, t, i) for i, t in enumerate(tables, 1)])
+                            sweeps=[lambda work, t=t, i=i: sweep(work, t, i) for i, t in enumerate(tables, 1)],
+                            refute=(lambda work: _refute(design, work, screen)) if refute else None)
     finally:
         side.stop()
     if simulate:
         data["simulation_backend"] = used
         data["simulation_backend_reason"] = reason or None
     return out, data
+
+
+def _refute(design, work: Path, screen) -> dict[str, Any]:
+    """The counterexample section (``--refute``): :func:`mascot.reports.refute_section.refute_section`."""
+    from mascot.reports.refute_section import refute_section
+
+    if screen is None:
+        return refute_section(design, work)
+    with screen.phase("refute: searching for a state that breaks (77)"):
+        return refute_section(design, work)
 
 
 def _variants(design) -> list[str]:

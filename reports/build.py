@@ -50,6 +50,7 @@ def build_report(
     synthesis: Callable[[Path], dict[str, Any]] | None = None,
     codegen: Callable[[Path], dict[str, Any]] | None = None,
     sweeps: Sequence[Callable[[Path], dict[str, Any]]] = (),
+    refute: Callable[[Path], dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Write the stability report of ``design`` to ``out`` (PDF).
 
@@ -90,13 +91,16 @@ def build_report(
         syn = synthesis(work) if synthesis else None
         gen = codegen(work) if codegen else None
         swp = [section(work) for section in sweeps]
+        ref = refute(work) if refute else None
+        if ref:
+            figures.update({f"refute{i}": f["file"] for i, f in enumerate(ref["figures"])})
         figures.update({s["figure"]: s["figure_file"] for s in swp if s.get("figure")})
         if sim:
             figures.update({f["name"]: f["file"] for f in sim.get("figures", [])})
             if sim.get("lyapunov") and sim["lyapunov"].get("file"):
                 figures["lyapunov"] = sim["lyapunov"]["file"]
         data = report_context(design, report, text=text, date=report_date(), simulation=sim, synthesis=syn,
-                              codegen=gen, figures=figures, sweeps=swp)
+                              codegen=gen, figures=figures, sweeps=swp, refute=ref)
         (work / "data.json").write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
         template = resources.files("mascot.reports").joinpath("template.typ").read_text(encoding="utf-8")
         (work / "report.typ").write_text(template, encoding="utf-8")

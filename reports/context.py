@@ -298,6 +298,7 @@ def report_context(
     codegen: dict[str, Any] | None = None,
     figures: dict[str, str] | None = None,
     sweeps: list[dict[str, Any]] | None = None,
+    refute: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Collect the report's data (see the module docstring).
 
@@ -318,6 +319,8 @@ def report_context(
         "synthesis": _rich_synthesis(synthesis),
         "codegen": None if codegen is None else {**codegen, "text": prose(codegen["text"])},
         "sweeps": list(sweeps or []),
+        "refute": None if refute is None else {**refute, "headline": prose(refute["headline"]),
+                                               "lines": [prose(x) for x in refute["lines"]]},
         "figures": figures or {},
         "assumptions": [prose(a) for a in assumptions_from_text(text)],
         "choices": [{"what": prose(w), "choice": prose(c)} for w, c in TOOL_CHOICES],

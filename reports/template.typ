@@ -48,6 +48,7 @@
     [*rigorous rate* (68)], [#chk.kappa_rigorous#if chk.binding_rigorous != none [; binding term: *#chk.binding_rigorous.term*, agent #chk.binding_rigorous.agent#if chk.binding_rigorous.q != none [, $q = #chk.binding_rigorous.q$]]],
     [*unbounded terms*], [#if chk.unbounded_text.len() == 0 [none: the proof bounds every term of $dot(V)$] else { chk.unbounded_text.map(rich).join(linebreak()) }],
     [*synthesis*], [#if data.synthesis == none [not run] else if "headline" in data.synthesis { rich(data.synthesis.headline) } else [see the Synthesis section]],
+    ..if data.refute != none { ([*refute*], rich(data.refute.headline)) } else { () },
     ..if data.simulation != none { ([*simulation*], rich(data.simulation.summary)) } else { () },
   )
   #text(9pt)[#rich(meta.verdict)]
@@ -177,6 +178,15 @@ rate is #if chk.feasible_rigorous [positive.] else [*not* positive.]
 enters $dot(V)$ as $lambda tilde(W)^T Gamma^(-1) hat(W)$, not $lambda tilde(W)^T hat(W)$ as (74) prints; the rigorous
 network term uses the former. The observer part of $V$ is $tilde(cal(D))^T P tilde(cal(D))$, so its rate is the smallest
 generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S)$.
+
+#if data.refute != none [
+  == Counterexamples (`mascot refute`)
+  #rich(data.refute.headline) A state refutes a rate when $dot(V) + kappa V - M > 0$ there, $M$ taken at that
+  state: the smallest $M$ for which the theorem's hypotheses hold there (docs/check.md, Refute). Not refuted is
+  no proof: no counterexample was found in the region with these starts.
+  #list(..data.refute.lines.map(rich))
+  #for (i, f) in data.refute.figures.enumerate() { fig("refute" + str(i), f.caption, width: 85%) }
+]
 
 // ---------------------------------------------------------------- 6. synthesis
 = Synthesis of the proof's constants and gains

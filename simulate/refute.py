@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["RateRefutation", "Refutation", "refute", "gap_function"]
+__all__ = ["RateRefutation", "Refutation", "refute", "gap_function", "confirm_run"]
 
 #: g above this (relative to 1 + |V̇| + κV + M at the state) counts as a counterexample.
 REL_TOL = 1e-9
@@ -88,6 +88,8 @@ class RateRefutation:
     M: float
     trajectory_confirms: bool | None
     note: str = ""
+    curve: tuple | None = None
+    """(τ, V(τ), the bound (78)) of the confirming run from the state, for a figure (not in the JSON)."""
 
     def to_json(self) -> dict:
         """The documented JSON object of ``mascot refute --json`` for this rate."""
@@ -198,32 +200,40 @@ def _errors(design, loop, lyap, t: float, w: np.ndarray) -> dict[str, float]:
             "D_tilde_P": comps[4]}
 
 
-def _confirm(design, loop, gap: ca.Function, kappa: float, t0: float, w0: np.ndarray) -> bool:
-    """Integrate from (t0, w0); does V leave the bound (78) on some [0, τ_k], M the largest M(t, w) up to τ_k?
+def confirm_run(design, loop, gap: ca.Function, kappa: float, t0: float, w0: np.ndarray):
+    """Integrate from (t0, w0); the first horizon on which V leaves the bound (78), if any.
 
     g > 0 at the start means V rises above (78) for a while; how long depends on how fast
     M(t, w) grows along the run, so horizons of 1e-2/κ down to 1e-6/κ are tried, 100
-    RK4 steps each, every step a sample, until one shows it.
+    RK4 steps each, every step a sample, until one shows it. On each [0, τ_k] the bound
+    uses M = the largest M(t, w) there, since (77) on [0, τ_k] then implies (78).
+
+    Returns
+    -------
+    (bool, ndarray or None, ndarray or None, ndarray or None)
+        Whether it confirms, and τ, V(τ) and the bound of the horizon shown (the last
+        tried when none confirms; None when the run blew up at once).
     """
     from .fault_run import shifted_loop
     from .simulation import simulate
 
     limit = 1e3 * max(1.0, float(np.max(np.abs(w0))))  # the state starts large: count only a blow-up beyond it
     shifted = shifted_loop(loop, t0, w0)
+    shown = (None, None, None)
     for horizon in (1e-2 / kappa, 1e-3 / kappa, 1e-4 / kappa, 1e-5 / kappa, 1e-6 / kappa):
         step = horizon / 100
         res = simulate(shifted, horizon, step, output_step=step, state_limit=limit)
         if res.t.size < 2:
-            return True  # it blew up within the first step: V left every bound
+            return True, None, None, None  # it blew up within the first step: V left every bound
         _, V, _, M = (np.asarray(v, dtype=float).ravel() for v in gap.map(res.t.size)(res.t[None, :] + t0, res.w.T))
         if not np.all(np.isfinite(V)):
-            return True
+            return True, None, None, None
         tau = res.t - res.t[0]
-        Mmax = np.fmax.accumulate(M)  # (77) on [0, τ_k] holds with M = the largest M(t, w) there, so (78) does
-        bound = V[0] * np.exp(-kappa * tau) + Mmax / kappa * (-np.expm1(-kappa * tau))  # (78)
+        bound = V[0] * np.exp(-kappa * tau) + np.fmax.accumulate(M) / kappa * (-np.expm1(-kappa * tau))  # (78)
+        shown = (tau, V, bound)
         if np.any(V[1:] > bound[1:] + 1e-12 * (1 + np.abs(bound[1:]))):
-            return True
-    return False
+            return (True, *shown)
+    return (False, *shown)
 
 
 def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: float = 1e6, starts: int = 9,
@@ -315,13 +325,14 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
         gv, tb, wb = best
         g, V, Vd, M = (float(v) for v in gap(tb, wb))
         refuted = bool(np.isfinite(g) and g > REL_TOL * (1 + abs(Vd) + abs(kappa * V) + abs(M)))
-        confirms = None
+        confirms, curve = None, None
         if refuted:
             say(f"{rate} κ = {kappa:.6g}: confirming by integration")
-            confirms = _confirm(design, loop, gap, float(kappa), tb, wb)
+            confirms, *arrays = confirm_run(design, loop, gap, float(kappa), tb, wb)
+            curve = None if arrays[0] is None else tuple(arrays)
         note = (f"V̇ + κV − M = {g:.6g} > 0 at t = {tb:.6g} s" if refuted else
                 f"no counterexample found in region R = {region:g} with {samples} samples, "
                 f"{traj.t.size} trajectory states and {min(starts, len(picks))} IPOPT starts")
         out.rates[rate] = RateRefutation(rate, float(kappa), refuted, g, tb, wb, _errors(design, loop, lyap, tb, wb),
-                                         V, Vd, M, confirms, note)
+                                         V, Vd, M, confirms, note, curve)
     return out

@@ -131,3 +131,21 @@ def test_the_rigorous_rate_of_the_rigorous_paper_design_is_not_refuted(capsys, t
     r = json.loads(text)["rates"]["rigorous"]
     assert code == 0 and not r["refuted"] and r["kappa"] == pytest.approx(s["check"]["kappa_rigorous"])
     assert r["g"] < 0  # the best state found still satisfies (77) with M taken there
+
+
+def test_report_refute_puts_the_counterexample_on_page_1(fixed, tmp_path):
+    """mascot report --refute: page 1 says which rate was refuted; the section shows V leaving the bound (78)."""
+    import subprocess
+    import sys
+    import unicodedata
+
+    from pypdf import PdfReader
+
+    out = tmp_path / "r.pdf"
+    r = subprocess.run([sys.executable, "-m", "mascot", "report", str(fixed), "--refute", "--no-simulate", "-o",
+                        str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    pages = [unicodedata.normalize("NFKC", p.extract_text()) for p in PdfReader(out).pages]
+    assert "refuted (printed)" in " ".join(pages[0].split())
+    text = " ".join(" ".join(pages).split())
+    assert "Counterexamples" in text and "REFUTED at t =" in text and "V from the state that refutes" in text
