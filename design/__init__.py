@@ -46,7 +46,7 @@ _EXPORTS = {
     "diff": ".writer", "write_text": ".writer", "toml_gain": ".writer", "toml_value": ".writer",
     "per_q": ".writer",
     "atomic_file": ".files", "write_file": ".files", "refuse_link": ".files", "open_append": ".files",
-    "read_regular_file": ".files", "file_kind": ".files", "check_writable": ".files",
+    "read_regular_file": ".files", "file_kind": ".files", "check_writable": ".files", "check_replaceable": ".files",
 }
 
 __all__ = sorted(_EXPORTS)

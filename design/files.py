@@ -32,7 +32,7 @@ from typing import IO
 from .errors import DesignError, UsageError
 
 __all__ = ["atomic_file", "write_file", "refuse_link", "open_append", "read_regular_file", "file_kind",
-           "check_writable"]
+           "check_writable", "check_replaceable"]
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _BINARY = getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
@@ -61,6 +61,17 @@ def refuse_link(path: str | Path, option: str) -> None:
     if link:
         raise UsageError(f"{path} is a symbolic link; mascot does not write through links "
                          "(remove it or give another path)", option=option)
+
+
+def check_replaceable(path: str | Path, *, option: str, force: bool) -> Path:
+    """Refuse a destination file that is a link, a directory, or exists without ``force``; return it as a Path."""
+    p = Path(path)
+    refuse_link(p, option)
+    if p.exists() and not force:
+        raise UsageError(f"{p} exists; use --force to overwrite it", option=option)
+    if p.is_dir():
+        raise UsageError(f"{p} is a directory", option=option)
+    return p
 
 
 def check_writable(path: str | Path, *, option: str, folder: bool = False) -> None:

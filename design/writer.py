@@ -39,7 +39,7 @@ from tomlkit.items import InlineTable, Item
 
 from .model import Design
 from .errors import DesignError, UsageError
-from .files import refuse_link, write_file
+from .files import check_replaceable, write_file
 
 __all__ = ["Edit", "source_document", "apply_edits", "dumps", "diff", "write_text", "toml_gain", "toml_value", "per_q"]
 
@@ -133,12 +133,7 @@ def write_text(path: str | Path, text: str, force: bool = False) -> Path:
     The text goes to a temporary file beside ``path`` that replaces it atomically
     (:func:`~mascot.design.files.write_file`).
     """
-    p = Path(path)
-    refuse_link(p, option="-o")
-    if p.exists() and not force:
-        raise UsageError(f"{p} exists; use --force to overwrite", option="-o")
-    if p.exists() and p.is_dir():
-        raise UsageError(f"{p} is a directory", option="-o")
+    p = check_replaceable(path, option="-o", force=force)
     try:
         write_file(p, text, option="-o")
     except OSError as exc:

@@ -21,7 +21,7 @@ from typing import Any
 
 from mascot.design.model import Design
 from mascot.design.errors import UsageError
-from mascot.design.files import atomic_file, refuse_link
+from mascot.design.files import atomic_file, check_replaceable
 from mascot.verify.check import check_design
 from .context import report_context
 from .graph_figure import draw_graph
@@ -75,12 +75,7 @@ def build_report(
     """
     import typst
 
-    out = Path(out)
-    refuse_link(out, option="--output")
-    if out.exists() and not force:
-        raise UsageError(f"{out} exists; use --force to overwrite it", option="--output")
-    if out.exists() and out.is_dir():
-        raise UsageError(f"{out} is a directory", option="--output")
+    out = check_replaceable(out, option="--output", force=force)
     if not out.parent.exists():
         raise UsageError(f"folder {out.parent} does not exist", option="--output")
     report = check_design(design)
