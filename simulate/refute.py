@@ -288,7 +288,7 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
                                              "κ is not positive: (77) claims no decay, nothing to refute")
             continue
         say(f"{rate} κ = {kappa:.6g}: sampling")
-        gap = lyapunov_gap = gap_function(design, loop, lyap, float(kappa), rigorous=rate == "rigorous")
+        gap = gap_function(design, loop, lyap, float(kappa), rigorous=rate == "rigorous")
         ts = rng.uniform(0.0, T, samples)
         ws = rng.uniform(-region, region, (samples, loop.size))
         bt, bw = _block_starts(design, loop, traj, region, rng)
@@ -305,7 +305,7 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
         picks += [int(k) for k in order if int(k) not in picks][: max(0, starts - len(picks))]
         best = (gs[order[0]], float(cand_t[order[0]]), cand_w[order[0]].copy())
         x = ca.MX.sym("x", 1 + loop.size)
-        nlp = {"x": x, "f": -lyapunov_gap(x[0], x[1:])[0]}
+        nlp = {"x": x, "f": -gap(x[0], x[1:])[0]}
         solver = ca.nlpsol("mascot_refute", "ipopt", nlp, {
             "ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": int(max_iter), "ipopt.sb": "yes",
             "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-8})
