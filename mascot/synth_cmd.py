@@ -95,7 +95,7 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
     if out is not None:
         check_writable(out, option="-o")  # before the synthesis, not after it
     d0 = load_design(path)
-    design, changes, reason, doc, doc1 = d0, [], None, None, None
+    design, changes, reason, doc, doc1, g = d0, [], None, None, None, None
     if gains:
         from mascot.verify.synth.gains import synth_gains
 
@@ -115,7 +115,8 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         "bound": _num(r.bound) if r and r.bound is not None else None,
         "constants": [{"agent": c.agent, "subsystem": c.subsystem, "kind": c.kind, "a": _num(c.a), "b": _num(c.b),
                        "pi": _num(c.pi), "P": _mat(c.P), "Q": _mat(c.Q)} for c in (r.constants if r else ())],
-        "certificate": r.certificate.to_json() if r and r.certificate else None,
+        "certificate": r.certificate.to_json() if r and r.certificate else
+        (g.certificate.to_json() if gains and g.certificate else None),
         "solver": r.solver if r else "none",
         "caps": {"a_max": float(a_max), "pi_max": float(pi_max)},
         "target_kappa": _num(target_kappa) if gains else None,

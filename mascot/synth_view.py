@@ -72,16 +72,22 @@ def print_summary(s: dict[str, Any]) -> None:
     if cert:
         con.print(f"[bold]Certificate ({cert['kind']})[/bold]: {cert['argument']}")
         for it in cert["items"]:
-            where = f"agents {_agents(it['agents'])}, q = {it['subsystem']}" if "agents" in it else \
-                f"agent {it.get('agent')}"
-            con.print(f"• {where}: {it.get('binding') or it.get('formula') or it}")
-            if "dual" in it:
+            where = f"agents {_agents(it['agents'])}, q = {it['subsystem']}: " if "agents" in it else \
+                (f"agent {it['agent']}: " if it.get("agent") is not None else "")
+            con.print(f"• {where}{it.get('binding') or it.get('formula') or it}")
+            if "dual" in it and cert["kind"] == "gain_caps":
+                d = it["dual"]
+                con.print(f"  dual of the limiting LMI: tr Z₂₂ − 1/2 = {_g(d['bound'], 8)} (robust "
+                          f"{_g(d['robust_bound'], 8)}; λ_min(Z) = {_g(d['Z_min_eig'], 3)}, "
+                          f"λ_min(W) = {_g(d['W_min_eig'], 3)}); proven for this placement: {it['proven']}")
+            elif "dual" in it:
                 d = it["dual"]
                 con.print(f"  limiting LMI at c = s/(λe₁) = {_g(it['c'])}: φ* = {_g(it['phi'])}, optimal margin "
                           f"max_P λ_min = {_g(it['margin'], 8)}; dual bound tr Z₂₂ − 1/2 = {_g(d['bound'], 8)} "
                           f"(robust {_g(d['robust_bound'], 8)}; λ_min(Z) = {_g(d['Z_min_eig'], 3)}, "
                           f"λ_min(W) = {_g(d['W_min_eig'], 3)})")
-        con.print("  Check it: `mascot synth --json` gives Z; see docs/synth.md (verify.lmi.check_dual).")
+        if any("dual" in it for it in cert["items"]):
+            con.print("  Check it: `mascot synth --json` gives Z; see docs/synth.md (verify.lmi.check_dual).")
     if s["out"]:
         chk = s["check"]
         con.print(f"Wrote [bold]{s['out']}[/bold]; mascot check: feasible = {chk['feasible']}, "

@@ -109,3 +109,58 @@ def test_rigorous_gains_for_the_paper_example_reach_the_rigorous_target(tmp_path
 def test_rigorous_gains_when_the_caps_are_not_enough():
     r = synth_gains(load_design(), rigorous=True, target=50.0, caps=GainCaps(leakage_max=10.0, gamma_max=20.0))
     assert not r.reachable and r.reason
+
+
+def _companion(poles) -> np.ndarray:
+    """K of (14) for one axis, written out here: first column −c, ones above the diagonal."""
+    c = np.poly(-np.asarray(poles, dtype=float))[1:].real
+    K = np.diag(np.ones(len(c) - 1), 1)
+    K[:, 0] = -c
+    return K
+
+
+def _r_c_squared(K: np.ndarray) -> float:
+    """φ*(K) = r_C(K)² by a frequency sweep of σ_min(jωI − K) (bounded-real lemma; independent of any SDP)."""
+    n = K.shape[0]
+    ws = np.r_[0.0, np.geomspace(1e-3, 1e4, 4000)]
+    return min(float(np.linalg.svd(1j * w * np.eye(n) - K, compute_uv=False)[-1]) for w in ws) ** 2
+
+
+def test_rigorous_gain_caps_certificate_checks_with_numpy():
+    """κ = 50 is out of reach of the rigorous rate within the default caps: the certificate's dual Z,
+    re-checked here from its definition (Z ⪰ 0, W ⪰ 0, tr Z₂₂ − 1/2 < 0), proves the limiting LMI of
+    K + ℓ/2 I infeasible at c_need for the placement it names, and the frequency sweep agrees:
+    2 r_C(K + ℓ/2 I)² < c_need."""
+    r = synth_gains(load_design(), rigorous=True, target=50.0)
+    assert not r.reachable and r.certificate is not None and r.certificate.kind == "gain_caps"
+    (it,) = r.certificate.items
+    assert it["argument"] == "best placement" and it["proven"] and it["agents"] == [1, 2, 3, 4]
+    K = _companion(it["poles"]) + it["level_needed"] / 2 * np.eye(2)
+    c = it["c_need"]
+    Z = np.asarray(it["dual"]["Z"])
+    Z = (Z + Z.T) / 2
+    Z /= np.trace(Z[:2, :2])
+    W = K @ Z[:2, :2] + Z[:2, :2] @ K.T - math.sqrt(c) * (Z[:2, 2:] + Z[2:, :2])
+    assert np.linalg.eigvalsh(Z)[0] > -1e-8 and np.linalg.eigvalsh((W + W.T) / 2)[0] > -1e-6
+    assert np.trace(Z[2:, 2:]) - 0.5 < 0
+    assert 2 * _r_c_squared(K) < c
+
+
+def test_gain_caps_certificate_for_every_placement():
+    """With the observer poles capped at 10 the rigorous observer term at κ = 30 needs K + 15 I Hurwitz,
+    impossible for any pole ≤ 10: the certificate says so for every placement (φ* ≤ max(p_max − ℓ/2, 0)²)."""
+    r = synth_gains(load_design(), rigorous=True, target=30.0, caps=GainCaps(pole_max=10.0))
+    (it,) = r.certificate.items
+    assert not r.reachable and it["argument"] == "all placements" and it["proven"]
+    assert it["phi_bound"] == 0.0 and it["pole_max"] == 10.0
+
+
+def test_printed_gain_caps_certificate_reports_the_json(tmp_path):
+    """The CLI summary carries the certificate when the gains cannot reach the target (exit 1)."""
+    s, code = run_synth(None, gains=True, target_kappa=500.0)
+    assert code == 1 and s["certificate"]["kind"] == "gain_caps"
+    (it,) = s["certificate"]["items"]
+    # as printed the observer term must reach the level itself: its margin φ*/c − 1/2 stays below 500
+    assert it["margin"] < it["margin_needed"] == pytest.approx(500.0, rel=1e-5)
+    K = _companion(it["poles"])
+    assert _r_c_squared(K) / it["c_need"] - 0.5 < 500.0

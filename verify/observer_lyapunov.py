@@ -92,7 +92,7 @@ KRONECKER_MAX = 40
 
 
 def check_observer(K: ArrayLike, Q: ArrayLike) -> ObserverCheck:
-    """Check that K is Hurwitz and solve the Lyapunov equation (15).
+    r"""Check that K is Hurwitz and solve the Lyapunov equation (15).
 
     .. math:: K^T P + P K = -Q
 

@@ -33,6 +33,8 @@ from .edits import GainChange, build_edits
 from .poles import coefficients, observer_block
 from .design import blocks_of, graph_spectrum
 from .constants import A_MAX, PI_MAX
+from .certificate import Certificate
+from .gain_certificate import fixed_caps_certificate, gain_caps_certificate
 
 __all__ = ["GainCaps", "GainChange", "GainsResult", "synth_gains", "coefficients"]
 
@@ -61,6 +63,7 @@ class GainsResult:
     changes: tuple[GainChange, ...]
     edits: tuple[Edit, ...]
     reason: str | None
+    certificate: Certificate | None = None  #: why the caps are not enough (:mod:`.gain_certificate`)
 
 
 def _g(x: float) -> str:
@@ -212,6 +215,16 @@ class _BlockSearch:
                 return sub, cost, cand[0], cand[1], cand[2]
         return sub, cost, p, lam, sig
 
+    def level_at_caps(self, poles) -> float:
+        """The largest level with these poles (None: the design's), λ at its cap and the best end of σ."""
+        blk, caps, bs = self.blk, self.caps, self.bs
+        lam = caps.leakage_max if blk.lam is not None else None
+        if bs.rigorous:  # a larger Γ weakens the rigorous leakage: try both ends of σ
+            return max(bs.max_level(self._scaled(poles, lam, sig)) for sig in (1.0, self.sigma_cap))
+        K = blk.K if poles is None else observer_block(coefficients(poles))
+        s = self._s(poles) / self.sigma_cap ** 2 if blk.kind == "both" else 0.0
+        return bs.max_level(replace(blk, K=K, lam=lam, s=s))
+
     def _reaches(self, poles, level, lam, sig) -> bool:
         blk = self.blk
         if self.bs.rigorous:
@@ -323,33 +336,24 @@ def synth_gains(design: Design, *, target: float | None = None, caps: GainCaps =
             return GainsResult(float("nan"), False, (), (), why)
     fixed, why = (_fixed_changes_rigorous if rigorous else _fixed_changes)(design, target, caps, lmd)
     if fixed is None:
-        return GainsResult(target, False, (), (), why)
+        return GainsResult(target, False, (), (), why, fixed_caps_certificate(why))
     level = target * (1 + 1e-6) + 1e-12
     plans = {k: s.best(level) for k, s in searches.items()}
     for k, plan in plans.items():
         if plan is None:
             blk = searches[k].blk
-            return GainsResult(target, False, (), (), f"no gains within the caps bring the {blk.kind} block to "
-                               f"κ = {_g(target)}")
+            agents = [ag.index for ag in design.agents for _, b in blocks_of(ag) if b.key() == k]
+            q = next(q for ag in design.agents for q, b in blocks_of(ag) if b.key() == k)
+            cert = gain_caps_certificate(searches[k], level, agents, q)
+            return GainsResult(target, False, (), (), f"no gains within the caps bring the {blk.kind} block of "
+                               f"agents {agents}, q = {q} to κ = {_g(target)}", cert)
     changes, edits = build_edits(design, fixed, plans, searches, target, rigorous=rigorous)
     return GainsResult(target, True, tuple(changes), tuple(edits), None)
 
 
 def _block_max_at_caps(search) -> float:
     """The largest level of a block with λ, Γ at their caps and the best observer poles."""
-    blk, caps, bs = search.blk, search.caps, search.bs
-    best = -math.inf
-    for p in [None] + (search.grid() if blk.K is not None else []):
-        K = blk.K
-        if p is not None:
-            K = observer_block(coefficients(p))
-        lam = caps.leakage_max if blk.lam is not None else None
-        if bs.rigorous:  # a larger Γ weakens the rigorous leakage: try both ends of σ
-            best = max([best] + [bs.max_level(search._scaled(p, lam, sig)) for sig in (1.0, search.sigma_cap)])
-            continue
-        s = search._s(p) / search.sigma_cap ** 2 if blk.kind == "both" else 0.0
-        best = max(best, bs.max_level(replace(blk, K=K, lam=lam, s=s)))
-    return best
+    return max(search.level_at_caps(p) for p in [None] + (search.grid() if search.blk.K is not None else []))
 
 
 def default_target(design: Design, caps, searches, lmd: float, rigorous: bool = False) -> tuple[float | None, str]:
