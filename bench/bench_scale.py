@@ -20,6 +20,14 @@ ratio to the N = 4 baseline measured in the same run.
    operation (C: run time / (steps x (4 RHS + 13 per state)) operations).
 3. Headline: N = 1000, 1 s at h = 1e-4, C backend: generation + compile + run (first
    run, fresh cache) and the cached run; target under 60 s (--quick: 0.1 s horizon).
+4. Through the command line, as a user runs it (issue 20): ``python -m mascot simulate
+   examples/uav_ring1000.toml --backend c`` (its 1 s horizon; warm build cache, a second
+   run after a first that fills it), ``mascot report`` of the same design and ``mascot
+   check``, each in a fresh subprocess: wall time against the budgets (30 s, 60 s, 5 s),
+   the peak resident memory of the process tree (sampled every 0.1 s from /proc, the sum
+   over the command and its children) against 1.5 GB, and the number of files written.
+
+    python bench/bench_scale.py [--quick] [--cli-only]
 """
 
 from __future__ import annotations
@@ -194,15 +202,91 @@ def _print(chk_id, chk_het, sim, hl, T) -> None:
     print(f"target < 60 s: {'MET' if met else 'NOT MET'} (diverged: {hl['diverged']})")
 
 
+CLI_BUDGETS = {"simulate": (30.0, 1.5), "report": (60.0, None), "check": (5.0, None)}
+
+
+def _tree_rss(root: int) -> int:
+    """Resident bytes of ``root`` and every descendant (from /proc)."""
+    parent: dict[int, int] = {}
+    rss: dict[int, int] = {}
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                parent[int(d)] = int(f.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{d}/statm") as f:
+                rss[int(d)] = int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, IndexError, ValueError):
+            continue
+    tree, frontier = {root}, [root]
+    while frontier:
+        p = frontier.pop()
+        kids = [c for c, pp in parent.items() if pp == p and c not in tree]
+        tree.update(kids)
+        frontier += kids
+    return sum(rss.get(p, 0) for p in tree)
+
+
+def run_cli(args: list[str], cwd: Path) -> dict:
+    """Run ``python -m mascot ARGS`` in ``cwd``; wall time, peak tree RSS, exit code."""
+    import subprocess
+
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "mascot", *args], cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    peak = 0
+    while proc.poll() is None:
+        peak = max(peak, _tree_rss(proc.pid))
+        time.sleep(0.1)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read() if proc.stderr else ""
+    return {"wall": wall, "peak": peak, "code": proc.returncode, "stderr": err.strip().splitlines()[-1:] or [""]}
+
+
+def bench_cli() -> list[dict]:
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="mascot-bench-cli-") as tmp:
+        cwd = Path(tmp)
+        design = str(EXAMPLE)
+        run_cli(["simulate", design, "--backend", "c", "--out", "warm", "--quiet"], cwd)  # fills the build cache
+        for name, args in (("simulate", ["simulate", design, "--backend", "c", "--out", "run", "--quiet"]),
+                           ("report", ["report", design, "--backend", "c", "-o", "ring.pdf", "--quiet"]),
+                           ("check", ["check", design, "--json"])):
+            print(f"  {name} ...", flush=True)
+            r = run_cli(args, cwd)
+            files = sum(1 for _ in (cwd / "run").iterdir()) if name == "simulate" and (cwd / "run").exists() else None
+            rows.append({"command": name, **r, "files": files, "load": os.getloadavg()[0]})
+    return rows
+
+
+def _print_cli(rows: list[dict]) -> None:
+    print("\n4. through the CLI, examples/uav_ring1000.toml (1000 agents, 36 000 states, 1 s at 1e-4), C backend")
+    print("| command | wall | budget | peak memory (tree) | budget | files | exit | load after |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        wb, mb = CLI_BUDGETS[r["command"]]
+        ok_w = "ok" if r["wall"] <= wb else "OVER"
+        ok_m = "" if mb is None else ("ok" if r["peak"] <= mb * 1e9 else "OVER")
+        print(f"| mascot {r['command']} | {r['wall']:.1f} s | {wb:g} s {ok_w} | {r['peak'] / 1e9:.2f} GB | "
+              f"{'' if mb is None else f'{mb:g} GB {ok_m}'} | {r['files'] if r['files'] is not None else ''} | "
+              f"{r['code']} | {r['load']:.2f} |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter horizons (0.005 s sweep, 0.1 s headline)")
+    ap.add_argument("--cli-only", action="store_true", help="only part 4, the commands through the CLI")
     args = ap.parse_args(argv)
     import casadi
     import numpy
 
     print(f"python {sys.version.split()[0]}, casadi {casadi.__version__}, numpy {numpy.__version__}; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
+    if args.cli_only:
+        _print_cli(bench_cli())
+        print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+        return
     h = 1e-4
     T = 0.005 if args.quick else 0.01
     chk_id = bench_check((4, 10, 100, 1000), False)
@@ -210,6 +294,7 @@ def main(argv=None):
     sim = bench_sim((4, 10, 100, 1000), T, h)
     hl = headline(1000, 0.1 if args.quick else 1.0, h)
     _print(chk_id, chk_het, sim, hl, T)
+    _print_cli(bench_cli())
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
 
 

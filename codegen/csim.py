@@ -30,7 +30,8 @@ from mascot.design.errors import DesignError, SolverError, UsageError
 from mascot.simulate.trajectory import SimulationResult
 from . import naming
 
-__all__ = ["RawRun", "read_raw", "run_simulator", "simulate_c", "STATUS", "METHODS", "TOLERANCES"]
+__all__ = ["RawRun", "read_raw", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
+           "METHODS", "TOLERANCES"]
 
 #: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, and an
 #: adaptive Dormand-Prince 5(4) (templates/mascot_dopri.h: scipy RK45's error control).
@@ -77,6 +78,59 @@ def read_raw(path: Path) -> RawRun:
                   None, u)
 
 
+def _command(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float,
+             progress_every: int, rtol: float | None, atol: float | None, inputs: Path | None) -> list[str]:
+    cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
+    cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
+            str(int(progress_every))]
+    if rtol is not None:
+        cmd += [repr(float(rtol)), repr(float(atol if atol is not None else TOLERANCES["atol"]))]
+    return cmd
+
+
+class SimulatorProcess:
+    """One running ``mascot_sim`` (:func:`run_simulator`): started now, its output read by :meth:`wait`.
+
+    Starting a second run before waiting for the first runs both at once on two cores
+    (``mascot simulate`` does so for the runs with and without the observer); each
+    process writes its own file, and nothing of CasADi runs in it.
+    """
+
+    def __init__(self, cmd: list[str], out: Path) -> None:
+        self.out = out
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def wait(self, progress: Callable[[float], None] | None = None) -> tuple[RawRun, bool]:
+        """Read the progress lines until the process ends; return the raw run and whether it was interrupted."""
+        proc, interrupted, evals = self.proc, False, None
+        try:
+            for line in proc.stdout:
+                if progress is not None and line.startswith("t "):
+                    progress(float(line.split()[1]))
+                elif line.startswith("evals "):
+                    evals = int(line.split()[1])
+            proc.wait()
+        except KeyboardInterrupt:
+            interrupted = True
+            self.terminate()
+        if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
+            err = (proc.stderr.read() if proc.stderr else "").strip()
+            raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
+        run = read_raw(self.out)
+        if evals is not None:
+            run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals, run.u)
+        return run, interrupted or run.status == 2 or proc.returncode == 130
+
+    def terminate(self) -> None:
+        """Stop the process if it still runs, and reap it."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        self.proc.wait()
+        for f in (self.proc.stdout, self.proc.stderr):
+            if f is not None:
+                f.close()
+
+
 def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float = 1e6,
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
                   rtol: float | None = None, atol: float | None = None,
@@ -86,37 +140,61 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
     ``inputs``: a runtime inputs file (:func:`.inputs.write_inputs`); without it the
     simulator runs on the defaults compiled into its ``mascot_inputs.h``.
     """
-    cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
-    cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
-            str(int(progress_every) if progress else 0)]
-    if rtol is not None:
-        cmd += [repr(float(rtol)), repr(float(atol if atol is not None else TOLERANCES["atol"]))]
-    interrupted, evals = False, None
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        for line in proc.stdout:
-            if progress is not None and line.startswith("t "):
-                progress(float(line.split()[1]))
-            elif line.startswith("evals "):
-                evals = int(line.split()[1])
-        proc.wait()
-    except KeyboardInterrupt:
-        interrupted = True
-        proc.terminate()
-        proc.wait()
-    if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
-        err = (proc.stderr.read() if proc.stderr else "").strip()
-        raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
-    run = read_raw(out)
-    if evals is not None:
-        run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals, run.u)
-    return run, interrupted or run.status == 2 or proc.returncode == 130
+    cmd = _command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs)
+    return SimulatorProcess(cmd, out).wait(progress)
+
+
+class StartedRun:
+    """A compiled run started ahead (:func:`start_c`): its temporary folder and process."""
+
+    def __init__(self, design, t_final: float, step: float, *, project: Path, output_step: float | None,
+                 method: str, state_limit: float, rtol: float, atol: float) -> None:
+        from mascot.simulate.simulation import _grid
+        from .inputs import runtime_inputs, write_inputs
+
+        self.output_step, self.every, self.samples = _grid(t_final, step, output_step)
+        self.key = (t_final, step, output_step, method, state_limit)
+        self.project = Path(project)
+        self.start = time.perf_counter()
+        self._tmp = tempfile.TemporaryDirectory(prefix="mascot-csim-")
+        tmp = Path(self._tmp.name)
+        inputs = write_inputs(tmp / "inputs.bin", runtime_inputs(design))
+        tol = (rtol, atol) if method == "rk45" else (None, None)
+        cmd = _command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
+                       max(1, 5000 // self.every), *tol, inputs)
+        self.process = SimulatorProcess(cmd, tmp / "traj.bin")
+
+    def wait(self, progress: Callable[[float], None] | None) -> tuple[RawRun, bool]:
+        try:
+            return self.process.wait(progress)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the process (if it still runs) and remove the temporary folder."""
+        self.process.terminate()
+        self._tmp.cleanup()
+
+
+def start_c(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
+            method: str = "rk4", state_limit: float = 1e6, rtol: float = TOLERANCES["rtol"],
+            atol: float = TOLERANCES["atol"]) -> StartedRun:
+    """Start the compiled run of :func:`simulate_c` now; pass the handle as its ``started`` to finish it.
+
+    The caller must :meth:`StartedRun.close` a handle it does not finish (``try``/``finally``).
+    """
+    if method not in METHODS:
+        raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
+                         option="--method")
+    return StartedRun(design, t_final, step, project=project, output_step=output_step, method=method,
+                      state_limit=state_limit, rtol=rtol, atol=atol)
 
 
 def simulate_c(design, t_final: float, step: float, *, variant: str | None = None, observer: bool = True,
                network: bool = True, output_step: float | None = None, progress: Callable[[float], None] | None = None,
                state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
-               rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> SimulationResult:
+               rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"],
+               started: StartedRun | None = None) -> SimulationResult:
     """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
 
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend) or ``"rk45"``
@@ -125,6 +203,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     ``project`` (optional): a built project folder of the same options and structure
     (default: the cache's); it runs on ``design``'s own initial states and plant-only
     parameters, whatever defaults the project was generated with.
+    ``started`` (optional): the same run started ahead by :func:`start_c` (then only waited for).
     """
     from mascot.simulate.simulation import _grid, finish_result
     from mascot.symbolic.closed_loop import build_closed_loop
@@ -133,17 +212,27 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
 
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}", option="--method")
-    output_step, every, samples = _grid(t_final, step, output_step)
-    start = time.perf_counter()
-    if project is None:
-        project = cached_build(design, variant=variant, observer=observer, network=network)
-    if loop is None:
-        loop = build_closed_loop(design, variant, observer=observer, network=network)
-    with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
-        tol = {"rtol": rtol, "atol": atol} if method == "rk45" else {}
-        inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
-        raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
-                                         state_limit, progress, max(1, 5000 // every), inputs=inputs, **tol)
+    if started is not None:
+        if started.key != (t_final, step, output_step, method, state_limit) or \
+                (project is not None and Path(project) != started.project):
+            started.close()
+            raise ValueError("simulate_c: the started run has other options than this call")
+        if loop is None:
+            loop = build_closed_loop(design, variant, observer=observer, network=network)
+        output_step, start = started.output_step, started.start
+        raw, interrupted = started.wait(progress)
+    else:
+        output_step, every, samples = _grid(t_final, step, output_step)
+        start = time.perf_counter()
+        if project is None:
+            project = cached_build(design, variant=variant, observer=observer, network=network)
+        if loop is None:
+            loop = build_closed_loop(design, variant, observer=observer, network=network)
+        with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
+            tol = {"rtol": rtol, "atol": atol} if method == "rk45" else {}
+            inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
+            raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
+                                             state_limit, progress, max(1, 5000 // every), inputs=inputs, **tol)
     W = raw.w
     if W.shape[1] != loop.size:
         raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")

@@ -21,6 +21,8 @@ design's full horizon.
 
 from __future__ import annotations
 
+import math
+
 import ctypes
 import json
 import time
@@ -137,6 +139,25 @@ def deviation(w_c: np.ndarray, w_ref: np.ndarray) -> float:
     s = np.abs(w_ref).max(axis=0)
     s = np.maximum(s, 1e-6 * max(float(s.max()), 1e-300))
     return float((np.abs(w_c - w_ref) / s).max())
+
+
+VALIDATION_WORK = 5e7
+"""Steps × states of the CasADi reference run :func:`report_horizon` allows: the paper
+example (144 states) is compared over the default 1 s; 1000 agents (36 000 states), whose
+CasADi run costs about 17 µs per agent-step, over 0.13 s instead of 170 s of reference."""
+
+
+def report_horizon(design, work: float = VALIDATION_WORK) -> float:
+    """The comparison horizon for a report: :data:`DEFAULT_HORIZON`, shortened to ``work``
+    steps × states of the CasADi run (a multiple of the output step, at least one)."""
+    from mascot.simulate.sampling import output_step_for
+
+    h, T = float(design.simulation.step), min(DEFAULT_HORIZON, float(design.simulation.t_final))
+    steps = max(1, int(work // max(1, design.state_size)))
+    if steps * h >= T:
+        return T
+    dt = output_step_for(T, h)
+    return max(dt, math.floor(steps * h / dt) * dt)
 
 
 def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step: float | None = None,

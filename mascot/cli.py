@@ -72,6 +72,9 @@ def _root() -> None:
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines on stderr.")]
+AgentsOpt = Annotated[Optional[str], typer.Option(
+    "--agents", metavar="LIST", help="Agents the per-agent figures draw: numbers such as 1,5,9, or all (default: "
+    "every agent up to five, else the pinned, the worst and the best; a summary figure covers all).")]
 
 
 @app.command()
@@ -121,6 +124,7 @@ def simulate(
     full_trajectory: Annotated[bool, typer.Option("--full-trajectory", help="Store the trajectories in float64 "
                                                   "(default float32: half the size; metrics always use the "
                                                   "full-precision run).")] = False,
+    agents: AgentsOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Simulate the closed loop: trajectories, Figs. 3-15, metrics, claims, Lyapunov audit.
@@ -143,7 +147,7 @@ def simulate(
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
                                  t_final=t_final, step=step, method=method, out=out, force=force,
                                  quiet=json_out or quiet, lyapunov=not no_lyapunov, backend=backend,
-                                 full_trajectory=full_trajectory)
+                                 full_trajectory=full_trajectory, agents=agents)
     _emit(summary, code, json_out, print_simulate)
 
 
@@ -162,6 +166,7 @@ def report(
     refute: Annotated[bool, typer.Option("--refute", help="Also search for a state that breaks (77) (mascot "
                                          "refute, default budget) and show it on page 1 with V leaving the "
                                          "bound.")] = False,
+    agents: AgentsOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, sweep, assumptions.
@@ -175,7 +180,7 @@ def report(
     screen = Screen(quiet)  # its first line appears at the first phase, so a bad design prints only its error
     try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
-                                screen=screen, sweeps=sweeps or (), refute=refute)
+                                screen=screen, sweeps=sweeps or (), refute=refute, agents=agents)
     finally:
         screen.close()
     used = data.get("simulation_backend")

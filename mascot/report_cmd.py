@@ -10,6 +10,8 @@ section and one "Sweep" section per ``--sweep`` results file
 
 from __future__ import annotations
 
+import functools
+
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Callable
@@ -22,7 +24,7 @@ __all__ = ["run_report"]
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
                progress: Callable[[str, float, float], None] | None = None,
                sweeps: Sequence[Path] = (), screen: Any = None,
-               refute: bool = False) -> tuple[Path, dict[str, Any]]:
+               refute: bool = False, agents: str | None = None) -> tuple[Path, dict[str, Any]]:
     """Write the report; return (path, its data).
 
     Independent work runs concurrently where that is safe: the synthesis section in a
@@ -56,6 +58,9 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         They are read and checked before anything runs.
     screen : Screen, optional
         Where the phases are shown (default: nowhere).
+    agents : str, optional
+        ``--agents``: the agents the simulation figures draw ("3,17" or "all";
+        :mod:`mascot.simulate.agent_selection`).
 
     Raises
     ------
@@ -71,7 +76,10 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
     from .simulate_cmd import Screen, pick_backend, sanitise
 
+    from mascot.simulate.agent_selection import parse_agents
+
     design = load_design(design_path)
+    requested = parse_agents(agents, len(design.agents))
     T, h = design.simulation.t_final, design.simulation.step
     used, reason = pick_backend(design, backend, "rk4", T, h)
     check_backend(design, used, "rk4")
@@ -92,8 +100,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
             check_design(design)  # its imports (python-control) are the cost; build_report's check is then ~10 ms
         if simulate and used == "c":
             _build_simulators(design, screen)
-        sim = (lambda work: _simulations(design, work, progress, used, screen, simulation_section)) if simulate \
-            else None
+        section = functools.partial(simulation_section, agents=requested)
+        sim = (lambda work: _simulations(design, work, progress, used, screen, section)) if simulate else None
 
         def gen(work):
             with screen.phase("generated code: build and validation against CasADi"):

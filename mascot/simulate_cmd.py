@@ -22,6 +22,7 @@ import math
 import re
 import signal
 import threading
+from typing import Any
 from pathlib import Path
 
 from mascot.design.errors import DesignError, UsageError
@@ -187,7 +188,8 @@ def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
 
 def run_simulate(design_path, *, variant: str | None, observer: bool, network: bool, t_final: float | None,
                  step: float | None, method: str, out: Path | None, force: bool, quiet: bool,
-                 lyapunov: bool = True, backend: str = "auto", full_trajectory: bool = False) -> tuple[dict, int]:
+                 lyapunov: bool = True, backend: str = "auto", full_trajectory: bool = False,
+                 agents: str | None = None) -> tuple[dict, int]:
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
 
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
@@ -196,6 +198,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     (:func:`pick_backend`), else ``"python"``; the summary says which (``backend``,
     ``backend_reason``). Metrics, claims and the audit use every sample; the trajectory
     files hold the signals in float32 unless ``full_trajectory`` (float64, exactly as run).
+    ``agents`` (``--agents``: "3,17" or "all") picks the agents the figures draw
+    (:mod:`mascot.simulate.agent_selection`; default all up to five, else pinned, worst, best).
     """
     from mascot.design.files import check_writable
     from mascot.design.limits import check_run_size
@@ -205,7 +209,10 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     from mascot.simulate.sampling import output_step_for
     from mascot.symbolic.closed_loop import build_closed_loop
 
+    from mascot.simulate.agent_selection import parse_agents
+
     design = load_design(design_path)
+    requested = parse_agents(agents, len(design.agents))
     T, h = _times(design, t_final, step)
     used, reason = pick_backend(design, backend, method, T, h)
     check_backend(design, used, method)
@@ -224,18 +231,25 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     phases: dict[bool, list[tuple[float, float]]] = {}
     stopped = ""  # the phase a Ctrl-C stopped, when one did
     screen = Screen(quiet)
+    ahead: dict[bool, Any] = {}  # compiled runs started before their turn (two at once on two cores)
     try:
+        if used == "c" and len(configs) == 2 and T / h * design.state_size >= AHEAD_WORK:
+            _start_ahead(design, variant, network, configs, T, h, method, screen, ahead)
         for obs, fname in configs:
             which = "with" if obs else "without"
             try:
-                with screen.phase(f"building the closed loop ({which} observer)"):
-                    loop = build_closed_loop(design, variant, observer=obs, network=network)
                 c_options = {}
-                if used == "c":
-                    from mascot.codegen.build import cached_build
+                if obs in ahead:
+                    loop, c_options["project"], c_options["started"] = ahead.pop(obs)
+                else:
+                    with screen.phase(f"building the closed loop ({which} observer)"):
+                        loop = build_closed_loop(design, variant, observer=obs, network=network)
+                    if used == "c":
+                        from mascot.codegen.build import cached_build
 
-                    with screen.phase(f"compiling the C simulator ({which} observer)"):
-                        c_options["project"] = cached_build(design, variant=variant, observer=obs, network=network)
+                        with screen.phase(f"compiling the C simulator ({which} observer)"):
+                            c_options["project"] = cached_build(design, variant=variant, observer=obs,
+                                                                network=network)
             except KeyboardInterrupt:
                 if not runs:
                     raise  # nothing computed yet: nothing to keep
@@ -282,14 +296,59 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
             summary["lyapunov_note"] = "not audited: interrupted"
         summary["lyapunov"] = None
         summary["stopped"] = stopped or None
+        _agent_summary(summary, design, main[2], requested)
         stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen,
                          figures=figures if audit else None, precision=summary["trajectory_precision"]) or stopped
     finally:
+        for *_, handle in ahead.values():  # a run started ahead and never waited for (Ctrl-C, an error)
+            if handle is not None:
+                handle.close()
         screen.close()
         if figures is not None:
             figures.stop()
     code = 130 if stopped else 1 if any(r[1].diverged for r in runs) else 0
     return summary, code
+
+
+AHEAD_WORK = 1e8
+"""Steps × states from which the two compiled runs (with and without the observer) run at
+once: 2 × 9.3 s → 10 s for 1000 agents over 1 s; below, as for the paper example (2.9e7),
+the figure process starting meanwhile takes the second core and nothing was gained."""
+
+
+def _start_ahead(design, variant, network: bool, configs, T: float, h: float, method: str, screen, ahead: dict) -> None:
+    """Build both loops and simulators, then start the second compiled run (it runs while the first does).
+
+    ``ahead[observer]`` = (loop, project, started run) for the runs started here: the
+    second one; the first is started by the caller as usual. Handles are closed by the caller.
+    """
+    from mascot.codegen.build import cached_build
+    from mascot.codegen.csim import start_c
+    from mascot.simulate.sampling import output_step_for
+    from mascot.symbolic.closed_loop import build_closed_loop
+
+    built = []
+    for obs, _ in configs:
+        which = "with" if obs else "without"
+        with screen.phase(f"building the closed loop ({which} observer)"):
+            loop = build_closed_loop(design, variant, observer=obs, network=network)
+        with screen.phase(f"compiling the C simulator ({which} observer)"):
+            project = cached_build(design, variant=variant, observer=obs, network=network)
+        built.append((obs, loop, project))
+    first, (obs, loop, project) = built[0], built[1]
+    ahead[obs] = (loop, project, start_c(design, T, h, project=project, output_step=output_step_for(T, h),
+                                         method=method))
+    ahead[first[0]] = (first[1], first[2], None)
+
+
+def _agent_summary(summary: dict, design, metrics, requested) -> None:
+    """The agents the figures draw and the across-agent statistics, into ``summary``."""
+    from mascot.simulate.agent_selection import agent_statistics, select_agents
+
+    shown = select_agents(metrics.tracking_error_final, metrics.consensus_error_final, design.graph.pinning,
+                          requested)
+    summary["figure_agents"] = [a.to_json() for a in shown]
+    summary["agent_statistics"] = agent_statistics(metrics.tracking_error_final, metrics.consensus_error_final)
 
 
 @contextlib.contextmanager
@@ -318,14 +377,15 @@ def _light(res):
 
 
 def draw_figures(out: Path, res, comparison, title: str, model: str | None, bands: dict,
-                 window: tuple[float, float]) -> list[str]:
+                 window: tuple[float, float], agents: list[int] | None = None, metrics=None) -> list[str]:
     """Figs. 3-15 of a run into ``out`` (:func:`mascot.reports.figures.write_figures`); run in a second process.
 
     Module level so that a ``spawn`` process can import it; returns the files' names.
     """
     from mascot.reports.figures import write_figures
 
-    paths = write_figures(out, res, title=title, comparison=comparison, model=model, bands=bands, window=window)
+    paths = write_figures(out, res, title=title, comparison=comparison, model=model, bands=bands, window=window,
+                          agents=agents, metrics=metrics)
     return [p.name for p in paths]
 
 
@@ -426,7 +486,8 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     comparison = runs[1][1] if len(runs) > 1 else None
     title = f"{design.name}, variant {loop.variant}" + ("" if loop.network else ", no network") + (
         "" if loop.observer else ", no observer")
-    args = (out, res, comparison, title, design.system.model, bands, metrics.window)
+    shown = [a["agent"] - 1 for a in summary.get("figure_agents") or []] or None
+    args = (out, res, comparison, title, design.system.model, bands, metrics.window, shown, metrics)
     figures_task = None
     try:
         if figures is not None:

@@ -26,7 +26,9 @@ def codegen_text(ctrl: dict, sim: dict) -> list[str]:
     else:
         first = (f"Float build (casadi_real = float) vs the double CasADi Function on {ctrl['samples']} random "
                  f"inputs per controller: max |C - CasADi| / max(1, |CasADi|) = {_g(ctrl['max'])} ({per}).")
-    kind = "the default validation horizon" if sim.get("horizon_kind", "default") == "default" else "as requested"
+    kind = {"default": "the default validation horizon",
+            "work": "shortened so that the CasADi reference run stays within 5e7 steps × states"}.get(
+        sim.get("horizon_kind", "default"), "as requested")
     span = (f"the design's full horizon {sim['horizon']:g} s" if sim["is_full"] else
             f"a {sim['horizon']:g} s horizon ({kind}; the design's is "
             f"{sim['full_horizon']:g} s: mascot codegen --build --full-validation runs it)")
@@ -45,11 +47,12 @@ def report_section(design) -> dict:
     """The report's "Generated code" section: ``{"text": ...}`` with both validation figures.
 
     Builds (cached) the design's generated code with its own variant and the observer,
-    validates it on the default horizon; without a C compiler the text says so.
+    validates it on the default horizon (shorter for large loops: :func:`~mascot.codegen.validate.report_horizon`,
+    the text gives the horizon compared); without a C compiler the text says so.
     """
     from mascot.codegen.build import cached_build, have_compiler
     from mascot.codegen.spec import network_spec
-    from mascot.codegen.validate import validate_controllers, validate_simulation
+    from mascot.codegen.validate import DEFAULT_HORIZON, report_horizon, validate_controllers, validate_simulation
     from mascot.simulate.trajectory import json_safe
 
     if not have_compiler():
@@ -58,7 +61,10 @@ def report_section(design) -> dict:
     project = cached_build(design)
     spec = network_spec(design)
     ctrl = validate_controllers(project, spec, "double", 1000, design.simulation.step)
-    sim = validate_simulation(design, project=project)
+    horizon = report_horizon(design)
+    sim = validate_simulation(design, project=project, horizon=horizon)
+    if horizon < min(DEFAULT_HORIZON, design.simulation.t_final):
+        sim["horizon_kind"] = "work"
     head = (f"mascot codegen generates {len(spec.controllers)} distinct controller(s) for the {spec.N} agents "
             f"(C prefix {spec.prefix}; one discrete update = one RK4 step of the internal states with the "
             f"measurements held).")

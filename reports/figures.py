@@ -7,20 +7,29 @@ file                                   paper       content
 ``tracking_error.png``                 Fig. 4      y_i - y^d
 ``consensus_error.png``                Fig. 5      z_i^1 of (16)
 ``control_input.png``                  Fig. 6      u_i, one panel per input
-``compare_tracking_agent<i>.png``      Figs. 8-11  y_i - y^d with (red, solid) and without
-                                                   (blue, dashed) the observer
-``compare_consensus_agent<i>.png``     Figs. 12-15 z_i^1 with and without the observer
+``compare_tracking.png``               Figs. 8-11  per drawn agent, max_j |y_ij - y^d_j| with (red,
+                                                   solid) and without (blue, dashed) the observer:
+                                                   whole run on a log scale, final window linear
+``compare_consensus.png``              Figs. 12-15 the same for max_j |z_ij^1|
+``agents_summary.png``                 —           when only some agents are drawn: every agent
+                                                   as percentile bands and histograms
+                                                   (:mod:`.agent_summary_figure`)
 =====================================  ==========  ======================================
 
-(Fig. 7 of the paper has no caption in the extracted text and is not reproduced.)
-Curves are decimated to a min/max envelope per pixel column
-(:func:`.report_figures.envelope`). Error figures can carry the claimed bound ± (claim % x A) as dotted lines over the
-final window. Rendering is deterministic: Agg canvas, fixed sizes and 150 dpi, no
-software/date metadata, a fixed ``svg.hashsalt``; the same run gives the same bytes.
+The agents drawn follow :func:`mascot.simulate.agent_selection.select_agents` (all of
+them up to five). The paper's Figs. 8-15 are one figure per agent with linear axes, on
+which the two curves overlap; here they are one row per agent, the whole run on a log
+axis, where the observer's effect shows. (Fig. 7 of the paper has no caption in the
+extracted text and is not reproduced.) Curves are decimated to a min/max envelope per
+pixel column (:func:`.report_figures.envelope`). Error figures can carry the claimed
+bound ± (claim % x A) as dotted lines over the final window. Rendering is
+deterministic: Agg canvas, fixed sizes and 150 dpi, no software/date metadata, a fixed
+``svg.hashsalt``; the same run gives the same bytes.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -51,10 +60,13 @@ def _unit(u: str) -> str:
 
 
 def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[str], formats,
-            window: tuple[float, float] | None = None, bands: list | None = None) -> list[Path]:
+            window: tuple[float, float] | None = None, bands: list | None = None,
+            log_whole: bool = False) -> list[Path]:
     """One row per panel; with ``window``, a right column zooms on the final window.
 
     ``panels[j]``: list of (values, matplotlib kwargs); ``bands``: list of (bound, color, label).
+    ``log_whole``: the values are magnitudes (≥ 0): the whole-run column on a log axis,
+    the window from 0 with the + bound only.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -73,18 +85,23 @@ def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[s
         for c in range(cols):
             ax = axes[j, c]
             for values, style in lines:
-                ax.plot(*envelope(t if c == 0 else t[sel], values if c == 0 else values[sel]), **style)
+                tt, vv = envelope(t if c == 0 else t[sel], values if c == 0 else values[sel])
+                if log_whole and c == 0:
+                    ax.semilogy(tt, np.where(vv > 0, vv, np.nan), **style)
+                else:
+                    ax.plot(tt, vv, **style)
             for bound, color, label in bands or []:
                 if window is not None and bound is not None and np.isfinite(bound):
-                    for sgn in (1, -1):
+                    for sgn in ((1,) if log_whole else (1, -1)):
                         ax.hlines(sgn * bound, *window, colors=color, linestyles=":", linewidth=1.2,
                                   label=label if sgn == 1 else None)
         axes[j, 0].set_ylabel(ylabels[j])
         if cols == 2:
             finite = [b for b, _, _ in bands or [] if b is not None and np.isfinite(b)]
             top = max([*(float(np.max(np.abs(v[sel]))) for v, _ in lines), *finite, 1e-12])
-            axes[j, 1].set_ylim(-1.1 * top, 1.1 * top)
-            axes[j, 1].set_xlim(*window)
+            axes[j, 1].set_ylim(0.0 if log_whole else -1.1 * top, 1.1 * top)
+            if window[1] > window[0]:
+                axes[j, 1].set_xlim(*window)
     axes[-1, 0].set_xlabel("t (s)")
     if cols == 2:
         axes[0, 1].set_title("final window", fontsize=9)
@@ -95,7 +112,7 @@ def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[s
 
 def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, model: str | None = None,
                   bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
-                  formats: tuple[str, ...] = ("png",)) -> list[Path]:
+                  formats: tuple[str, ...] = ("png",), agents: Sequence | None = None, metrics=None) -> list[Path]:
     """Write the figures of ``result`` (and of the comparison with ``comparison``) to ``out_dir``.
 
     Parameters
@@ -118,6 +135,10 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
         The final window; error figures then get a zoomed column on it.
     formats : tuple of str
         File formats (``"png"``, ``"svg"``, ...).
+    agents : sequence of ShownAgent or int, optional
+        The agents drawn (0-based indices); default all.
+    metrics : Metrics, optional
+        The run's metrics; with fewer ``agents`` than the run has, adds ``agents_summary.png``.
 
     Returns
     -------
@@ -129,54 +150,62 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     out_dir, bands = Path(out_dir), bands or {}
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
     K, N, m = result.y.shape
+    shown = list(range(N)) if agents is None else [getattr(a, "index", a) for a in agents]
     comp = [names[j] if j < len(names) else f"component {j + 1}" for j in range(m)]
     sl = slice(None, None, max(1, -(-K // _MAX_POINTS)))
     t = result.t[sl]
-    agent = [{"color": f"C{i % 10}", "linewidth": 1.0, "label": f"agent {i + 1}"} for i in range(N)]
+    style = {i: {"color": f"C{k % 10}", "linewidth": 1.0, "label": f"agent {i + 1}"} for k, i in enumerate(shown)}
     err = (result.y - result.yd[:, None, :])[sl]
     z1, y, u, yd = result.z1[sl], result.y[sl], result.u[sl], result.yd[sl]
 
     def fig(name, what, data, ylabel, units, rows, labels, leader=False, band=None):
-        panels = [[(data[:, i, j], agent[i]) for i in range(N)]
+        panels = [[(data[:, i, j], style[i]) for i in shown]
                   + ([(yd[:, j], {"color": "k", "linestyle": "--", "linewidth": 1.2, "label": "leader $y^d$"})]
                      if leader else []) for j in range(rows)]
         ylabels = [f"{ylabel} {labels[j]}{_unit(units)}" for j in range(rows)]
         return _panels(out_dir / name, f"{title}: {what}", t, panels, ylabels, formats,
                        window if band is not None else None, [(bands.get(band), "0.3", "claimed bound")])
 
+    of = "" if len(shown) == N else f", {len(shown)} of {N} agents"
     written: list[Path] = []
     with matplotlib.rc_context(_RC):
-        written += fig("outputs", "outputs $y_i$ and leader $y^d$ (Fig. 3)", y, "$y$", yu, m, comp, leader=True)
-        written += fig("tracking_error", "tracking errors $y_i - y^d$ (Fig. 4)", err, "$y - y^d$", yu, m, comp,
+        written += fig("outputs", f"outputs $y_i$ and leader $y^d$ (Fig. 3){of}", y, "$y$", yu, m, comp, leader=True)
+        written += fig("tracking_error", f"tracking errors $y_i - y^d$ (Fig. 4){of}", err, "$y - y^d$", yu, m, comp,
                        band="tracking")
-        written += fig("consensus_error", "consensus errors $z_i^1$ (Fig. 5)", z1, "$z^1$", yu, m, comp,
+        written += fig("consensus_error", f"consensus errors $z_i^1$ (Fig. 5){of}", z1, "$z^1$", yu, m, comp,
                        band="consensus")
-        written += fig("control_input", "control inputs $u_i$ (Fig. 6)", u, "$u$", uu, u.shape[2],
+        written += fig("control_input", f"control inputs $u_i$ (Fig. 6){of}", u, "$u$", uu, u.shape[2],
                        [f"input {k + 1}" for k in range(u.shape[2])])
         if comparison is not None:
-            written += _comparisons(out_dir, result, comparison, title, comp, yu, bands, window, formats)
+            written += _comparisons(out_dir, result, comparison, title, shown, yu, bands, window, formats)
+        if len(shown) < N and metrics is not None:
+            from .agent_summary_figure import draw_agent_summary
+
+            written.append(draw_agent_summary(out_dir / "agents_summary.png", result, metrics, bands,
+                                              title=title, dpi=DPI))
     return written
 
 
-def _comparisons(out_dir, with_obs, without, title, comp, yu, bands, window, formats) -> list[Path]:
+def _comparisons(out_dir, with_obs, without, title, shown, yu, bands, window, formats) -> list[Path]:
+    """compare_tracking.png and compare_consensus.png: one row per drawn agent (module notes)."""
     K = min(with_obs.t.size, without.t.size)
     sl = slice(0, K, max(1, -(-K // _MAX_POINTS)))
     t = with_obs.t[sl]
     red = {"color": "tab:red", "linewidth": 1.0, "label": "with HODO"}
     blue = {"color": "tab:blue", "linestyle": "--", "linewidth": 1.0, "label": "without HODO"}
     series = {
-        "tracking": (lambda r: (r.y - r.yd[:, None, :])[sl], "tracking error $y_i - y^d$", "Figs. 8-11",
-                     "$y - y^d$", [(bands.get("tracking"), "tab:red", "claimed bound, with HODO"),
-                                   (bands.get("network_only"), "tab:blue", "claimed bound, without HODO")]),
-        "consensus": (lambda r: r.z1[sl], "consensus error $z_i^1$", "Figs. 12-15", "$z^1$",
-                      [(bands.get("consensus"), "tab:red", "claimed bound, with HODO")]),
+        "tracking": (lambda r: np.abs(r.y[sl][:, shown] - r.yd[sl][:, None, :]).max(axis=2),
+                     "max over components of $|y_i - y^d|$", "Figs. 8-11", "$|y - y^d|$",
+                     [(bands.get("tracking"), "tab:red", "claimed bound, with HODO"),
+                      (bands.get("network_only"), "tab:blue", "claimed bound, without HODO")]),
+        "consensus": (lambda r: np.abs(r.z1[sl][:, shown]).max(axis=2), "max over components of $|z_i^1|$",
+                      "Figs. 12-15", "$|z^1|$", [(bands.get("consensus"), "tab:red", "claimed bound, with HODO")]),
     }
     written = []
     for key, (get, what, figs, ylabel, band) in series.items():
         a, b = get(with_obs), get(without)
-        for i in range(a.shape[1]):
-            panels = [[(a[:, i, j], red), (b[:, i, j], blue)] for j in range(a.shape[2])]
-            ylabels = [f"{ylabel} {comp[j]}{_unit(yu)}" for j in range(a.shape[2])]
-            written += _panels(out_dir / f"compare_{key}_agent{i + 1}", f"{title}: agent {i + 1}, {what} ({figs})",
-                               t, panels, ylabels, formats, window, band)
+        panels = [[(a[:, k], red), (b[:, k], blue)] for k in range(len(shown))]
+        ylabels = [f"agent {i + 1}: {ylabel}{_unit(yu)}" for i in shown]
+        written += _panels(out_dir / f"compare_{key}", f"{title}: {what} with and without the observer ({figs})",
+                           t, panels, ylabels, formats, window, band, log_whole=True)
     return written

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.values import figure_text
+from .decimate import envelope
 
 __all__ = ["envelope", "report_figures", "symlog_ticks", "PAGE_WIDTH", "MODEL_LABELS"]
 
@@ -38,37 +39,6 @@ _DPI = 200
 _RC = {"font.size": 7, "axes.titlesize": 7, "axes.labelsize": 7, "xtick.labelsize": 6.5, "ytick.labelsize": 6.5,
        "legend.fontsize": 6.5, "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 0.9,
        "svg.hashsalt": "mascot", "path.simplify": True}
-
-
-def envelope(t: np.ndarray, v: np.ndarray, columns: int = 600) -> tuple[np.ndarray, np.ndarray]:
-    """Decimate ``v(t)`` to at most ``4 * columns`` points keeping every column's extremes.
-
-    The samples are cut into ``columns`` consecutive groups; each contributes its first,
-    smallest, largest and last sample, in time order. Short series are returned as they are.
-
-    >>> t = np.arange(10.0); v = np.array([0, 5, 0, 0, -3, 0, 0, 0, 0, 1.0])
-    >>> tt, vv = envelope(t, v, columns=2)
-    >>> float(vv.max()), float(vv.min()), tt.size <= 8
-    (5.0, -3.0, True)
-    """
-    t, v = np.asarray(t, dtype=float), np.asarray(v, dtype=float)
-    K = t.size
-    if K <= 4 * columns:
-        return t, v
-    width = -(-K // columns)
-    cols = -(-K // width)
-    pad = np.full(cols * width, np.nan)
-    pad[:K] = v
-    block = pad.reshape(cols, width)
-    base = np.arange(cols) * width
-    with np.errstate(invalid="ignore"):
-        safe_lo = np.where(np.isfinite(block), block, np.inf)
-        safe_hi = np.where(np.isfinite(block), block, -np.inf)
-    lo = base + np.argmin(safe_lo, axis=1)
-    hi = base + np.argmax(safe_hi, axis=1)
-    last = np.minimum(base + width - 1, K - 1)
-    sel = np.unique(np.concatenate([base, lo, hi, last]))
-    return t[sel], v[sel]
 
 
 def symlog_ticks(ax, values: np.ndarray, linthresh: float, max_ticks: int = 3) -> None:
@@ -123,11 +93,11 @@ def _positive_time(t: np.ndarray) -> np.ndarray:
     return t > 0
 
 
-def _agent_styles(N: int) -> list[dict]:
-    return [{"color": f"C{i % 10}", "label": f"agent {i + 1}"} for i in range(N)]
+def _agent_styles(shown: list[int]) -> dict[int, dict]:
+    return {i: {"color": f"C{k % 10}", "label": f"agent {i + 1}"} for k, i in enumerate(shown)}
 
 
-def _overview(path: Path, res, comp, yu, uu, shown: int) -> Path:
+def _overview(path: Path, res, comp, yu, uu, shown: list[int]) -> Path:
     t, y, yd, u = res.t, res.y, res.yd, res.u
     m, s = y.shape[2], u.shape[2]
     cols = max(m, s)
@@ -136,7 +106,7 @@ def _overview(path: Path, res, comp, yu, uu, shown: int) -> Path:
     for j in range(cols):
         ax = axes[0, j]
         if j < m:
-            for i in range(shown):
+            for i in shown:
                 ax.plot(*envelope(t, y[:, i, j]), **styles[i])
             ax.plot(*envelope(t, yd[:, j]), color="k", ls="--", lw=1.1, label="leader")
             ax.set_title(f"output {comp[j]}" + (f" ({yu})" if yu else ""))
@@ -146,12 +116,12 @@ def _overview(path: Path, res, comp, yu, uu, shown: int) -> Path:
         ax = axes[1, j]
         if j < s:
             pos = _positive_time(t)
-            vals = u[pos, :shown, j]
-            for i in range(shown):
+            vals = u[pos][:, shown, j]
+            for i in shown:
                 ax.plot(*envelope(t[pos], u[pos, i, j]), **styles[i])
             ax.set_xscale("log")
             finite = vals[np.isfinite(vals)]
-            tail = np.abs(u[t >= 0.5 * t[-1], :shown, j])
+            tail = np.abs(u[t >= 0.5 * t[-1]][:, shown, j])
             lin = max(float(np.nanmax(tail)) if tail.size else 1.0, 1e-6)
             if finite.size and np.nanmax(np.abs(finite)) > 100 * lin:
                 ax.set_yscale("symlog", linthresh=lin)
@@ -166,7 +136,7 @@ def _overview(path: Path, res, comp, yu, uu, shown: int) -> Path:
     return _save(fig, path)
 
 
-def _errors(path: Path, res, comp, yu, bands, window, shown: int) -> Path:
+def _errors(path: Path, res, comp, yu, bands, window, shown: list[int]) -> Path:
     t = res.t
     series = [("tracking y − yᵈ", res.y - res.yd[:, None, :], bands.get("tracking")),
               ("consensus z¹", res.z1, bands.get("consensus"))]
@@ -178,15 +148,15 @@ def _errors(path: Path, res, comp, yu, bands, window, shown: int) -> Path:
     for r, (what, data, band) in enumerate(series):
         for j in range(m):
             ax = axes[2 * r, j]
-            for i in range(shown):
+            for i in shown:
                 ax.plot(*envelope(t[pos], data[pos, i, j]), **styles[i])
             ax.set_xscale("log")
             if r == 0:
                 ax.set_title(comp[j] + (f" ({yu})" if yu else ""))
             ax = axes[2 * r + 1, j]
-            for i in range(shown):
+            for i in shown:
                 ax.plot(*envelope(t[fin], data[fin, i, j]), **styles[i])
-            top = float(np.nanmax(np.abs(data[fin, :shown, j]))) if fin.any() else 1.0
+            top = float(np.nanmax(np.abs(data[fin][:, shown, j]))) if fin.any() else 1.0
             if band is not None and np.isfinite(band):
                 for sgn in (1, -1):
                     ax.axhline(sgn * band, color="0.25", ls=":", lw=1.0, label="claimed bound" if sgn > 0 else None)
@@ -205,17 +175,18 @@ def _errors(path: Path, res, comp, yu, bands, window, shown: int) -> Path:
     return _save(fig, path)
 
 
-def _observer(path: Path, res, res0, shown: int) -> tuple[Path, list[dict[str, float]]]:
+def _observer(path: Path, res, res0, agents: list[int]) -> tuple[Path, list[dict[str, float]]]:
     K = min(res.t.size, res0.t.size)
     t = res.t[:K]
-    track = np.abs((res.y - res.yd[:, None, :])[:K] - (res0.y - res0.yd[:, None, :])[:K]).max(axis=2)
-    cons = np.abs(res.z1[:K] - res0.z1[:K]).max(axis=2)
+    track = np.abs(res.y[:K][:, agents] - res0.y[:K][:, agents]).max(axis=2)  # y^d is the same in both runs
+    cons = np.abs(res.z1[:K][:, agents] - res0.z1[:K][:, agents]).max(axis=2)
+    shown = len(agents)
     cols = min(shown, 4)
     rows = -(-shown // cols)
     fig, axes = _figure(rows, cols, 1.75 * rows + 0.5)
     from matplotlib.ticker import NullFormatter
 
-    finite = np.concatenate([track[:, :shown].ravel(), cons[:, :shown].ravel()])
+    finite = np.concatenate([track.ravel(), cons.ravel()])
     finite = finite[np.isfinite(finite) & (finite > 0)]
     stats = []
     for i in range(shown):
@@ -225,11 +196,11 @@ def _observer(path: Path, res, res0, shown: int) -> tuple[Path, list[dict[str, f
             with np.errstate(divide="ignore", invalid="ignore"):
                 tt, vv = envelope(t, data)
                 ax.semilogy(tt, np.where(vv > 0, vv, np.nan), **style)
-        stats.append({"agent": i + 1, "tracking": float(np.nanmax(track[:, i])),
+        stats.append({"agent": agents[i] + 1, "tracking": float(np.nanmax(track[:, i])),
                       "consensus": float(np.nanmax(cons[:, i]))})
         if not np.any(track[:, i] > 0) and not np.any(cons[:, i] > 0):
             ax.text(0.5, 0.5, "identical", transform=ax.transAxes, ha="center")
-        ax.set_title(f"agent {i + 1}")
+        ax.set_title(f"agent {agents[i] + 1}")
         ax.yaxis.set_minor_formatter(NullFormatter())
         if finite.size:
             ax.set_ylim(0.7 * finite.min(), 1.4 * finite.max())
@@ -248,7 +219,7 @@ def _observer(path: Path, res, res0, shown: int) -> tuple[Path, list[dict[str, f
 
 def report_figures(out_dir: Path, result, comparison=None, *, model: str | None = None,
                    bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
-                   max_agents: int = 12) -> dict[str, object]:
+                   agents: list[int] | None = None, metrics=None) -> dict[str, object]:
     """Draw the report's figures of one run (see the module docstring) into ``out_dir``.
 
     Parameters
@@ -265,8 +236,10 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
         ``{"tracking": e, "consensus": e}``: claimed absolute bounds drawn in the final window.
     window : (float, float), optional
         The final window.
-    max_agents : int
-        Agents drawn (the first ones).
+    agents : list of int, optional
+        The agents drawn (0-based; :func:`mascot.simulate.agent_selection.select_agents`); default all.
+    metrics : Metrics, optional
+        The run's metrics: with fewer ``agents`` than the run has, adds ``agents_summary.png``.
 
     Returns
     -------
@@ -280,7 +253,8 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
     m = result.y.shape[2]
     comp = [figure_text(names[j]) if j < len(names) else f"component {j + 1}" for j in range(m)]
-    shown = min(result.y.shape[1], max_agents)
+    N = result.y.shape[1]
+    shown = list(range(N)) if agents is None else list(agents)
     paths: list[Path] = []
     stats: list[dict[str, float]] = []
     with matplotlib.rc_context(_RC):
@@ -289,4 +263,9 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
         if comparison is not None:
             p, stats = _observer(out_dir / "observer.png", result, comparison, shown)
             paths.append(p)
+        if len(shown) < N and metrics is not None:
+            from .agent_summary_figure import draw_agent_summary
+
+            paths.append(draw_agent_summary(out_dir / "agents_summary.png", result, metrics, bands, width=PAGE_WIDTH,
+                                            dpi=_DPI))
     return {"paths": paths, "observer": stats}

@@ -23,14 +23,17 @@ _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
 
 
 def simulation_section(design, work: Path, progress: Callable[[str, float, float], None] | None,
-                       backend: str = "python") -> dict[str, Any]:
+                       backend: str = "python", agents: list[int] | str | None = None) -> dict[str, Any]:
     """Run the section's simulations, draw its figures into ``work``; return the section's data.
 
     The design's own variant with and without the observer, and ``tracking`` too when
     that variant is ``as-printed``; fixed-step RK4 at the design's step on ``backend``
     (:func:`mascot.simulate.backends.simulate_design`). The Lyapunov audit of the first
-    run is drawn to ``work / "lyapunov.png"``.
+    run is drawn to ``work / "lyapunov.png"``. ``agents`` (from
+    :func:`mascot.simulate.agent_selection.parse_agents`) picks the agents the figures and the
+    per-agent table show (default: :func:`~mascot.simulate.agent_selection.select_agents`).
     """
+    from mascot.simulate.agent_selection import select_agents
     from mascot.simulate.backends import simulate_design
     from mascot.simulate.fault_run import phase_metrics
     from mascot.simulate.metrics import claims_audit, compute_metrics
@@ -82,9 +85,12 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             key = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
                    "network_only_error_percent": "network_only"}[c.name]
             bands[key] = c.claimed / 100.0 * met.amplitude
-        per_agent = len(design.agents) <= 12  # beyond that, no observer comparison (one panel per agent)
-        drawn = report_figures(sub, res, res0 if per_agent else None, model=design.system.model, bands=bands,
-                               window=met.window)
+        shown = select_agents(met.tracking_error_final, met.consensus_error_final, design.graph.pinning, agents)
+        drawn = report_figures(sub, res, res0, model=design.system.model, bands=bands, window=met.window,
+                               agents=[a.index for a in shown], metrics=met)
+        N = len(design.agents)
+        which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
+                                            + f" of {N}; the summary figure covers all.")
         captions = {
             "overview": f"Variant {variant}: outputs yᵢ and the leader yᵈ (Fig. 3, top) and control inputs uᵢ "
                         "on a log-time axis (Fig. 6, bottom; their motion is over within about 0.1 s).",
@@ -94,7 +100,11 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             "observer": f"Variant {variant}: the observer's effect (Figs. 8–15), per agent the largest |with − "
                         "without| over the components of the tracking and the consensus error, log scale (on "
                         "linear axes the two runs overlap).",
+            "agents_summary": f"Variant {variant}, all {N} agents: per sample the percentiles across agents (min–max, "
+                              "10–90 %, median) of the largest |component| of yᵢ − yᵈ and zᵢ¹ with the worst agent, "
+                              "and histograms of the final-window errors.",
         }
+        captions = {k: v + (which if k != "agents_summary" else "") for k, v in captions.items()}
         for p in drawn["paths"]:
             figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
                             "caption": captions[p.stem], "variant": variant})
@@ -107,11 +117,11 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
         brief += [variant, "on", num(met.tracking_error_percent, 4), num(met.consensus_error_percent, 4),
                   variant, "off", num(met0.tracking_error_percent, 4), num(met0.consensus_error_percent, 4)]
         for obs, (r, m) in ((True, runs[True]), (False, runs[False])):
-            for i in range(min(len(design.agents), 12)):  # the first 12 agents, then the worst over all
+            for i in (a.index for a in shown):  # the agents drawn, then the worst over all
                 raw_rows.append([variant, "on" if obs else "off", str(i + 1), m.tracking_error_final[i],
                                  m.tracking_error_final_percent[i], m.consensus_error_final[i],
                                  m.consensus_error_final_percent[i], m.peak_input[i]])
-            if len(design.agents) > 12:
+            if len(shown) < len(design.agents):
                 raw_rows.append([variant, "on" if obs else "off", "max, all", m.tracking_error_final.max(),
                                  m.tracking_error_final_percent.max(), m.consensus_error_final.max(),
                                  m.consensus_error_final_percent.max(), m.peak_input.max()])

@@ -1,7 +1,8 @@
 r"""Audit of Theorem 1's inequality V̇ ≤ −κV + M (77) along a simulated trajectory.
 
 :func:`audit` evaluates V of (68), its components and V̇ (from
-:func:`mascot.symbolic.lyapunov.lyapunov_terms`) on every sample with ``Function.map``, and
+:func:`mascot.symbolic.lyapunov.lyapunov_terms`) on every sample with ``Function.map``
+(:func:`run_audit`: on every k-th sample of a run beyond :data:`AUDIT_WORK`), and
 :func:`audit_values` (pure numpy, also usable on its own) compares V̇ with the bound
 −κV + M for each κ given (the printed κ of (77) and the rigorous rate of
 :mod:`mascot.verify.theorem1`). Per κ it reports the samples where V̇ exceeds the bound,
@@ -192,7 +193,7 @@ def _evaluator(lyap: LyapunovFunctions):
     """One SX Function of (t, w) giving the terms of V and V̇, common subexpressions shared.
 
     V's terms and V̇ are MX Functions; expanded into one SX Function with CasADi's
-    ``cse`` they share their subexpressions (the RBF basis, the disturbance estimates),
+    ``cse`` (up to :data:`CSE_MAX_STATES` states) they share their subexpressions (the RBF basis, the disturbance estimates),
     and evaluating it on the paper example's 20 001 samples took 0.87 s here against
     2.9 s for the two MX Functions mapped separately (same values to 1e-12 relative).
     """
@@ -200,6 +201,8 @@ def _evaluator(lyap: LyapunovFunctions):
 
     t, w = ca.MX.sym("t"), ca.MX.sym("w", lyap.size)
     both = ca.Function("mascot_lyapunov_audit_mx", [t, w], [*lyap.terms(t, w), lyap.Vdot(t, w)]).expand()
+    if lyap.size > CSE_MAX_STATES:
+        return both
     ts, ws = ca.SX.sym("t"), ca.SX.sym("w", lyap.size)
     return ca.Function("mascot_lyapunov_audit", [ts, ws], both(ts, ws), {"cse": True})
 
@@ -223,14 +226,42 @@ def summary(result: LyapunovAudit) -> dict:
     }
 
 
+AUDIT_WORK = 4e6
+"""Samples × closed-loop states the audit evaluates at most; beyond, every k-th sample (and
+the last) is audited and a note says so. The paper example (144 states, 20 001 samples:
+2.9e6) is audited on every sample; a ring of 1000 agents (36 000 states) over 1 s
+(1001 samples) on every 10th: there one sample costs about 20 ms of the CasADi virtual
+machine."""
+CSE_MAX_STATES = 5000
+"""Up to this many states the audit Function shares common subexpressions (CasADi ``cse``:
+about 2× faster to evaluate, but building it took 21 s for 36 000 states here)."""
+
+
+def audit_stride(samples: int, states: int, work: float = AUDIT_WORK) -> int:
+    """k: every k-th sample is audited (1 when samples × states ≤ ``work``).
+
+    >>> audit_stride(20001, 144), audit_stride(1001, 36000)
+    (1, 10)
+    """
+    return max(1, -(-int(samples * states) // int(work)))
+
+
 def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None) -> LyapunovAudit:
     """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
 
     ``report``: the design's :class:`~mascot.verify.check.CheckReport` when the caller has
     it already (default: :func:`~mascot.verify.check.check_design`; for the paper example a
     second check in one process takes about 10 ms, its cost is the first import of python-control).
+    Runs longer than :data:`AUDIT_WORK` are audited on every k-th sample (:func:`audit_stride`)
+    and the last; the notes say how many.
     """
     from mascot.symbolic.lyapunov import lyapunov_terms
+
+    K = int(np.size(t))
+    stride = audit_stride(K, int(np.shape(w)[1]))
+    if stride > 1:
+        keep = np.unique(np.r_[np.arange(0, K, stride), K - 1])
+        t, w = np.asarray(t)[keep], np.asarray(w)[keep]
 
     if report is None:
         from mascot.verify.check import check_design
@@ -242,6 +273,9 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None) -> Lyapun
     M_rigorous = report.bounds_rigorous.M if report.bounds_rigorous is not None else None  # its own M, (c)
     result = audit(lyap, t, w, report.kappa, report.kappa_rigorous, M, M_rigorous=M_rigorous)
     notes = list(result.notes)
+    if stride > 1:
+        notes.append(f"audited on every {stride}th sample and the last ({t.size} of {K}): the audit's cost grows "
+                     f"with samples × states ({loop.size} states)")
     if M is not None or M_rigorous is not None:  # M holds only where its bounds do (docs/check.md §5)
         from .bounded_signals import check_bounds_along
 

@@ -40,6 +40,7 @@ F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eqs. (6)-
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -156,6 +157,22 @@ def fit_optimal_weights(design: Design, agent: AgentSpec, q: int, samples: int =
                      grid.shape[0], (lo, hi))
 
 
+def _arr(a) -> tuple:
+    a = np.asarray(a, dtype=float)
+    return a.shape, a.tobytes()
+
+
+def _plant_key(agent: AgentSpec) -> tuple:
+    """What :func:`_known` and :func:`_model` read of an agent: equal keys give equal expressions."""
+    return (tuple(sorted(agent.parameters.items())), tuple(sorted(agent.uncertainty.items())),
+            tuple(sorted(agent.disturbance.items())))
+
+
+def _fit_key(agent: AgentSpec, q: int) -> tuple:
+    net = agent.network
+    return _plant_key(agent), q, _arr(net.centers), float(net.width), _arr(net.learning_gain[q])
+
+
 def _solve_P(agent: AgentSpec, q: int) -> np.ndarray:
     """P_i^q of (15) for K_i^q of (14) and the design's Q (scipy), K checked Hurwitz first."""
     K = observer_matrix(agent.observer.gains[q])
@@ -221,6 +238,9 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
     V_cons = 0.5 * ca.bilin(ca.DM(np.kron(L_tilde, np.eye(m))), X, X)  # (68), (20)
     V_z = V_eps = V_W = V_D = ca.MX(0)
     fits, P_used, D_all, Dt_all, blocks = [], {}, [], [], []
+    # agents of equal models share their W* fit and D Function (a ring of 1000 copies: one of each)
+    fit_cache: dict[tuple, WeightFit] = {}
+    D_cache: dict[tuple, ca.Function] = {}
     for agent, lay in zip(design.agents, loop.layout):
         i = agent.index
         x = [w[lay.x.start + j * m:lay.x.start + (j + 1) * m] for j in range(n)]
@@ -231,13 +251,20 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
             V_eps += 0.5 * ca.sumsqr(eps)
         W_star = {}
         for q in lay.W:
-            fit = fit_optimal_weights(design, agent, q, fit_samples)
+            key = _fit_key(agent, q)
+            if key not in fit_cache:
+                fit_cache[key] = fit_optimal_weights(design, agent, q, fit_samples)
+            fit = dataclasses.replace(fit_cache[key], agent=i)
             fits.append(fit)
             W_star[q] = fit.W
             V_W += 0.5 * ca.sumsqr(ca.DM(fit.W) - w[lay.W[q]])  # W̃ = W* − Ŵ
         if not lay.eta:
             continue
-        Dfun = _true_disturbance(design, agent, tuple(lay.eta), W_star)
+        dkey = (_plant_key(agent), tuple(lay.eta),
+                tuple((q, _arr(W_star[q]), _fit_key(agent, q)) for q in sorted(W_star)))
+        if dkey not in D_cache:
+            D_cache[dkey] = _true_disturbance(design, agent, tuple(lay.eta), W_star)
+        Dfun = D_cache[dkey]
         for q, D in zip(lay.eta, Dfun.call([t, w[lay.x]])):
             gains = agent.observer.gains[q]
             stack = [D]

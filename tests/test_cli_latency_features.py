@@ -203,7 +203,7 @@ def test_simulate_names_its_phases_on_a_terminal_and_json_keeps_stderr_clean(tmp
                  "simulating (without observer, python, rk4)", "writing the trajectories", "Lyapunov audit of (77)",
                  "drawing the figures (second process)", "drawing the Lyapunov figure"):
         assert name in p.stderr, name
-    assert (tmp_path / "a" / "lyapunov.png").exists() and (tmp_path / "a" / "compare_tracking_agent4.png").exists()
+    assert (tmp_path / "a" / "lyapunov.png").exists() and (tmp_path / "a" / "compare_tracking.png").exists()
     for flag, folder in (("--json", "b"), ("--quiet", "c")):
         p = _mascot(*args, flag, "--out", str(tmp_path / folder), TTY_COMPATIBLE="1")
         assert p.returncode in (0, 1) and p.stderr == "", p.stderr

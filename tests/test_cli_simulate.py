@@ -68,8 +68,8 @@ def test_json_keys_files_and_claims(fake_loop, capsys, tmp_path) -> None:
     assert max(comp["metrics"]["tracking_error_final"]) > max(doc["metrics"]["tracking_error_final"])
     names = {p.name for p in out.iterdir()}
     assert {"trajectory.npz", "trajectory_no_observer.npz", "metrics.json", "outputs.png", "tracking_error.png",
-            "consensus_error.png", "control_input.png", "compare_tracking_agent1.png",
-            "compare_consensus_agent2.png"} <= names
+            "consensus_error.png", "control_input.png", "compare_tracking.png",
+            "compare_consensus.png"} <= names
     assert json.loads((out / "metrics.json").read_text())["metrics"] == doc["metrics"]
     with np.load(out / "trajectory.npz") as z:
         assert z["y"].shape == (2001, 2, 2)

@@ -216,7 +216,7 @@ def check_lemma4(adjacency: ArrayLike, pinning: ArrayLike, m: int) -> Lemma4Resu
     residual = _identity_residual(a, h, m, sparse_aug if large else augmented, delta)
     if pd and large:
         residual = max(residual, _delta_form_numeric(a, l_tilde, h, m))
-    residual /= max(1.0, float(np.linalg.norm(l_tilde, 2)))
+    residual /= max(1.0, abs(lam_min), abs(lam_max))  # ‖L̃‖₂ of the symmetric L̃: its largest |eigenvalue|
     arrays = [lap, l_tilde, augmented, np.repeat(lam, m)]
     for arr in arrays:
         if isinstance(arr, np.ndarray):

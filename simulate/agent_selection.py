@@ -1,0 +1,125 @@
+"""Which agents a figure draws, and the across-agent statistics that stand for all of them.
+
+One rule for ``simulate`` and ``report`` (the sweep draws no per-agent figure): a person
+can read a handful of curves, not a thousand.
+
+* With N ≤ :data:`MAX_SHOWN` agents every agent is drawn.
+* Otherwise at most :data:`MAX_SHOWN`: the first two pinned agents (b_i > 0, those that
+  see the leader), the agents with the largest final tracking and consensus errors, and
+  the one with the smallest final tracking error (each named with why it is shown).
+* ``--agents 3,17,250`` draws those, ``--agents all`` every agent.
+
+For all N agents, :func:`agent_statistics` gives the percentiles across agents of the
+final-window errors of :mod:`.metrics` and of the error norms over time
+(:func:`error_bands`), which the summary figure draws as bands; both are computed from
+every sample of the run, with :func:`numpy.percentile` (linear interpolation).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mascot.design.errors import UsageError
+
+__all__ = ["MAX_SHOWN", "PERCENTILES", "ShownAgent", "select_agents", "parse_agents", "error_bands",
+           "agent_statistics"]
+
+MAX_SHOWN = 5
+"""Agents drawn by default when there are more (all of them up to this many)."""
+PERCENTILES = (0.0, 10.0, 50.0, 90.0, 100.0)
+"""The across-agent percentiles of the summary (0 and 100: the best and the worst agent)."""
+
+
+@dataclass(frozen=True)
+class ShownAgent:
+    """Agent ``index`` (0-based; agent ``index + 1``) and why it is drawn."""
+
+    index: int
+    why: str
+
+    def to_json(self) -> dict:
+        return {"agent": self.index + 1, "why": self.why}
+
+
+def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> list[int] | str | None:
+    """``"all"``, or the 0-based indices of a comma-separated list of agent numbers (1..N).
+
+    >>> parse_agents("3, 1", 4)
+    [0, 2]
+    >>> parse_agents("all", 4)
+    'all'
+    """
+    if text is None:
+        return None
+    if text.strip().lower() == "all":
+        return "all"
+    out = set()
+    for part in text.split(","):
+        part = part.strip()
+        if not part.isdigit():
+            raise UsageError(f"expected agent numbers 1..{n_agents} separated by commas, or 'all'; "
+                             f"found {part!r}", option=option)
+        i = int(part)
+        if not 1 <= i <= n_agents:
+            raise UsageError(f"agent {i} does not exist: the design has agents 1..{n_agents}", option=option)
+        out.add(i - 1)
+    return sorted(out)
+
+
+def select_agents(tracking_final: np.ndarray, consensus_final: np.ndarray, pinning: np.ndarray,
+                  requested: Sequence[int] | str | None = None, limit: int = MAX_SHOWN) -> tuple[ShownAgent, ...]:
+    """The agents to draw (module notes), in index order.
+
+    Parameters
+    ----------
+    tracking_final, consensus_final : ndarray (N,)
+        Final-window errors per agent (:class:`~.metrics.Metrics`); NaN counts as worst.
+    pinning : ndarray (N,)
+        The leader's pinning weights b_i.
+    requested : list of int, "all" or None
+        From :func:`parse_agents`.
+    limit : int
+        At most this many by default.
+    """
+    N = len(tracking_final)
+    if requested == "all" or (requested is None and N <= limit):
+        return tuple(ShownAgent(i, "all agents" if requested is None else "requested") for i in range(N))
+    if requested is not None:
+        return tuple(ShownAgent(i, "requested") for i in requested)
+    why: dict[int, list[str]] = {}
+    for i in [int(i) for i in np.flatnonzero(np.asarray(pinning) > 0)[:2]]:
+        why.setdefault(i, []).append("pinned")
+    track = np.where(np.isfinite(tracking_final), tracking_final, np.inf)
+    cons = np.where(np.isfinite(consensus_final), consensus_final, np.inf)
+    why.setdefault(int(np.argmax(track)), []).append("worst final tracking error")
+    why.setdefault(int(np.argmax(cons)), []).append("worst final consensus error")
+    why.setdefault(int(np.argmin(track)), []).append("best final tracking error")
+    return tuple(ShownAgent(i, ", ".join(w)) for i, w in sorted(why.items())[:limit])
+
+
+def error_bands(errors: np.ndarray, percentiles: Sequence[float] = PERCENTILES) -> np.ndarray:
+    """Percentiles across agents of max_j |e_ij(t)| per sample: shape (len(percentiles), K).
+
+    ``errors`` has shape (K, N, m) (samples, agents, components).
+    """
+    norm = np.abs(errors).max(axis=2)
+    return np.percentile(norm, list(percentiles), axis=1)
+
+
+def agent_statistics(tracking_final: np.ndarray, consensus_final: np.ndarray,
+                     percentiles: Sequence[float] = PERCENTILES) -> dict:
+    """The across-agent percentiles of the final errors, and which agents are the best and worst."""
+    def stats(v: np.ndarray) -> dict:
+        v = np.asarray(v, dtype=float)
+        finite = v[np.isfinite(v)]
+        q = np.percentile(finite, list(percentiles)) if finite.size else np.full(len(percentiles), np.nan)
+        return {"percentiles": list(percentiles), "values": [float(x) for x in q],
+                "worst_agent": int(np.argmax(np.where(np.isfinite(v), v, np.inf))) + 1,
+                "best_agent": int(np.argmin(np.where(np.isfinite(v), v, np.inf))) + 1,
+                "non_finite": int(v.size - finite.size)}
+
+    return {"agents": int(len(tracking_final)), "tracking_final": stats(tracking_final),
+            "consensus_final": stats(consensus_final)}

@@ -1,0 +1,75 @@
+"""``mascot simulate`` on a generated 200-agent ring: bounded outputs, summary statistics from every sample.
+
+The design is ``examples/uav_ring1000.toml`` with 200 agents and a 0.03 s horizon (CasADi
+RK4 at its step 1e-4, float64 trajectories). The reference statistics are computed here
+from ``trajectory.npz`` with the final window of docs/simulation.md (the last 25 % of the
+horizon) and order statistics interpolated by hand (the definition of numpy's "linear"
+percentile, not a call to it), and compared with ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mascot.cli import main
+
+RING = Path(__file__).resolve().parents[1] / "examples" / "uav_ring1000.toml"
+
+
+def _percentile(values: np.ndarray, p: float) -> float:
+    """The p-th percentile with linear interpolation between order statistics (rank p/100 (n − 1))."""
+    v = np.sort(values)
+    r = p / 100 * (v.size - 1)
+    lo = int(np.floor(r))
+    hi = min(lo + 1, v.size - 1)
+    return float(v[lo] + (r - lo) * (v[hi] - v[lo]))
+
+
+@pytest.fixture(scope="module")
+def ring200(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ring200")
+    text = RING.read_text().replace("agents = 1000", "agents = 200").replace('name = "uav-ring-1000"',
+                                                                         'name = "uav-ring-200"')
+    assert "agents = 200" in text
+    design = d / "ring200.toml"
+    design.write_text(text)
+    out = d / "run"
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", str(design), "--backend", "python", "--t-final", "0.03", "--no-lyapunov",
+              "--full-trajectory", "--out", str(out), "--quiet", "--json"])
+    assert exc.value.code == 0
+    return out
+
+
+def test_simulate_writes_a_bounded_number_of_files(ring200):
+    names = sorted(p.name for p in ring200.iterdir())
+    assert len(names) <= 12, names  # not one figure per agent
+    assert "agents_summary.png" in names and "compare_tracking.png" in names
+    doc = json.loads((ring200 / "metrics.json").read_text())
+    shown = [a["agent"] for a in doc["figure_agents"]]
+    assert 1 <= len(shown) <= 5 and 1 in shown  # agent 1 is the only pinned agent of the ring
+
+
+def test_summary_statistics_equal_those_of_the_full_trajectory(ring200):
+    doc = json.loads((ring200 / "metrics.json").read_text())
+    with np.load(ring200 / "trajectory.npz") as z:
+        t, y, yd, z1 = z["t"], z["y"], z["yd"], z["z1"]
+    assert y.dtype == np.float64 and y.shape[1] == 200
+    start = t[-1] - 0.25 * (t[-1] - t[0])
+    win = t >= start - 1e-12
+    track = np.abs(y[win] - yd[win][:, None, :]).max(axis=(0, 2))
+    cons = np.abs(z1[win]).max(axis=(0, 2))
+    stats = doc["agent_statistics"]
+    assert stats["agents"] == 200
+    for key, ref in (("tracking_final", track), ("consensus_final", cons)):
+        s = stats[key]
+        assert s["percentiles"] == [0.0, 10.0, 50.0, 90.0, 100.0]
+        assert s["values"] == pytest.approx([_percentile(ref, p) for p in s["percentiles"]], rel=1e-12, abs=1e-300)
+        assert s["worst_agent"] == int(np.argmax(ref)) + 1 and s["best_agent"] == int(np.argmin(ref)) + 1
+    shown = {a["agent"]: a["why"] for a in doc["figure_agents"]}
+    assert "worst final tracking error" in shown[int(np.argmax(track)) + 1]
+    assert "worst final consensus error" in shown[int(np.argmax(cons)) + 1]
