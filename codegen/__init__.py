@@ -10,8 +10,12 @@ One module per concept: :mod:`.naming` (names fixed by rule, sanitised), :mod:`.
 backend), :mod:`.validate` (C against CasADi), :mod:`.ctext` (finishing CasADi's text:
 warning-free, true single precision), :mod:`.targets` (Cortex-M targets, the test-image
 folder), :mod:`.target_image` (its test program and data), :mod:`.target_run` (build, QEMU,
-comparison, sizes). C templates: ``templates/`` (simulator, Dormand-Prince, Makefile,
-CMakeLists.txt, ``target_*`` for the test image).
+comparison, sizes), :mod:`.fmu_spec` (what each FMI 2.0 FMU exposes: variables, value
+references, its C configuration), :mod:`.fmu_xml` (``modelDescription.xml``), :mod:`.fmu`
+(the FMU folders, their build and deterministic archives), :mod:`.fmu_check` (FMPy's
+validation and the closed-loop FMU against the compiled simulator). C templates:
+``templates/`` (simulator, Dormand-Prince, Makefile, CMakeLists.txt, ``target_*`` for the
+test image, ``fmu_*`` for the FMUs).
 See docs/codegen.md.
 """
 
@@ -34,6 +38,9 @@ _EXPORTS = {
     "finish_source": ".ctext", "Target": ".targets", "TARGETS": ".targets", "get_target": ".targets",
     "missing_tools": ".targets", "write_target": ".targets", "run_target": ".target_run", "TARGET_TOL": ".target_run",
     "FLOAT_CONTROLLER_TOL": ".validate",
+    "write_fmus": ".fmu", "build_fmus": ".fmu", "zip_fmu": ".fmu", "fmi_headers": ".fmu", "check_fmu_design": ".fmu",
+    "FmuSpec": ".fmu_spec", "closed_loop_fmu": ".fmu_spec", "controller_fmu": ".fmu_spec",
+    "model_description": ".fmu_xml", "check_fmus": ".fmu_check", "FMU_TOL": ".fmu_check",
 }
 
 __all__ = sorted(_EXPORTS)

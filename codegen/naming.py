@@ -29,7 +29,7 @@ __all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "plant_na
            "EXAMPLE_SOURCE", "INPUTS_HEADER", "LIBRARY", "MANIFEST", "RAW_MAGIC", "INPUTS_MAGIC"]
 
 #: Bumped whenever the generated C changes for the same design (part of every cache hash).
-GENERATOR_VERSION = "mascot-codegen-6"
+GENERATOR_VERSION = "mascot-codegen-7"
 
 MODEL_FILE = "mascot_model"          # .c/.h: plants and leader (CasADi CodeGenerator)
 AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.header)

@@ -258,6 +258,9 @@ def codegen(
     target: Annotated[Optional[str], typer.Option("--target", help="Also write a Cortex-M test image: cortex-m4f "
                                                   "(single-precision FPU) or cortex-m3 (no FPU); with --build, run "
                                                   "it in qemu-system-arm and compare with the host.")] = None,
+    fmu: Annotated[bool, typer.Option("--fmu", help="Also write FMI 2.0 co-simulation FMUs: the closed loop and "
+                                      "each agent's controller (needs FMPy: pip install 'mascot[fmu]'); with "
+                                      "--build, compile, zip and check them with FMPy.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Generate C code of the controllers (one per distinct agent), a simulator, Makefile and CMakeLists.txt.
@@ -267,13 +270,16 @@ def codegen(
     closed loop vs the CasADi RK4 backend). Exit 0, 1 when a figure is
     above its tolerance, 2 on bad input, 3 when the build fails. With --target
     and --build also the target image in QEMU: outputs vs the host build,
-    flash, RAM, stack and instructions per update of each controller.
+    flash, RAM, stack and instructions per update of each controller. With
+    --fmu also <name>_closed_loop.fmu and <name>_controller_<i>.fmu (with
+    --build: compiled, zipped, validated by fmpy.validate_fmu and the closed-loop
+    FMU compared with the compiled simulator).
     """
     from .codegen_cmd import print_codegen, run_codegen
 
     summary, code = run_codegen(design, out, build=build, force=force, real="float" if single else "double",
                                 variant=variant, observer=not no_observer, network=not no_network,
-                                validation_horizon=horizon, full=full, target=target)
+                                validation_horizon=horizon, full=full, target=target, fmu=fmu)
     from mascot.simulate.trajectory import json_safe
 
     _emit(json_safe(summary), code, json_out, print_codegen)

@@ -9,9 +9,15 @@ RK4 backend (:mod:`mascot.codegen.validate`), over ``validation_horizon`` second
 shorter; ``None`` with ``full=True``: the design's whole horizon). With ``target``
 (``--target cortex-m4f|cortex-m3``) it also writes the test image folder ``target/``
 (:mod:`mascot.codegen.targets`) and, with ``build``, builds it, runs it in QEMU and
-compares with the host build (:mod:`mascot.codegen.target_run`). Returns the summary
-``--json`` prints and the exit code: 0, or 1 when a validation figure exceeds its
-tolerance or the example fails.
+compares with the host build (:mod:`mascot.codegen.target_run`). With ``fmu``
+(``--fmu``) it also writes the FMI 2.0 co-simulation FMUs' folders under ``fmu/``
+(:mod:`mascot.codegen.fmu`: the closed loop, one controller per agent) and, with
+``build``, compiles and zips them into ``<name>_closed_loop.fmu`` /
+``<name>_controller_<i>.fmu`` and checks them with FMPy (:mod:`mascot.codegen.fmu_check`:
+``fmpy.validate_fmu`` on each, the closed-loop FMU against the compiled simulator); FMPy
+missing is a one-line usage error, a design with ``[[faults]]`` a design error (key
+``faults``). Returns the summary ``--json`` prints and the exit code: 0, or 1 when a
+validation figure exceeds its tolerance or the example fails.
 """
 
 from __future__ import annotations
@@ -20,12 +26,13 @@ from pathlib import Path
 
 from mascot.design.errors import UsageError
 
-__all__ = ["run_codegen", "print_codegen", "target_lines"]
+__all__ = ["run_codegen", "print_codegen", "target_lines", "fmu_lines"]
 
 
 def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str = "double", variant: str | None = None,
                 observer: bool = True, network: bool = True, validation_horizon: float | None = None,
-                full: bool = False, samples: int = 1000, target: str | None = None) -> tuple[dict, int]:
+                full: bool = False, samples: int = 1000, target: str | None = None,
+                fmu: bool = False) -> tuple[dict, int]:
     """Run ``mascot codegen``; return (summary, exit code). See the module docstring."""
     from mascot.codegen.generate import generate_project
     from mascot.codegen.validate import DEFAULT_HORIZON, validate_project
@@ -41,21 +48,37 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         from mascot.codegen.targets import get_target
 
         tgt = get_target(target)
+    if fmu:
+        from mascot.codegen.fmu import check_platform, fmi_headers
+
+        fmi_headers()  # FMPy installed: before any work
+        if build:
+            check_platform()
     check_writable(out, option="-o", folder=True)
     design = load_design(design_path)
+    if fmu:
+        from mascot.codegen.fmu import check_fmu_design
+
+        check_fmu_design(design)
     gen = generate_project(design, Path(out), variant=variant, observer=observer, network=network, real=real,
                            force=force)
     spec = gen.spec
     summary = {
         "design": design.name, "out": str(out), "real": real, "files": list(gen.files), "prefix": spec.prefix,
         "hash": gen.manifest["hash"], "variant": variant, "observer": observer, "network": network,
-        "controllers": gen.manifest["controllers"], "built": False, "target": None,
+        "controllers": gen.manifest["controllers"], "built": False, "target": None, "fmu": None,
     }
     if tgt is not None:
         from mascot.codegen.targets import write_target
 
         summary["files"] += write_target(gen, tgt)
         summary["target"] = {"target": tgt.name, "machine": tgt.machine, "built": False}
+    if fmu:
+        from mascot.codegen.fmu import write_fmus
+
+        written = write_fmus(gen, design)
+        summary["files"] += written.pop("files")
+        summary["fmu"] = written
     if not build:
         return summary, 0
     horizon = None if full else (validation_horizon if validation_horizon is not None else DEFAULT_HORIZON)
@@ -69,6 +92,14 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
 
         summary["target"] = {**run_target(gen, tgt), "built": True}
         ok = ok and summary["target"]["passed"]
+    if fmu:
+        from mascot.codegen.fmu import build_fmus
+        from mascot.codegen.fmu_check import check_fmus
+
+        summary["fmu"] = build_fmus(Path(out), summary["fmu"])
+        summary["files"] += [e["file"] for e in summary["fmu"]["fmus"]]
+        summary["fmu"]["validation"] = check_fmus(design, summary["fmu"], Path(out), horizon, gen)
+        ok = ok and summary["fmu"]["validation"]["passed"]
     return summary, 0 if ok else 1
 
 
@@ -89,6 +120,9 @@ def print_codegen(summary: dict, console=None) -> None:
                   f"{u['accuracy']:.3g} at h = {u['h']:g} s")
     if not summary["built"]:
         con.print("build with: make -C " + summary["out"] + "  (or mascot codegen --build)")
+        if summary.get("fmu"):
+            for line in fmu_lines(summary["fmu"]):
+                con.print(line, highlight=False, markup=False)
         return
     ex = summary["example"]
     con.print(f"built; ./mascot_example {'ran' if ex['ok'] else 'FAILED (exit %d)' % ex['returncode']}"
@@ -98,6 +132,37 @@ def print_codegen(summary: dict, console=None) -> None:
     if summary.get("target") and summary["target"].get("built"):
         for line in target_lines(summary["target"]):
             con.print(line, highlight=False, markup=False)
+    if summary.get("fmu"):
+        for line in fmu_lines(summary["fmu"]):
+            con.print(line, highlight=False, markup=False)
+
+
+def fmu_lines(f: dict) -> list[str]:
+    """The lines ``mascot codegen --fmu`` prints about the FMUs (with ``--build``: FMPy's two figures)."""
+    built = all(e["built"] for e in f["fmus"])
+    names = ", ".join(e["file"] for e in f["fmus"])
+    if not built:
+        lines = [f"FMI 2.0 co-simulation FMU folders (modelDescription.xml, sources/) in {f['folder']} for {names}: "
+                 f"compile and zip with mascot codegen --fmu --build (or make -C {f['folder']}, then zip each folder)"]
+    else:
+        lines = [f"FMI 2.0 co-simulation FMUs (binaries/linux64): {names}"]
+    if f.get("skipped"):
+        lines.append("  " + f["skipped"])
+    v = f.get("validation")
+    if v:
+        bad = {k: p for k, p in v["problems"].items() if p}
+        lines.append("  fmpy.validate_fmu: " + ("no problems in " + str(len(v["problems"])) + " FMUs" if not bad else
+                                               "PROBLEMS: " + "; ".join(f"{k}: {p[0]}" for k, p in bad.items())))
+        c = v["closed_loop"]
+        what = (f"fmpy.simulate_fmu of the closed-loop FMU (rk4, step {c['step']:g} s, output every "
+                f"{c['output_step']:g} s) vs the compiled simulator over {c['compared_until']:g} s")
+        if c["error"]:
+            lines.append(f"  {what}: FAILED ({c['error']})")
+        else:
+            lines.append(f"  {what}: max relative deviation of y, u, z1 {c['max_rel_deviation']:.3g} over "
+                         f"{c['samples']} samples, {'within' if c['passed'] else 'ABOVE'} the tolerance "
+                         f"{c['tolerance']:g}")
+    return lines
 
 
 def target_lines(t: dict) -> list[str]:

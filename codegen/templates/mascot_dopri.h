@@ -7,6 +7,8 @@
  * on rejection h * max(0.2, 0.9 err^(-1/5))), the initial step of scipy's
  * select_initial_step, and the 4th-order continuous extension (Shampine 1986) for the
  * output samples. Not the closed-loop RK4 of the CasADi backend: an extra method.
+ * With MASCOT_SIM_LIBRARY (the closed-loop FMU) only the step, its initial step and the dense
+ * output are compiled; mascot_dp_run (the simulator's whole run with file output) is left out.
  */
 static const double mascot_dp_c[7] = {0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1, 1};
 static const double mascot_dp_a[7][6] = {
@@ -29,7 +31,9 @@ typedef struct {
   casadi_real k[7][NW], y[NW], ynew[NW], q[4][NW];
 } mascot_dp_work;
 
+#ifndef MASCOT_SIM_LIBRARY
 static long mascot_dp_evals = 0; /* RHS evaluations of the last run (reported on exit) */
+#endif
 
 static double mascot_dp_rms(const casadi_real* v, const casadi_real* scale) {
   double s = 0;
@@ -38,8 +42,8 @@ static double mascot_dp_rms(const casadi_real* v, const casadi_real* scale) {
   return sqrt(s / NW);
 }
 
-/* scipy's select_initial_step for an error estimator of order 4 */
-static int mascot_dp_initial(const casadi_real* w, const casadi_real* f, double rtol, double atol,
+/* scipy's select_initial_step for an error estimator of order 4, from (t, w) with f = f(t, w) */
+static int mascot_dp_initial(double t, const casadi_real* w, const casadi_real* f, double rtol, double atol,
                              double* h, mascot_sim_work* k, mascot_dp_work* d) {
   double d0, d1, d2, h0, h1;
   int j;
@@ -48,7 +52,7 @@ static int mascot_dp_initial(const casadi_real* w, const casadi_real* f, double 
   d1 = mascot_dp_rms(f, d->ynew);
   h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
   for (j = 0; j < NW; ++j) d->y[j] = w[j] + h0 * f[j];
-  if (mascot_sim_rhs(h0, d->y, d->k[1], k)) return 1;
+  if (mascot_sim_rhs(t + h0, d->y, d->k[1], k)) return 1;
   for (j = 0; j < NW; ++j) d->k[1][j] -= f[j];
   d2 = mascot_dp_rms(d->k[1], d->ynew) / h0;
   h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? (h0 * 1e-3 > 1e-6 ? h0 * 1e-3 : 1e-6) : pow(0.01 / (d1 > d2 ? d1 : d2), 0.2);
@@ -114,6 +118,7 @@ static void mascot_dp_dense(const casadi_real* w, double h, double theta, const 
     out[j] = w[j] + h * theta * (d->q[0][j] + theta * (d->q[1][j] + theta * (d->q[2][j] + theta * d->q[3][j])));
 }
 
+#ifndef MASCOT_SIM_LIBRARY
 /* the whole run: samples s = 1..samples at s * dt; returns the status of mascot_sim.c */
 static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double dt, long samples, double rtol,
                          double atol, double limit, long progress, mascot_sim_work* k) {
@@ -121,7 +126,7 @@ static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
   static casadi_real out[NW];
   double t = 0, h, done, t_end = (double)samples * dt;
   long s = 1, evals = 1, j;
-  if (mascot_sim_rhs(0, w, d.k[0], k) || mascot_dp_initial(w, d.k[0], rtol, atol, &h, k, &d)) return 3;
+  if (mascot_sim_rhs(0, w, d.k[0], k) || mascot_dp_initial(0, w, d.k[0], rtol, atol, &h, k, &d)) return 3;
   evals = 2;
   hd->step = h;
   while (s <= samples) {
@@ -145,3 +150,4 @@ static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
   mascot_dp_evals = evals;
   return 0;
 }
+#endif /* MASCOT_SIM_LIBRARY */

@@ -30,13 +30,20 @@
  *   then one record per sample: double t, double w[nw], double u[nu] (u_1; u_2; ...: every
  *   controller at the sample's t and w, as the closed loop's signals).
  * Exit code: 0 done, 1 bad sample (diverged), 2 usage or I/O error, 3 evaluation error, 130 signal.
+ *
+ * Compiled with -DMASCOT_SIM_LIBRARY (as the closed-loop FMU's fmu_closed_loop.c includes it) this
+ * file is only the closed loop: the work, the right-hand side, the RK4 step, the initial state, the
+ * controls and the Dormand-Prince step of mascot_dopri.h, all static and reading the runtime inputs
+ * through the work's x0 and p pointers; no main, no file output, no signal handler.
  */
 #include <math.h>
-#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#ifndef MASCOT_SIM_LIBRARY
+#include <signal.h>
+#endif
 
 #include "mascot_network.h"
 #include "mascot_inputs.h"
@@ -54,10 +61,14 @@ typedef struct {
   casadi_real u[MASCOT_NET_S > 0 ? MASCOT_NET_S : 1];
   casadi_real k1[NW], k2[NW], k3[NW], k4[NW], tmp[NW];
   casadi_real us[NU > 0 ? NU : 1], dxi[NW]; /* a sample's u, and the controllers' unused dxi */
+  const casadi_real* x0; /* the runtime inputs: every x_i(0) (N * NX values) ... */
+  const casadi_real* p;  /* ... and the plants' parameter table (MASCOT_NET_NP values) */
 } mascot_sim_work;
 
+#ifndef MASCOT_SIM_LIBRARY
 static volatile sig_atomic_t mascot_sim_stop = 0;
 static void mascot_sim_on_signal(int sig) { (void)sig; mascot_sim_stop = 1; }
+#endif
 
 static int mascot_sim_leader(casadi_real t, mascot_sim_work* k) {
   k->arg[0] = &t;
@@ -98,7 +109,7 @@ static int mascot_sim_rhs(casadi_real t, const casadi_real* w, casadi_real* dw, 
     k->arg[0] = &t;
     k->arg[1] = w + a->x_off;
     k->arg[2] = k->u;
-    k->arg[3] = mascot_net_p + a->p_off;
+    k->arg[3] = k->p + a->p_off;
     k->res[0] = dw + a->x_off;
     if (a->plant(k->arg, k->res, k->iw, k->w, 0)) return 1;
   }
@@ -119,13 +130,13 @@ static int mascot_sim_step(casadi_real t, casadi_real h, casadi_real* w, mascot_
   return 0;
 }
 
-/* w(0): x_i(0) of the design, xi_i(0) from each controller's init at y^d(0) */
-static int mascot_sim_initial(casadi_real* w, mascot_sim_work* k) {
+/* w(t0): x_i(t0) = k->x0 (the runtime inputs), xi_i(t0) from each controller's init at y^d(t0) */
+static int mascot_sim_initial(casadi_real t0, casadi_real* w, mascot_sim_work* k) {
   int i, l, n;
-  if (mascot_sim_leader(0, k)) return 1;
+  if (mascot_sim_leader(t0, k)) return 1;
   for (i = 0; i < MASCOT_NET_N; ++i) {
     const mascot_net_agent* a = &mascot_net_agents[i];
-    for (l = 0; l < MASCOT_NET_NX; ++l) w[a->x_off + l] = mascot_net_x0[i * MASCOT_NET_NX + l];
+    for (l = 0; l < MASCOT_NET_NX; ++l) w[a->x_off + l] = k->x0[i * MASCOT_NET_NX + l];
   }
   for (i = 0; i < MASCOT_NET_N; ++i) {
     const mascot_net_agent* a = &mascot_net_agents[i];
@@ -147,6 +158,16 @@ static int mascot_sim_bad(const casadi_real* w, double limit) {
   return 0;
 }
 
+/* every u_i at (t, w) into k->us: the controllers alone */
+static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_work* k) {
+  int i;
+  if (mascot_sim_leader(t, k)) return 1;
+  for (i = 0; i < MASCOT_NET_N; ++i)
+    if (mascot_sim_ctrl(i, w, k->us + i * MASCOT_NET_S, k->dxi, k)) return 1;
+  return 0;
+}
+
+#ifndef MASCOT_SIM_LIBRARY
 typedef struct {
   char magic[8];
   uint32_t version, nw;
@@ -164,15 +185,6 @@ static int mascot_sim_write_header(FILE* f, const mascot_sim_header* hd) {
   return at > 0 ? fseek(f, at, SEEK_SET) : 0;
 }
 
-/* every u_i at (t, w) into k->us: the controllers alone */
-static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_work* k) {
-  int i;
-  if (mascot_sim_leader(t, k)) return 1;
-  for (i = 0; i < MASCOT_NET_N; ++i)
-    if (mascot_sim_ctrl(i, w, k->us + i * MASCOT_NET_S, k->dxi, k)) return 1;
-  return 0;
-}
-
 /* one record: t, w and u at (t, w); 0 ok, 3 evaluation error, 4 write error */
 static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim_work* k) {
   double rec[1 + NW + NU];
@@ -184,8 +196,11 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim
   return fwrite(rec, sizeof(double), 1 + NW + NU, f) != 1 + NW + NU ? 4 : 0;
 }
 
+#endif /* MASCOT_SIM_LIBRARY */
+
 #include "mascot_dopri.h"
 
+#ifndef MASCOT_SIM_LIBRARY
 /* Replace mascot_net_x0 and mascot_net_p with the values of PATH (format above); 0 on success. */
 static int mascot_sim_inputs(const char* path) {
   struct { char magic[8]; uint32_t version, nx0, np, reserved; } hd;
@@ -221,6 +236,8 @@ int main(int argc, char** argv) {
   long every = MASCOT_NET_EVERY, samples, progress = 0, s, j;
   int status = 0;
   FILE* f;
+  work.x0 = mascot_net_x0;
+  work.p = mascot_net_p;
   if (argc >= 3 && strcmp(argv[1], "-i") == 0) {
     if (mascot_sim_inputs(argv[2])) return 2;
     argv[2] = argv[0];
@@ -252,7 +269,7 @@ int main(int argc, char** argv) {
   signal(SIGINT, mascot_sim_on_signal);
   signal(SIGTERM, mascot_sim_on_signal);
   if (mascot_sim_write_header(f, &hd)) { perror(argv[1]); return 2; }
-  if (mascot_sim_initial(w, &work)) status = 3;
+  if (mascot_sim_initial(0, w, &work)) status = 3;
   if (!status) status = mascot_sim_record(f, 0.0, w, &work);
   hd.samples = status ? 0 : 1;
   if (!status && mascot_sim_bad(w, limit)) status = 1;
@@ -277,3 +294,4 @@ int main(int argc, char** argv) {
   if (status == 4) { perror(argv[1]); return 2; }
   return status == 0 ? 0 : status == 1 ? 1 : status == 2 ? 130 : 3;
 }
+#endif /* MASCOT_SIM_LIBRARY */
