@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from mascot.design.values import agent_ranges
 from . import naming
 from .fmu_xml import Enumeration, Unit, Variable
 from .header import PAPER
@@ -416,7 +417,7 @@ def controller_fmu(gen: Generated, design: Design, agent: int) -> FmuSpec:
           for k in ("ARG", "RES", "IW", "W")}
     xn0 = [c_double(x0[j - 1][l]) for j in nb for l in range(m)]
     body = f"""#include "{naming.ctrl_file(cs.index)}.h"
-/* agent {i}: controller {cs.index} of mascot_agent.h (agents {', '.join(map(str, cs.agents))}), neighbours
+/* agent {i}: controller {cs.index} of mascot_agent.h (agents {agent_ranges(cs.agents, dash='-')}), neighbours
  * {', '.join(map(str, nb)) or 'none'} (increasing j: the order of xn){', pinned' if pinned else ''} */
 #define FMU_CTRL {cs.name}
 #define FMU_CTRL_INIT {cs.name}_init

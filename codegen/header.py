@@ -18,6 +18,8 @@ elements, one pair per thread).
 
 from __future__ import annotations
 
+from mascot.design.values import agent_ranges
+
 from .ctext import PRECISION_BLOCK
 from .functions import WorkSize
 from .spec import ControllerSpec, CodegenSpec
@@ -66,7 +68,7 @@ def _block(spec: CodegenSpec, cs: ControllerSpec, sizes: dict[str, WorkSize], in
     iw = max(1, *(s.iw for s in ws.values()))
     w = max(1, ws["eval"].w, ws["xi0"].w, ws["update"].w + nxi)
     lines = [
-        f"controller {cs.index}: agents {', '.join(map(str, cs.agents))}"
+        f"controller {cs.index}: agents {agent_ranges(cs.agents, dash='-')}"
         + (" (pinned: takes the leader signal yd)" if c.pinned else " (not pinned: yd is ignored, may be NULL)"),
         "",
         "inputs",

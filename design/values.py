@@ -16,7 +16,26 @@ import numpy as np
 from .errors import DesignError
 from .limits import MAX_MAGNITUDE, MIN_POSITIVE
 
-__all__ = ["figure_text", "as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
+__all__ = ["agent_ranges", "figure_text", "as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
+
+
+def agent_ranges(ids, dash: str = "\u2013") -> str:
+    """Agent numbers with runs of three or more written as ranges.
+
+    >>> agent_ranges([1, 2, 3, 5, 7, 8, 9, 10])
+    '1–3, 5, 7–10'
+    >>> agent_ranges([2, 4], dash="-")
+    '2, 4'
+    """
+    ids = sorted(int(i) for i in ids)
+    parts, k = [], 0
+    while k < len(ids):
+        j = k
+        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
+            j += 1
+        parts += [f"{ids[k]}{dash}{ids[j]}"] if j - k >= 2 else [str(i) for i in ids[k:j + 1]]
+        k = j + 1
+    return ", ".join(parts)
 
 
 def printable(text: str) -> str:

@@ -108,6 +108,7 @@ def print_codegen(summary: dict, console=None) -> None:
     from rich.console import Console
     from rich.markup import escape
 
+    from mascot.design.values import agent_ranges
     from mascot.reports.codegen_section import codegen_text
 
     con = console or Console()
@@ -115,7 +116,7 @@ def print_codegen(summary: dict, console=None) -> None:
               f"(prefix {summary['prefix']}, casadi_real {summary['real']})")
     for c in summary["controllers"]:
         u = c["update"]
-        con.print(f"  controller {c['index']}: agents {', '.join(map(str, c['agents']))}"
+        con.print(f"  controller {c['index']}: agents {agent_ranges(c['agents'])}"
                   f"{' (pinned)' if c['pinned'] else ''}, {c['nxi']} internal states; update step error "
                   f"{u['accuracy']:.3g} at h = {u['h']:g} s")
     if not summary["built"]:

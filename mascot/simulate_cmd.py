@@ -297,6 +297,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         summary["lyapunov"] = None
         summary["stopped"] = stopped or None
         _agent_summary(summary, design, main[2], requested)
+        main = comp = res = run = None  # runs holds the results: _write frees their states once written
         stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen,
                          figures=figures if audit else None, precision=summary["trajectory_precision"]) or stopped
     finally:
@@ -377,7 +378,7 @@ def _light(res):
 
 
 def draw_figures(out: Path, res, comparison, title: str, model: str | None, bands: dict,
-                 window: tuple[float, float], agents: list[int] | None = None, metrics=None) -> list[str]:
+                 window: tuple[float, float], agents: list | None = None, metrics=None) -> list[str]:
     """Figs. 3-15 of a run into ``out`` (:func:`mascot.reports.figures.write_figures`); run in a second process.
 
     Module level so that a ``spawn`` process can import it; returns the files' names.
@@ -480,25 +481,33 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     if stopped:
         summary["stopped"] = summary.get("stopped") or stopped
         return stopped
+    # the states w are needed no longer, but for the samples the audit evaluates: free them (2 x 288 MB
+    # for 1000 agents over 1 s) before the audit builds its Function
+    from mascot.simulate.lyapunov_audit import thin_for_audit
+
+    thinned = thin_for_audit(runs[0][1].t, runs[0][1].w) if figures is not None else None
+    runs[:] = [(lp, _light(r), m, f) for lp, r, m, f in runs]
     loop, res, metrics, _ = runs[0]
     A = metrics.amplitude
     bands = {_BANDS[c.name]: c.claimed / 100.0 * A for c in claims}
     comparison = runs[1][1] if len(runs) > 1 else None
     title = f"{design.name}, variant {loop.variant}" + ("" if loop.network else ", no network") + (
         "" if loop.observer else ", no observer")
-    shown = [a["agent"] - 1 for a in summary.get("figure_agents") or []] or None
+    from mascot.simulate.agent_selection import ShownAgent
+
+    shown = [ShownAgent(a["agent"] - 1, a["why"]) for a in summary.get("figure_agents") or []] or None
     args = (out, res, comparison, title, design.system.model, bands, metrics.window, shown, metrics)
     figures_task = None
     try:
         if figures is not None:
-            figures.submit(out, _light(res), None if comparison is None else _light(comparison), *args[3:])
+            figures.submit(out, res, comparison, *args[3:])
             figures_task = screen.start("drawing the figures (second process)")
             try:
                 from mascot.simulate.lyapunov_audit import run_audit
                 from mascot.simulate.lyapunov_audit import summary as audit_summary
 
                 with screen.phase("Lyapunov audit of (77)"):
-                    lyap = run_audit(design, loop, res.t, res.w)
+                    lyap = run_audit(design, loop, thinned[0], thinned[1], thinned=thinned[2])
             except KeyboardInterrupt:
                 stopped = "the Lyapunov audit"
                 summary["lyapunov_note"] = "not audited: interrupted"

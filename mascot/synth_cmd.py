@@ -72,8 +72,9 @@ def _header(d: Design, r, changes, rigorous: bool) -> list[str]:
 
 
 def _agents(ids) -> str:
-    ids = list(ids)
-    return f"{ids[0]}-{ids[-1]}" if len(ids) > 2 and ids == list(range(ids[0], ids[-1] + 1)) else ", ".join(map(str, ids))
+    from mascot.design.values import agent_ranges
+
+    return agent_ranges(ids, dash="-")
 
 
 def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path | None = None, force: bool = False,

@@ -18,7 +18,9 @@ def _g(x: Any, digits: int = 6) -> str:
 
 
 def _agents(ids: list[int]) -> str:
-    return f"{ids[0]}–{ids[-1]}" if len(ids) > 2 and ids == list(range(ids[0], ids[-1] + 1)) else ", ".join(map(str, ids))
+    from mascot.design.values import agent_ranges
+
+    return agent_ranges(ids)
 
 
 def _eig(M: Any, last: bool = False) -> float | None:

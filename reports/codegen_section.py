@@ -16,7 +16,9 @@ def _g(x) -> str:
 
 def codegen_text(ctrl: dict, sim: dict) -> list[str]:
     """The two validation figures as sentences (the command's output and the report's section)."""
-    per = ", ".join(f"controller {r['controller']} (agents {', '.join(map(str, r['agents']))}): {_g(r['max'])}"
+    from mascot.design.values import agent_ranges
+
+    per = ", ".join(f"controller {r['controller']} (agents {agent_ranges(r['agents'])}): {_g(r['max'])}"
                     for r in ctrl["controllers"])
     if ctrl["real"] == "double":
         verdict = "within" if ctrl["passed"] else "ABOVE"

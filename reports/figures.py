@@ -55,6 +55,11 @@ def _save(fig, path: Path, formats: tuple[str, ...]) -> list[Path]:
     return out
 
 
+def _agent_label(i: int, why: str) -> str:
+    """``agent 7`` or ``agent 7 (worst tracking)`` when a selection says why it is drawn."""
+    return f"agent {i + 1}" + (f" ({why})" if why and why not in ("all agents", "requested") else "")
+
+
 def _unit(u: str) -> str:
     return f" ({u})" if u else ""
 
@@ -95,6 +100,10 @@ def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[s
                     for sgn in ((1,) if log_whole else (1, -1)):
                         ax.hlines(sgn * bound, *window, colors=color, linestyles=":", linewidth=1.2,
                                   label=label if sgn == 1 else None)
+        if log_whole and not any(np.any(np.asarray(v) > 0) for v, _ in lines):
+            axes[j, 0].set_yscale("linear")
+            axes[j, 0].text(0.5, 0.5, "0 on every sample", transform=axes[j, 0].transAxes, ha="center",
+                            va="center")
         axes[j, 0].set_ylabel(ylabels[j])
         if cols == 2:
             finite = [b for b, _, _ in bands or [] if b is not None and np.isfinite(b)]
@@ -154,7 +163,9 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     comp = [names[j] if j < len(names) else f"component {j + 1}" for j in range(m)]
     sl = slice(None, None, max(1, -(-K // _MAX_POINTS)))
     t = result.t[sl]
-    style = {i: {"color": f"C{k % 10}", "linewidth": 1.0, "label": f"agent {i + 1}"} for k, i in enumerate(shown)}
+    why = {getattr(a, "index", a): getattr(a, "why", "") for a in (agents or ())}
+    style = {i: {"color": f"C{k % 10}", "linewidth": 1.0, "label": _agent_label(i, why.get(i, ""))}
+             for k, i in enumerate(shown)}
     err = (result.y - result.yd[:, None, :])[sl]
     z1, y, u, yd = result.z1[sl], result.y[sl], result.u[sl], result.yd[sl]
 

@@ -5,8 +5,9 @@ can read a handful of curves, not a thousand.
 
 * With N ≤ :data:`MAX_SHOWN` agents every agent is drawn.
 * Otherwise at most :data:`MAX_SHOWN`: the first two pinned agents (b_i > 0, those that
-  see the leader), the agents with the largest final tracking and consensus errors, and
-  the one with the smallest final tracking error (each named with why it is shown).
+  see the leader), the agents with the largest final tracking and consensus errors, the
+  one with the smallest and the one with the median final tracking error (the lower
+  median; each named with why it is shown: "pinned", "worst tracking", ...).
 * ``--agents 3,17,250`` draws those, ``--agents all`` every agent.
 
 For all N agents, :func:`agent_statistics` gives the percentiles across agents of the
@@ -94,9 +95,11 @@ def select_agents(tracking_final: np.ndarray, consensus_final: np.ndarray, pinni
         why.setdefault(i, []).append("pinned")
     track = np.where(np.isfinite(tracking_final), tracking_final, np.inf)
     cons = np.where(np.isfinite(consensus_final), consensus_final, np.inf)
-    why.setdefault(int(np.argmax(track)), []).append("worst final tracking error")
-    why.setdefault(int(np.argmax(cons)), []).append("worst final consensus error")
-    why.setdefault(int(np.argmin(track)), []).append("best final tracking error")
+    why.setdefault(int(np.argmax(track)), []).append("worst tracking")
+    why.setdefault(int(np.argmax(cons)), []).append("worst consensus")
+    why.setdefault(int(np.argmin(track)), []).append("best tracking")
+    order = np.argsort(track, kind="stable")
+    why.setdefault(int(order[(len(order) - 1) // 2]), []).append("median tracking")
     return tuple(ShownAgent(i, ", ".join(w)) for i, w in sorted(why.items())[:limit])
 
 

@@ -246,22 +246,32 @@ def audit_stride(samples: int, states: int, work: float = AUDIT_WORK) -> int:
     return max(1, -(-int(samples * states) // int(work)))
 
 
-def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None) -> LyapunovAudit:
+def thin_for_audit(t: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """The samples :func:`run_audit` evaluates (copies when thinned), and (stride, samples of the run)."""
+    K = int(np.size(t))
+    stride = audit_stride(K, int(np.shape(w)[1]))
+    if stride == 1:
+        return np.asarray(t, dtype=float), np.asarray(w, dtype=float), (1, K)
+    keep = np.unique(np.r_[np.arange(0, K, stride), K - 1])
+    return np.asarray(t, dtype=float)[keep], np.asarray(w)[keep].astype(float), (stride, K)
+
+
+def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
+              thinned: tuple[int, int] | None = None) -> LyapunovAudit:
     """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
 
     ``report``: the design's :class:`~mascot.verify.check.CheckReport` when the caller has
     it already (default: :func:`~mascot.verify.check.check_design`; for the paper example a
     second check in one process takes about 10 ms, its cost is the first import of python-control).
     Runs longer than :data:`AUDIT_WORK` are audited on every k-th sample (:func:`audit_stride`)
-    and the last; the notes say how many.
+    and the last; the notes say how many. ``thinned`` = (k, samples of the run): ``t``, ``w``
+    were thinned already (:func:`thin_for_audit`).
     """
     from mascot.symbolic.lyapunov import lyapunov_terms
 
-    K = int(np.size(t))
-    stride = audit_stride(K, int(np.shape(w)[1]))
-    if stride > 1:
-        keep = np.unique(np.r_[np.arange(0, K, stride), K - 1])
-        t, w = np.asarray(t)[keep], np.asarray(w)[keep]
+    if thinned is None:
+        t, w, thinned = thin_for_audit(t, w)
+    stride, K = thinned
 
     if report is None:
         from mascot.verify.check import check_design

@@ -71,5 +71,31 @@ def test_summary_statistics_equal_those_of_the_full_trajectory(ring200):
         assert s["values"] == pytest.approx([_percentile(ref, p) for p in s["percentiles"]], rel=1e-12, abs=1e-300)
         assert s["worst_agent"] == int(np.argmax(ref)) + 1 and s["best_agent"] == int(np.argmin(ref)) + 1
     shown = {a["agent"]: a["why"] for a in doc["figure_agents"]}
-    assert "worst final tracking error" in shown[int(np.argmax(track)) + 1]
-    assert "worst final consensus error" in shown[int(np.argmax(cons)) + 1]
+    assert "worst tracking" in shown[int(np.argmax(track)) + 1]
+    assert "worst consensus" in shown[int(np.argmax(cons)) + 1]
+
+
+def test_selection_rule_on_hand_made_errors():
+    """Eight agents, agent 3 pinned: the worst (7 tracking, 2 consensus), best (5) and median (lower median
+    of the sorted tracking errors: agent 4) are drawn, each with why."""
+    from mascot.simulate.agent_selection import select_agents
+
+    track = np.array([0.5, 0.2, 0.3, 0.4, 0.1, 0.6, 0.9, 0.7])
+    cons = np.array([0.0, 0.8, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1])
+    pin = np.zeros(8)
+    pin[2] = 1.0
+    got = {a.index + 1: a.why for a in select_agents(track, cons, pin)}
+    assert got == {2: "worst consensus", 3: "pinned", 4: "median tracking", 5: "best tracking",
+                   7: "worst tracking"}
+    assert [a.index for a in select_agents(track, cons, pin, "all")] == list(range(8))
+    assert len(select_agents(track[:5], cons[:5], pin[:5])) == 5  # up to five: every agent
+
+
+@pytest.mark.parametrize("text, words", [("0", "agent 0 does not exist"), ("2,x", "found 'x'"),
+                                         ("9", "agents 1..4")])
+def test_bad_agents_option_is_one_line_exit_2(text, words, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--agents", text, "--out", "never-written"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "--agents" in err[0] and words in err[0]
+    assert not Path("never-written").exists()
