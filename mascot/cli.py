@@ -167,6 +167,9 @@ def report(
                                          "refute, default budget) and show it on page 1 with V leaving the "
                                          "bound.")] = False,
     agents: AgentsOpt = None,
+    fmu: Annotated[bool, typer.Option("--fmu", help="Also build the FMI 2.0 FMUs (as mascot codegen does) and say "
+                                      "in the generated-code section which were built and how FMPy validated "
+                                      "them.")] = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Write the PDF stability report: system, Lemma 4, observers, Theorem 1, claims, simulation, sweep, assumptions.
@@ -180,7 +183,7 @@ def report(
     screen = Screen(quiet)  # its first line appears at the first phase, so a bad design prints only its error
     try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
-                                screen=screen, sweeps=sweeps or (), refute=refute, agents=agents)
+                                screen=screen, sweeps=sweeps or (), refute=refute, agents=agents, fmu=fmu)
     finally:
         screen.close()
     used = data.get("simulation_backend")

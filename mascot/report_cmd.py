@@ -24,7 +24,7 @@ __all__ = ["run_report"]
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
                progress: Callable[[str, float, float], None] | None = None,
                sweeps: Sequence[Path] = (), screen: Any = None,
-               refute: bool = False, agents: str | None = None) -> tuple[Path, dict[str, Any]]:
+               refute: bool = False, agents: str | None = None, fmu: bool = False) -> tuple[Path, dict[str, Any]]:
     """Write the report; return (path, its data).
 
     Independent work runs concurrently where that is safe: the synthesis section in a
@@ -61,6 +61,10 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     agents : str, optional
         ``--agents``: the agents the simulation figures draw ("3,17" or "all";
         :mod:`mascot.simulate.agent_selection`).
+    fmu : bool
+        ``--fmu``: also build the FMI 2.0 FMUs (``mascot codegen --fmu --build`` in a
+        temporary folder) and say in the generated-code section which were built and how
+        FMPy validated them.
 
     Raises
     ------
@@ -80,6 +84,14 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
     design = load_design(design_path)
     requested = parse_agents(agents, len(design.agents))
+    if fmu:
+        if not simulate:
+            raise UsageError("needs the generated-code section, which --no-simulate leaves out", option="--fmu")
+        from mascot.codegen.fmu import check_fmu_design, check_platform, fmi_headers
+
+        fmi_headers()  # FMPy installed, the platform and the design fit: before anything runs
+        check_platform()
+        check_fmu_design(design)
     T, h = design.simulation.t_final, design.simulation.step
     used, reason = pick_backend(design, backend, "rk4", T, h)
     check_backend(design, used, "rk4")
@@ -105,7 +117,11 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
         def gen(work):
             with screen.phase("generated code: build and validation against CasADi"):
-                return report_section(design)
+                section = report_section(design)
+            if fmu:
+                with screen.phase("FMI 2.0 FMUs: build and validation with FMPy"):
+                    section["text"] += " " + _fmu_text(design_path, work)
+            return section
 
         def sweep(work, t, i):
             with screen.phase(f"sweep section {i}"):
@@ -147,6 +163,16 @@ def _build_simulators(design, screen) -> None:
         for obs in (True, False):
             with screen.phase(f"compiling the C simulator ({variant}, {'with' if obs else 'without'} observer)"):
                 cached_build(design, variant=variant, observer=obs, network=True)
+
+
+def _fmu_text(design_path, work: Path) -> str:
+    """Build the FMUs (``mascot codegen --fmu --build`` into ``work``) and word what FMPy found."""
+    from .codegen_cmd import fmu_lines, run_codegen
+
+    summary, _ = run_codegen(design_path, work / "fmu-project", build=True, force=False, fmu=True)
+    lines = [line.strip() for line in fmu_lines(summary["fmu"])]
+    lines[0] = lines[0].replace("(binaries/linux64)", "built by mascot codegen --fmu --build (binaries/linux64)")
+    return " ".join(line.rstrip(".") + "." for line in lines)
 
 
 def _simulations(design, work: Path, progress, backend: str, screen, section) -> dict[str, Any]:

@@ -662,3 +662,25 @@ def test_without_build_the_folders_are_written_but_not_zipped(capsys, tmp_path) 
     assert validate_fmu(str(md.parent)) == []  # the unpacked folder is already a valid model description
     assert "fmu/mascot_chain3_expressions_closed_loop/sources/fmi2Functions.h" in s["files"]
     assert not (md.parent / "binaries").exists()
+
+
+def test_report_fmu_says_which_fmus_were_built_and_validated(tmp_path) -> None:
+    """``mascot report --fmu``: the generated-code section names the five FMUs of the paper example and
+    FMPy's two figures (validate_fmu, the closed-loop FMU against the compiled simulator)."""
+    from pypdf import PdfReader
+
+    from mascot.report_cmd import run_report
+
+    out, _ = run_report(None, tmp_path / "r.pdf", force=False, simulate=True, backend="c", fmu=True)
+    text = " ".join(p.extract_text() for p in PdfReader(out).pages).replace("-\n", "").replace("\n", " ")
+    assert "fmpy.validate_fmu: no problems in 5 FMUs" in text
+    assert "jin2023_uav_attitude_closed_loop.fmu" in text and "within the tolerance 1e-09" in text
+
+
+def test_report_fmu_needs_the_generated_code_section(capsys) -> None:
+    from mascot.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["report", "--fmu", "--no-simulate", "-o", "never.pdf"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "--fmu" in err[0] and not Path("never.pdf").exists()
