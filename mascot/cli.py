@@ -122,8 +122,9 @@ def simulate(
                                              "simulator, cached) or auto: c when a C compiler is found and the run "
                                              "is long enough, else python.")] = "auto",
     full_trajectory: Annotated[bool, typer.Option("--full-trajectory", help="Store the trajectories in float64 "
-                                                  "(default float32: half the size; metrics always use the "
-                                                  "full-precision run).")] = False,
+                                                  "with the closed-loop state w (default float32, and w only up to "
+                                                  "1e7 samples × states; metrics always use the full-precision "
+                                                  "run).")] = False,
     agents: AgentsOpt = None,
     quiet: QuietOpt = False,
 ) -> None:

@@ -289,6 +289,10 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         summary["backend_requested"] = backend
         summary["backend_reason"] = reason or None
         summary["trajectory_precision"] = "float64" if full_trajectory else "float32"
+        values = int(main[1].t.size) * int(main[0].size)
+        summary["trajectory_states"] = "stored" if full_trajectory or values <= STATE_STORE_LIMIT else (
+            f"not stored: {values:.3g} samples × states > {STATE_STORE_LIMIT:.0e} (--full-trajectory stores them); "
+            "y, y^d, z1 and u are")
         audit = lyapunov and not design.faults and not stopped
         if lyapunov and design.faults:
             summary["lyapunov_note"] = "not audited: V of (68) and (77) describe the fault-free closed loop"
@@ -311,6 +315,10 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     return summary, code
 
 
+STATE_STORE_LIMIT = 1e7
+"""Samples × states up to which ``trajectory.npz`` holds the closed-loop state w by default
+(40 MB in float32; the paper example: 2.9e6). Above, as for 1000 agents over 1 s (3.6e7,
+144 MB per run), only the signals are stored unless ``--full-trajectory``."""
 AHEAD_WORK = 1e8
 """Steps × states from which the two compiled runs (with and without the observer) run at
 once: 2 × 9.3 s → 10 s for 1000 agents over 1 s; below, as for the paper example (2.9e7),
@@ -474,7 +482,9 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
                 meta = {"design": design.name, "source": design.source, "design_sha256": design.text_sha256,
                         "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
                         "layout": _layout_json(loop), "backend": backend}
-                save_npz(res, out / fname, meta, option="--out", precision=precision)
+                keep = summary.get("trajectory_states", "stored") == "stored"
+                save_npz(res if keep else _light(res), out / fname, {**meta, "states_stored": keep}, option="--out",
+                         precision=precision)
             write_summary()
     except KeyboardInterrupt:  # held until the files above were complete
         stopped = "writing the trajectories"
@@ -596,3 +606,5 @@ def print_simulate(summary: dict, console=None) -> None:
     con.print(f"wrote {escape(str(where))}" + ("" if where.is_absolute() else f" ({escape(str(where.resolve()))})")
               + (": trajectories in float32, --full-trajectory keeps float64" if precision == "float32" else ""),
               soft_wrap=True)  # one line, whatever the width: the path stays whole
+    if summary.get("trajectory_states", "stored") != "stored":
+        con.print(f"closed-loop states {escape(summary['trajectory_states'])}", soft_wrap=True)

@@ -151,14 +151,31 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
     blob = np.frombuffer(json.dumps(doc, ensure_ascii=False, sort_keys=True, allow_nan=False).encode(), np.uint8)
     path = Path(path)
     with atomic_file(path, option=option) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as zf:
-        for name, arr in [*((n, np.ascontiguousarray(getattr(result, n), dtype="<f8" if n == "t" else
-                                                     _PRECISION[precision])) for n in _ARRAYS),
-                          ("meta", blob)]:
+        for name, arr, dtype in [*((n, getattr(result, n), "<f8" if n == "t" else _PRECISION[precision])
+                                   for n in _ARRAYS), ("meta", blob, "|u1")]:
             info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.external_attr = 0o644 << 16
             with zf.open(info, "w", force_zip64=True) as fh:
-                np.lib.format.write_array(fh, arr, version=(1, 0), allow_pickle=False)
+                _write_npy(fh, np.asarray(arr), np.dtype(dtype))
     return path
+
+
+_CHUNK_BYTES = 1 << 24
+
+
+def _write_npy(fh, arr: np.ndarray, dtype: np.dtype) -> None:
+    """``arr`` as NPY 1.0 of ``dtype``, converted in blocks of rows (~16 MB): never a second full copy.
+
+    The bytes equal ``np.lib.format.write_array(fh, arr.astype(dtype))``.
+    """
+    header = {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": arr.shape}
+    np.lib.format.write_array_header_1_0(fh, header)
+    if arr.size == 0:
+        return
+    rows = arr.reshape(arr.shape[0], -1) if arr.ndim > 1 else arr.reshape(-1, 1)
+    step = max(1, _CHUNK_BYTES // max(1, rows.shape[1] * dtype.itemsize))
+    for k in range(0, rows.shape[0], step):
+        fh.write(np.ascontiguousarray(rows[k:k + step], dtype=dtype).tobytes())
 
 
 def load_npz(path: str | Path) -> tuple[SimulationResult, dict]:

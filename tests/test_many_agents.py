@@ -99,3 +99,29 @@ def test_bad_agents_option_is_one_line_exit_2(text, words, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and "--agents" in err[0] and words in err[0]
     assert not Path("never-written").exists()
+
+
+def test_large_runs_store_the_signals_without_the_states(tmp_path, monkeypatch):
+    """Above STATE_STORE_LIMIT samples × states (lowered here to 1) w is not stored unless --full-trajectory;
+    y, u, z1 are, equal to those of the full file of the same run."""
+    import mascot.simulate_cmd as sc
+
+    def run(out, *extra):
+        with pytest.raises(SystemExit) as exc:
+            main(["simulate", "--backend", "python", "--t-final", "0.01", "--no-lyapunov", "--no-observer",
+                  "--out", str(out), "--quiet", "--json", *extra])
+        assert exc.value.code == 0
+
+    run(tmp_path / "full", "--full-trajectory")
+    monkeypatch.setattr(sc, "STATE_STORE_LIMIT", 1)
+    run(tmp_path / "light", "--full-trajectory")
+    with np.load(tmp_path / "light" / "trajectory.npz") as z:
+        assert z["w"].shape[1] > 0  # --full-trajectory always stores w
+    run(tmp_path / "small")
+    doc = json.loads((tmp_path / "small" / "metrics.json").read_text())
+    assert doc["trajectory_states"].startswith("not stored")
+    with np.load(tmp_path / "small" / "trajectory.npz") as a, np.load(tmp_path / "full" / "trajectory.npz") as b:
+        assert a["w"].shape == (b["t"].size, 0)
+        for k in ("y", "u", "z1"):
+            assert np.array_equal(a[k], b[k].astype(np.float32))
+        assert json.loads(bytes(a["meta"]).decode())["states_stored"] is False
