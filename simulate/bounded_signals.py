@@ -92,6 +92,29 @@ class BoundsAlongRun:
     worst: dict[str, float]
 
 
+def run_maxima(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> dict[str, tuple[float, int]]:
+    """The largest value of every bounded signal along the samples, per ``[analysis.bounds]`` key.
+
+    Returns ``{"filter[q]" | "disturbance[q]" | "weight[q]" | "leader": (max over agents and
+    samples, the agent where it is reached)}``: the smallest bounds for which (66), (67), (76)
+    and theorem1 item 6 hold along this run (not beyond it).
+    """
+    ts, ws = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
+    signals = bounded_signals(design, loop, lyap, ts, ws)
+    if not signals:
+        return {}
+    fun = ca.Function("mascot_bounded_signals_all", [ts, ws], [ca.vertcat(*[ca.sqrt(s.norm2) for s in signals])])
+    with np.errstate(all="ignore"):
+        vals = np.asarray(fun.map(len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)
+    out: dict[str, tuple[float, int]] = {}
+    for j, s in enumerate(signals):
+        key = _KEY[s.kind][1] + ("" if s.kind == "leader" else f"[{s.subsystem}]")
+        v = float(np.max(vals[j])) if np.all(np.isfinite(vals[j])) else float("inf")
+        if key not in out or v > out[key][0]:
+            out[key] = (v, s.agent)
+    return out
+
+
 def check_bounds_along(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> BoundsAlongRun:
     """Evaluate the bounded signals on the samples (t, w) against ``[analysis.bounds]``."""
     ts, ws = ca.MX.sym("t"), ca.MX.sym("w", loop.size)

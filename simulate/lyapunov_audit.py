@@ -286,6 +286,15 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
     if stride > 1:
         notes.append(f"audited on every {stride}th sample and the last ({t.size} of {K}): the audit's cost grows "
                      f"with samples × states ({loop.size} states)")
+    if M is None and M_rigorous is None and loop.size <= CSE_MAX_STATES:
+        from .bounded_signals import run_maxima
+
+        need = run_maxima(design, loop, lyap, t, w)
+        if need:
+            text = ", ".join(f"{k} ≥ {v:.4g} (agent {a})" for k, (v, a) in need.items())
+            notes.append(f"M needs [analysis.bounds]; the smallest bounds this run satisfies are {text}: given as "
+                         "[analysis.bounds] (docs/check.md §5), the audit checks (77) with the M they imply, along "
+                         "this run only")
     if M is not None or M_rigorous is not None:  # M holds only where its bounds do (docs/check.md §5)
         from .bounded_signals import check_bounds_along
 

@@ -77,3 +77,39 @@ def test_the_audit_says_where_the_run_leaves_the_bounds():
                for n in notes), notes
     design, loop, lyap, res = _run(_bounds(1e9))
     assert any("stay within them along the run" in n for n in run_audit(design, loop, res.t, res.w).notes)
+
+
+def test_run_maxima_are_the_smallest_bounds_and_certify_the_rigorous_paper_design(tmp_path):
+    """synth --gains --rigorous on the paper example (certified, M unknown without bounds): with the
+    bounds run_maxima measures along a 2 s run (rounded up by 1 %), check_design computes the rigorous M
+    of (77), and V̇ ≤ −κV + M holds on every sample of that run (V, V̇ from the symbolic V of (68), M from
+    verify.theorem1: two independent paths). The maxima are the bounds: 1 % below them is exceeded."""
+    import re
+
+    from mascot.simulate.bounded_signals import run_maxima
+    from mascot.simulate.lyapunov_audit import run_audit
+    from mascot.synth_cmd import run_synth
+
+    out = tmp_path / "rig.toml"
+    _, code = run_synth(None, gains=True, rigorous=True, out=out)
+    assert code == 0
+    text = out.read_text(encoding="utf-8")
+    design = loads_design(text)
+    loop = build_closed_loop(design, None, observer=True, network=True)
+    res = simulate(loop, 2.0, 1e-4, output_step=1e-3)
+    need = run_maxima(design, loop, lyapunov_terms(design, loop), res.t, res.w)
+    assert set(need) == {"filter[1]", "disturbance[2]", "weight[2]", "leader"}
+
+    def with_bounds(scale: float) -> str:
+        b = ", ".join(f"{k.split('[')[0]} = {v * scale!r}" for k, (v, _) in need.items())
+        new, count = re.subn(r"(?m)^(pi = .*)$", lambda m: m.group(1) + f"\nbounds = {{ {b} }}", text, count=1)
+        assert count == 1
+        return new
+
+    rig = loads_design(with_bounds(1.01))
+    audit = run_audit(rig, loop, res.t, res.w)
+    rigorous = audit.check("rigorous")
+    assert rig.name and rigorous.M_known and rigorous.holds and rigorous.fraction == 0.0
+    assert any("stay within them" in n for n in audit.notes)
+    tight = run_audit(loads_design(with_bounds(0.99)), loop, res.t, res.w)
+    assert any("leaves the set where M holds" in n for n in tight.notes)
