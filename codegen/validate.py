@@ -144,7 +144,7 @@ def deviation(w_c: np.ndarray, w_ref: np.ndarray) -> float:
 VALIDATION_WORK = 5e7
 """Steps × states of the CasADi reference run :func:`report_horizon` allows: the paper
 example (144 states) is compared over the default 1 s; 1000 agents (36 000 states), whose
-CasADi run costs about 17 µs per agent-step, over 0.13 s instead of 170 s of reference."""
+CasADi run costs about 17 µs per agent-step, over 0.138 s instead of 170 s of reference."""
 
 
 def report_horizon(design, work: float = VALIDATION_WORK) -> float:
