@@ -3,7 +3,8 @@
 One module per concept: :mod:`.naming` (names fixed by rule, sanitised), :mod:`.spec`
 (what is generated: distinct controllers and plants, CSR graph, layout, cross-checked),
 :mod:`.functions` (CasADi generation in one place: register, then generate),
-:mod:`.update` (the discrete update), :mod:`.header` (``mascot_agent.h``/``.c``),
+:mod:`.update` (the discrete update), :mod:`.jacobian` (the closed loop's per-agent Jacobian blocks, for
+the Rosenbrock method), :mod:`.header` (``mascot_agent.h``/``.c``),
 :mod:`.network_c` (``mascot_network.h``), :mod:`.example` (``main.c``), :mod:`.generate`
 (a whole project and its manifest hash), :mod:`.build` (make, the build cache),
 :mod:`.samples` (operating points, random inputs), :mod:`.csim` (the C simulation
@@ -14,7 +15,7 @@ comparison, sizes), :mod:`.fmu_spec` (what each FMI 2.0 FMU exposes: variables, 
 references, its C configuration), :mod:`.fmu_xml` (``modelDescription.xml``), :mod:`.fmu`
 (the FMU folders, their build and deterministic archives), :mod:`.fmu_check` (FMPy's
 validation and the closed-loop FMU against the compiled simulator). C templates:
-``templates/`` (simulator, Dormand-Prince, Makefile, CMakeLists.txt, ``target_*`` for the
+``templates/`` (simulator, Dormand-Prince, Rosenbrock, Makefile, CMakeLists.txt, ``target_*`` for the
 test image, ``fmu_*`` for the FMUs).
 See docs/codegen.md.
 """
@@ -25,7 +26,7 @@ _EXPORTS = {
     "BuildError": ".build", "CFLAGS": ".build", "cache_root": ".build", "compiler": ".build",
     "have_compiler": ".build", "make": ".build", "build_hash": ".build", "cached_build": ".build",
     "RawRun": ".csim", "read_raw": ".csim", "run_simulator": ".csim", "simulate_c": ".csim", "STATUS": ".csim",
-    "METHODS": ".csim", "TOLERANCES": ".csim",
+    "METHODS": ".csim", "TOLERANCES": ".csim", "ADAPTIVE": ".csim", "ROSENBROCK": ".csim",
     "Generated": ".generate", "generate_project": ".generate", "project_hash": ".generate",
     "structure_hash": ".generate", "code_text": ".generate", "check_out_dir": ".generate",
     "versions_line": ".generate", "RUNTIME_FILES": ".generate",

@@ -21,7 +21,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -31,12 +31,19 @@ from mascot.simulate.trajectory import SimulationResult
 from . import naming
 
 __all__ = ["RawRun", "read_raw", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
-           "METHODS", "TOLERANCES"]
+           "METHODS", "ADAPTIVE", "ROSENBROCK", "TOLERANCES"]
 
-#: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, and an
-#: adaptive Dormand-Prince 5(4) (templates/mascot_dopri.h: scipy RK45's error control).
-METHODS = ("rk4", "rk45")
-#: rk45's default tolerances (those of the Python backend's cvodes and bdf).
+#: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
+#: adaptive Dormand-Prince 5(4) (templates/mascot_dopri.h: scipy RK45's error control) and
+#: the adaptive Rosenbrock method Rodas5P (templates/mascot_ros.h: the sparse closed-loop
+#: Jacobian, the same error control; chosen by measurement, docs/codegen.md).
+METHODS = ("rk4", "rk45", "rodas5p")
+#: The adaptive methods (they take ``rtol`` and ``atol``; ``step`` only sets the output grid).
+ADAPTIVE = ("rk45", "rodas5p")
+#: Every Rosenbrock tableau the simulator knows (the candidates measured by bench/bench_codegen.py);
+#: ``run_simulator(method=...)`` takes any of them, ``simulate_c`` only :data:`METHODS`.
+ROSENBROCK = ("rodas5p", "rodas4p2", "rodas4", "ros34pw2")
+#: The adaptive methods' default tolerances (those of the Python backend's cvodes and bdf).
 TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
 
 _HEADER = struct.Struct("<8sIIQddQiId")
@@ -48,7 +55,10 @@ STATUS = {0: "done", 1: "stopped at a bad sample", 2: "stopped by a signal", 3: 
 @dataclass(frozen=True)
 class RawRun:
     """A raw trajectory: sample times t (K,), states w (K, nw), status, steps, step, output step, RHS evaluations,
-    and the controls u (K, N s) at the samples."""
+    and the controls u (K, N s) at the samples.
+
+    ``counts``: what the simulator printed on exit besides ``evals`` (the Rosenbrock methods:
+    ``jacobians``, ``factorizations``, ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``)."""
 
     t: np.ndarray
     w: np.ndarray
@@ -58,6 +68,7 @@ class RawRun:
     output_step: float
     evals: int | None = None
     u: np.ndarray | None = None
+    counts: dict = field(default_factory=dict)
 
 
 def read_raw(path: Path) -> RawRun:
@@ -79,13 +90,21 @@ def read_raw(path: Path) -> RawRun:
 
 
 def _command(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float,
-             progress_every: int, rtol: float | None, atol: float | None, inputs: Path | None) -> list[str]:
+             progress_every: int, rtol: float | None, atol: float | None, inputs: Path | None,
+             method: str | None = None) -> list[str]:
     cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
     cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
             str(int(progress_every))]
     if rtol is not None:
         cmd += [repr(float(rtol)), repr(float(atol if atol is not None else TOLERANCES["atol"]))]
+        if method is not None and method != "rk45":
+            cmd.append(method)
     return cmd
+
+
+#: Exit lines of ``mascot_sim`` besides ``evals``: name -> keys of :attr:`RawRun.counts`.
+_COUNTS = {"jacobians": ("jacobians",), "factorizations": ("factorizations",), "rejected": ("rejected",),
+           "nonzeros": ("jacobian_nonzeros", "lu_nonzeros")}
 
 
 class SimulatorProcess:
@@ -102,13 +121,16 @@ class SimulatorProcess:
 
     def wait(self, progress: Callable[[float], None] | None = None) -> tuple[RawRun, bool]:
         """Read the progress lines until the process ends; return the raw run and whether it was interrupted."""
-        proc, interrupted, evals = self.proc, False, None
+        proc, interrupted, evals, counts = self.proc, False, None, {}
         try:
             for line in proc.stdout:
+                word = line.split()
                 if progress is not None and line.startswith("t "):
-                    progress(float(line.split()[1]))
+                    progress(float(word[1]))
                 elif line.startswith("evals "):
-                    evals = int(line.split()[1])
+                    evals = int(word[1])
+                elif word and word[0] in _COUNTS:
+                    counts.update(zip(_COUNTS[word[0]], map(int, word[1:])))
             proc.wait()
         except KeyboardInterrupt:
             interrupted = True
@@ -117,8 +139,8 @@ class SimulatorProcess:
             err = (proc.stderr.read() if proc.stderr else "").strip()
             raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
         run = read_raw(self.out)
-        if evals is not None:
-            run = RawRun(run.t, run.w, run.status, run.steps, run.step, run.output_step, evals, run.u)
+        if evals is not None or counts:
+            run = replace(run, evals=evals, counts=counts)
         return run, interrupted or run.status == 2 or proc.returncode == 130
 
     def terminate(self) -> None:
@@ -134,13 +156,19 @@ class SimulatorProcess:
 def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float = 1e6,
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
                   rtol: float | None = None, atol: float | None = None,
-                  inputs: Path | None = None) -> tuple[RawRun, bool]:
-    """Run ``exe`` (RK4, or with ``rtol``/``atol`` Dormand-Prince); return the raw run and whether it was interrupted.
+                  inputs: Path | None = None, method: str | None = None) -> tuple[RawRun, bool]:
+    """Run ``exe``; return the raw run and whether it was interrupted.
 
-    ``inputs``: a runtime inputs file (:func:`.inputs.write_inputs`); without it the
-    simulator runs on the defaults compiled into its ``mascot_inputs.h``.
+    RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
+    Dormand-Prince; or one of :data:`ROSENBROCK`). ``inputs``: a runtime inputs file
+    (:func:`.inputs.write_inputs`); without it the simulator runs on the defaults compiled
+    into its ``mascot_inputs.h``.
     """
-    cmd = _command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs)
+    if method is not None and method not in ("rk45", *ROSENBROCK):
+        raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}",
+                         option="--method")
+    cmd = _command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs,
+                   method)
     return SimulatorProcess(cmd, out).wait(progress)
 
 
@@ -159,9 +187,9 @@ class StartedRun:
         self._tmp = tempfile.TemporaryDirectory(prefix="mascot-csim-")
         tmp = Path(self._tmp.name)
         inputs = write_inputs(tmp / "inputs.bin", runtime_inputs(design))
-        tol = (rtol, atol) if method == "rk45" else (None, None)
+        tol = (rtol, atol) if method in ADAPTIVE else (None, None)
         cmd = _command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
-                       max(1, 5000 // self.every), *tol, inputs)
+                       max(1, 5000 // self.every), *tol, inputs, method)
         self.process = SimulatorProcess(cmd, tmp / "traj.bin")
 
     def wait(self, progress: Callable[[float], None] | None) -> tuple[RawRun, bool]:
@@ -197,8 +225,10 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
                started: StartedRun | None = None) -> SimulationResult:
     """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
 
-    ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend) or ``"rk45"``
-    (adaptive Dormand-Prince with ``rtol``, ``atol``; ``step`` then only sets the grid).
+    ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend), ``"rk45"``
+    (adaptive Dormand-Prince) or ``"rodas5p"`` (adaptive Rosenbrock with the sparse
+    closed-loop Jacobian), the adaptive ones with ``rtol``, ``atol`` (``step`` then only
+    sets the grid).
     ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
     ``project`` (optional): a built project folder of the same options and structure
     (default: the cache's); it runs on ``design``'s own initial states and plant-only
@@ -229,7 +259,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
         if loop is None:
             loop = build_closed_loop(design, variant, observer=observer, network=network)
         with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
-            tol = {"rtol": rtol, "atol": atol} if method == "rk45" else {}
+            tol = {"rtol": rtol, "atol": atol, "method": method} if method in ADAPTIVE else {}
             inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
             raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
                                              state_limit, progress, max(1, 5000 // every), inputs=inputs, **tol)

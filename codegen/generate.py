@@ -2,8 +2,9 @@
 
 :func:`generate_project` writes into ``out_dir`` (new or empty; a non-empty one only with
 ``force``): per distinct controller c ``mascot_ctrl<c>.c/.h`` (CasADi: the law, its
-init and its discrete update), ``mascot_model.c/.h`` (CasADi: plants and leader, for the
-simulator, always double), the hand-written-style ``mascot_agent.h``/``mascot_agent.c``
+init and its discrete update), ``mascot_model.c/.h`` (CasADi: plants, leader and the
+per-agent Jacobian blocks of :mod:`.jacobian`, for the simulator, always double), the
+hand-written-style ``mascot_agent.h``/``mascot_agent.c``
 (:mod:`.header`), ``mascot_network.h`` (:mod:`.network_c`), ``mascot_inputs.h`` (the
 default runtime inputs, :mod:`.inputs`), ``mascot_sim.c``, ``main.c`` (:mod:`.example`),
 ``Makefile``, ``CMakeLists.txt`` and ``mascot_codegen.json``. The manifest's ``hash``
@@ -39,6 +40,7 @@ from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
 from .header import agent_header, agent_source
 from .inputs import inputs_header
+from .jacobian import register_jacobians
 from .network_c import network_header
 from .samples import operating_point, random_inputs
 from .spec import CodegenSpec, network_spec
@@ -140,6 +142,7 @@ def _register(spec: CodegenSpec) -> FunctionRegistry:
     for ps in spec.plants:
         reg.register_function(naming.MODEL_FILE, ps.name, ps.function)
     reg.register_function(naming.MODEL_FILE, naming.leader_name(spec.prefix), spec.leader)
+    register_jacobians(reg, spec)
     return reg
 
 
@@ -198,6 +201,7 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
         naming.EXAMPLE_SOURCE: example_source(spec, design, sim.step, real),
         naming.SIM_SOURCE: _template("mascot_sim.c", {}),
         "mascot_dopri.h": _template("mascot_dopri.h", {}),
+        "mascot_ros.h": _template("mascot_ros.h", {}),
         "Makefile": _template("Makefile.in", subs),
         "CMakeLists.txt": _template("CMakeLists.txt.in", subs),
     }

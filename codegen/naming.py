@@ -15,6 +15,9 @@ the first agent that uses it) and distinct plant p:
 ``<prefix>_ctrl<c>_step``        (x, xn[, yd], xi, h) -> (u, xi_next), one update
 ``<prefix>_plant<p>``            (t, x, u, p) -> (xdot), the plant (1) (simulator only)
 ``<prefix>_leader``              (t) -> (yd), the leader y^d(t) (simulator only)
+``<prefix>_leader_dot``          (t) -> (ydot), its time derivative (simulator only)
+``<prefix>_jac<k>``              (t, x, xi, xn, yd, ydot, p) -> (J, ft), agent kind k's
+                                 block of the closed loop's Jacobian (simulator only)
 ===============================  ===============================================
 
 Macros use the upper-case prefix (``MASCOT_JIN2023_UAV_ATTITUDE_CTRL1_NXI``).
@@ -25,13 +28,14 @@ from __future__ import annotations
 import re
 
 __all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "plant_name", "leader_name",
-           "ctrl_file", "MODEL_FILE", "AGENT_HEADER", "AGENT_SOURCE", "NETWORK_HEADER", "SIM_SOURCE",
+           "ctrl_file", "jac_name", "leader_dot_name", "MODEL_FILE", "AGENT_HEADER", "AGENT_SOURCE", "NETWORK_HEADER",
+           "SIM_SOURCE",
            "EXAMPLE_SOURCE", "INPUTS_HEADER", "LIBRARY", "MANIFEST", "RAW_MAGIC", "INPUTS_MAGIC"]
 
 #: Bumped whenever the generated C changes for the same design (part of every cache hash).
-GENERATOR_VERSION = "mascot-codegen-7"
+GENERATOR_VERSION = "mascot-codegen-8"
 
-MODEL_FILE = "mascot_model"          # .c/.h: plants and leader (CasADi CodeGenerator)
+MODEL_FILE = "mascot_model"          # .c/.h: plants, leader, per-agent Jacobians (CasADi CodeGenerator)
 AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.header)
 AGENT_SOURCE = "mascot_agent.c"      # eval/init/update wrappers (codegen.header)
 NETWORK_HEADER = "mascot_network.h"  # graph (CSR) and layout (codegen.network_c)
@@ -75,6 +79,16 @@ def plant_name(pre: str, p: int) -> str:
 def leader_name(pre: str) -> str:
     """The leader Function."""
     return f"{pre}_leader"
+
+
+def leader_dot_name(pre: str) -> str:
+    """The leader's time derivative (the Rosenbrock method's f_t)."""
+    return f"{pre}_leader_dot"
+
+
+def jac_name(pre: str, k: int) -> str:
+    """The Jacobian block Function of agent kind ``k`` (1-based; :func:`.jacobian.jacobian_kinds`)."""
+    return f"{pre}_jac{int(k)}"
 
 
 def ctrl_file(c: int) -> str:

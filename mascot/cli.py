@@ -35,7 +35,7 @@ app = typer.Typer(
 #: The choices the help lists (tests/test_cli_latency_features.py checks them against the library's).
 Variant = Literal["as-printed", "tracking"]
 Backend = Literal["python", "c", "auto"]
-Method = Literal["rk4", "rk45", "cvodes", "bdf"]
+Method = Literal["rk4", "rk45", "rodas5p", "cvodes", "bdf"]
 
 
 def _no_bool_placeholder(params: list) -> list:
@@ -111,7 +111,9 @@ def simulate(
     t_final: Annotated[Optional[float], typer.Option("--t-final", help="Horizon, s (default: the design's).")] = None,
     step: Annotated[Optional[float], typer.Option("--step", help="Integration step, s (default: the design's).")] = None,
     method: Annotated[Method, typer.Option("--method", help="rk4 (fixed step, both backends), rk45 (adaptive "
-                                           "Dormand-Prince, c), cvodes or bdf (adaptive, python).")] = "rk4",
+                                           "Dormand-Prince, c), rodas5p (adaptive Rosenbrock with the sparse "
+                                           "closed-loop Jacobian, for stiff designs, c), cvodes or bdf (adaptive, "
+                                           "python).")] = "rk4",
     json_out: JsonOpt = False,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="Output directory (default: <design>-simulation/<variant> in the current folder).",

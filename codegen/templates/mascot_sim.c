@@ -1,6 +1,6 @@
 /* mascot_sim.c: the closed loop of the generated design, fixed-step classical RK4.
  *
- * Usage: mascot_sim [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]
+ * Usage: mascot_sim [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL [METHOD]]]]]
  *   -i INPUTS.bin  the runtime inputs: initial states x_i(0) and the plants' runtime
  *             parameters, replacing the defaults of mascot_inputs.h. Format (native byte
  *             order): char magic[8] = "MASCOTIN"; uint32 version = 1; uint32 nx0 = N n m;
@@ -12,6 +12,10 @@
  *   PROGRESS  print "t <time>" on stdout every PROGRESS samples (0: never, the default)
  *   RTOL ATOL with RTOL > 0: adaptive Dormand-Prince 5(4) instead (mascot_dopri.h; the
  *             header's step is then its initial step). On exit "evals <n>" (RHS evaluations).
+ *   METHOD    with RTOL > 0: rk45 (the default, Dormand-Prince) or a Rosenbrock method of
+ *             mascot_ros.h (rodas5p, rodas4p2, rodas4, ros34pw2: the sparse closed-loop Jacobian and LU); these
+ *             also print "jacobians <n>", "factorizations <n>", "rejected <n>" and
+ *             "nonzeros <J> <LU>" (of the Jacobian and of its LU factors) on exit.
  *
  * Right-hand side (as mascot.symbolic.closed_loop): y^d(t) = leader(t); for every agent i
  * the outputs y_j = x_j^1 of its neighbours (CSR table, increasing j) are gathered, the
@@ -34,7 +38,8 @@
  * Compiled with -DMASCOT_SIM_LIBRARY (as the closed-loop FMU's fmu_closed_loop.c includes it) this
  * file is only the closed loop: the work, the right-hand side, the RK4 step, the initial state, the
  * controls and the Dormand-Prince step of mascot_dopri.h, all static and reading the runtime inputs
- * through the work's x0 and p pointers; no main, no file output, no signal handler.
+ * through the work's x0 and p pointers; no main, no file output, no signal handler (and no Rosenbrock
+ * method unless MASCOT_SIM_ROS is defined too).
  */
 #include <math.h>
 #include <stdint.h>
@@ -199,6 +204,9 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim
 #endif /* MASCOT_SIM_LIBRARY */
 
 #include "mascot_dopri.h"
+#if !defined(MASCOT_SIM_LIBRARY) || defined(MASCOT_SIM_ROS)
+#include "mascot_ros.h"
+#endif
 
 #ifndef MASCOT_SIM_LIBRARY
 /* Replace mascot_net_x0 and mascot_net_p with the values of PATH (format above); 0 on success. */
@@ -234,7 +242,8 @@ int main(int argc, char** argv) {
   mascot_sim_header hd;
   double h = MASCOT_NET_STEP, limit = 1e6, reltol = 0, abstol = 0, t;
   long every = MASCOT_NET_EVERY, samples, progress = 0, s, j;
-  int status = 0;
+  int status = 0, ros = 0;
+  mascot_ros_coef co;
   FILE* f;
   work.x0 = mascot_net_x0;
   work.p = mascot_net_p;
@@ -244,16 +253,23 @@ int main(int argc, char** argv) {
     argv += 2;
     argc -= 2;
   }
-  if (argc != 2 && (argc < 5 || argc > 9 || argc == 8)) {
-    fprintf(stderr, "usage: %s [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL]]]]\n",
-            argv[0]);
+  if (argc != 2 && (argc < 5 || argc > 10 || argc == 8)) {
+    fprintf(stderr, "usage: %s [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL "
+                    "[METHOD]]]]]\n", argv[0]);
     return 2;
+  }
+  if (argc == 10 && strcmp(argv[9], "rk45") != 0) {
+    if (mascot_ros_method(argv[9], &co)) {
+      fprintf(stderr, "%s: unknown METHOD %s (rk45, rodas5p, rodas4p2, rodas4, ros34pw2)\n", argv[0], argv[9]);
+      return 2;
+    }
+    ros = 1;
   }
   samples = (long)floor(MASCOT_NET_T_FINAL / (MASCOT_NET_EVERY * MASCOT_NET_STEP) + 1e-9);
   if (argc >= 5) { h = atof(argv[2]); every = atol(argv[3]); samples = atol(argv[4]); }
   if (argc >= 6) limit = atof(argv[5]);
   if (argc >= 7) progress = atol(argv[6]);
-  if (argc == 9) { reltol = atof(argv[7]); abstol = atof(argv[8]); }
+  if (argc >= 9) { reltol = atof(argv[7]); abstol = atof(argv[8]); }
   if (!(h > 0) || every < 1 || samples < 0 || !(limit > 0) || reltol < 0 || (reltol > 0 && !(abstol > 0))) {
     fprintf(stderr, "%s: STEP, STATE_LIMIT (and ATOL with RTOL > 0) must be > 0, EVERY >= 1, SAMPLES >= 0\n",
             argv[0]);
@@ -273,8 +289,10 @@ int main(int argc, char** argv) {
   if (!status) status = mascot_sim_record(f, 0.0, w, &work);
   hd.samples = status ? 0 : 1;
   if (!status && mascot_sim_bad(w, limit)) status = 1;
-  if (!status && reltol > 0) status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress,
-                                                 &work);
+  if (!status && reltol > 0 && ros)
+    status = mascot_ros_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &co, &work);
+  else if (!status && reltol > 0)
+    status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &work);
   for (s = 1; s <= samples && !status && reltol == 0; ++s) {
     t = (double)(s - 1) * hd.output_step;
     for (j = 0; j < every; ++j, t += h) {
@@ -289,7 +307,13 @@ int main(int argc, char** argv) {
     if (progress > 0 && s % progress == 0) { printf("t %.17g\n", (double)s * hd.output_step); fflush(stdout); }
   }
   hd.status = status == 4 ? 3 : status;
-  printf("evals %ld\n", reltol > 0 ? mascot_dp_evals : 4 * (long)hd.steps);
+  if (ros && reltol > 0) {
+    printf("evals %ld\njacobians %ld\nfactorizations %ld\nrejected %ld\nnonzeros %ld %ld\n", mascot_ros_last.evals,
+           mascot_ros_last.jacobians, mascot_ros_last.factorizations, mascot_ros_last.rejected, mascot_ros_j_nnz,
+           mascot_ros_lu_nnz);
+  } else {
+    printf("evals %ld\n", reltol > 0 ? mascot_dp_evals : 4 * (long)hd.steps);
+  }
   if (mascot_sim_write_header(f, &hd) || fclose(f)) { perror(argv[1]); return 2; }
   if (status == 4) { perror(argv[1]); return 2; }
   return status == 0 ? 0 : status == 1 ? 1 : status == 2 ? 130 : 3;
