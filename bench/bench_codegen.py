@@ -27,7 +27,8 @@
    reaches it, the best accuracy both reach); the ratio is (best peer's time) / (best
    compiled method's time), each the fastest run at that accuracy. Wall times of compiled runs include the
    process, writing every 1e-3 s sample (state and u) and reading it back; the best runs
-   are also timed with samples every 0.1 s ("integration only"). On the paper example also the
+   are also timed with samples every 0.1 s ("integration only") and with only y, y^d and
+   z^1 at every 1e-3 s sample ("signals", ``-s y,yd,z1``: what the metrics read). On the paper example also the
    CasADi RK4 backend at the design's step, the per-evaluation ratio of the compiled RHS to
    scipy's call of the CasADi RHS, and every scipy run against the cheapest compiled run at
    least as accurate (issue 5's figures).
@@ -180,8 +181,10 @@ def deviation(w: np.ndarray, w_ref: np.ndarray) -> float:
 
 
 def run_c(exe: Path, T: float, dt: float, *, h: float | None = None, method: str | None = None,
-          rtol: float | None = None, inputs: Path | None = None, repeats: int = 3) -> dict:
-    """Best-of-``repeats`` wall time of one ``mascot_sim`` run: RK4 at ``h``, or ``method`` at ``rtol``."""
+          rtol: float | None = None, inputs: Path | None = None, repeats: int = 3,
+          signals: tuple[str, ...] | None = None, shape: tuple[int, int] | None = None) -> dict:
+    """Best-of-``repeats`` wall time of one ``mascot_sim`` run: RK4 at ``h``, or ``method`` at ``rtol``
+    (``signals``: the record's blocks, default w and u)."""
     from mascot.codegen.csim import run_simulator
 
     every = 1 if h is None else max(1, round(dt / h))
@@ -191,7 +194,8 @@ def run_c(exe: Path, T: float, dt: float, *, h: float | None = None, method: str
         for _ in range(repeats):
             t0 = time.perf_counter()
             raw, _ = run_simulator(exe, Path(tmp) / "t.bin", dt / every, every, samples, rtol=rtol,
-                                   atol=None if rtol is None else rtol * 1e-2, inputs=inputs, method=method)
+                                   atol=None if rtol is None else rtol * 1e-2, inputs=inputs, method=method,
+                                   signals=signals, shape=shape)
             best = min(best, time.perf_counter() - t0)
             if best > 2.0:  # long runs once
                 break
@@ -330,7 +334,6 @@ def compare(design, T: float, label: str, *, ref_h: float, full_c: bool = True, 
     from mascot.codegen.spec import network_spec
 
     h, dt = design.simulation.step, 1e-3
-    t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:  # the build cost, from nothing
         from mascot.codegen.build import make
         from mascot.codegen.generate import generate_project
@@ -369,10 +372,12 @@ def compare(design, T: float, label: str, *, ref_h: float, full_c: bool = True, 
         m = r["method"]
         if r["error"] <= common and (m not in per_method or r["seconds"] < per_method[m]["seconds"]):
             per_method[m] = r
-    for r in c_rows:  # integration only: the same run with samples every 0.1 s
+    for r in c_rows:  # integration only: samples every 0.1 s; signals: only y, y^d, z^1 at every sample
         if per_method.get(r["method"]) is r:
             kw = {"h": r["h"]} if r["method"] == "rk4" else {"method": r["method"], "rtol": r["rtol"]}
             r["seconds_coarse"] = run_c(exe, T, 0.1, inputs=inputs, repeats=5, **kw)["seconds"]
+            r["seconds_signals"] = run_c(exe, T, dt, inputs=inputs, repeats=5, signals=("y", "yd", "z1"),
+                                         shape=(spec.N, spec.m), **kw)["seconds"]
     rk4 = next(r for r in c_rows if r["method"] == "rk4" and r["h"] == h)
     ns_op = 1e9 * rk4["seconds"] / (round(T / h) * ops["step"])
     extra = {}
@@ -409,13 +414,14 @@ def _print_case(r: dict) -> None:
     print(f"  matched accuracy: error <= {r['target']:.2e} (C RK4 at the design's step)"
           + ("" if r["common_accuracy"] == r["target"] else
              f"; no peer reached it, compared at {r['common_accuracy']:.2e}, the best accuracy both reach"))
-    print(f"  {'method':26s} {'error':>9s} {'wall s':>9s} {'integr. s':>9s} {'RHS':>8s} {'Jac':>6s} {'LU':>6s}  "
-          f"ratio to best peer")
+    print(f"  {'method':26s} {'error':>9s} {'wall s':>9s} {'integr. s':>9s} {'signals s':>9s} {'RHS':>8s} {'Jac':>6s} "
+          f"{'LU':>6s}  ratio to best peer")
     bp = r["best_peer"]
     for m, row in sorted(r["per_method"].items(), key=lambda kv: kv[1]["seconds"]):
         ratio = bp["seconds"] / row["seconds"] if bp else float("nan")
         coarse = f"{row['seconds_coarse']:9.3f}" if "seconds_coarse" in row else f"{'':9s}"
-        print(f"  {_label(row):26s} {row['error']:9.2e} {row['seconds']:9.3f} {coarse} {row['evals']:8d} "
+        sig = f"{row['seconds_signals']:9.3f}" if "seconds_signals" in row else f"{'':9s}"
+        print(f"  {_label(row):26s} {row['error']:9.2e} {row['seconds']:9.3f} {coarse} {sig} {row['evals']:8d} "
               f"{row.get('jacobians', 0):6d} {row.get('factorizations', 0):6d}  {ratio:8.2f}x")
     missing = sorted({x["method"] for x in r["compiled"] + r["peers"]} - set(r["per_method"]))
     for m in missing:
@@ -436,8 +442,9 @@ def _print_case(r: dict) -> None:
     bc = r["best_compiled"]
     if bc and bp:
         print(f"  best compiled {_label(bc)} {bc['seconds']:.3f} s (integration only, samples every 0.1 s: "
-              f"{bc['seconds_coarse']:.3f} s) vs best peer {_label(bp)} {bp['seconds']:.3f} s: {r['ratio']:.1f}x "
-              f"(integration only: {bp['seconds'] / bc['seconds_coarse']:.1f}x)")
+              f"{bc['seconds_coarse']:.3f} s; only y, y^d, z1 at every sample: {bc['seconds_signals']:.3f} s) vs best "
+              f"peer {_label(bp)} {bp['seconds']:.3f} s: {r['ratio']:.1f}x (integration only: "
+              f"{bp['seconds'] / bc['seconds_coarse']:.1f}x; signals only: {bp['seconds'] / bc['seconds_signals']:.1f}x)")
 
 
 def main(argv=None) -> dict:

@@ -30,7 +30,7 @@ from mascot.design.errors import DesignError, SolverError, UsageError
 from mascot.simulate.trajectory import SimulationResult
 from . import naming
 
-__all__ = ["RawRun", "read_raw", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
+__all__ = ["RawRun", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "BatchRun", "run_batch", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
            "METHODS", "ADAPTIVE", "ROSENBROCK", "TOLERANCES"]
 
 #: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
@@ -47,6 +47,11 @@ ROSENBROCK = ("rodas5p", "rodas4p2", "rodas4", "ros34pw2")
 TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
 
 _HEADER = struct.Struct("<8sIIQddQiId")
+_SIGNALS_FIELD = struct.Struct("<II")  # version 3: the record's blocks (bits), reserved
+#: The blocks a record can hold (``mascot_sim -s``), in the order they are written, with their bits.
+SIGNALS = {"w": 1, "u": 2, "y": 4, "yd": 8, "z1": 16}
+#: The default record (versions 1 and 2 of the file always held these).
+DEFAULT_SIGNALS = ("w", "u")
 #: Status codes of the raw file.
 STATUS = {0: "done", 1: "stopped at a bad sample", 2: "stopped by a signal", 3: "evaluation error",
           -1: "still running or killed"}
@@ -58,10 +63,12 @@ class RawRun:
     and the controls u (K, N s) at the samples.
 
     ``counts``: what the simulator printed on exit besides ``evals`` (the Rosenbrock methods:
-    ``jacobians``, ``factorizations``, ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``)."""
+    ``jacobians``, ``factorizations``, ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``).
+    ``y`` (K, N m), ``yd`` (K, m), ``z1`` (K, N m): the signals of a run with ``signals``
+    naming them; ``w`` or ``u`` is None when the record does not hold it."""
 
     t: np.ndarray
-    w: np.ndarray
+    w: np.ndarray | None
     status: int
     steps: int
     step: float
@@ -69,30 +76,71 @@ class RawRun:
     evals: int | None = None
     u: np.ndarray | None = None
     counts: dict = field(default_factory=dict)
+    y: np.ndarray | None = None
+    yd: np.ndarray | None = None
+    z1: np.ndarray | None = None
 
 
-def read_raw(path: Path) -> RawRun:
-    """Read a ``mascot_sim`` output file (complete records only, whatever the header's count)."""
-    data = Path(path).read_bytes()
-    if len(data) < _HEADER.size:
-        raise DesignError("truncated raw trajectory (no header)", source=str(path))
-    magic, version, nw, samples, step, output_step, steps, status, record, _limit = _HEADER.unpack_from(data)
-    if magic != naming.RAW_MAGIC or version not in (1, 2) or record < nw + 1 or (version == 1 and record != nw + 1):
-        raise DesignError(f"not a mascot raw trajectory (magic {magic!r}, version {version})", source=str(path))
-    body = np.frombuffer(data, dtype="<f8", offset=_HEADER.size)
+def _signal_names(bits: int) -> tuple[str, ...]:
+    return tuple(name for name, bit in SIGNALS.items() if bits & bit)
+
+
+def read_raw(path: Path, *, N: int | None = None, m: int | None = None) -> RawRun:
+    """Read a ``mascot_sim`` output file (complete records only, whatever the header's count).
+
+    One read into one float64 array; the blocks are views of it (no copies), except that
+    beside ``w`` the other blocks are copied, so that dropping ``w`` frees the whole
+    buffer. ``N`` and ``m`` (agents, output dimension) are needed only to split a record
+    that holds y, yd or z1 (the file gives nw, not N and m).
+    """
+    path = Path(path)
+    with open(path, "rb") as f:
+        head = f.read(_HEADER.size + _SIGNALS_FIELD.size)
+        if len(head) < _HEADER.size:
+            raise DesignError("truncated raw trajectory (no header)", source=str(path))
+        magic, version, nw, samples, step, output_step, steps, status, record, _limit = _HEADER.unpack_from(head)
+        if magic != naming.RAW_MAGIC or version not in (1, 2, 3) or record < 1 or \
+                (version == 1 and record != nw + 1):
+            raise DesignError(f"not a mascot raw trajectory (magic {magic!r}, version {version})", source=str(path))
+        if version == 3:
+            if len(head) < _HEADER.size + _SIGNALS_FIELD.size:
+                raise DesignError("truncated raw trajectory (no header)", source=str(path))
+            bits, _ = _SIGNALS_FIELD.unpack_from(head, _HEADER.size)
+            names = _signal_names(bits)
+        else:
+            names = ("w",) if version == 1 else DEFAULT_SIGNALS
+        f.seek(_HEADER.size + (_SIGNALS_FIELD.size if version == 3 else 0))
+        body = np.fromfile(f, dtype="<f8")
     K = body.size // record
     if status != -1:
         K = min(K, samples)
     rec = body[:K * record].reshape(K, record)
-    u = rec[:, 1 + nw:].copy() if version >= 2 else None
-    return RawRun(rec[:, 0].copy(), rec[:, 1:1 + nw].copy(), int(status), int(steps), float(step), float(output_step),
-                  None, u)
+    nu = record - 1 - nw if names == DEFAULT_SIGNALS else None
+    sizes = {"w": nw, "u": nu, "yd": m}
+    if N is not None and m is not None:
+        sizes.update(y=N * m, z1=N * m)
+        if nu is None and "u" in names:
+            sizes["u"] = record - 1 - sum(sizes[n] for n in names if n != "u")
+    if any(sizes.get(n) is None for n in names) or 1 + sum(sizes[n] for n in names) != record:
+        raise DesignError(f"a record of {record} values does not hold {', '.join(names)} for nw = {nw}"
+                          + ("" if N is None else f", N = {N}, m = {m}"), source=str(path))
+    blocks, at = {}, 1
+    keep = "w" in names  # then copy the small blocks: freeing w frees the buffer
+    for name in names:
+        view = rec[:, at:at + sizes[name]]
+        blocks[name] = view.copy() if keep and name != "w" else view
+        at += sizes[name]
+    t = rec[:, 0].copy() if keep else rec[:, 0]
+    return RawRun(t, blocks.get("w"), int(status), int(steps), float(step), float(output_step), None, blocks.get("u"),
+                  y=blocks.get("y"), yd=blocks.get("yd"), z1=blocks.get("z1"))
 
 
 def _command(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float,
              progress_every: int, rtol: float | None, atol: float | None, inputs: Path | None,
-             method: str | None = None) -> list[str]:
+             method: str | None = None, signals: tuple[str, ...] | None = None) -> list[str]:
     cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
+    if signals is not None and tuple(signals) != DEFAULT_SIGNALS:
+        cmd += ["-s", ",".join(signals)]
     cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
             str(int(progress_every))]
     if rtol is not None:
@@ -115,8 +163,9 @@ class SimulatorProcess:
     process writes its own file, and nothing of CasADi runs in it.
     """
 
-    def __init__(self, cmd: list[str], out: Path) -> None:
+    def __init__(self, cmd: list[str], out: Path, shape: tuple[int, int] | None = None) -> None:
         self.out = out
+        self.shape = shape
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def wait(self, progress: Callable[[float], None] | None = None) -> tuple[RawRun, bool]:
@@ -138,7 +187,7 @@ class SimulatorProcess:
         if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
             err = (proc.stderr.read() if proc.stderr else "").strip()
             raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
-        run = read_raw(self.out)
+        run = read_raw(self.out, **({} if self.shape is None else {"N": self.shape[0], "m": self.shape[1]}))
         if evals is not None or counts:
             run = replace(run, evals=evals, counts=counts)
         return run, interrupted or run.status == 2 or proc.returncode == 130
@@ -156,20 +205,91 @@ class SimulatorProcess:
 def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float = 1e6,
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
                   rtol: float | None = None, atol: float | None = None,
-                  inputs: Path | None = None, method: str | None = None) -> tuple[RawRun, bool]:
+                  inputs: Path | None = None, method: str | None = None, signals: tuple[str, ...] | None = None,
+                  shape: tuple[int, int] | None = None) -> tuple[RawRun, bool]:
     """Run ``exe``; return the raw run and whether it was interrupted.
 
     RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
     Dormand-Prince; or one of :data:`ROSENBROCK`). ``inputs``: a runtime inputs file
     (:func:`.inputs.write_inputs`); without it the simulator runs on the defaults compiled
-    into its ``mascot_inputs.h``.
+    into its ``mascot_inputs.h``. ``signals``: what each sample records besides t, names
+    of :data:`SIGNALS` (default :data:`DEFAULT_SIGNALS`, w and u); ``shape`` (N, m) is
+    needed to read y, yd or z1.
     """
     if method is not None and method not in ("rk45", *ROSENBROCK):
         raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}",
                          option="--method")
+    if signals is not None:
+        bad = [x for x in signals if x not in SIGNALS]
+        if bad or not signals:
+            raise ValueError(f"unknown signals {bad or signals!r}, expected some of {', '.join(SIGNALS)}")
+        if shape is None and set(signals) - {"w", "u"}:
+            raise ValueError("run_simulator: reading y, yd or z1 needs shape=(N, m)")
+        signals = tuple(x for x in SIGNALS if x in signals)  # the file's order
     cmd = _command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs,
-                   method)
-    return SimulatorProcess(cmd, out).wait(progress)
+                   method, signals)
+    return SimulatorProcess(cmd, out, shape).wait(progress)
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """One run of :func:`run_batch`: the arguments of :func:`run_simulator` (no progress)."""
+
+    out: Path
+    step: float
+    every: int
+    samples: int
+    inputs: Path | None = None
+    rtol: float | None = None
+    atol: float | None = None
+    method: str | None = None
+    signals: tuple[str, ...] | None = None
+    state_limit: float = 1e6
+
+
+def run_batch(exe: Path, runs: list[BatchRun], batch_file: Path,
+              shape: tuple[int, int] | None = None) -> list[tuple[RawRun | None, int]]:
+    """Run ``runs`` one after the other in one ``mascot_sim --batch`` process (one start for many runs).
+
+    Returns, per run, its raw run (None when its exit code is 2, usage or I/O: no file)
+    and its exit code (0 done, 1 stopped at a bad sample, 3 evaluation error, 130
+    signal). ``batch_file``: where the run list is written (one argument per line, an
+    empty line after each run). Raises :class:`SolverError` when the process fails as a
+    whole (or is stopped) and ValueError for an argument holding a line break.
+    """
+    lines = []
+    for r in runs:
+        signals = None if r.signals is None else tuple(x for x in SIGNALS if x in r.signals)
+        args = _command(exe, r.out, r.step, r.every, r.samples, r.state_limit, 0, r.rtol, r.atol, r.inputs, r.method,
+                        signals)[1:]
+        if any("\n" in a or "\r" in a or not a for a in args):
+            raise ValueError(f"run_batch: an argument of run {len(lines) + 1} is empty or holds a line break")
+        lines.append("\n".join(args) + "\n\n")
+    Path(batch_file).write_text("".join(lines))
+    proc = subprocess.run([str(exe), "--batch", str(batch_file)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SolverError(f"mascot_sim --batch failed with exit code {proc.returncode}: {proc.stderr.strip()}")
+    codes: dict[int, int] = {}
+    evals: dict[int, int] = {}
+    pending = None
+    for line in proc.stdout.splitlines():
+        word = line.split()
+        if word[:1] == ["evals"]:
+            pending = int(word[1])
+        elif word[:1] == ["run"]:
+            codes[int(word[1])] = int(word[2])
+            if pending is not None:
+                evals[int(word[1])] = pending
+            pending = None
+    out: list[tuple[RawRun | None, int]] = []
+    for k, r in enumerate(runs, start=1):
+        code = codes.get(k, 2)
+        raw = None
+        if code != 2 and Path(r.out).exists():
+            raw = read_raw(r.out, **({} if shape is None else {"N": shape[0], "m": shape[1]}))
+            raw = replace(raw, evals=evals.get(k))
+        out.append((raw, code))
+    return out
 
 
 class StartedRun:
@@ -273,6 +393,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     if raw.status == 3:
         diverged, diverged_at = True, W.shape[0] * output_step
         message = "mascot_sim: evaluation error"
-    return finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
-                         diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
-                         steps=raw.steps, start=start, interrupted=interrupted, U=raw.u)
+    res = finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
+                        diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
+                        steps=raw.steps, start=start, interrupted=interrupted, U=raw.u)
+    return replace(res, evaluations=raw.evals, counts=dict(raw.counts))

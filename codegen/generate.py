@@ -142,6 +142,8 @@ def _register(spec: CodegenSpec) -> FunctionRegistry:
     for ps in spec.plants:
         reg.register_function(naming.MODEL_FILE, ps.name, ps.function)
     reg.register_function(naming.MODEL_FILE, naming.leader_name(spec.prefix), spec.leader)
+    for cs in spec.controllers:  # the simulator's z1 signal (-s z1), (16)
+        reg.register_function(naming.MODEL_FILE, naming.consensus_name(spec.prefix, cs.index), cs.controller.consensus)
     register_jacobians(reg, spec)
     return reg
 

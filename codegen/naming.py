@@ -13,6 +13,7 @@ the first agent that uses it) and distinct plant p:
 ``<prefix>_ctrl<c>``             (x, xn[, yd], xi) -> (u, dxi), the controller
 ``<prefix>_ctrl<c>_init``        (x, xn[, yd]) -> (xi0), the initial internal state
 ``<prefix>_ctrl<c>_step``        (x, xn[, yd], xi, h) -> (u, xi_next), one update
+``<prefix>_ctrl<c>_z1``          (x, xn[, yd]) -> (z1), its consensus error (16) (simulator only)
 ``<prefix>_plant<p>``            (t, x, u, p) -> (xdot), the plant (1) (simulator only)
 ``<prefix>_leader``              (t) -> (yd), the leader y^d(t) (simulator only)
 ``<prefix>_leader_dot``          (t) -> (ydot), its time derivative (simulator only)
@@ -27,13 +28,13 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "plant_name", "leader_name",
+__all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "consensus_name", "plant_name", "leader_name",
            "ctrl_file", "jac_name", "leader_dot_name", "MODEL_FILE", "AGENT_HEADER", "AGENT_SOURCE", "NETWORK_HEADER",
            "SIM_SOURCE",
            "EXAMPLE_SOURCE", "INPUTS_HEADER", "LIBRARY", "MANIFEST", "RAW_MAGIC", "INPUTS_MAGIC"]
 
 #: Bumped whenever the generated C changes for the same design (part of every cache hash).
-GENERATOR_VERSION = "mascot-codegen-8"
+GENERATOR_VERSION = "mascot-codegen-9"
 
 MODEL_FILE = "mascot_model"          # .c/.h: plants, leader, per-agent Jacobians (CasADi CodeGenerator)
 AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.header)
@@ -69,6 +70,11 @@ def prefix(design_name: str) -> str:
 def ctrl_name(pre: str, c: int) -> str:
     """The controller Function of distinct controller ``c`` (1-based)."""
     return f"{pre}_ctrl{int(c)}"
+
+
+def consensus_name(pre: str, c: int) -> str:
+    """The consensus error z^1 (16) of distinct controller ``c`` (the simulator's ``-s z1`` signal)."""
+    return f"{ctrl_name(pre, c)}_z1"
 
 
 def plant_name(pre: str, p: int) -> str:

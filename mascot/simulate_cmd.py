@@ -178,6 +178,7 @@ def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
         "design": design.name, "variant": loop.variant, "observer": bool(loop.observer),
         "network": bool(loop.network), "method": res.method, "t_final": t_final,
         "t_end": float(res.t[-1]), "step": res.step, "output_step": res.output_step, "steps": res.steps,
+        "rhs_evaluations": res.evaluations, **({"solver_counts": res.counts} if res.counts else {}),
         "diverged": res.diverged, "diverged_at": res.diverged_at, "diverged_agent": res.diverged_agent,
         "interrupted": res.interrupted, "message": res.message, "wall_time": round(res.wall_time, 3),
         "metrics": metrics.to_json(),
@@ -193,7 +194,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
 
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
-    rk4 and rk45; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``);
+    rk4, rk45 and rodas5p; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``);
     ``"auto"`` (default) runs it when a C compiler is found and the run is long enough
     (:func:`pick_backend`), else ``"python"``; the summary says which (``backend``,
     ``backend_reason``). Metrics, claims and the audit use every sample; the trajectory

@@ -26,7 +26,7 @@ import numpy as np
 from .trajectory import SimulationResult, json_safe
 from mascot.design.claims import Claim, compare_claim
 
-__all__ = ["Metrics", "compute_metrics", "claims_audit", "SIMULATION_CLAIMS", "FINAL_WINDOW"]
+__all__ = ["Metrics", "compute_metrics", "final_errors", "claims_audit", "SIMULATION_CLAIMS", "FINAL_WINDOW"]
 
 #: Fraction of the horizon, at its end, over which the final errors are taken.
 FINAL_WINDOW = 0.25
@@ -89,22 +89,47 @@ class Metrics:
         })
 
 
-def compute_metrics(result: SimulationResult, window: float = FINAL_WINDOW) -> Metrics:
-    """The metrics of the module docstring for ``result`` (window: fraction of the horizon)."""
+def final_errors(t: np.ndarray, y: np.ndarray, yd: np.ndarray, z1: np.ndarray, window: float = FINAL_WINDOW
+                 ) -> tuple[tuple[float, float], float, np.ndarray, np.ndarray]:
+    """The final window, the amplitude A and per agent the final tracking and consensus errors.
+
+    Parameters
+    ----------
+    t : ndarray (K,)
+        Sample times (increasing).
+    y, z1 : ndarray (K, N, m)
+        Every y_i and z_i^1 of (16) at the samples.
+    yd : ndarray (K, m)
+        y^d at the samples.
+    window : float
+        Fraction of the horizon (module docstring).
+
+    Returns
+    -------
+    window : (start, end)
+    amplitude : float
+    tracking, consensus : ndarray (N,)
+        Not divided by A (see :func:`compute_metrics` for the percentages).
+    """
     if not 0 < window <= 1:
         raise ValueError(f"window must be in (0, 1], found {window}")
-    t = np.asarray(result.t, dtype=float)
+    t = np.asarray(t, dtype=float)
     if t.size == 0:
         raise ValueError("the result holds no samples")
     start = t[-1] - window * (t[-1] - t[0])
     sel = t >= start - 1e-12 * max(1.0, abs(t[-1]))
-    err = np.abs(result.y[sel] - result.yd[sel, None, :])  # (k, N, m)
+    err = np.abs(y[sel] - yd[sel, None, :])  # (k, N, m)
     track = err.max(axis=(0, 2))
-    cons = np.abs(result.z1[sel]).max(axis=(0, 2))
+    cons = np.abs(z1[sel]).max(axis=(0, 2))
+    return (float(start), float(t[-1])), float(np.abs(yd).max()), track, cons
+
+
+def compute_metrics(result: SimulationResult, window: float = FINAL_WINDOW) -> Metrics:
+    """The metrics of the module docstring for ``result`` (window: fraction of the horizon)."""
+    span, A, track, cons = final_errors(result.t, result.y, result.yd, result.z1, window)
     peak = np.abs(result.u).max(axis=(0, 2))
-    A = float(np.abs(result.yd).max())
     scale = 100.0 / A if A > 0 else np.nan
-    return Metrics(window=(float(start), float(t[-1])), amplitude=A, tracking_error_final=track,
+    return Metrics(window=span, amplitude=A, tracking_error_final=track,
                    consensus_error_final=cons, peak_input=peak, tracking_error_final_percent=track * scale,
                    consensus_error_final_percent=cons * scale, diverged=bool(result.diverged),
                    interrupted=bool(result.interrupted))

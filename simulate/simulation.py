@@ -29,6 +29,7 @@ import numpy as np
 
 from mascot.design.errors import UsageError
 from .methods import PYTHON_METHODS
+from .sampling import sample_grid as _grid
 from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz
 
 __all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP"]
@@ -45,26 +46,6 @@ class _Run:
     failed_comp: int | None = None
     message: str = ""
     interrupted: bool = False
-
-
-def _grid(t_final: float, step: float, output_step: float | None) -> tuple[float, int, int]:
-    """Validate the times; return (output_step, steps per sample, number of samples after t = 0)."""
-    for key, v in (("t_final", t_final), ("step", step)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise UsageError(f"must be a finite number > 0, found {v!r}", option=key)
-    if step > t_final:
-        raise UsageError(f"{step} is longer than t_final = {t_final}", option="step")
-    if output_step is None:
-        output_step = max(DEFAULT_OUTPUT_STEP, step)
-    if not (math.isfinite(output_step) and output_step > 0):
-        raise UsageError(f"must be a finite number > 0, found {output_step!r}", option="output_step")
-    every = round(output_step / step)
-    if every < 1 or abs(every * step - output_step) > 1e-9 * output_step:
-        raise UsageError(f"{output_step} is not a multiple of the step {step}", option="output_step")
-    samples = math.floor(t_final / output_step + 1e-9)
-    if samples < 1:
-        raise UsageError(f"{output_step} is longer than t_final = {t_final}", option="output_step")
-    return float(output_step), every, samples
 
 
 def _first_bad(W: np.ndarray, limit: float) -> tuple[int, int] | None:
@@ -157,7 +138,8 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
     return SimulationResult(t=t, w=W, y=y, yd=yd, z1=z1, u=u, diverged=diverged, diverged_at=diverged_at,
                             diverged_agent=agent, method=method, step=float(step if method == "rk4" else output_step),
                             steps=steps, wall_time=time.perf_counter() - start, interrupted=interrupted,
-                            output_step=output_step, message=message)
+                            output_step=output_step, message=message,
+                            evaluations=4 * int(steps) if method == "rk4" else None)
 
 
 def _take(run: _Run, block: np.ndarray, limit: float) -> bool:

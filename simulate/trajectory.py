@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import json
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +88,12 @@ class SimulationResult:
     output_step : float
     message : str
         Why the run stopped early; empty otherwise.
+    evaluations : int or None
+        Right-hand side evaluations, when the backend counts them (RK4: 4 per step; the
+        compiled simulator: its own count); None otherwise.
+    counts : dict
+        The compiled Rosenbrock method's further counts (``jacobians``, ``factorizations``,
+        ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``); empty otherwise.
     """
 
     t: np.ndarray
@@ -106,6 +112,8 @@ class SimulationResult:
     interrupted: bool = False
     output_step: float = DEFAULT_OUTPUT_STEP
     message: str = ""
+    evaluations: int | None = None
+    counts: dict = field(default_factory=dict)
 
     def scalars(self) -> dict:
         """The scalar fields as JSON-ready values (the ``"result"`` object of the layout)."""

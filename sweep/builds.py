@@ -13,7 +13,10 @@ compiles one simulator; a grid over a gain and a phase compiles one per gain val
 :func:`mascot.codegen.build.cached_build`) and returns its executable as bytes in a
 :class:`SimBuild`, which dask hands to every case of that build, on whatever worker,
 local or remote; :meth:`SimBuild.folder` writes it to a worker-local folder the first
-time (or uses the cache's copy when it is the same machine's).
+time (or uses the cache's copy when it is the same machine's). Given the cases' runtime
+keys it also holds their :class:`~.runtime_plan.RuntimePlan` (the build design's check
+columns and where each runtime value goes), so that those cases need neither the loader
+nor CasADi.
 """
 
 from __future__ import annotations
@@ -25,16 +28,20 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from .runtime_plan import RuntimePlan, plan_runtime
+
 __all__ = ["SimBuild", "prepare_simulator", "runtime_key"]
 
 
 @dataclass(frozen=True)
 class SimBuild:
-    """A compiled ``mascot_sim``: its cache folder's name, the executable's bytes and their sha256."""
+    """A compiled ``mascot_sim``: its cache folder's name, the executable's bytes and their sha256,
+    and the runtime plan of its cases (None: they take the full path)."""
 
     name: str
     exe: bytes
     sha256: str
+    plan: RuntimePlan | None = None
 
     def folder(self) -> Path:
         """A folder holding this ``mascot_sim`` on this machine (written on first use)."""
@@ -60,9 +67,11 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def prepare_simulator(build_text: str, variant: str | None) -> SimBuild:
+def prepare_simulator(build_text: str, variant: str | None, runtime_keys: tuple[str, ...] = ()) -> SimBuild:
     """Compile (or take from the cache) the simulator of the design ``build_text``, with the observer.
 
+    ``runtime_keys``: the varied keys of its cases that are runtime inputs; with any,
+    the build carries their :func:`~.runtime_plan.plan_runtime` (None when it does not fit).
     Raises whatever the loader or the build raises (a case that needs it records it).
     Holds :data:`~mascot.symbolic.threads.casadi_lock` (it runs as a dask task).
     """
@@ -73,8 +82,9 @@ def prepare_simulator(build_text: str, variant: str | None) -> SimBuild:
     with casadi_lock:
         design = loads_design(build_text, source="sweep build design")
         folder = cached_build(design, variant=variant, observer=True, network=True)
+        plan = plan_runtime(build_text, runtime_keys) if runtime_keys and not design.faults else None
     data = (folder / "mascot_sim").read_bytes()
-    return SimBuild(folder.name, data, hashlib.sha256(data).hexdigest())
+    return SimBuild(folder.name, data, hashlib.sha256(data).hexdigest(), plan)
 
 
 def runtime_key(parts: tuple[str | int, ...], base: dict, plant_only: set[str]) -> bool:

@@ -19,7 +19,6 @@ import hashlib
 import itertools
 import json
 import math
-import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from mascot.design.errors import DesignError
+from .keys import parse_key, set_key
 from .spec import MAX_CASES, SweepSpec, VarySpec
 
 #: Memory for the design texts of a sweep's cases (each case carries its design's TOML text).
@@ -35,95 +35,24 @@ MAX_CASE_BYTES = 512 * 1024 ** 2
 
 __all__ = ["Case", "parse_key", "set_key", "expand", "vary_values", "case_hash", "base_document"]
 
-_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)|\[(\d+)\]|(\.)")
-
-
 @dataclass(frozen=True)
 class Case:
     """One case: its 1-based index, the varied values by key, the TOML text of its design, its hash,
-    and the TOML text of its build design (:mod:`.builds`; empty: the case's own text)."""
+    the TOML text of its build design (:mod:`.builds`; empty: the case's own text), and the
+    varied keys that are runtime inputs of that build's simulator (the case's design is its
+    build design with these keys set to ``values``)."""
 
     index: int
     values: dict[str, Any]
     text: str
     hash: str
     build_text: str = ""
+    runtime_keys: tuple[str, ...] = ()
 
     @property
     def build(self) -> str:
         """The text of the design whose compiled simulator serves this case."""
         return self.build_text or self.text
-
-
-def parse_key(key: str, where: str = "key") -> tuple[str | int, ...]:
-    """Split a dotted key path into names and 0-based list indices.
-
-    >>> parse_key("agents[2].initial_state[1]")
-    ('agents', 1, 'initial_state', 0)
-    """
-    parts: list[str | int] = []
-    pos, expect_name = 0, True
-    while pos < len(key):
-        m = _TOKEN.match(key, pos)
-        if m is None:
-            raise DesignError(f"cannot parse key path {key!r} at character {pos + 1}", key=where)
-        name, index, dot = m.groups()
-        if name is not None:
-            if not expect_name:
-                raise DesignError(f"cannot parse key path {key!r}: expected '.' or '[' before {name!r}", key=where)
-            parts.append(name)
-            expect_name = False
-        elif index is not None:
-            if not parts:
-                raise DesignError(f"key path {key!r} must start with a name", key=where)
-            if int(index) < 1:
-                raise DesignError(f"key path {key!r}: items are counted from 1", key=where)
-            parts.append(int(index) - 1)
-        else:
-            if expect_name:
-                raise DesignError(f"cannot parse key path {key!r}: empty name at character {pos + 1}", key=where)
-            expect_name = True
-        pos = m.end()
-    if not parts or expect_name:
-        raise DesignError(f"cannot parse key path {key!r}", key=where)
-    return tuple(parts)
-
-
-def _fmt(parts: tuple[str | int, ...]) -> str:
-    out = ""
-    for p in parts:
-        out += f"[{p + 1}]" if isinstance(p, int) else ("." if out else "") + p
-    return out
-
-
-def set_key(document: dict, key: str, value: Any, where: str = "key") -> None:
-    """Replace the value at ``key`` in ``document`` (in place).
-
-    Every table and list on the way must exist in the base design; the last name may be
-    new in its table (the loader then validates it, e.g. ``network.leakage``).
-    """
-    parts = parse_key(key, where)
-    node: Any = document
-    for depth, part in enumerate(parts):
-        last = depth == len(parts) - 1
-        here = _fmt(parts[:depth + 1])
-        if isinstance(part, int):
-            if not isinstance(node, list):
-                raise DesignError(f"{_fmt(parts[:depth]) or 'the design'} is not a list in the base design, "
-                                  f"cannot take item {part + 1}", key=where)
-            if part >= len(node):
-                raise DesignError(f"{here} does not exist: {_fmt(parts[:depth])} has {len(node)} items",
-                                  key=where)
-        else:
-            if not isinstance(node, dict):
-                raise DesignError(f"{_fmt(parts[:depth])} is not a table in the base design, cannot take {part!r}",
-                                  key=where)
-            if part not in node and not last:
-                raise DesignError(f"{here} does not exist in the base design", key=where)
-        if last:
-            node[part] = value
-        else:
-            node = node[part]
 
 
 def _plain(v: Any) -> Any:
@@ -249,5 +178,6 @@ def expand(spec: SweepSpec, sweep_path: str | Path | None = None, base: dict | N
                     set_key(bdoc, v.key, value, where=f"vary[{i}].key")
             build = tomli_w.dumps(bdoc)
         cases.append(Case(index=n, values={v.key: value for v, value in zip(spec.vary, combo)}, text=text,
-                          hash=case_hash(doc, run), build_text="" if build is None or build == text else build))
+                          hash=case_hash(doc, run), build_text="" if build is None or build == text else build,
+                          runtime_keys=tuple(v.key for v, rt in zip(spec.vary, runtime) if rt)))
     return cases

@@ -30,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from mascot.design.errors import DesignError, UsageError
+from mascot.design.errors import UsageError
 from mascot.design.limits import MAX_WORKERS_PER_CPU
 from mascot.design.files import check_writable, refuse_link
 
@@ -39,6 +39,7 @@ from .cases import Case, base_document, expand
 from .figure import summary_figure
 from .journal import journal_path, open_journal, read_journal
 from .results import OUTPUT_SUFFIXES, is_failed, results_table, write_results
+from .rows import check_fields, empty_row, error_text, failed_row
 from .spec import SweepSpec, load_sweep
 
 __all__ = ["run_case", "run_cases", "run_sweep", "failed_row"]
@@ -47,58 +48,46 @@ __all__ = ["run_case", "run_cases", "run_sweep", "failed_row"]
 
 def _backend(run: dict) -> str:
     from mascot.codegen.build import have_compiler
+    from mascot.simulate.methods import C_METHODS
 
     if run["backend"] != "auto":
         return run["backend"]
+    if run.get("method", "rk4") not in C_METHODS:
+        return "python"
     return "c" if have_compiler() else "python"
-
-
-def _empty_row(case: Case) -> dict[str, Any]:
-    return {"case": case.index, "verdict": "", "feasible": None, "kappa": None, "binding": "", "tracking_error_percent": None,
-            "consensus_error_percent": None, "diverged": None, "backend": "", "wall_time": 0.0, "error": "",
-            "hash": case.hash}
-
-
-def failed_row(case: Case, exc: BaseException) -> dict[str, Any]:
-    """The row of a case that could not run (its build failed, its worker was lost): ``error`` set."""
-    return {**_empty_row(case), "error": _error_text(exc)}
-
-
-def _error_text(exc: BaseException) -> str:
-    text = str(exc) if isinstance(exc, DesignError) else f"{type(exc).__name__}: {exc}"
-    return " ".join(text.split())
 
 
 def run_case(case: Case, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
     """Run one case; return its row (never raises for a problem of the case itself).
 
     ``build``: the compiled simulator of the case's build design (C backend); without
-    it a C case takes (or makes) its own through the build cache.
+    it a C case takes (or makes) its own through the build cache. This is the full path:
+    :func:`run_cases` takes the fast one for the cases it can.
     """
     start = time.perf_counter()
-    row = _empty_row(case)
+    row = empty_row(case)
     try:
         from mascot.design.loader import loads_design
         from mascot.verify.check import check_design
 
         design = loads_design(case.text, source=f"case {case.index}")
-        report = check_design(design)
-        row["verdict"] = report.verdict  # certified | printed-only | not feasible (mascot.verify.check.VERDICTS)
-        row["feasible"] = bool(report.feasible)
-        row["kappa"] = None if report.kappa is None else float(report.kappa)
-        b = report.binding
-        if b is not None:
-            row["binding"] = f"{b.term} (agent {b.agent}" + (f", q = {b.subsystem})" if b.subsystem else ")")
+        row.update(check_fields(check_design(design)))
         if run["what"] == "simulate":
             row.update(_simulate(design, run, build))
     except Exception as exc:  # noqa: BLE001 - a case's failure is data, recorded in its row
-        row["error"] = _error_text(exc)
+        row["error"] = error_text(exc)
     row["wall_time"] = time.perf_counter() - start
     return row
 
 
 def run_cases(cases: list[Case], run: dict, build: SimBuild | None = None) -> list[dict[str, Any]]:
-    """Run a batch of cases (one dask task) sharing one ``build``; see :func:`run_case`.
+    """Run a batch of cases (one dask task) sharing one ``build``; one row each, in order.
+
+    With the build's runtime plan (:mod:`.runtime_plan`), the cases whose values are
+    plain take the fast path (:func:`_fast_rows`: the build design's check columns, and
+    all their compiled runs in one ``mascot_sim --batch`` process writing only y, y^d and
+    z¹); every other case, and every fast run that did not finish cleanly, goes through
+    :func:`run_case`.
 
     The batch holds :data:`~mascot.symbolic.threads.casadi_lock`: tasks in threads of one
     worker process (``dask worker --nthreads 2``, ``LocalCluster(processes=False)``) run
@@ -106,8 +95,72 @@ def run_cases(cases: list[Case], run: dict, build: SimBuild | None = None) -> li
     """
     from mascot.symbolic.threads import casadi_lock
 
+    fast: dict[int, dict[str, Any]] = {}
+    if build is not None and build.plan is not None and run["what"] == "simulate":
+        try:
+            fast = _fast_rows(cases, run, build)
+        except Exception:  # noqa: BLE001 - run_case gives each case its own row or error
+            fast = {}
     with casadi_lock:
-        return [run_case(c, run, build) for c in cases]
+        return [fast[c.index] if c.index in fast else run_case(c, run, build) for c in cases]
+
+
+#: What a fast run writes per sample (the metrics' signals, :func:`mascot.simulate.metrics.final_errors`).
+FAST_SIGNALS = ("y", "yd", "z1")
+
+
+def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[str, Any]]:
+    """The rows (by case index) of the cases that the build's runtime plan serves and whose runs finish cleanly.
+
+    The same grid, method, tolerances and state limit as :func:`_simulate`, one
+    ``mascot_sim --batch`` process for all; the metrics by
+    :func:`~mascot.simulate.metrics.final_errors`, as ``compute_metrics`` takes them. A
+    row's ``wall_time`` is its share of the batch's time.
+    """
+    import tempfile
+
+    import numpy as np
+
+    from mascot.codegen.csim import ADAPTIVE, TOLERANCES, BatchRun, run_batch
+    from mascot.codegen.inputs import write_inputs
+    from mascot.simulate.metrics import final_errors
+    from mascot.simulate.sampling import output_step_for, sample_grid
+
+    start = time.perf_counter()
+    plan = build.plan
+    T = run["t_final"] if run["t_final"] is not None else plan.t_final
+    h = run["step"] if run["step"] is not None else plan.step
+    method = run.get("method", "rk4")
+    _, every, samples = sample_grid(T, h, output_step_for(T, h))
+    tol = {"rtol": TOLERANCES["rtol"], "atol": TOLERANCES["atol"], "method": method} if method in ADAPTIVE else {}
+    N, m = plan.shape
+    rows: dict[int, dict[str, Any]] = {}
+    with tempfile.TemporaryDirectory(prefix="mascot-cases-") as tmp:
+        runs, which = [], []
+        for c in cases:
+            inputs = plan.inputs(c.values) if set(c.runtime_keys) == set(c.values) == set(plan.keys) else None
+            if inputs is None:
+                continue
+            k = len(runs)
+            path = write_inputs(Path(tmp) / f"inputs{k}.bin", inputs)
+            runs.append(BatchRun(Path(tmp) / f"signals{k}.bin", h, every, samples, path, signals=FAST_SIGNALS, **tol))
+            which.append(c)
+        if not runs:
+            return rows
+        results = run_batch(build.folder() / "mascot_sim", runs, Path(tmp) / "runs.txt", plan.shape)
+        for c, (raw, code) in zip(which, results):
+            if raw is None or code != 0 or raw.status != 0 or raw.t.size != samples + 1:
+                continue
+            K = raw.t.size
+            _, A, track, cons = final_errors(raw.t, raw.y.reshape(K, N, m), raw.yd, raw.z1.reshape(K, N, m))
+            scale = 100.0 / A if A > 0 else np.nan
+            rows[c.index] = {**empty_row(c), **plan.check, "backend": "c", "diverged": False,
+                             "tracking_error_percent": float(np.max(track * scale)),
+                             "consensus_error_percent": float(np.max(cons * scale))}
+    share = (time.perf_counter() - start) / len(runs)
+    for row in rows.values():
+        row["wall_time"] = share
+    return rows
 
 
 def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
@@ -120,7 +173,8 @@ def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any
     backend = "python" if design.faults else _backend(run)  # only the python backend simulates [[faults]]
     c_options = {"project": build.folder() if build is not None else None} if backend == "c" else {}
     res = simulate_design(design, variant=run["variant"], observer=True, network=True, t_final=T, step=h,
-                          output_step=output_step_for(T, h), backend=backend, **c_options).result
+                          output_step=output_step_for(T, h), backend=backend, method=run.get("method", "rk4"),
+                          **c_options).result
     out: dict[str, Any] = {"backend": backend, "diverged": bool(res.diverged)}
     if res.diverged:
         out["error"] = f"diverged: {res.message}" if res.message else "diverged"
@@ -135,6 +189,10 @@ def _needs_build(run: dict) -> bool:
     return run["what"] == "simulate" and _backend(run) == "c"
 
 
+#: Cases per :func:`run_cases` call in a serial run (one ``mascot_sim --batch`` process each).
+SERIAL_BATCH = 10
+
+
 def _by_build(cases: list[Case]) -> dict[str, list[Case]]:
     """The cases grouped by the text of their build design, in order of first appearance."""
     groups: dict[str, list[Case]] = {}
@@ -147,18 +205,19 @@ def _run_serial(todo: list[Case], run: dict, record: Callable[[dict], None]) -> 
     """Run ``todo`` in this process, one build per build design; return the number of builds."""
     if not _needs_build(run):
         for c in todo:
-            record(run_cases([c], run)[0])
+            record(run_case(c, run))
         return 0
     groups = _by_build(todo)
     for text, cases in groups.items():
         try:
-            build = prepare_simulator(text, run["variant"])
+            build = prepare_simulator(text, run["variant"], cases[0].runtime_keys)
         except Exception as exc:  # noqa: BLE001 - recorded in each of its cases
             for c in cases:
                 record(failed_row(c, exc))
             continue
-        for c in cases:
-            record(run_cases([c], run, build)[0])
+        for i in range(0, len(cases), SERIAL_BATCH):
+            for row in run_cases(cases[i:i + SERIAL_BATCH], run, build):
+                record(row)
     return len(groups)
 
 
@@ -206,7 +265,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     retries : int
         Dask retries of a task whose worker was lost.
     batch : int, optional
-        Cases per dask task (default: 1 for simulate, about 10 tasks per worker for check).
+        Cases per dask task (default: about 10 tasks per worker).
     progress : callable(done, total), optional
     force : bool
         Replace an existing ``output`` that is not this sweep's (no journal
@@ -273,12 +332,23 @@ def _default_workers() -> int:
 
 def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, scheduler: str | None,
               workers: int | None, processes: bool, retries: int, batch: int | None = None) -> int:
-    """Run ``todo`` on dask; return the number of simulator builds submitted."""
+    """Run ``todo`` on dask; return the number of simulator builds submitted.
+
+    On a LocalCluster (this machine) the simulators are built in a thread of this process
+    while the cluster starts, and scattered to the workers; on a remote scheduler by one
+    task each, on a worker (its platform's executable).
+    """
     import logging
+    from concurrent.futures import ThreadPoolExecutor
 
     from dask.distributed import Client, LocalCluster, as_completed
 
-    cluster = None
+    groups = _by_build(todo) if _needs_build(run) else {"": todo}
+    cluster, pool, local = None, None, {}
+    if scheduler is None and any(groups):  # builds hold casadi_lock: safe beside the cluster's threads
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mascot-build")
+        local = {text: pool.submit(prepare_simulator, text, run["variant"], cases[0].runtime_keys)
+                 for text, cases in groups.items() if text}
     if scheduler is None:
         logging.getLogger("distributed").setLevel(logging.ERROR)
         cluster = LocalCluster(n_workers=workers or _default_workers(), threads_per_worker=1, processes=processes,
@@ -291,16 +361,22 @@ def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, sc
             raise UsageError(f"cannot connect to the dask scheduler {scheduler!r}: {exc}", option="--scheduler") \
                 from None
     try:
-        if batch is None:  # check cases take ~10 ms: batch them so task overhead does not dominate
+        if batch is None:  # a case takes 10-20 ms (check, fast simulate): batches keep dask's ~2 ms a task small
             n = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-            batch = 1 if run["what"] == "simulate" else max(1, math.ceil(len(todo) / (n * 10)))
-        groups = _by_build(todo) if _needs_build(run) else {"": todo}
+            batch = max(1, math.ceil(len(todo) / (n * 10)))
         futures = {}
         for text, cases in groups.items():
             build = None
-            if text:  # one build task; its result (the executable) goes to every worker that needs it
-                build = client.submit(prepare_simulator, text, run["variant"], pure=False, retries=retries,
-                                      key=f"mascot-build-{cases[0].hash[:16]}")
+            if text in local:  # built here: scattered once, to every worker that needs it
+                try:
+                    build = client.scatter(local[text].result(), hash=False)
+                except Exception as exc:  # noqa: BLE001 - recorded in each of its cases
+                    for c in cases:
+                        record(failed_row(c, exc))
+                    continue
+            elif text:  # one build task; its result (the executable) goes to every worker that needs it
+                build = client.submit(prepare_simulator, text, run["variant"], cases[0].runtime_keys, pure=False,
+                                      retries=retries, key=f"mascot-build-{cases[0].hash[:16]}")
             for i in range(0, len(cases), batch):
                 ch = cases[i:i + batch]
                 fut = client.submit(run_cases, ch, run, build, key=f"mascot-cases-{ch[0].hash[:16]}-{ch[0].index}",
@@ -318,3 +394,5 @@ def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, sc
         client.close()
         if cluster is not None:
             cluster.close()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)

@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, mo
 from mascot.design.errors import DesignError
 from mascot.design.files import read_regular_file
 from mascot.design.schema import format_key
+from mascot.simulate.methods import C_METHODS, PYTHON_METHODS
 
 __all__ = ["SweepSpec", "VarySpec", "RunSpec", "GridRange", "UniformRange", "NormalRange", "load_sweep",
            "loads_sweep", "MAX_CASES", "MODES", "WHATS", "BACKENDS"]
@@ -123,6 +124,9 @@ class RunSpec(_Model):
     closed loop with the observer over ``t_final`` s and the final-window metrics).
     ``backend``: ``"auto"`` (C when a compiler is found, else python), ``"c"`` or ``"python"``.
     ``t_final`` and ``step`` default to the design's ``[simulation]``; ``variant`` to the design's.
+    ``method``: as ``mascot simulate --method`` (rk4, the default, on both backends; rk45
+    and rodas5p on c; cvodes and bdf on python), the adaptive ones with the default
+    tolerances (rtol 1e-8, atol 1e-10); ``step`` then only sets the sample grid.
     """
 
     what: Literal["check", "simulate"] = "check"
@@ -130,6 +134,7 @@ class RunSpec(_Model):
     step: float | None = None
     variant: str | None = None
     backend: Literal["auto", "c", "python"] = "auto"
+    method: Literal["rk4", "rk45", "rodas5p", "cvodes", "bdf"] = "rk4"
 
     @model_validator(mode="after")
     def _ok(self) -> "RunSpec":
@@ -177,6 +182,11 @@ def _check_semantics(spec: SweepSpec) -> None:
         raise DesignError("samples is only for mode = \"monte-carlo\"", key="samples")
     if spec.seed < 0:
         raise DesignError(f"must be >= 0, found {spec.seed}", key="seed")
+    method, backend = spec.run.method, spec.run.backend
+    if backend == "c" and method not in C_METHODS or backend == "python" and method not in PYTHON_METHODS:
+        allowed = C_METHODS if backend == "c" else PYTHON_METHODS
+        raise DesignError(f"{method} is not a method of the {backend} backend ({', '.join(allowed)})",
+                          key="run.method")
 
 
 def _pydantic_error(exc: ValidationError) -> DesignError:

@@ -39,7 +39,7 @@ from .rbf import network_input, rbf_basis
 __all__ = ["InternalLayout", "AgentController", "controller_function"]
 
 _CACHE_SIZE = 256
-_CACHE: OrderedDict[tuple, tuple[ca.Function, ca.Function, "InternalLayout"]] = OrderedDict()
+_CACHE: OrderedDict[tuple, tuple[ca.Function, ca.Function, "InternalLayout", ca.Function]] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -81,6 +81,9 @@ class AgentController:
     pinned : bool
         h_i > 0 (the Functions then take ``yd``).
     layout : InternalLayout
+    consensus : casadi.Function
+        ``(x, xn, yd (pinned only)) -> (z1)``: the consensus error z_i^1 of (16), the same
+        expression the controller uses (the compiled simulator writes it as a signal).
     """
 
     function: ca.Function
@@ -89,6 +92,7 @@ class AgentController:
     weights: tuple[float, ...]
     pinned: bool
     layout: InternalLayout
+    consensus: ca.Function | None = None
 
 
 def _nums(a: object) -> tuple:
@@ -148,7 +152,8 @@ def _chain(model: AgentModelSX, agent: AgentSpec, ze: ca.SX, z1: ca.SX, abar: di
 
 
 def _build(design: Design, agent: AgentSpec, weights: tuple[float, ...], h: float, variant: str,
-           obs_q: tuple[int, ...], net_q: tuple[int, ...], name: str) -> tuple[ca.Function, ca.Function, InternalLayout]:
+           obs_q: tuple[int, ...], net_q: tuple[int, ...],
+           name: str) -> tuple[ca.Function, ca.Function, InternalLayout, ca.Function]:
     sysm = design.system
     n, m, s = sysm.order, sysm.dim, sysm.inputs
     model = build_model(sysm.model, n, m, s, agent.parameters, sysm.F, sysm.G, key="system")
@@ -196,7 +201,8 @@ def _build(design: Design, agent: AgentSpec, weights: tuple[float, ...], h: floa
         parts[lay.alpha_bar[q].start] = ca.substitute(alpha[q], xi, xi0)
     xi0 = ca.vertcat(*[parts[k] for k in sorted(parts)]) if parts else ca.SX(0, 1)
     init = ca.Function(name + "_init", ins, [xi0], names, ["xi0"])
-    return fun, init, lay
+    consensus = ca.Function(name + "_z1", ins, [z1], names, ["z1"])  # (16)
+    return fun, init, lay, consensus
 
 
 def controller_function(design: Design, agent: AgentSpec, *, variant: str, observer: bool = True,
@@ -240,5 +246,5 @@ def controller_function(design: Design, agent: AgentSpec, *, variant: str, obser
             _CACHE.popitem(last=False)
     else:
         _CACHE.move_to_end(key)
-    fun, init, lay = hit
-    return AgentController(fun, init, neighbours, weights, h > 0, lay)
+    fun, init, lay, consensus = hit
+    return AgentController(fun, init, neighbours, weights, h > 0, lay, consensus)

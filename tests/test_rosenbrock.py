@@ -114,7 +114,7 @@ _NETWORK = r"""
 typedef int (*mascot_net_fn)(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 typedef const casadi_int* (*mascot_net_sparsity_fn)(casadi_int i);
 typedef struct {
-  mascot_net_fn ctrl, init, plant, jac;
+  mascot_net_fn ctrl, init, plant, jac, z1;
   mascot_net_sparsity_fn jac_sparsity;
   int pinned, x_off, xi_off, nxi, p_off;
 } mascot_net_agent;
@@ -141,7 +141,7 @@ static int pr_jac(const casadi_real** arg, casadi_real** res, casadi_int* iw, ca
 }
 static const casadi_int pr_sp[] = {1, 1, 0, 1, 0}; /* 1 x 1 dense, compressed column */
 static const casadi_int* pr_sparsity(casadi_int i) { (void)i; return pr_sp; }
-static const mascot_net_agent mascot_net_agents[1] = {{pr_none, pr_none, pr_plant, pr_jac, pr_sparsity, 0, 0, 1, 0, 0}};
+static const mascot_net_agent mascot_net_agents[1] = {{pr_none, pr_none, pr_plant, pr_jac, pr_none, pr_sparsity, 0, 0, 1, 0, 0}};
 static const int mascot_net_row_ptr[2] = {0, 0};
 static const int mascot_net_col[1] = {0};
 #endif

@@ -1,10 +1,15 @@
 /* mascot_sim.c: the closed loop of the generated design, fixed-step classical RK4.
  *
- * Usage: mascot_sim [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL [METHOD]]]]]
+ * Usage: mascot_sim [-i INPUTS.bin] [-s SIGNALS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL
+ *        [METHOD]]]]]
  *   -i INPUTS.bin  the runtime inputs: initial states x_i(0) and the plants' runtime
  *             parameters, replacing the defaults of mascot_inputs.h. Format (native byte
  *             order): char magic[8] = "MASCOTIN"; uint32 version = 1; uint32 nx0 = N n m;
  *             uint32 np = MASCOT_NET_NP; uint32 reserved; double x0[nx0]; double p[np].
+ *   -s SIGNALS     what each sample's record holds besides t: a comma-separated list of
+ *             w (the whole state), u (every controller's u_i), y (every y_i = x_i^1), yd (y^d),
+ *             z1 (every consensus error z_i^1 of (16)); default w,u. Blocks are written in
+ *             that order (w, u, y, yd, z1) whatever the order of the list.
  *   STEP      integration step h, s (default MASCOT_NET_STEP)
  *   EVERY     steps per output sample (default MASCOT_NET_EVERY): samples every EVERY * STEP s
  *   SAMPLES   output samples after t = 0 (default: the design's horizon)
@@ -26,14 +31,17 @@
  * Sample k is at t = k * EVERY * STEP; within a sample t advances by h per step.
  *
  * OUT.bin (little-endian on the usual hosts; native byte order):
- *   header, 64 bytes: char magic[8] = "MASCOTTR"; uint32 version = 2; uint32 nw;
+ *   header, 72 bytes: char magic[8] = "MASCOTTR"; uint32 version = 3; uint32 nw;
  *     uint64 samples written (w(0) included); double step; double output_step;
  *     uint64 steps taken; int32 status (0 done, 1 stopped at a bad sample, 2 stopped by a
  *     signal, 3 evaluation error, -1 still running / killed); uint32 record length
- *     (1 + nw + nu doubles, nu = N s); double state_limit
- *   then one record per sample: double t, double w[nw], double u[nu] (u_1; u_2; ...: every
- *   controller at the sample's t and w, as the closed loop's signals).
+ *     (doubles); double state_limit; uint32 signals (bits: 1 w, 2 u, 4 y, 8 yd, 16 z1);
+ *     uint32 reserved = 0
+ *   then one record per sample: double t, then the selected blocks in this order: w[nw],
+ *   u[N s] (u_1; u_2; ...: every controller at the sample's t and w, as the closed loop's
+ *   signals), y[N m], yd[m], z1[N m].
  * Exit code: 0 done, 1 bad sample (diverged), 2 usage or I/O error, 3 evaluation error, 130 signal.
+ * mascot_sim --batch FILE runs many such runs in one process (mascot_sim_batch below).
  *
  * Compiled with -DMASCOT_SIM_LIBRARY (as the closed-loop FMU's fmu_closed_loop.c includes it) this
  * file is only the closed loop: the work, the right-hand side, the RK4 step, the initial state, the
@@ -55,6 +63,7 @@
 
 #define NW MASCOT_NET_NW
 #define NU (MASCOT_NET_N * MASCOT_NET_S)
+#define NY (MASCOT_NET_N * MASCOT_NET_M)
 
 typedef struct {
   const casadi_real* arg[MASCOT_NET_SZ_ARG];
@@ -66,6 +75,7 @@ typedef struct {
   casadi_real u[MASCOT_NET_S > 0 ? MASCOT_NET_S : 1];
   casadi_real k1[NW], k2[NW], k3[NW], k4[NW], tmp[NW];
   casadi_real us[NU > 0 ? NU : 1], dxi[NW]; /* a sample's u, and the controllers' unused dxi */
+  casadi_real z1[NY];                       /* a sample's z^1 */
   const casadi_real* x0; /* the runtime inputs: every x_i(0) (N * NX values) ... */
   const casadi_real* p;  /* ... and the plants' parameter table (MASCOT_NET_NP values) */
 } mascot_sim_work;
@@ -173,6 +183,22 @@ static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_w
 }
 
 #ifndef MASCOT_SIM_LIBRARY
+/* every z_i^1 of (16) at w (k->yd already y^d(t)) into k->z1 */
+static int mascot_sim_consensus(const casadi_real* w, mascot_sim_work* k) {
+  int i, n;
+  for (i = 0; i < MASCOT_NET_N; ++i) {
+    const mascot_net_agent* a = &mascot_net_agents[i];
+    mascot_sim_gather(i, w, k);
+    n = 0;
+    k->arg[n++] = w + a->x_off;
+    k->arg[n++] = k->xn;
+    if (a->pinned) k->arg[n++] = k->yd;
+    k->res[0] = k->z1 + i * MASCOT_NET_M;
+    if (a->z1(k->arg, k->res, k->iw, k->w, 0)) return 1;
+  }
+  return 0;
+}
+
 typedef struct {
   char magic[8];
   uint32_t version, nw;
@@ -182,7 +208,40 @@ typedef struct {
   int32_t status;
   uint32_t record;
   double state_limit;
+  uint32_t signals, reserved;
 } mascot_sim_header;
+
+/* the record's blocks (-s) */
+#define MASCOT_SIG_W 1u
+#define MASCOT_SIG_U 2u
+#define MASCOT_SIG_Y 4u
+#define MASCOT_SIG_YD 8u
+#define MASCOT_SIG_Z1 16u
+static unsigned mascot_sim_signals = MASCOT_SIG_W | MASCOT_SIG_U;
+
+/* the doubles of one record with the blocks sig */
+static uint32_t mascot_sim_record_size(unsigned sig) {
+  int n = 1 + (sig & MASCOT_SIG_W ? NW : 0) + (sig & MASCOT_SIG_U ? NU : 0) + (sig & MASCOT_SIG_Y ? NY : 0) +
+          (sig & MASCOT_SIG_YD ? MASCOT_NET_M : 0) + (sig & MASCOT_SIG_Z1 ? NY : 0);
+  return (uint32_t)n;
+}
+
+/* the bits of a -s list; 0 when it names something else (or nothing) */
+static unsigned mascot_sim_parse_signals(const char* list) {
+  static const char* names[] = {"w", "u", "y", "yd", "z1"};
+  unsigned sig = 0;
+  const char* at = list;
+  while (*at) {
+    size_t len = strcspn(at, ",");
+    int q, found = 0;
+    for (q = 0; q < 5; ++q)
+      if (strlen(names[q]) == len && strncmp(at, names[q], len) == 0) { sig |= 1u << q; found = 1; }
+    if (!found) return 0;
+    at += len;
+    if (*at == ',') ++at;
+  }
+  return sig;
+}
 
 static int mascot_sim_write_header(FILE* f, const mascot_sim_header* hd) {
   long at = ftell(f);
@@ -190,15 +249,31 @@ static int mascot_sim_write_header(FILE* f, const mascot_sim_header* hd) {
   return at > 0 ? fseek(f, at, SEEK_SET) : 0;
 }
 
-/* one record: t, w and u at (t, w); 0 ok, 3 evaluation error, 4 write error */
+/* one record: t and the blocks of mascot_sim_signals at (t, w); 0 ok, 3 evaluation error, 4 write error */
 static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim_work* k) {
-  double rec[1 + NW + NU];
-  int j;
-  if (mascot_sim_controls(t, w, k)) return 3;
-  rec[0] = t;
-  for (j = 0; j < NW; ++j) rec[1 + j] = (double)w[j];
-  for (j = 0; j < NU; ++j) rec[1 + NW + j] = (double)k->us[j];
-  return fwrite(rec, sizeof(double), 1 + NW + NU, f) != 1 + NW + NU ? 4 : 0;
+  static double rec[1 + NW + NU + NY + MASCOT_NET_M + NY];
+  const unsigned sig = mascot_sim_signals;
+  size_t n = 0;
+  int i, j;
+  if (sig & MASCOT_SIG_U) {
+    if (mascot_sim_controls(t, w, k)) return 3; /* y^d(t) too */
+  } else if ((sig & (MASCOT_SIG_YD | MASCOT_SIG_Z1)) && mascot_sim_leader(t, k)) {
+    return 3;
+  }
+  if ((sig & MASCOT_SIG_Z1) && mascot_sim_consensus(w, k)) return 3;
+  rec[n++] = t;
+  if (sig & MASCOT_SIG_W)
+    for (j = 0; j < NW; ++j) rec[n++] = (double)w[j];
+  if (sig & MASCOT_SIG_U)
+    for (j = 0; j < NU; ++j) rec[n++] = (double)k->us[j];
+  if (sig & MASCOT_SIG_Y)
+    for (i = 0; i < MASCOT_NET_N; ++i)
+      for (j = 0; j < MASCOT_NET_M; ++j) rec[n++] = (double)w[mascot_net_agents[i].x_off + j];
+  if (sig & MASCOT_SIG_YD)
+    for (j = 0; j < MASCOT_NET_M; ++j) rec[n++] = (double)k->yd[j];
+  if (sig & MASCOT_SIG_Z1)
+    for (j = 0; j < NY; ++j) rec[n++] = (double)k->z1[j];
+  return fwrite(rec, sizeof(double), n, f) != n ? 4 : 0;
 }
 
 #endif /* MASCOT_SIM_LIBRARY */
@@ -236,7 +311,8 @@ static int mascot_sim_inputs(const char* path) {
   return bad;
 }
 
-int main(int argc, char** argv) {
+/* one run with the arguments of the usage line; its exit code */
+static int mascot_sim_main(int argc, char** argv) {
   static mascot_sim_work work; /* the simulator's own state, not part of the controller API */
   static casadi_real w[NW];
   mascot_sim_header hd;
@@ -247,15 +323,19 @@ int main(int argc, char** argv) {
   FILE* f;
   work.x0 = mascot_net_x0;
   work.p = mascot_net_p;
-  if (argc >= 3 && strcmp(argv[1], "-i") == 0) {
-    if (mascot_sim_inputs(argv[2])) return 2;
+  while (argc >= 3 && (strcmp(argv[1], "-i") == 0 || strcmp(argv[1], "-s") == 0)) {
+    if (argv[1][1] == 'i' && mascot_sim_inputs(argv[2])) return 2;
+    if (argv[1][1] == 's' && !(mascot_sim_signals = mascot_sim_parse_signals(argv[2]))) {
+      fprintf(stderr, "%s: unknown SIGNALS %s (a comma-separated list of w, u, y, yd, z1)\n", argv[0], argv[2]);
+      return 2;
+    }
     argv[2] = argv[0];
     argv += 2;
     argc -= 2;
   }
   if (argc != 2 && (argc < 5 || argc > 10 || argc == 8)) {
-    fprintf(stderr, "usage: %s [-i INPUTS.bin] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL "
-                    "[METHOD]]]]]\n", argv[0]);
+    fprintf(stderr, "usage: %s [-i INPUTS.bin] [-s SIGNALS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS "
+                    "[RTOL ATOL [METHOD]]]]]\n", argv[0]);
     return 2;
   }
   if (argc == 10 && strcmp(argv[9], "rk45") != 0) {
@@ -280,8 +360,8 @@ int main(int argc, char** argv) {
   setvbuf(f, NULL, _IOFBF, 1 << 20); /* fewer, larger writes */
   memset(&hd, 0, sizeof hd);
   memcpy(hd.magic, "MASCOTTR", 8);
-  hd.version = 2; hd.nw = NW; hd.step = h; hd.output_step = (double)every * h; hd.status = -1;
-  hd.record = 1 + NW + NU; hd.state_limit = limit;
+  hd.version = 3; hd.nw = NW; hd.step = h; hd.output_step = (double)every * h; hd.status = -1;
+  hd.record = mascot_sim_record_size(mascot_sim_signals); hd.state_limit = limit; hd.signals = mascot_sim_signals;
   signal(SIGINT, mascot_sim_on_signal);
   signal(SIGTERM, mascot_sim_on_signal);
   if (mascot_sim_write_header(f, &hd)) { perror(argv[1]); return 2; }
@@ -317,5 +397,55 @@ int main(int argc, char** argv) {
   if (mascot_sim_write_header(f, &hd) || fclose(f)) { perror(argv[1]); return 2; }
   if (status == 4) { perror(argv[1]); return 2; }
   return status == 0 ? 0 : status == 1 ? 1 : status == 2 ? 130 : 3;
+}
+/* --batch FILE: the runs listed in FILE, one after the other in this process (a sweep's cases: one
+ * process start for many runs). FILE holds each run's arguments of the usage line (without the
+ * program name), one per line, and an empty line after each run. Every run starts from the
+ * compiled defaults (signals w,u, the inputs of mascot_inputs.h unless it gives -i). After each
+ * run "run <k> <exit code>" (k from 1) is printed, after that run's own lines. Exit 0 when FILE
+ * was read to its end (whatever the runs' codes), 2 when it cannot be read, 130 on a signal. */
+#define MASCOT_SIM_BATCH_ARGS 32
+#define MASCOT_SIM_BATCH_LINE 4096
+static int mascot_sim_batch(const char* prog, const char* path) {
+  static casadi_real x0[MASCOT_NET_N * MASCOT_NET_NX], p[MASCOT_NET_NP > 0 ? MASCOT_NET_NP : 1];
+  static char line[MASCOT_SIM_BATCH_LINE], store[MASCOT_SIM_BATCH_ARGS][MASCOT_SIM_BATCH_LINE];
+  char* args[MASCOT_SIM_BATCH_ARGS + 1];
+  FILE* f = fopen(path, "r");
+  int n = 0, k = 0, rc;
+  if (!f) { perror(path); return 2; }
+  memcpy(x0, mascot_net_x0, sizeof x0);
+  memcpy(p, mascot_net_p, sizeof p);
+  args[0] = (char*)prog;
+  while (fgets(line, sizeof line, f)) {
+    size_t len = strlen(line);
+    if (len == 0 || line[len - 1] != '\n') { fprintf(stderr, "%s: line too long or not ended\n", path); break; }
+    line[--len] = '\0';
+    if (len > 0) {
+      if (n == MASCOT_SIM_BATCH_ARGS) { fprintf(stderr, "%s: too many arguments in run %d\n", path, k + 1); break; }
+      memcpy(store[n], line, len + 1);
+      args[n + 1] = store[n];
+      ++n;
+      continue;
+    }
+    memcpy(mascot_net_x0, x0, sizeof x0);
+    memcpy(mascot_net_p, p, sizeof p);
+    mascot_sim_signals = MASCOT_SIG_W | MASCOT_SIG_U;
+    mascot_dp_evals = 0;
+    memset(&mascot_ros_last, 0, sizeof mascot_ros_last);
+    rc = mascot_sim_main(n + 1, args);
+    printf("run %d %d\n", ++k, rc);
+    fflush(stdout);
+    n = 0;
+    if (mascot_sim_stop) { fclose(f); return 130; }
+  }
+  rc = ferror(f) || !feof(f) || n != 0 ? 2 : 0;
+  if (n != 0) fprintf(stderr, "%s: the last run is not ended by an empty line\n", path);
+  fclose(f);
+  return rc;
+}
+
+int main(int argc, char** argv) {
+  if (argc == 3 && strcmp(argv[1], "--batch") == 0) return mascot_sim_batch(argv[0], argv[2]);
+  return mascot_sim_main(argc, argv);
 }
 #endif /* MASCOT_SIM_LIBRARY */
