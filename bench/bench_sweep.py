@@ -1,7 +1,7 @@
 """Benchmark of ``mascot sweep`` (issue 9): cases per second, serial vs a dask LocalCluster, in one run.
 
     python bench/bench_sweep.py [--workers N] [--check-cases 400] [--sim-cases 200] [--t-final 5]
-                                [--backend c|python]
+                                [--backend c|python] [--method rk4|rk45|rodas5p]
 
 Two workloads, the two of issue 9's "done when":
 
@@ -15,7 +15,11 @@ Two workloads, the two of issue 9's "done when":
 
 Each workload runs serially in this process and on a LocalCluster of ``--workers``
 processes (cluster start-up and the workers' first imports included), with fresh
-output files, and the two tables are compared (all columns but wall_time).
+output files, and the two tables are compared (all columns but wall_time). Two rates
+per run: end to end (``run_sweep`` as ``mascot sweep`` calls it: the base design, the
+cases, the run, the results table and the summary figure) and the run itself (the
+summary's ``cases_per_second``: cluster start, cases, cluster close). ``--method``
+replaces the simulate sweep's method (default: the example's, rodas5p).
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ def main() -> int:
     ap.add_argument("--sim-cases", type=int, default=200)
     ap.add_argument("--t-final", type=float, default=5.0)
     ap.add_argument("--backend", choices=("c", "python"), default="c")
+    ap.add_argument("--method", choices=("rk4", "rk45", "rodas5p"), default=None)
     args = ap.parse_args()
     side = max(1, round(math.sqrt(args.check_cases)))
     check = f"""name = "bench-check"
@@ -68,6 +73,10 @@ grid = {{ low = 1.0, high = 100.0, count = {side} }}
     sim = sim.replace("samples = 200", f"samples = {args.sim_cases}")
     sim = sim.replace("t_final = 5.0", f"t_final = {args.t_final!r}")
     sim = sim.replace('backend = "c"', f'backend = "{args.backend}"')
+    if args.method is not None:
+        sim = sim.replace('method = "rodas5p"', f'method = "{args.method}"')
+    if args.backend == "python":
+        sim = sim.replace('method = "rodas5p"', 'method = "rk4"')
     print(f"mascot sweep benchmark: {os.cpu_count()} CPUs, LocalCluster of {args.workers} worker processes")
     with tempfile.TemporaryDirectory(prefix="mascot-bench-sweep-") as d:
         tmp = Path(d)
@@ -81,7 +90,8 @@ grid = {{ low = 1.0, high = 100.0, count = {side} }}
                 wall = time.perf_counter() - t0
                 res[how] = (s, wall, out)
                 print(f"  {label:8s} {how:7s}: {s['cases']:4d} cases in {wall:7.2f} s = {s['cases'] / wall:7.2f} "
-                      f"cases/s ({s['failed']} failed, {s['simulators_built']} simulator build(s))")
+                      f"cases/s end to end; the run itself {s['elapsed']:6.2f} s = {s['cases_per_second']:7.2f} "
+                      f"cases/s ({s['failed']} failed, {s['simulators_built']} simulator build(s))", flush=True)
             same = _rows(str(res["serial"][2])) == _rows(str(res["cluster"][2]))
             print(f"  {label:8s} speed-up {res['serial'][1] / res['cluster'][1]:.2f}x; tables equal: {same}")
             if not same:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from pathlib import Path
 
 from mascot.design.values import figure_text
@@ -11,6 +12,19 @@ from .cases import Case
 from .spec import SweepSpec
 
 __all__ = ["summary_figure"]
+
+
+def preload() -> threading.Thread:
+    """Import matplotlib (0.3-0.4 s) in a thread, while the cases run; join it before :func:`summary_figure`."""
+    def load() -> None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401
+
+    thread = threading.Thread(target=load, name="mascot-figure-import", daemon=True)
+    thread.start()
+    return thread
 
 
 def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: Path) -> Path | None:

@@ -30,13 +30,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from mascot.design.errors import UsageError
+from mascot.design.errors import DesignError, UsageError
 from mascot.design.limits import MAX_WORKERS_PER_CPU
 from mascot.design.files import check_writable, refuse_link
 
 from .builds import SimBuild, prepare_simulator
 from .cases import Case, base_document, expand
-from .figure import summary_figure
+from .figure import preload as preload_figure, summary_figure
 from .journal import journal_path, open_journal, read_journal
 from .results import OUTPUT_SUFFIXES, is_failed, results_table, write_results
 from .rows import check_fields, empty_row, error_text, failed_row
@@ -185,6 +185,15 @@ def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any
     return out
 
 
+def _check_method(run: dict) -> None:
+    """Refuse, before any case runs, a C-only method that ``backend = "auto"`` would give to python."""
+    from mascot.simulate.methods import PYTHON_METHODS
+
+    if run["what"] == "simulate" and _backend(run) == "python" and run.get("method", "rk4") not in PYTHON_METHODS:
+        raise DesignError(f"{run['method']} runs on the c backend only, and no C compiler (cc, gcc, clang or $CC) and "
+                          "make were found", key="run.method")
+
+
 def _needs_build(run: dict) -> bool:
     return run["what"] == "simulate" and _backend(run) == "c"
 
@@ -284,6 +293,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
         base, _ = base_document(spec, sweep_path)
         cases = expand(spec, sweep_path, base)
     run = spec.run.model_dump()
+    _check_method(run)
     done = read_journal(journal)
     todo = [c for c in cases if c.hash not in done]
     total, finished = len(cases), len(cases) - len(todo)
@@ -291,6 +301,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     if progress:
         progress(finished, total)
     out.parent.mkdir(parents=True, exist_ok=True)
+    figure_libs = preload_figure() if todo else None  # imported while the cases run
     start = time.perf_counter()
     with open_journal(journal) as jf:  # a torn last line is ended first; never through a link
         def record(row: dict) -> None:
@@ -310,6 +321,8 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     elapsed = time.perf_counter() - start
     table = results_table(cases, done)
     write_results(table, out)
+    if figure_libs is not None:
+        figure_libs.join()
     figure = summary_figure(spec, cases, table, out.with_suffix(".png"))
     return {"sweep": str(sweep_path), "mode": spec.mode, "what": spec.run.what, "cases": total, "ran": len(todo),
             "skipped": skipped, "certified": sum(r.get("verdict") == "certified" for r in table),

@@ -142,23 +142,8 @@ def test_a_shipped_simulator_runs_without_the_cache(tmp_path, monkeypatch):
     assert not res.diverged and res.t[-1] == pytest.approx(0.05)
 
 
-def test_a_failed_build_is_recorded_in_its_cases(tmp_path, monkeypatch):
-    import mascot.sweep.run as run_mod
-
-    def broken(text, variant, runtime_keys=()):
-        raise RuntimeError("no compiler here")
-
-    monkeypatch.setattr(run_mod, "prepare_simulator", broken)
-    monkeypatch.setattr(run_mod, "_backend", lambda run: run["backend"])
-    p = tmp_path / "mc.toml"
-    p.write_text(MC)
-    s = run_sweep(p, tmp_path / "r.csv", serial=True)
-    assert s["cases"] == 4 and s["failed"] == 4
-    text = (tmp_path / "r.csv").read_text()
-    assert text.count("RuntimeError: no compiler here") == 4
-
-
-def test_a_failed_local_build_is_recorded_on_a_cluster_too(tmp_path, monkeypatch):
+@pytest.mark.parametrize("how", [{"serial": True}, {"workers": 2, "processes": False}], ids=["serial", "cluster"])
+def test_a_failed_build_is_recorded_in_its_cases(tmp_path, monkeypatch, how):
     # on a LocalCluster the build runs in a thread of this process while the cluster starts
     import mascot.sweep.run as run_mod
 
@@ -169,6 +154,6 @@ def test_a_failed_local_build_is_recorded_on_a_cluster_too(tmp_path, monkeypatch
     monkeypatch.setattr(run_mod, "_backend", lambda run: run["backend"])
     p = tmp_path / "mc.toml"
     p.write_text(MC)
-    s = run_sweep(p, tmp_path / "r.csv", workers=2, processes=False)
+    s = run_sweep(p, tmp_path / "r.csv", **how)
     assert s["cases"] == 4 and s["failed"] == 4
     assert (tmp_path / "r.csv").read_text().count("RuntimeError: no compiler here") == 4

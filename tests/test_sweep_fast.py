@@ -262,3 +262,16 @@ def test_the_method_must_be_one_of_the_backend() -> None:
         loads_sweep(SWEEP.replace('method = "rodas5p"', 'method = "cvodes"'))
     with pytest.raises(DesignError, match=r"run\.method.*rodas5p is not a method of the python backend"):
         loads_sweep(SWEEP.replace('backend = "c"', 'backend = "python"'))
+
+
+def test_a_c_only_method_without_a_compiler_is_refused_before_any_case(tmp_path, monkeypatch) -> None:
+    import mascot.codegen.build as build_mod
+    from mascot.sweep import run_sweep
+
+    monkeypatch.setattr(build_mod, "have_compiler", lambda: False)
+    (tmp_path / "base.toml").write_text(_base_text())
+    p = tmp_path / "s.toml"
+    p.write_text(SWEEP.replace('backend = "c"', 'backend = "auto"'))
+    with pytest.raises(DesignError, match=r"run\.method.*rodas5p runs on the c backend only"):
+        run_sweep(p, tmp_path / "r.csv", serial=True)
+    assert not (tmp_path / "r.csv").exists()

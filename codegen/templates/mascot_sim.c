@@ -100,14 +100,22 @@ static void mascot_sim_gather(int i, const casadi_real* w, mascot_sim_work* k) {
   }
 }
 
-/* agent i's controller at w (k->yd already y^d(t)): u into u, d xi_i / dt into dxi + xi_off */
-static int mascot_sim_ctrl(int i, const casadi_real* w, casadi_real* u, casadi_real* dxi, mascot_sim_work* k) {
+/* agent i's local inputs x_i, its neighbours' y_j (and y^d when pinned: k->yd already y^d(t)) into
+ * k->arg[0..]; the number of arguments set (the controller, its init and its z^1 Function start so) */
+static int mascot_sim_local_args(int i, const casadi_real* w, mascot_sim_work* k) {
   const mascot_net_agent* a = &mascot_net_agents[i];
   int n = 0;
   mascot_sim_gather(i, w, k);
   k->arg[n++] = w + a->x_off;
   k->arg[n++] = k->xn;
   if (a->pinned) k->arg[n++] = k->yd;
+  return n;
+}
+
+/* agent i's controller at w (k->yd already y^d(t)): u into u, d xi_i / dt into dxi + xi_off */
+static int mascot_sim_ctrl(int i, const casadi_real* w, casadi_real* u, casadi_real* dxi, mascot_sim_work* k) {
+  const mascot_net_agent* a = &mascot_net_agents[i];
+  int n = mascot_sim_local_args(i, w, k);
   k->arg[n++] = w + a->xi_off;
   k->res[0] = u;
   k->res[1] = dxi + a->xi_off;
@@ -147,7 +155,7 @@ static int mascot_sim_step(casadi_real t, casadi_real h, casadi_real* w, mascot_
 
 /* w(t0): x_i(t0) = k->x0 (the runtime inputs), xi_i(t0) from each controller's init at y^d(t0) */
 static int mascot_sim_initial(casadi_real t0, casadi_real* w, mascot_sim_work* k) {
-  int i, l, n;
+  int i, l;
   if (mascot_sim_leader(t0, k)) return 1;
   for (i = 0; i < MASCOT_NET_N; ++i) {
     const mascot_net_agent* a = &mascot_net_agents[i];
@@ -155,11 +163,7 @@ static int mascot_sim_initial(casadi_real t0, casadi_real* w, mascot_sim_work* k
   }
   for (i = 0; i < MASCOT_NET_N; ++i) {
     const mascot_net_agent* a = &mascot_net_agents[i];
-    mascot_sim_gather(i, w, k);
-    n = 0;
-    k->arg[n++] = w + a->x_off;
-    k->arg[n++] = k->xn;
-    if (a->pinned) k->arg[n++] = k->yd;
+    mascot_sim_local_args(i, w, k);
     k->res[0] = w + a->xi_off;
     if (a->init(k->arg, k->res, k->iw, k->w, 0)) return 1;
   }
@@ -185,14 +189,10 @@ static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_w
 #ifndef MASCOT_SIM_LIBRARY
 /* every z_i^1 of (16) at w (k->yd already y^d(t)) into k->z1 */
 static int mascot_sim_consensus(const casadi_real* w, mascot_sim_work* k) {
-  int i, n;
+  int i;
   for (i = 0; i < MASCOT_NET_N; ++i) {
     const mascot_net_agent* a = &mascot_net_agents[i];
-    mascot_sim_gather(i, w, k);
-    n = 0;
-    k->arg[n++] = w + a->x_off;
-    k->arg[n++] = k->xn;
-    if (a->pinned) k->arg[n++] = k->yd;
+    mascot_sim_local_args(i, w, k);
     k->res[0] = k->z1 + i * MASCOT_NET_M;
     if (a->z1(k->arg, k->res, k->iw, k->w, 0)) return 1;
   }
