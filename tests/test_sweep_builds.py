@@ -157,3 +157,21 @@ def test_a_failed_build_is_recorded_in_its_cases(tmp_path, monkeypatch, how):
     s = run_sweep(p, tmp_path / "r.csv", **how)
     assert s["cases"] == 4 and s["failed"] == 4
     assert (tmp_path / "r.csv").read_text().count("RuntimeError: no compiler here") == 4
+
+
+@needs_cc
+def test_on_a_remote_scheduler_the_build_is_a_task_and_rows_equal_serial(tmp_path):
+    # --scheduler: the simulator (and the cases' runtime plan) is built by a task on a worker and
+    # shipped to the others as its result, pickled; the rows equal a serial run's
+    import logging
+
+    from dask.distributed import LocalCluster
+
+    p = tmp_path / "mc.toml"
+    p.write_text(MC)
+    serial = run_sweep(p, tmp_path / "serial.parquet", serial=True)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster:
+        remote = run_sweep(p, tmp_path / "remote.parquet", scheduler=cluster.scheduler_address)
+    assert remote["simulators_built"] == serial["simulators_built"] == 1 and remote["failed"] == 0
+    assert _strip(_rows(tmp_path / "remote.parquet")) == _strip(_rows(tmp_path / "serial.parquet"))
