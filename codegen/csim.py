@@ -30,7 +30,7 @@ from mascot.design.errors import DesignError, SolverError, UsageError
 from mascot.simulate.trajectory import SimulationResult
 from . import naming
 
-__all__ = ["RawRun", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "BatchRun", "run_batch", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
+__all__ = ["RawRun", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "SIGNALS_ONLY", "BatchRun", "run_batch", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
            "METHODS", "ADAPTIVE", "ROSENBROCK", "TOLERANCES"]
 
 #: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
@@ -65,7 +65,8 @@ class RawRun:
     ``counts``: what the simulator printed on exit besides ``evals`` (the Rosenbrock methods:
     ``jacobians``, ``factorizations``, ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``).
     ``y`` (K, N m), ``yd`` (K, m), ``z1`` (K, N m): the signals of a run with ``signals``
-    naming them; ``w`` or ``u`` is None when the record does not hold it."""
+    naming them; ``w`` or ``u`` is None when the record does not hold it. ``bad``: (component,
+    value) of the sample a run stopped at (status 1), as the simulator reports it."""
 
     t: np.ndarray
     w: np.ndarray | None
@@ -79,6 +80,7 @@ class RawRun:
     y: np.ndarray | None = None
     yd: np.ndarray | None = None
     z1: np.ndarray | None = None
+    bad: tuple[int, float] | None = None
 
 
 def _signal_names(bits: int) -> tuple[str, ...]:
@@ -170,7 +172,7 @@ class SimulatorProcess:
 
     def wait(self, progress: Callable[[float], None] | None = None) -> tuple[RawRun, bool]:
         """Read the progress lines until the process ends; return the raw run and whether it was interrupted."""
-        proc, interrupted, evals, counts = self.proc, False, None, {}
+        proc, interrupted, evals, counts, bad = self.proc, False, None, {}, None
         try:
             for line in proc.stdout:
                 word = line.split()
@@ -178,6 +180,8 @@ class SimulatorProcess:
                     progress(float(word[1]))
                 elif line.startswith("evals "):
                     evals = int(word[1])
+                elif word[:1] == ["bad"]:
+                    bad = (int(word[1]), float(word[2]))
                 elif word and word[0] in _COUNTS:
                     counts.update(zip(_COUNTS[word[0]], map(int, word[1:])))
             proc.wait()
@@ -188,8 +192,8 @@ class SimulatorProcess:
             err = (proc.stderr.read() if proc.stderr else "").strip()
             raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
         run = read_raw(self.out, **({} if self.shape is None else {"N": self.shape[0], "m": self.shape[1]}))
-        if evals is not None or counts:
-            run = replace(run, evals=evals, counts=counts)
+        if evals is not None or counts or bad is not None:
+            run = replace(run, evals=evals, counts=counts, bad=bad)
         return run, interrupted or run.status == 2 or proc.returncode == 130
 
     def terminate(self) -> None:
@@ -292,25 +296,63 @@ def run_batch(exe: Path, runs: list[BatchRun], batch_file: Path,
     return out
 
 
+#: The record of a run without its states (``simulate_c(states=False)``): what metrics and figures read.
+SIGNALS_ONLY = ("u", "y", "yd", "z1")
+
+
+def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step: float, state_limit: float,
+                    method: str, step: float, start: float) -> SimulationResult:
+    """The :class:`SimulationResult` of a run recorded with :data:`SIGNALS_ONLY` (w with no columns).
+
+    A run stopped at a bad sample (status 1) ends before it, and its message names the
+    component and value the simulator reported, as :func:`~mascot.simulate.simulation.finish_result`
+    words them from w.
+    """
+    from mascot.simulate.simulation import _agent_of
+
+    N, m = len(design.agents), design.system.dim
+    K = raw.t.size
+    diverged, diverged_at, agent, message = False, None, None, ""
+    if raw.status == 1 and K > 0:
+        K -= 1
+        diverged, diverged_at = True, K * output_step
+        if raw.bad is not None:
+            comp, value = raw.bad
+            agent = _agent_of(loop, comp)
+            message = f"w[{comp}] = {value:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
+    elif raw.status == 3:
+        diverged, diverged_at = True, K * output_step
+        message = "mascot_sim: evaluation error"
+    res = SimulationResult(t=np.arange(K) * output_step, w=np.zeros((K, 0)), y=raw.y[:K].reshape(K, N, m),
+                           yd=raw.yd[:K], z1=raw.z1[:K].reshape(K, N, m), u=raw.u[:K].reshape(K, N, design.system.inputs),
+                           diverged=diverged, diverged_at=diverged_at, diverged_agent=agent, method=method,
+                           step=float(step if method == "rk4" else output_step), steps=raw.steps,
+                           wall_time=time.perf_counter() - start, interrupted=interrupted, output_step=output_step,
+                           message=message)
+    return replace(res, evaluations=raw.evals, counts=dict(raw.counts))
+
+
 class StartedRun:
     """A compiled run started ahead (:func:`start_c`): its temporary folder and process."""
 
     def __init__(self, design, t_final: float, step: float, *, project: Path, output_step: float | None,
-                 method: str, state_limit: float, rtol: float, atol: float) -> None:
+                 method: str, state_limit: float, rtol: float, atol: float, states: bool = True) -> None:
         from mascot.simulate.simulation import _grid
         from .inputs import runtime_inputs, write_inputs
 
         self.output_step, self.every, self.samples = _grid(t_final, step, output_step)
-        self.key = (t_final, step, output_step, method, state_limit)
+        self.key = (t_final, step, output_step, method, state_limit, bool(states))
         self.project = Path(project)
         self.start = time.perf_counter()
         self._tmp = tempfile.TemporaryDirectory(prefix="mascot-csim-")
         tmp = Path(self._tmp.name)
         inputs = write_inputs(tmp / "inputs.bin", runtime_inputs(design))
         tol = (rtol, atol) if method in ADAPTIVE else (None, None)
+        signals = DEFAULT_SIGNALS if states else SIGNALS_ONLY
         cmd = _command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
-                       max(1, 5000 // self.every), *tol, inputs, method)
-        self.process = SimulatorProcess(cmd, tmp / "traj.bin")
+                       max(1, 5000 // self.every), *tol, inputs, method, signals)
+        shape = (len(design.agents), design.system.dim)
+        self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape)
 
     def wait(self, progress: Callable[[float], None] | None) -> tuple[RawRun, bool]:
         try:
@@ -326,7 +368,7 @@ class StartedRun:
 
 def start_c(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
             method: str = "rk4", state_limit: float = 1e6, rtol: float = TOLERANCES["rtol"],
-            atol: float = TOLERANCES["atol"]) -> StartedRun:
+            atol: float = TOLERANCES["atol"], states: bool = True) -> StartedRun:
     """Start the compiled run of :func:`simulate_c` now; pass the handle as its ``started`` to finish it.
 
     The caller must :meth:`StartedRun.close` a handle it does not finish (``try``/``finally``).
@@ -335,14 +377,14 @@ def start_c(design, t_final: float, step: float, *, project: Path, output_step: 
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
                          option="--method")
     return StartedRun(design, t_final, step, project=project, output_step=output_step, method=method,
-                      state_limit=state_limit, rtol=rtol, atol=atol)
+                      state_limit=state_limit, rtol=rtol, atol=atol, states=states)
 
 
 def simulate_c(design, t_final: float, step: float, *, variant: str | None = None, observer: bool = True,
                network: bool = True, output_step: float | None = None, progress: Callable[[float], None] | None = None,
                state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
                rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"],
-               started: StartedRun | None = None) -> SimulationResult:
+               started: StartedRun | None = None, states: bool = True) -> SimulationResult:
     """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
 
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend), ``"rk45"``
@@ -354,6 +396,9 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     (default: the cache's); it runs on ``design``'s own initial states and plant-only
     parameters, whatever defaults the project was generated with.
     ``started`` (optional): the same run started ahead by :func:`start_c` (then only waited for).
+    ``states`` False: the simulator writes only u, y, y^d and z¹ (:data:`SIGNALS_ONLY`), the
+    result's w has no columns, and a run that stops at a bad sample is cut there with the
+    component and value the simulator reports (the rule of the full-state path).
     """
     from mascot.simulate.simulation import _grid, finish_result
     from mascot.symbolic.closed_loop import build_closed_loop
@@ -363,7 +408,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}", option="--method")
     if started is not None:
-        if started.key != (t_final, step, output_step, method, state_limit) or \
+        if started.key != (t_final, step, output_step, method, state_limit, bool(states)) or \
                 (project is not None and Path(project) != started.project):
             started.close()
             raise ValueError("simulate_c: the started run has other options than this call")
@@ -382,7 +427,12 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
             tol = {"rtol": rtol, "atol": atol, "method": method} if method in ADAPTIVE else {}
             inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
             raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
-                                             state_limit, progress, max(1, 5000 // every), inputs=inputs, **tol)
+                                             state_limit, progress, max(1, 5000 // every), inputs=inputs,
+                                             signals=None if states else SIGNALS_ONLY,
+                                             shape=(len(design.agents), design.system.dim), **tol)
+    if not states:
+        return _signals_result(design, loop, raw, interrupted, output_step=output_step, state_limit=state_limit,
+                               method=method, step=step, start=start)
     W = raw.w
     if W.shape[1] != loop.size:
         raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")

@@ -234,8 +234,10 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     screen = Screen(quiet)
     ahead: dict[bool, Any] = {}  # compiled runs started before their turn (two at once on two cores)
     try:
+        audit_planned = lyapunov and not design.faults
         if used == "c" and len(configs) == 2 and T / h * design.state_size >= AHEAD_WORK:
-            _start_ahead(design, variant, network, configs, T, h, method, screen, ahead)
+            _start_ahead(design, variant, network, configs, T, h, method, screen, ahead, full_trajectory)
+        main_size = None  # the first run's loop size: whether the trajectories store w (_keeps_states)
         for obs, fname in configs:
             which = "with" if obs else "without"
             try:
@@ -256,6 +258,9 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
                     raise  # nothing computed yet: nothing to keep
                 stopped = "building the run without the observer"
                 break
+            main_size = loop.size if main_size is None else main_size
+            if used == "c":  # the states only where they are stored or audited (the first run's audit)
+                c_options["states"] = _keeps_states(T, h, main_size, full_trajectory) or (audit_planned and not runs)
             task = screen.start(f"simulating ({which} observer, {used}, {method})", total=T)
 
             try:
@@ -290,8 +295,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         summary["backend_requested"] = backend
         summary["backend_reason"] = reason or None
         summary["trajectory_precision"] = "float64" if full_trajectory else "float32"
-        values = int(main[1].t.size) * int(main[0].size)
-        summary["trajectory_states"] = "stored" if full_trajectory or values <= STATE_STORE_LIMIT else (
+        values = _planned_samples(T, h) * int(main[0].size)
+        summary["trajectory_states"] = "stored" if _keeps_states(T, h, main[0].size, full_trajectory) else (
             f"not stored: {values:.3g} samples × states > {STATE_STORE_LIMIT:.0e} (--full-trajectory stores them); "
             "y, y^d, z1 and u are")
         audit = lyapunov and not design.faults and not stopped
@@ -326,7 +331,24 @@ once: 2 × 9.3 s → 10 s for 1000 agents over 1 s; below, as for the paper exam
 the figure process starting meanwhile takes the second core and nothing was gained."""
 
 
-def _start_ahead(design, variant, network: bool, configs, T: float, h: float, method: str, screen, ahead: dict) -> None:
+def _planned_samples(T: float, h: float) -> int:
+    """The samples of a run over T at step h that is not stopped early (t = 0 included)."""
+    from mascot.simulate.sampling import output_step_for, sample_grid
+
+    return sample_grid(T, h, output_step_for(T, h))[2] + 1
+
+
+def _keeps_states(T: float, h: float, size: int, full_trajectory: bool) -> bool:
+    """Whether ``trajectory.npz`` holds w: ``--full-trajectory``, or planned samples × states ≤ STATE_STORE_LIMIT.
+
+    Decided from the planned samples, before the runs: a run that does not need w (not
+    stored, not audited) has the compiled simulator write only u, y, y^d and z¹.
+    """
+    return bool(full_trajectory) or _planned_samples(T, h) * int(size) <= STATE_STORE_LIMIT
+
+
+def _start_ahead(design, variant, network: bool, configs, T: float, h: float, method: str, screen, ahead: dict,
+                 full_trajectory: bool = False) -> None:
     """Build both loops and simulators, then start the second compiled run (it runs while the first does).
 
     ``ahead[observer]`` = (loop, project, started run) for the runs started here: the
@@ -346,8 +368,9 @@ def _start_ahead(design, variant, network: bool, configs, T: float, h: float, me
             project = cached_build(design, variant=variant, observer=obs, network=network)
         built.append((obs, loop, project))
     first, (obs, loop, project) = built[0], built[1]
+    states = _keeps_states(T, h, first[1].size, full_trajectory)  # the second run is never the audited one
     ahead[obs] = (loop, project, start_c(design, T, h, project=project, output_step=output_step_for(T, h),
-                                         method=method))
+                                         method=method, states=states))
     ahead[first[0]] = (first[1], first[2], None)
 
 

@@ -13,7 +13,8 @@
  *   STEP      integration step h, s (default MASCOT_NET_STEP)
  *   EVERY     steps per output sample (default MASCOT_NET_EVERY): samples every EVERY * STEP s
  *   SAMPLES   output samples after t = 0 (default: the design's horizon)
- *   STATE_LIMIT  stop after the first sample with a non-finite value or max |w| above it (1e6)
+ *   STATE_LIMIT  stop after the first sample with a non-finite value or max |w| above it (1e6); on exit
+ *             "bad <j> <value>": that sample's first non-finite component, else its largest |w_j|
  *   PROGRESS  print "t <time>" on stdout every PROGRESS samples (0: never, the default)
  *   RTOL ATOL with RTOL > 0: adaptive Dormand-Prince 5(4) instead (mascot_dopri.h; the
  *             header's step is then its initial step). On exit "evals <n>" (RHS evaluations).
@@ -170,10 +171,31 @@ static int mascot_sim_initial(casadi_real t0, casadi_real* w, mascot_sim_work* k
   return 0;
 }
 
+#ifndef MASCOT_SIM_LIBRARY
+/* the first bad sample's component (as mascot.simulate.simulation._first_bad names it: the first
+ * non-finite one, else the largest |w_j|) and its value, printed on exit ("bad <j> <value>") */
+static long mascot_sim_bad_component = -1;
+static double mascot_sim_bad_value = 0;
+
+static void mascot_sim_note_bad(const casadi_real* w) {
+  int j, worst = 0;
+  for (j = 0; j < NW; ++j)
+    if (!isfinite(w[j])) { worst = j; break; }
+    else if (fabs(w[j]) > fabs(w[worst])) worst = j;
+  mascot_sim_bad_component = worst;
+  mascot_sim_bad_value = (double)w[worst];
+}
+#endif
+
 static int mascot_sim_bad(const casadi_real* w, double limit) {
   int j;
   for (j = 0; j < NW; ++j)
-    if (!isfinite(w[j]) || fabs(w[j]) > limit) return 1;
+    if (!isfinite(w[j]) || fabs(w[j]) > limit) {
+#ifndef MASCOT_SIM_LIBRARY
+      if (mascot_sim_bad_component < 0) mascot_sim_note_bad(w);
+#endif
+      return 1;
+    }
   return 0;
 }
 
@@ -394,6 +416,8 @@ static int mascot_sim_main(int argc, char** argv) {
   } else {
     printf("evals %ld\n", reltol > 0 ? mascot_dp_evals : 4 * (long)hd.steps);
   }
+  if (status == 1 && mascot_sim_bad_component >= 0)
+    printf("bad %ld %.17g\n", mascot_sim_bad_component, mascot_sim_bad_value);
   if (mascot_sim_write_header(f, &hd) || fclose(f)) { perror(argv[1]); return 2; }
   if (status == 4) { perror(argv[1]); return 2; }
   return status == 0 ? 0 : status == 1 ? 1 : status == 2 ? 130 : 3;
@@ -432,6 +456,7 @@ static int mascot_sim_batch(const char* prog, const char* path) {
     mascot_sim_signals = MASCOT_SIG_W | MASCOT_SIG_U;
     mascot_dp_evals = 0;
     memset(&mascot_ros_last, 0, sizeof mascot_ros_last);
+    mascot_sim_bad_component = -1;
     rc = mascot_sim_main(n + 1, args);
     printf("run %d %d\n", ++k, rc);
     fflush(stdout);
