@@ -29,7 +29,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     The design's own variant with and without the observer, and ``tracking`` too when
     that variant is ``as-printed``; fixed-step RK4 at the design's step on ``backend``
     (:func:`mascot.simulate.backends.simulate_design`). The Lyapunov audit of the first
-    run is drawn to ``work / "lyapunov.png"``. ``agents`` (from
+    run is drawn to ``work / "lyapunov.png"``; on the C backend only that run records its
+    states (the others: u, y, y^d, z¹, all the figures and tables read). ``agents`` (from
     :func:`mascot.simulate.agent_selection.parse_agents`) picks the agents the figures and the
     per-agent table show (default: :func:`~mascot.simulate.agent_selection.select_agents`).
     """
@@ -66,8 +67,11 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             loop = build_closed_loop(design, variant, observer=obs, network=True)
             label = f"{variant}, {'with' if obs else 'without'} observer"
             cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
+            # the compiled simulator records the states only for the run the audit evaluates
+            states = {"states": v_index == 0 and obs and not design.faults} if backend == "c" else {}
             run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
-                                  output_step=output_step_for(T, h), backend=backend, progress=cb, loop=loop)
+                                  output_step=output_step_for(T, h), backend=backend, progress=cb, loop=loop,
+                                  **states)
             res = run.result
             if run.phases is not None and obs:
                 phase_rows += [[variant, f"{num(a)}–{num(b)} s", num(p['metrics']['tracking_error_percent'], 4),
