@@ -92,8 +92,26 @@ def read_raw(path: Path, *, N: int | None = None, m: int | None = None) -> RawRu
 
     One read into one float64 array; the blocks are views of it (no copies), except that
     beside ``w`` the other blocks are copied, so that dropping ``w`` frees the whole
-    buffer. ``N`` and ``m`` (agents, output dimension) are needed only to split a record
-    that holds y, yd or z1 (the file gives nw, not N and m).
+    buffer.
+
+    Parameters
+    ----------
+    path : path
+        The file (versions 1-3 of the layout in ``templates/mascot_sim.c``).
+    N, m : int, optional
+        Agents and output dimension: needed only to split a record that holds y, yd or
+        z1 (the header gives nw, not N and m).
+
+    Returns
+    -------
+    RawRun
+        Its ``w``, ``u``, ``y``, ``yd``, ``z1``: the blocks the record holds, else None.
+
+    Raises
+    ------
+    DesignError
+        Not a raw trajectory, a truncated header, or a record that does not split into
+        its blocks.
     """
     path = Path(path)
     with open(path, "rb") as f:
@@ -255,11 +273,29 @@ def run_batch(exe: Path, runs: list[BatchRun], batch_file: Path,
               shape: tuple[int, int] | None = None) -> list[tuple[RawRun | None, int]]:
     """Run ``runs`` one after the other in one ``mascot_sim --batch`` process (one start for many runs).
 
-    Returns, per run, its raw run (None when its exit code is 2, usage or I/O: no file)
-    and its exit code (0 done, 1 stopped at a bad sample, 3 evaluation error, 130
-    signal). ``batch_file``: where the run list is written (one argument per line, an
-    empty line after each run). Raises :class:`SolverError` when the process fails as a
-    whole (or is stopped) and ValueError for an argument holding a line break.
+    Parameters
+    ----------
+    exe : path
+        A built ``mascot_sim``.
+    runs : list of BatchRun
+    batch_file : path
+        Where the run list is written (one argument per line, an empty line after each run).
+    shape : (int, int), optional
+        (N, m), to read runs that record y, yd or z1.
+
+    Returns
+    -------
+    list of (RawRun or None, int)
+        Per run, in order: its raw run (None when its exit code is 2, usage or I/O: no
+        file) and its exit code (0 done, 1 stopped at a bad sample, 3 evaluation error,
+        130 signal).
+
+    Raises
+    ------
+    SolverError
+        The process failed as a whole (an unreadable list) or was stopped.
+    ValueError
+        An argument is empty or holds a line break.
     """
     lines = []
     for r in runs:

@@ -82,7 +82,18 @@ class RuntimePlan:
     step: float
 
     def inputs(self, values: Mapping[str, Any]):
-        """The runtime inputs of the case with these ``values`` (by key), or None when one is not plain."""
+        """The runtime inputs of the case with these ``values`` (by key).
+
+        Parameters
+        ----------
+        values : mapping
+            The case's values by key (:attr:`.cases.Case.values`).
+
+        Returns
+        -------
+        RuntimeInputs or None
+            None when a value is not plain (module docstring): the case takes the full path.
+        """
         from mascot.codegen.inputs import RuntimeInputs
 
         flat: list[float] = []
@@ -139,10 +150,26 @@ def _slots(base: np.ndarray, probes: list[np.ndarray], values: list[np.ndarray])
 
 
 def plan_runtime(build_text: str, keys: Sequence[str]) -> RuntimePlan | None:
-    """The :class:`RuntimePlan` of the build design ``build_text`` for its runtime ``keys`` (None: none fits).
+    """The :class:`RuntimePlan` of a build design for the runtime keys its cases vary.
 
-    Raises what the loader raises for the build design itself; a probe design the loader
-    refuses, or slots that do not fit, give None.
+    Parameters
+    ----------
+    build_text : str
+        The build design's TOML text (:attr:`.cases.Case.build`).
+    keys : sequence of str
+        The varied keys that are runtime inputs (:attr:`.cases.Case.runtime_keys`).
+
+    Returns
+    -------
+    RuntimePlan or None
+        None when a key's base value is not plain numbers, a probe design is refused by
+        the loader, a probe changes the check columns, or a slot does not fit (see the
+        module docstring): the cases then take the full path.
+
+    Raises
+    ------
+    DesignError
+        The build design itself does not load.
     """
     import tomli_w
 

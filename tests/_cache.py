@@ -20,3 +20,11 @@ def build_cache(root: Path) -> Iterator[Path]:
             os.environ.pop("MASCOT_CACHE", None)
         else:
             os.environ["MASCOT_CACHE"] = old
+
+
+def session_cache(tmp_path_factory) -> Iterator[Path]:
+    """The session's shared build cache (one folder under pytest's base temp): what one module
+    compiles, the next reuses. Use as ``cache = pytest.fixture(scope="module", autouse=True,
+    name="cache")(session_cache)``."""
+    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
+        yield root

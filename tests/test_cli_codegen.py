@@ -18,16 +18,12 @@ from mascot.codegen.build import have_compiler
 from mascot.codegen.validate import deviation
 from mascot.simulate.trajectory import load_npz
 
-from _cache import build_cache
+from _cache import session_cache
 
 needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    """The session's build cache (shared with tests/test_csim.py)."""
-    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache"):
-        yield
+cache = pytest.fixture(scope="module", autouse=True, name="cache")(session_cache)  # shared by the session
 
 
 def _run(capsys, *args: str) -> tuple[int, str, str]:

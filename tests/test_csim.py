@@ -26,17 +26,13 @@ from mascot.design.loader import load_design
 from mascot.simulate.simulation import simulate
 from mascot.symbolic.closed_loop import build_closed_loop
 
-from _cache import build_cache
+from _cache import session_cache
 
 DESIGNS = Path(__file__).parent / "data" / "designs"
 pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    """One build cache for the whole session (tests/test_cli_codegen.py uses the same folder)."""
-    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
-        yield root
+cache = pytest.fixture(scope="module", autouse=True, name="cache")(session_cache)  # shared by the session
 
 
 @pytest.fixture(scope="module")

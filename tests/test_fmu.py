@@ -39,7 +39,7 @@ import pytest
 from mascot.codegen.build import have_compiler, make
 from mascot.codegen.validate import SIMULATION_TOL, deviation
 
-from _cache import build_cache
+from _cache import session_cache
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy.fmi1 import FMICallException  # noqa: E402
@@ -52,11 +52,7 @@ CHAIN3 = ROOT / "tests" / "data" / "designs" / "chain3_expressions.toml"
 pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    """The session's build cache (as tests/test_csim.py)."""
-    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
-        yield root
+cache = pytest.fixture(scope="module", autouse=True, name="cache")(session_cache)  # shared by the session
 
 
 def _cli(capsys, *args: str) -> tuple[int, str, str]:

@@ -20,21 +20,17 @@ import numpy as np
 import pytest
 
 from mascot.codegen.build import cached_build, compiler, have_compiler
-from mascot.codegen.csim import ROSENBROCK, read_raw, run_simulator, simulate_c
+from mascot.codegen.csim import ROSENBROCK, run_simulator, simulate_c
 from mascot.codegen.inputs import runtime_inputs, write_inputs
 from mascot.design.loader import load_design
 from mascot.symbolic.closed_loop import build_closed_loop
 
-from _cache import build_cache
+from _cache import session_cache
 
 pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    """The session's build cache (shared with tests/test_csim.py)."""
-    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
-        yield root
+cache = pytest.fixture(scope="module", autouse=True, name="cache")(session_cache)  # shared by the session
 
 
 @pytest.fixture(scope="module")

@@ -17,15 +17,12 @@ from mascot.codegen.csim import simulate_c
 from mascot.design.loader import load_design
 from mascot.symbolic.closed_loop import build_closed_loop
 
-from _cache import build_cache
+from _cache import session_cache
 
 pytestmark = pytest.mark.skipif(not have_compiler(), reason="no C compiler / make")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    with build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
-        yield root
+cache = pytest.fixture(scope="module", autouse=True, name="cache")(session_cache)  # shared by the session
 
 
 @pytest.fixture(scope="module")
