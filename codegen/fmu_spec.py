@@ -48,7 +48,7 @@ __all__ = ["FmuSpec", "closed_loop_fmu", "controller_fmu", "FMU_VERSION", "MODEL
            "unit_wrapper"]
 
 #: Bumped whenever the FMU sources or model descriptions change for the same generated project (part of the GUID).
-FMU_VERSION = "mascot-fmu-1"
+FMU_VERSION = "mascot-fmu-2"
 
 #: Units per built-in model: (unit of x^q for q = 1..n, unit of u). Section IV: angles, rates, thrust.
 MODEL_UNITS: dict[str, tuple[tuple[str, ...], str]] = {"quadrotor_attitude": (("rad", "rad/s"), "N")}
@@ -265,17 +265,13 @@ def closed_loop_fmu(gen: Generated, design: Design) -> FmuSpec:
     variables.insert(variables.index(next(x for x in variables if x.name == "rtol")),
                      Variable("method", 0, "parameter", "fixed", "integration method of the closed loop",
                               kind="Enumeration", initial="exact", start=1, declared_type=METHOD_TYPE.name))
-    a = [c_double(A[i, spec.col[e]]) for i in range(N) for e in range(spec.row_ptr[i], spec.row_ptr[i + 1])]
     body = f"""{v.macros()}
 #define FMU_VR_METHOD 0
 #define FMU_METHOD_RK4 1
 #define FMU_METHOD_RK45 2
 #define FMU_RTOL_START {c_double(TOLERANCES['rtol'])}
 #define FMU_ATOL_START {c_double(TOLERANCES['atol'])}
-#define FMU_STATE_LIMIT_START 1e6
-/* a_ij of (16) in the CSR order of mascot_network.h, and h_i */
-static const casadi_real fmu_cl_a[MASCOT_NET_EDGES > 0 ? MASCOT_NET_EDGES : 1] = {c_table(a)};
-static const casadi_real fmu_cl_h[MASCOT_NET_N] = {c_table([c_double(x) for x in pin])};"""
+#define FMU_STATE_LIMIT_START 1e6"""
     identifier = f"{spec.prefix}_closed_loop"
     guid = _guid(gen, "closed_loop", None)
     used = {x.unit for x in variables if x.unit}

@@ -11,9 +11,11 @@
  * fmi2DoStep(t, H), rk4: n = round(H / step) steps of `step` when n * step = H (to 1e-9
  * relative), else ceil(H / step) equal steps of H / n; t advances by the step (as mascot_sim).
  * The outputs at the FMU's time: y_i = x_i^1, u_i (the generated controllers at (t, w), as
- * mascot_sim's records), z_i^1 of (16) and y^d(t). A state that is not finite or leaves
- * state_limit ends the run with fmi2Error (mascot_sim: status 1), as does a CasADi function
- * that returns an error.
+ * mascot_sim's records), z_i^1 of (16) (the generated z^1 Functions, as mascot_sim -s z1) and
+ * y^d(t). A state that is not finite or leaves state_limit ends the run with fmi2Error
+ * (mascot_sim: status 1), as does a CasADi function that returns an error. The Rosenbrock
+ * method of mascot_ros.h is not offered: it allocates its sparse factors with malloc, and an
+ * FMU takes all its memory from the importer's allocateMemory.
  */
 #define casadi_real double /* fmi2Real: the FMU computes in double whatever the project's --float */
 #define MASCOT_REAL_DOUBLE
@@ -82,23 +84,15 @@ static fmi2Status fmu_cl_state(fmu_instance* c) {
 /* u, y^d and z^1 at (c->t, w) */
 static fmi2Status fmu_cl_outputs(fmu_instance* c) {
   fmu_model* m = c->m;
-  int i, l, e;
   if (fmu_cl_state(c) != fmi2OK) return fmi2Error;
   if (m->out_ok) return fmi2OK;
   if (mascot_sim_controls(c->t, m->w, &m->work))
     return fmu_fail(c, "the outputs: a controller or the leader returned an error at t = %g", c->t);
   memcpy(m->u, m->work.us, sizeof m->u);
   memcpy(m->yd, m->work.yd, sizeof m->yd);
-  for (i = 0; i < FMU_N; ++i) { /* (16): z_i^1 = sum_j a_ij (y_i - y_j) + h_i (y_i - y^d) */
-    const casadi_real* yi = m->w + mascot_net_agents[i].x_off;
-    for (l = 0; l < FMU_M; ++l) {
-      casadi_real z = 0;
-      for (e = mascot_net_row_ptr[i]; e < mascot_net_row_ptr[i + 1]; ++e)
-        z += fmu_cl_a[e] * (yi[l] - m->w[mascot_net_agents[mascot_net_col[e]].x_off + l]);
-      if (fmu_cl_h[i] > 0) z += fmu_cl_h[i] * (yi[l] - m->yd[l]);
-      m->z1[i * FMU_M + l] = z;
-    }
-  }
+  if (mascot_sim_consensus(m->w, &m->work)) /* (16): the generated z^1 Functions, as mascot_sim -s z1 */
+    return fmu_fail(c, "the outputs: a consensus error Function returned an error at t = %g", c->t);
+  memcpy(m->z1, m->work.z1, sizeof m->z1);
   m->out_ok = 1;
   return fmi2OK;
 }

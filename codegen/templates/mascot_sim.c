@@ -208,8 +208,7 @@ static int mascot_sim_controls(casadi_real t, const casadi_real* w, mascot_sim_w
   return 0;
 }
 
-#ifndef MASCOT_SIM_LIBRARY
-/* every z_i^1 of (16) at w (k->yd already y^d(t)) into k->z1 */
+/* every z_i^1 of (16) at w (k->yd already y^d(t)) into k->z1 (the -s z1 signal, the closed-loop FMU's z1) */
 static int mascot_sim_consensus(const casadi_real* w, mascot_sim_work* k) {
   int i;
   for (i = 0; i < MASCOT_NET_N; ++i) {
@@ -221,6 +220,7 @@ static int mascot_sim_consensus(const casadi_real* w, mascot_sim_work* k) {
   return 0;
 }
 
+#ifndef MASCOT_SIM_LIBRARY
 typedef struct {
   char magic[8];
   uint32_t version, nw;
