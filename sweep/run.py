@@ -347,9 +347,10 @@ def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, sc
               workers: int | None, processes: bool, retries: int, batch: int | None = None) -> int:
     """Run ``todo`` on dask; return the number of simulator builds submitted.
 
-    On a LocalCluster (this machine) the simulators are built in a thread of this process
-    while the cluster starts, and scattered to the workers; on a remote scheduler by one
-    task each, on a worker (its platform's executable).
+    On a LocalCluster (this machine) a sweep with one build design builds its simulator in
+    a thread of this process while the cluster starts, and scatters it to the workers;
+    otherwise (several build designs, or a remote scheduler) each is one task, on a worker
+    (in parallel; on a remote scheduler, the workers' platform's executable).
     """
     import logging
     from concurrent.futures import ThreadPoolExecutor
@@ -358,7 +359,9 @@ def _run_dask(todo: list[Case], run: dict, record: Callable[[dict], None], *, sc
 
     groups = _by_build(todo) if _needs_build(run) else {"": todo}
     cluster, pool, local = None, None, {}
-    if scheduler is None and any(groups):  # builds hold casadi_lock: safe beside the cluster's threads
+    # one build (a Monte Carlo over runtime inputs): made here while the cluster starts (it holds casadi_lock:
+    # safe beside the cluster's threads); several: one task each, so that the workers compile them in parallel
+    if scheduler is None and sum(1 for text in groups if text) == 1:
         pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mascot-build")
         local = {text: pool.submit(prepare_simulator, text, run["variant"], cases[0].runtime_keys)
                  for text, cases in groups.items() if text}
