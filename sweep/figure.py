@@ -70,6 +70,12 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
     elif spec.mode == "monte-carlo" and table:
         metrics = [m for m in ("kappa", "tracking_error_percent", "consensus_error_percent")
                    if any(r[m] is not None and math.isfinite(r[m]) for r in table)]
+        same = {m: vals.pop() for m in metrics  # a value every case shares is said, not drawn as one bar
+                if len(vals := {r[m] for r in table if r[m] is not None and math.isfinite(r[m])}) == 1}
+        if len(same) < len(metrics):  # something varies: draw that; otherwise every metric, as it is
+            metrics = [m for m in metrics if m not in same]
+        else:
+            same = {}
         if not metrics:
             return None
         fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.6), squeeze=False)
@@ -82,7 +88,10 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
             ax.set_ylabel("cases")
         diverged = sum(bool(r["diverged"]) for r in table)
         failed = sum(bool(r["error"]) for r in table)
-        fig.suptitle(f"{figure_text(spec.name or 'sweep')}: {len(table)} cases, {diverged} diverged, {failed} with an error")
+        label = {"kappa": "κ (as printed)"}
+        shared = "; ".join(f"{label.get(m, m)} = {v:.6g}" for m, v in same.items())
+        fig.suptitle(f"{figure_text(spec.name or 'sweep')}: {len(table)} cases, {diverged} diverged, {failed} with an "
+                     "error" + (f"\n{shared} in every case" if shared else ""))
     else:
         return None
     fig.tight_layout()

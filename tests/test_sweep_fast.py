@@ -275,3 +275,27 @@ def test_a_c_only_method_without_a_compiler_is_refused_before_any_case(tmp_path,
     with pytest.raises(DesignError, match=r"run\.method.*rodas5p runs on the c backend only"):
         run_sweep(p, tmp_path / "r.csv", serial=True)
     assert not (tmp_path / "r.csv").exists()
+
+
+def test_a_metric_every_case_shares_is_said_not_drawn(tmp_path, monkeypatch) -> None:
+    # a runtime-only Monte Carlo shares its build design's check: one kappa, not a one-bar histogram
+    import matplotlib.figure
+
+    from mascot.sweep.figure import summary_figure
+
+    spec, cases = _cases(tmp_path)
+    table = [{"kappa": -1399.0, "tracking_error_percent": 2.9 + 0.001 * k, "consensus_error_percent": 0.4 + 0.001 * k,
+              "diverged": False, "error": ""} for k in range(len(cases))]
+    seen = {}
+    monkeypatch.setattr(matplotlib.figure.Figure, "suptitle", lambda self, text, **kw: seen.setdefault("title", text))
+    real = matplotlib.figure.Figure.subplots
+
+    def subplots(self, nrows=1, ncols=1, **kw):
+        seen["panels"] = nrows * ncols
+        return real(self, nrows, ncols, **kw)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "subplots", subplots)
+    assert summary_figure(spec, cases, table, tmp_path / "f.png") is not None
+    assert seen["panels"] == 2 and "κ (as printed) = -1399 in every case" in seen["title"]
+    single = [dict(table[0])]  # one case: every metric is shared, so all are drawn as before
+    assert summary_figure(spec, cases[:1], single, tmp_path / "g.png") is not None and seen["panels"] == 3
