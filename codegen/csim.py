@@ -30,7 +30,7 @@ from mascot.design.errors import DesignError, SolverError, UsageError
 from mascot.simulate.trajectory import SimulationResult
 from . import naming
 
-__all__ = ["RawRun", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "SIGNALS_ONLY", "BatchRun", "run_batch", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
+__all__ = ["adaptive_options", "RawRun", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "SIGNALS_ONLY", "BatchRun", "run_batch", "run_simulator", "SimulatorProcess", "StartedRun", "start_c", "simulate_c", "STATUS",
            "METHODS", "ADAPTIVE", "ROSENBROCK", "TOLERANCES"]
 
 #: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
@@ -45,6 +45,11 @@ ADAPTIVE = ("rk45", "rodas5p")
 ROSENBROCK = ("rodas5p", "rodas4p2", "rodas4", "ros34pw2")
 #: The adaptive methods' default tolerances (those of the Python backend's cvodes and bdf).
 TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
+
+def adaptive_options(method: str, rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> dict:
+    """The keyword arguments of :func:`run_simulator` for ``method``: rtol, atol and method when it is adaptive, else none."""
+    return {"rtol": rtol, "atol": atol, "method": method} if method in ADAPTIVE else {}
+
 
 _HEADER = struct.Struct("<8sIIQddQiId")
 _SIGNALS_FIELD = struct.Struct("<II")  # version 3: the record's blocks (bits), reserved
@@ -175,6 +180,34 @@ _COUNTS = {"jacobians": ("jacobians",), "factorizations": ("factorizations",), "
            "nonzeros": ("jacobian_nonzeros", "lu_nonzeros")}
 
 
+class _ExitLines:
+    """What one run printed on exit (``evals``, the Rosenbrock counts, ``bad``), gathered line by line."""
+
+    def __init__(self) -> None:
+        self.evals: int | None = None
+        self.counts: dict = {}
+        self.bad: tuple[int, float] | None = None
+
+    def take(self, word: list[str]) -> bool:
+        """Take one split line; False when it is not an exit line."""
+        if word[:1] == ["evals"]:
+            self.evals = int(word[1])
+        elif word[:1] == ["bad"]:
+            self.bad = (int(word[1]), float(word[2]))
+        elif word and word[0] in _COUNTS:
+            self.counts.update(zip(_COUNTS[word[0]], map(int, word[1:])))
+        else:
+            return False
+        return True
+
+    def read(self, path: Path, shape: tuple[int, int] | None) -> RawRun:
+        """The run's file (:func:`read_raw`) with these figures."""
+        run = read_raw(path, **({} if shape is None else {"N": shape[0], "m": shape[1]}))
+        if self.evals is not None or self.counts or self.bad is not None:
+            run = replace(run, evals=self.evals, counts=dict(self.counts), bad=self.bad)
+        return run
+
+
 class SimulatorProcess:
     """One running ``mascot_sim`` (:func:`run_simulator`): started now, its output read by :meth:`wait`.
 
@@ -190,18 +223,14 @@ class SimulatorProcess:
 
     def wait(self, progress: Callable[[float], None] | None = None) -> tuple[RawRun, bool]:
         """Read the progress lines until the process ends; return the raw run and whether it was interrupted."""
-        proc, interrupted, evals, counts, bad = self.proc, False, None, {}, None
+        proc, interrupted, exit_lines = self.proc, False, _ExitLines()
         try:
             for line in proc.stdout:
                 word = line.split()
-                if progress is not None and line.startswith("t "):
+                if progress is not None and word[:1] == ["t"]:
                     progress(float(word[1]))
-                elif line.startswith("evals "):
-                    evals = int(word[1])
-                elif word[:1] == ["bad"]:
-                    bad = (int(word[1]), float(word[2]))
-                elif word and word[0] in _COUNTS:
-                    counts.update(zip(_COUNTS[word[0]], map(int, word[1:])))
+                else:
+                    exit_lines.take(word)
             proc.wait()
         except KeyboardInterrupt:
             interrupted = True
@@ -209,9 +238,7 @@ class SimulatorProcess:
         if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
             err = (proc.stderr.read() if proc.stderr else "").strip()
             raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
-        run = read_raw(self.out, **({} if self.shape is None else {"N": self.shape[0], "m": self.shape[1]}))
-        if evals is not None or counts or bad is not None:
-            run = replace(run, evals=evals, counts=counts, bad=bad)
+        run = exit_lines.read(self.out, self.shape)
         return run, interrupted or run.status == 2 or proc.returncode == 130
 
     def terminate(self) -> None:
@@ -310,24 +337,19 @@ def run_batch(exe: Path, runs: list[BatchRun], batch_file: Path,
     if proc.returncode != 0:
         raise SolverError(f"mascot_sim --batch failed with exit code {proc.returncode}: {proc.stderr.strip()}")
     codes: dict[int, int] = {}
-    evals: dict[int, int] = {}
-    pending = None
+    lines: dict[int, _ExitLines] = {}
+    pending = _ExitLines()  # a run's own lines come before its "run <k> <code>"
     for line in proc.stdout.splitlines():
         word = line.split()
-        if word[:1] == ["evals"]:
-            pending = int(word[1])
-        elif word[:1] == ["run"]:
-            codes[int(word[1])] = int(word[2])
-            if pending is not None:
-                evals[int(word[1])] = pending
-            pending = None
+        if word[:1] == ["run"]:
+            codes[int(word[1])], lines[int(word[1])] = int(word[2]), pending
+            pending = _ExitLines()
+        else:
+            pending.take(word)
     out: list[tuple[RawRun | None, int]] = []
     for k, r in enumerate(runs, start=1):
         code = codes.get(k, 2)
-        raw = None
-        if code != 2 and Path(r.out).exists():
-            raw = read_raw(r.out, **({} if shape is None else {"N": shape[0], "m": shape[1]}))
-            raw = replace(raw, evals=evals.get(k))
+        raw = lines[k].read(r.out, shape) if code != 2 and Path(r.out).exists() else None
         out.append((raw, code))
     return out
 
@@ -344,7 +366,7 @@ def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step
     component and value the simulator reported, as :func:`~mascot.simulate.simulation.finish_result`
     words them from w.
     """
-    from mascot.simulate.simulation import _agent_of
+    from mascot.simulate.simulation import _agent_of, bad_sample_message
 
     N, m = len(design.agents), design.system.dim
     K = raw.t.size
@@ -355,7 +377,7 @@ def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step
         if raw.bad is not None:
             comp, value = raw.bad
             agent = _agent_of(loop, comp)
-            message = f"w[{comp}] = {value:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
+            message = bad_sample_message(comp, value, diverged_at, state_limit)
     elif raw.status == 3:
         diverged, diverged_at = True, K * output_step
         message = "mascot_sim: evaluation error"
@@ -383,10 +405,10 @@ class StartedRun:
         self._tmp = tempfile.TemporaryDirectory(prefix="mascot-csim-")
         tmp = Path(self._tmp.name)
         inputs = write_inputs(tmp / "inputs.bin", runtime_inputs(design))
-        tol = (rtol, atol) if method in ADAPTIVE else (None, None)
+        tol = adaptive_options(method, rtol, atol)
         signals = DEFAULT_SIGNALS if states else SIGNALS_ONLY
         cmd = _command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
-                       max(1, 5000 // self.every), *tol, inputs, method, signals)
+                       max(1, 5000 // self.every), tol.get("rtol"), tol.get("atol"), inputs, method, signals)
         shape = (len(design.agents), design.system.dim)
         self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape)
 
@@ -460,7 +482,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
         if loop is None:
             loop = build_closed_loop(design, variant, observer=observer, network=network)
         with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
-            tol = {"rtol": rtol, "atol": atol, "method": method} if method in ADAPTIVE else {}
+            tol = adaptive_options(method, rtol, atol)
             inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
             raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
                                              state_limit, progress, max(1, 5000 // every), inputs=inputs,

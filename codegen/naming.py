@@ -34,7 +34,7 @@ __all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "consensu
            "EXAMPLE_SOURCE", "INPUTS_HEADER", "LIBRARY", "MANIFEST", "RAW_MAGIC", "INPUTS_MAGIC"]
 
 #: Bumped whenever the generated C changes for the same design (part of every cache hash).
-GENERATOR_VERSION = "mascot-codegen-10"
+GENERATOR_VERSION = "mascot-codegen-11"
 
 MODEL_FILE = "mascot_model"          # .c/.h: plants, leader, per-agent Jacobians (CasADi CodeGenerator)
 AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.header)

@@ -26,7 +26,7 @@ import numpy as np
 from .trajectory import SimulationResult, json_safe
 from mascot.design.claims import Claim, compare_claim
 
-__all__ = ["Metrics", "compute_metrics", "final_errors", "claims_audit", "SIMULATION_CLAIMS", "FINAL_WINDOW"]
+__all__ = ["Metrics", "compute_metrics", "final_errors", "percent_of_amplitude", "claims_audit", "SIMULATION_CLAIMS", "FINAL_WINDOW"]
 
 #: Fraction of the horizon, at its end, over which the final errors are taken.
 FINAL_WINDOW = 0.25
@@ -124,14 +124,19 @@ def final_errors(t: np.ndarray, y: np.ndarray, yd: np.ndarray, z1: np.ndarray, w
     return (float(start), float(t[-1])), float(np.abs(yd).max()), track, cons
 
 
+def percent_of_amplitude(values: np.ndarray, A: float) -> np.ndarray:
+    """``values`` as % of the leader's amplitude A (NaN when A = 0; module docstring)."""
+    return values * (100.0 / A if A > 0 else np.nan)
+
+
 def compute_metrics(result: SimulationResult, window: float = FINAL_WINDOW) -> Metrics:
     """The metrics of the module docstring for ``result`` (window: fraction of the horizon)."""
     span, A, track, cons = final_errors(result.t, result.y, result.yd, result.z1, window)
     peak = np.abs(result.u).max(axis=(0, 2))
-    scale = 100.0 / A if A > 0 else np.nan
     return Metrics(window=span, amplitude=A, tracking_error_final=track,
-                   consensus_error_final=cons, peak_input=peak, tracking_error_final_percent=track * scale,
-                   consensus_error_final_percent=cons * scale, diverged=bool(result.diverged),
+                   consensus_error_final=cons, peak_input=peak,
+                   tracking_error_final_percent=percent_of_amplitude(track, A),
+                   consensus_error_final_percent=percent_of_amplitude(cons, A), diverged=bool(result.diverged),
                    interrupted=bool(result.interrupted))
 
 

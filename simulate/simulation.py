@@ -59,6 +59,11 @@ def _first_bad(W: np.ndarray, limit: float) -> tuple[int, int] | None:
     return k, int(nonfinite[0]) if nonfinite.size else int(np.argmax(np.abs(W[k])))
 
 
+def bad_sample_message(comp: int, value: float, t: float, state_limit: float) -> str:
+    """Why a run stopped at its first bad sample (:func:`_first_bad`'s component and its value at time t)."""
+    return f"w[{comp}] = {value:.6g} at t = {t:.6g} s (state_limit {state_limit:g})"
+
+
 def _agent_of(loop, comp: int) -> int | None:
     for i, lay in enumerate(loop.layout, start=1):
         for s in (lay.x, *lay.eta.values(), *lay.W.values(), *lay.alpha_bar.values()):
@@ -128,7 +133,7 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
     if bad is not None:
         k, comp = bad
         diverged, diverged_at, agent = True, k * output_step, _agent_of(loop, comp)
-        message = f"w[{comp}] = {W[k, comp]:.6g} at t = {diverged_at:.6g} s (state_limit {state_limit:g})"
+        message = bad_sample_message(comp, W[k, comp], diverged_at, state_limit)
         W = W[:k]
     t = np.arange(W.shape[0]) * output_step
     if U is not None and loop.outputs is not None:

@@ -121,9 +121,9 @@ def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[
 
     import numpy as np
 
-    from mascot.codegen.csim import ADAPTIVE, TOLERANCES, BatchRun, run_batch
+    from mascot.codegen.csim import BatchRun, adaptive_options, run_batch
     from mascot.codegen.inputs import write_inputs
-    from mascot.simulate.metrics import final_errors
+    from mascot.simulate.metrics import final_errors, percent_of_amplitude
     from mascot.simulate.sampling import output_step_for, sample_grid
 
     start = time.perf_counter()
@@ -132,7 +132,7 @@ def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[
     h = run["step"] if run["step"] is not None else plan.step
     method = run.get("method", "rk4")
     _, every, samples = sample_grid(T, h, output_step_for(T, h))
-    tol = {"rtol": TOLERANCES["rtol"], "atol": TOLERANCES["atol"], "method": method} if method in ADAPTIVE else {}
+    tol = adaptive_options(method)
     N, m = plan.shape
     rows: dict[int, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory(prefix="mascot-cases-") as tmp:
@@ -153,10 +153,9 @@ def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[
                 continue
             K = raw.t.size
             _, A, track, cons = final_errors(raw.t, raw.y.reshape(K, N, m), raw.yd, raw.z1.reshape(K, N, m))
-            scale = 100.0 / A if A > 0 else np.nan
-            rows[c.index] = {**empty_row(c), **plan.check, "backend": "c", "diverged": False,
-                             "tracking_error_percent": float(np.max(track * scale)),
-                             "consensus_error_percent": float(np.max(cons * scale))}
+            rows[c.index] = {**empty_row(c), **plan.check, "backend": "c", "diverged": False,  # as Metrics' maxima
+                             "tracking_error_percent": float(np.max(percent_of_amplitude(track, A))),
+                             "consensus_error_percent": float(np.max(percent_of_amplitude(cons, A)))}
     share = (time.perf_counter() - start) / len(runs)
     for row in rows.values():
         row["wall_time"] = share

@@ -42,22 +42,30 @@ static double mascot_dp_rms(const casadi_real* v, const casadi_real* scale) {
   return sqrt(s / NW);
 }
 
-/* scipy's select_initial_step for an error estimator of order 4, from (t, w) with f = f(t, w) */
-static int mascot_dp_initial(double t, const casadi_real* w, const casadi_real* f, double rtol, double atol,
-                             double* h, mascot_sim_work* k, mascot_dp_work* d) {
+/* scipy's select_initial_step for an error estimator of order q - 1, from (t, w) with f = f(t, w), into *h;
+ * work vectors scale, y and df (NW each); one RHS evaluation. Shared by mascot_ros.h. */
+static int mascot_dp_select_step(double t, const casadi_real* w, const casadi_real* f, double rtol, double atol, int q,
+                                 double* h, mascot_sim_work* k, casadi_real* scale, casadi_real* y, casadi_real* df) {
   double d0, d1, d2, h0, h1;
   int j;
-  for (j = 0; j < NW; ++j) d->ynew[j] = atol + fabs(w[j]) * rtol; /* scale */
-  d0 = mascot_dp_rms(w, d->ynew);
-  d1 = mascot_dp_rms(f, d->ynew);
+  for (j = 0; j < NW; ++j) scale[j] = atol + fabs(w[j]) * rtol;
+  d0 = mascot_dp_rms(w, scale);
+  d1 = mascot_dp_rms(f, scale);
   h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
-  for (j = 0; j < NW; ++j) d->y[j] = w[j] + h0 * f[j];
-  if (mascot_sim_rhs(t + h0, d->y, d->k[1], k)) return 1;
-  for (j = 0; j < NW; ++j) d->k[1][j] -= f[j];
-  d2 = mascot_dp_rms(d->k[1], d->ynew) / h0;
-  h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? (h0 * 1e-3 > 1e-6 ? h0 * 1e-3 : 1e-6) : pow(0.01 / (d1 > d2 ? d1 : d2), 0.2);
+  for (j = 0; j < NW; ++j) y[j] = w[j] + h0 * f[j];
+  if (mascot_sim_rhs(t + h0, y, df, k)) return 1;
+  for (j = 0; j < NW; ++j) df[j] -= f[j];
+  d2 = mascot_dp_rms(df, scale) / h0;
+  h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? (h0 * 1e-3 > 1e-6 ? h0 * 1e-3 : 1e-6)
+                                     : pow(0.01 / (d1 > d2 ? d1 : d2), 1.0 / q);
   *h = 100 * h0 < h1 ? 100 * h0 : h1;
   return 0;
+}
+
+/* the initial step of Dormand-Prince (error estimator of order 4) */
+static int mascot_dp_initial(double t, const casadi_real* w, const casadi_real* f, double rtol, double atol,
+                             double* h, mascot_sim_work* k, mascot_dp_work* d) {
+  return mascot_dp_select_step(t, w, f, rtol, atol, 5, h, k, d->ynew, d->y, d->k[1]);
 }
 
 /* one accepted step from (t, w, f = k[0]) of size at most *h; sets *hd to the step done */

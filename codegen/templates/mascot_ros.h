@@ -12,7 +12,7 @@
  * Error control, step control and initial step are those of mascot_dopri.h (scipy's): RMS norm of
  * error / (atol + rtol max(|y0|, |y1|)), accept when < 1, new step h min(10, 0.9 err^(-1/q)) (at most h
  * after a rejection), on rejection h max(0.2, 0.9 err^(-1/q)), q = the embedded order + 1; scipy's
- * select_initial_step with that order. The output samples come from each method's own continuous extension
+ * select_initial_step with that order (mascot_dp_select_step of mascot_dopri.h). The output samples come from each method's own continuous extension
  * (built from the stages u_i, so it stays accurate in stiff components, unlike a Hermite interpolant from f).
  *
  * The linear systems: J is assembled over a fixed sparsity pattern from the generated per-agent blocks
@@ -532,33 +532,6 @@ typedef struct {
   long evals, jacobians, factorizations, rejected;
 } mascot_ros_counts;
 
-static double mascot_ros_rms(const casadi_real* v, const casadi_real* scale) {
-  double s = 0;
-  int j;
-  for (j = 0; j < NW; ++j) s += (v[j] / scale[j]) * (v[j] / scale[j]);
-  return sqrt(s / NW);
-}
-
-/* scipy's select_initial_step for an error estimator of order q - 1, from (t, w) with f = f(t, w) */
-static int mascot_ros_initial(double t, const casadi_real* w, const casadi_real* f, double rtol, double atol, int q,
-                              double* h, mascot_sim_work* k, mascot_ros_work* d, mascot_ros_counts* n) {
-  double d0, d1, d2, h0, h1;
-  int j;
-  for (j = 0; j < NW; ++j) d->ynew[j] = atol + fabs(w[j]) * rtol; /* scale */
-  d0 = mascot_ros_rms(w, d->ynew);
-  d1 = mascot_ros_rms(f, d->ynew);
-  h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
-  for (j = 0; j < NW; ++j) d->y[j] = w[j] + h0 * f[j];
-  if (mascot_sim_rhs(t + h0, d->y, d->tmp, k)) return 1;
-  n->evals++;
-  for (j = 0; j < NW; ++j) d->tmp[j] -= f[j];
-  d2 = mascot_ros_rms(d->tmp, d->ynew) / h0;
-  h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? (h0 * 1e-3 > 1e-6 ? h0 * 1e-3 : 1e-6)
-                                     : pow(0.01 / (d1 > d2 ? d1 : d2), 1.0 / q);
-  *h = 100 * h0 < h1 ? 100 * h0 : h1;
-  return 0;
-}
-
 /* one accepted step from (t, w, f0 = f(t, w)) of size at most *h: the new state in d->ynew and *done the step
  * taken; *h the next step. The Jacobian is taken once at (t, w), the factorisation once per attempt. */
 static int mascot_ros_step(double t, double t_end, const casadi_real* w, double rtol, double atol,
@@ -687,7 +660,8 @@ static int mascot_ros_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double
   mascot_ros_lu_nnz = S.fnnz;
   if (mascot_sim_rhs(0, w, d.f0, k)) status = 3;
   n->evals = 1;
-  if (!status && mascot_ros_initial(0, w, d.f0, rtol, atol, co->q, &h, k, &d, n)) status = 3;
+  if (!status && mascot_dp_select_step(0, w, d.f0, rtol, atol, co->q, &h, k, d.ynew, d.y, d.tmp)) status = 3;
+  if (!status) n->evals++;
   if (!status) hd->step = h;
   while (!status && s <= samples) {
     if (mascot_ros_step(t, t_end, w, rtol, atol, co, &h, &done, &S, k, &d, n) ||
