@@ -225,9 +225,12 @@ def test_a_lost_worker_s_cases_are_retried(tmp_path):
     text = MC.replace("samples = 3", "samples = 6").replace('values = [2.0, -1.0]', 'values = [2.0, 3.0]')
     p = _write(tmp_path, text)
     run_sweep(p, tmp_path / "serial.parquet", serial=True)
+    # no Client of the test's own is open while the sweep's runs: two Clients of one process sharing a
+    # lost worker's futures made one case fail now and then ("Event ... bound to a different event loop")
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
-        pids = list(client.run(os.getpid).values())
+                      silence_logs=logging.CRITICAL) as cluster:
+        with Client(cluster) as client:
+            pids = list(client.run(os.getpid).values())
         killed = []
 
         def progress(done: int, total: int) -> None:
@@ -236,7 +239,8 @@ def test_a_lost_worker_s_cases_are_retried(tmp_path):
                 killed.append(pids[0])
 
         s = run_sweep(p, tmp_path / "dask.parquet", scheduler=cluster.scheduler_address, progress=progress)
-        client.wait_for_workers(2, timeout=60)
-        assert pids[0] not in client.run(os.getpid).values()  # the nanny replaced the killed process
+        with Client(cluster) as client:
+            client.wait_for_workers(2, timeout=60)
+            assert pids[0] not in client.run(os.getpid).values()  # the nanny replaced the killed process
     assert killed and s["ran"] == 6 and s["failed"] == 0
     assert _strip(_rows(tmp_path / "serial.parquet")) == _strip(_rows(tmp_path / "dask.parquet"))
