@@ -33,7 +33,8 @@ from pathlib import Path
 from mascot.design.errors import BuildError
 from . import naming
 
-__all__ = ["BuildError", "CFLAGS", "cache_root", "compiler", "have_compiler", "make", "build_hash", "cached_build"]
+__all__ = ["BuildError", "CFLAGS", "cache_root", "compiler", "have_compiler", "run_tool", "make", "build_hash",
+           "cached_build"]
 
 #: Flags of cached builds (never -ffast-math; the Makefile adds -std=c99 -fPIC -ffp-contract=off).
 CFLAGS = "-O2"
@@ -61,23 +62,35 @@ def have_compiler() -> bool:
     return compiler() is not None and shutil.which("make") is not None
 
 
+def run_tool(cmd: list[str], cwd: Path | None, timeout: float, what: str) -> subprocess.CompletedProcess:
+    """Run the external program ``cmd`` (never through a shell); raise :class:`BuildError` naming ``what``.
+
+    A failure says the program, its exit code, the folder (absolute) and the last line of
+    its output (stderr, else stdout), the line that usually says why.
+    """
+    where = Path(cwd).resolve() if cwd is not None else Path.cwd()
+    try:
+        p = subprocess.run(cmd, cwd=where, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise BuildError(f"{what} timed out after {timeout:.0f} s in {where}") from exc
+    except OSError as exc:  # the program is missing or cannot run
+        raise BuildError(f"{what} could not be started in {where}: {exc.strerror or exc}") from exc
+    if p.returncode != 0:
+        lines = (p.stderr or "").strip().splitlines() or (p.stdout or "").strip().splitlines()
+        raise BuildError(f"{what} failed (exit {p.returncode}) in {where}: {lines[-1] if lines else 'no output'}")
+    return p
+
+
 def make(project: Path, targets: tuple[str, ...] = ("all",), cflags: str | None = None, jobs: int = 2,
          timeout: float = 600.0) -> str:
-    """Run ``make`` in ``project``; return its output. Raises BuildError on failure."""
+    """Run ``make`` in ``project`` (any folder, relative or absolute); return its output. Raises BuildError on failure."""
     cc = compiler()
     if cc is None or shutil.which("make") is None:
         raise BuildError("no C compiler (cc, gcc, clang or $CC) or no make on PATH")
-    cmd = ["make", "-C", str(project), f"-j{max(1, jobs)}", f"CC={cc}", *targets]
+    cmd = ["make", f"-j{max(1, jobs)}", f"CC={cc}", *targets]
     if cflags is not None:
         cmd.append(f"CFLAGS={cflags}")
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired as exc:
-        raise BuildError(f"make timed out after {timeout:.0f} s in {project}") from exc
-    if p.returncode != 0:
-        tail = " | ".join((p.stderr or p.stdout).strip().splitlines()[-6:])
-        raise BuildError(f"make {' '.join(targets)} failed in {project}: {tail}")
-    return p.stdout
+    return run_tool(cmd, project, timeout, f"make {' '.join(targets)}").stdout
 
 
 def build_hash(source_hash: str, cflags: str) -> str:

@@ -33,13 +33,13 @@ last bits where newlib's and glibc's ``expf`` round differently; the tolerance i
 from __future__ import annotations
 
 import re
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
 from mascot.design.errors import BuildError
+from .build import run_tool as _run
 from .target_image import casadi_reference
 from .targets import TARGET_DIR, Target, missing_tools
 
@@ -48,17 +48,6 @@ __all__ = ["TARGET_TOL", "run_target", "parse_output", "CALIBRATION_INSNS"]
 TARGET_TOL = {"float": 64 * float(np.finfo(np.float32).eps), "double": 64 * float(np.finfo(np.float64).eps)}
 CALIBRATION_INSNS = 200000
 _QEMU_TIMEOUT = 300.0
-
-
-def _run(cmd: list[str], cwd: Path, timeout: float, what: str) -> subprocess.CompletedProcess:
-    try:
-        p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired as exc:
-        raise BuildError(f"{what} timed out after {timeout:.0f} s in {cwd}") from exc
-    if p.returncode != 0:
-        tail = " | ".join((p.stderr or p.stdout).strip().splitlines()[-6:])
-        raise BuildError(f"{what} failed (exit {p.returncode}) in {cwd}: {tail}")
-    return p
 
 
 def parse_output(text: str, real: str) -> dict:
@@ -145,9 +134,9 @@ def run_target(gen, target: Target, jobs: int = 2) -> dict:
     if missing:
         raise BuildError(f"the target build needs {', '.join(missing)} on PATH (Debian: apt-get install "
                          "gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)")
-    folder = Path(gen.out_dir) / TARGET_DIR
+    folder = (Path(gen.out_dir) / TARGET_DIR).resolve()  # the commands below run in it: no relative path in them
     t0 = time.perf_counter()
-    _run(["make", "-C", str(folder), f"-j{max(1, jobs)}", "all"], folder, 600, "make (target)")
+    _run(["make", f"-j{max(1, jobs)}", "all"], folder, 600, "make (target)")
     build_s = time.perf_counter() - t0
     host = parse_output(_run([str(folder / "test_host")], folder, 120, "test_host").stdout, gen.real)
     qemu = ["qemu-system-arm", "-machine", target.machine, "-nographic", "-monitor", "none", "-serial", "none",

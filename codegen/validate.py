@@ -35,7 +35,7 @@ from .samples import random_inputs
 from .spec import CodegenSpec
 from .update import update_expressions
 
-__all__ = ["validate_project", "CONTROLLER_TOL", "FLOAT_CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation",
+__all__ = ["validate_project", "CONTROLLER_TOL", "FLOAT_CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation", "check_validation",
            "deviation"]
 
 CONTROLLER_TOL = 1e-12
@@ -160,6 +160,21 @@ def report_horizon(design, work: float = VALIDATION_WORK) -> float:
     return max(dt, math.floor(steps * h / dt) * dt)
 
 
+def check_validation(design, horizon: float | None = DEFAULT_HORIZON, step: float | None = None, *,
+                     option: str | None = None) -> None:
+    """Refuse, before any work, a comparison whose two runs (both keep every state) exceed the limits.
+
+    ``horizon`` None: the design's whole horizon. The refusal names ``option`` when given.
+    """
+    from mascot.simulate.run_size import check_runs
+    from mascot.simulate.sampling import output_step_for
+
+    h = float(step if step is not None else design.simulation.step)
+    T = design.simulation.t_final if horizon is None else min(float(horizon), design.simulation.t_final)
+    check_runs(design, T, h, output_step_for(T, h), [True, True], option=option,
+               hint="validate on a shorter horizon (--validation-horizon)")
+
+
 def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step: float | None = None,
                         variant: str | None = None, observer: bool = True, network: bool = True,
                         project: Path | None = None) -> dict:
@@ -173,6 +188,7 @@ def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step
     full = design.simulation.t_final
     T = full if horizon is None else min(float(horizon), full)
     dt = output_step_for(T, h)
+    check_validation(design, horizon, step)
     loop = build_closed_loop(design, variant, observer=observer, network=network)
     t0 = time.perf_counter()
     ref = simulate(loop, T, h, output_step=dt)

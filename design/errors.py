@@ -6,15 +6,17 @@ from 1, like agents and subsystems in the paper) so the CLI can print one line t
 names it. An invalid option of a command or argument of a library function (a
 backend, a solver, an output path: things that are not in the design file) is a
 :class:`UsageError` naming the option. Failures of a numerical backend are
-:class:`SolverError`; of the C compiler or make, :class:`BuildError`.
+:class:`SolverError`; of an external program mascot runs (the C compiler, make, the
+cross toolchain, QEMU), :class:`ToolError`, of which a failed build is a
+:class:`BuildError`.
 
-The command line maps them to exit codes: DesignError and UsageError 2, SolverError
-and BuildError 3.
+The command line maps them to exit codes: DesignError and UsageError 2, SolverError 3,
+ToolError (BuildError) 5.
 """
 
 from __future__ import annotations
 
-__all__ = ["MascotError", "DesignError", "UsageError", "SolverError", "BuildError", "MascotWarning"]
+__all__ = ["MascotError", "DesignError", "UsageError", "SolverError", "ToolError", "BuildError", "MascotWarning"]
 
 
 class MascotError(Exception):
@@ -85,8 +87,17 @@ class UsageError(MascotError, ValueError):
         return f"{self.option}: {self.message}"
 
 
-class BuildError(SolverError):
-    """The C compiler or make failed, or is missing (exit code 3 on the command line)."""
+class ToolError(MascotError, RuntimeError):
+    """An external program mascot runs failed, timed out or is missing (exit code 5 on the command line).
+
+    The message names the program and ends with the last line of its output, so a
+    user sees what make, the compiler or QEMU said; it is not the solver's failure and
+    not the user's input.
+    """
+
+
+class BuildError(ToolError):
+    """The C compiler or make failed, or is missing (a :class:`ToolError`, exit code 5)."""
 
 
 class MascotWarning(UserWarning):

@@ -10,7 +10,8 @@ The limits (documented in docs/limits.md):
 * :data:`MAX_STEPS` integration steps of a run (fixed-step RK4: t_final / step);
 * :data:`MAX_STATE_STEPS` state-steps (steps x closed-loop states: the arithmetic of
   one run grows with both);
-* :data:`MAX_TRAJECTORY_BYTES` for the stored trajectory (samples x states x 8 bytes);
+* :data:`MAX_TRAJECTORY_BYTES` for the samples a command's runs keep (samples x recorded
+  values x 8 bytes: every state only for a run that stores or audits them);
 * :data:`MAX_TOPOLOGY_BYTES` for the dense topologies ``check`` builds, one N x N
   matrix per distinct fault phase;
 * :data:`MAX_MAGNITUDE` and :data:`MIN_POSITIVE`: the magnitudes of numbers the
@@ -30,7 +31,7 @@ __all__ = ["MAX_STEPS", "MAX_STATE_STEPS", "MAX_TRAJECTORY_BYTES", "MAX_TOPOLOGY
 MAX_STEPS = 100_000_000
 #: Steps x closed-loop states of one run (the paper example: 2.9e7; 1000 agents for 1 s: 3.6e8).
 MAX_STATE_STEPS = 20_000_000_000
-#: Bytes of one stored trajectory, all states at every sample (the paper example: 23 MB).
+#: Bytes of the samples a command's runs keep at once (``mascot simulate`` of the paper example: 59 MB).
 MAX_TRAJECTORY_BYTES = 4 * 1024 ** 3
 #: Bytes of the dense N x N topologies of the fault phases that ``check`` examines.
 MAX_TOPOLOGY_BYTES = 2 * 1024 ** 3
@@ -49,8 +50,9 @@ def _fail(message: str, key: str, option: str | None) -> None:
 
 
 def check_run_size(states: int, t_final: float, step: float, output_step: float | None = None, *,
-                   key: str = "simulation.t_final", option: str | None = None) -> None:
-    """Refuse a run whose steps, arithmetic or stored trajectory exceed the limits.
+                   samples: int | None = None, recorded: int | None = None, key: str = "simulation.t_final",
+                   option: str | None = None, hint: str | None = None) -> None:
+    """Refuse a run whose steps, arithmetic or recorded samples exceed the limits.
 
     Parameters
     ----------
@@ -60,10 +62,18 @@ def check_run_size(states: int, t_final: float, step: float, output_step: float 
         Horizon and integration step, s.
     output_step : float, optional
         Sample spacing, s (default: the commands' rule, about 1e-3 s and at least ``step``).
+    samples : int, optional
+        Samples of the run, t = 0 included (default: from ``t_final`` and ``output_step``).
+    recorded : int, optional
+        Values the run keeps per sample, all runs held at once together (default
+        ``states``: every state at every sample; :func:`mascot.simulate.run_size.check_runs`
+        counts what a command's runs really keep).
     key : str
         The design key to name (when the values come from the design file).
     option : str, optional
         The command-line option to name instead (when they come from the command line).
+    hint : str, optional
+        What to change, appended to the refusal of the recorded samples.
 
     Raises
     ------
@@ -86,11 +96,14 @@ def check_run_size(states: int, t_final: float, step: float, output_step: float 
     if not steps * states <= MAX_STATE_STEPS:
         _fail(f"{steps:.3g} steps x {states} states = {steps * states:.3g} state-steps, at most "
               f"{MAX_STATE_STEPS:.0e} (a shorter horizon, a longer step or fewer agents)", key, option)
-    samples = math.floor(t_final / output_step + 1e-9) + 1
-    size = samples * states * 8
+    if samples is None:
+        samples = math.floor(t_final / output_step + 1e-9) + 1
+    values = states if recorded is None else recorded
+    size = samples * values * 8
     if not size <= MAX_TRAJECTORY_BYTES:
-        _fail(f"the trajectory would take {size / 1024 ** 3:.3g} GiB ({samples} samples x {states} states x 8 bytes), "
-              f"at most {MAX_TRAJECTORY_BYTES / 1024 ** 3:.3g} GiB", key, option)
+        _fail(f"the samples the runs keep would take {size / 1024 ** 3:.3g} GiB ({samples} samples x {values} "
+              f"values x 8 bytes), at most {MAX_TRAJECTORY_BYTES / 1024 ** 3:.3g} GiB" + (f"; {hint}" if hint else ""),
+              key, option)
 
 
 def check_topologies(phases: int, agents: int, key: str = "faults") -> None:

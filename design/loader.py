@@ -34,7 +34,7 @@ from .model import (
     agent_state_size,
 )
 from .errors import DesignError, MascotWarning
-from .limits import MAX_STEPS, check_run_size
+from .limits import MAX_STEPS
 from .files import read_regular_file
 from .faults import fault_notes, parse_faults
 from .graphs import build_adjacency, build_pinning
@@ -197,9 +197,10 @@ class _Resolver:
             raise DesignError(f"the closed loop has {state} states (x, observers, networks and filters of every "
                               f"agent), more than the limit of {MAX_STATE}", key="agents")
         sim = self.m_.simulation
+        for name in ("t_final", "step"):  # the magnitudes every number of a design keeps (docs/limits.md)
+            as_number(getattr(sim, name), f"simulation.{name}", positive=True)
         if sim.step > sim.t_final:
             raise DesignError(f"step {sim.step:g} is longer than t_final = {sim.t_final:g}", key="simulation.step")
-        check_run_size(state, sim.t_final, sim.step, key="simulation.step")  # steps, state-steps, memory
         claims = self._claims()
         faults = parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
                               pinning=graph.pinning)

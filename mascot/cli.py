@@ -2,7 +2,9 @@
 
 Exit codes (every command): 0 success / certified, 1 a negative answer (not
 certified, diverged), 2 bad input (one line on stderr, no traceback), 3 a solver
-failure, 4 an internal error (set ``MASCOT_DEBUG=1`` for the traceback).
+failure, 4 an internal error (set ``MASCOT_DEBUG=1`` for the traceback), 5 an external
+tool failed (the C compiler, make, the cross toolchain, QEMU: named, with the last line
+it printed), 130 interrupted.
 Heavy modules are imported inside the commands so ``--help`` stays fast.
 """
 
@@ -19,7 +21,7 @@ from typing import Annotated, Literal, NoReturn, Optional
 import typer
 from typer.core import TyperCommand, TyperGroup
 
-from mascot.design.errors import DesignError, MascotWarning, SolverError, UsageError
+from mascot.design.errors import DesignError, MascotWarning, SolverError, ToolError, UsageError
 
 __all__ = ["app", "main"]
 
@@ -110,6 +112,9 @@ def simulate(
     no_network: Annotated[bool, typer.Option("--no-network", help="Switch the RBF networks off.")] = False,
     t_final: Annotated[Optional[float], typer.Option("--t-final", help="Horizon, s (default: the design's).")] = None,
     step: Annotated[Optional[float], typer.Option("--step", help="Integration step, s (default: the design's).")] = None,
+    output_step: Annotated[Optional[float], typer.Option("--output-step", help="Sample spacing, s, a multiple of "
+                                                         "the step (default: the largest multiple not above "
+                                                         "1e-3 s).")] = None,
     method: Annotated[Method, typer.Option("--method", help="rk4 (fixed step, both backends), rk45 (adaptive "
                                            "Dormand-Prince, c), rodas5p (adaptive Rosenbrock with the sparse "
                                            "closed-loop Jacobian, for stiff designs, c), cvodes or bdf (adaptive, "
@@ -135,7 +140,8 @@ def simulate(
     Unless --no-observer is given, the same variant is ALSO simulated
     without the observer: the comparison Figs. 8-15 and the claim
     network_only_error_percent come from that second run. Samples every
-    1e-3 s (the largest multiple of the step not above it). Writes
+    1e-3 s (the largest multiple of the step not above it; --output-step
+    to choose). Writes
     trajectory.npz (trajectory_no_observer.npz; float32 unless
     --full-trajectory), PNG figures, lyapunov.png (V, V̇ and −κV + M along
     the run with the observer) and metrics.json into --out (default
@@ -150,7 +156,7 @@ def simulate(
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
                                  t_final=t_final, step=step, method=method, out=out, force=force,
                                  quiet=json_out or quiet, lyapunov=not no_lyapunov, backend=backend,
-                                 full_trajectory=full_trajectory, agents=agents)
+                                 full_trajectory=full_trajectory, agents=agents, output_step=output_step)
     _emit(summary, code, json_out, print_simulate)
 
 
@@ -399,6 +405,8 @@ def main(argv: list[str] | None = None) -> None:
         _fail(130, "interrupted")
     except (DesignError, UsageError) as exc:
         _fail(2, f"error: {exc}")
+    except ToolError as exc:
+        _fail(5, f"tool error: {exc}")
     except SolverError as exc:
         _fail(3, f"solver error: {exc}")
     except KeyboardInterrupt:

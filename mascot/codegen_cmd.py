@@ -60,6 +60,12 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         from mascot.codegen.fmu import check_fmu_design
 
         check_fmu_design(design)
+    horizon = None if full else (validation_horizon if validation_horizon is not None else DEFAULT_HORIZON)
+    if build:
+        from mascot.codegen.validate import check_validation
+
+        check_validation(design, horizon, option="--full-validation" if full else "--validation-horizon"
+                         if validation_horizon is not None else None)
     gen = generate_project(design, Path(out), variant=variant, observer=observer, network=network, real=real,
                            force=force)
     spec = gen.spec
@@ -81,7 +87,6 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         summary["fmu"] = written
     if not build:
         return summary, 0
-    horizon = None if full else (validation_horizon if validation_horizon is not None else DEFAULT_HORIZON)
     summary.update(validate_project(design, Path(out), gen, horizon, samples, variant, observer, network))
     summary["simulation"]["horizon_kind"] = ("full" if full else "default" if validation_horizon is None
                                              else "requested")

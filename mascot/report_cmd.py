@@ -95,6 +95,10 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     T, h = design.simulation.t_final, design.simulation.step
     used, reason = pick_backend(design, backend, "rk4", T, h)
     check_backend(design, used, "rk4")
+    if simulate:
+        from mascot.reports.simulation_section import check_runs
+
+        check_runs(design, used)  # what the section's runs would keep, before any of them starts
     text = design.text
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
     if out.exists() and not force:

@@ -51,15 +51,19 @@ def default_out_dir(design_name: str, variant: str) -> Path:
 def pick_backend(design, backend: str, method: str, t_final: float, step: float) -> tuple[str, str]:
     """The backend to run (``"auto"`` resolved) and why; see :func:`mascot.simulate.backends.resolve_backend`.
 
-    The compiler is looked for only when ``backend`` is ``"auto"``.
+    The compiler is looked for when ``backend`` is ``"auto"`` or ``"c"``; ``"c"`` without
+    one is refused here, before any work (:class:`UsageError` naming ``--backend``).
     """
     from mascot.simulate.backends import resolve_backend
 
     compiler = False
-    if backend == "auto":
+    if backend in ("auto", "c"):
         from mascot.codegen.build import have_compiler
 
         compiler = have_compiler()
+        if backend == "c" and not compiler:
+            raise UsageError("the c backend compiles a simulator, and no C compiler (cc, gcc, clang or $CC) and make "
+                             "were found on PATH; use --backend python or auto", option="--backend")
     return resolve_backend(design, backend, method, compiler=compiler, work=t_final / step * design.state_size)
 
 
@@ -190,7 +194,7 @@ def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
 def run_simulate(design_path, *, variant: str | None, observer: bool, network: bool, t_final: float | None,
                  step: float | None, method: str, out: Path | None, force: bool, quiet: bool,
                  lyapunov: bool = True, backend: str = "auto", full_trajectory: bool = False,
-                 agents: str | None = None) -> tuple[dict, int]:
+                 agents: str | None = None, output_step: float | None = None) -> tuple[dict, int]:
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
 
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
@@ -201,13 +205,15 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     files hold the signals in float32 unless ``full_trajectory`` (float64, exactly as run).
     ``agents`` (``--agents``: "3,17" or "all") picks the agents the figures draw
     (:mod:`mascot.simulate.agent_selection`; default all up to five, else pinned, worst, best).
+    ``output_step`` (``--output-step``) spaces the samples (default
+    :func:`~mascot.simulate.sampling.output_step_for`, about 1e-3 s; a multiple of the step).
+    Before any run, what the runs would keep is estimated (:func:`mascot.simulate.run_size.check_runs`):
+    every state only for the run the trajectory stores or the audit evaluates.
     """
     from mascot.design.files import check_writable
-    from mascot.design.limits import check_run_size
     from mascot.design.loader import load_design
     from mascot.simulate.backends import check_backend, simulate_design
     from mascot.simulate.metrics import claims_audit, compute_metrics
-    from mascot.simulate.sampling import output_step_for
     from mascot.symbolic.closed_loop import build_closed_loop
 
     from mascot.simulate.agent_selection import parse_agents
@@ -217,9 +223,10 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     T, h = _times(design, t_final, step)
     used, reason = pick_backend(design, backend, method, T, h)
     check_backend(design, used, method)
-    if t_final is not None or step is not None:  # the design's own times were checked when it was loaded
-        check_run_size(design.state_size, T, h, output_step_for(T, h),
-                       option="--t-final" if t_final is not None else "--step")
+    dt = _output_step(T, h, output_step)
+    _check_runs(design, T, h, dt, used=used, observer=observer, audit=lyapunov and not design.faults,
+                full_trajectory=full_trajectory, given={"--t-final": t_final, "--output-step": output_step,
+                                                        "--step": step})
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
@@ -236,7 +243,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     try:
         audit_planned = lyapunov and not design.faults
         if used == "c" and len(configs) == 2 and T / h * design.state_size >= AHEAD_WORK:
-            _start_ahead(design, variant, network, configs, T, h, method, screen, ahead, full_trajectory)
+            _start_ahead(design, variant, network, configs, T, h, dt, method, screen, ahead, full_trajectory)
         main_size = None  # the first run's loop size: whether the trajectories store w (_keeps_states)
         for obs, fname in configs:
             which = "with" if obs else "without"
@@ -260,12 +267,12 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
                 break
             main_size = loop.size if main_size is None else main_size
             if used == "c":  # the states only where they are stored or audited (the first run's audit)
-                c_options["states"] = _keeps_states(T, h, main_size, full_trajectory) or (audit_planned and not runs)
+                c_options["states"] = _keeps_states(T, h, dt, main_size, full_trajectory) or (audit_planned and not runs)
             task = screen.start(f"simulating ({which} observer, {used}, {method})", total=T)
 
             try:
                 run = simulate_design(design, variant=variant, observer=obs, network=network, t_final=T, step=h,
-                                      output_step=output_step_for(T, h), backend=used, method=method,
+                                      output_step=dt, backend=used, method=method,
                                       progress=lambda t, k=task: screen.advance(k, t), loop=loop, partial=True,
                                       **c_options)
             finally:
@@ -295,8 +302,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         summary["backend_requested"] = backend
         summary["backend_reason"] = reason or None
         summary["trajectory_precision"] = "float64" if full_trajectory else "float32"
-        values = _planned_samples(T, h) * int(main[0].size)
-        summary["trajectory_states"] = "stored" if _keeps_states(T, h, main[0].size, full_trajectory) else (
+        values = _planned_samples(T, h, dt) * int(main[0].size)
+        summary["trajectory_states"] = "stored" if _keeps_states(T, h, dt, main[0].size, full_trajectory) else (
             f"not stored: {values:.3g} samples × states > {STATE_STORE_LIMIT:.0e} (--full-trajectory stores them); "
             "y, y^d, z1 and u are")
         audit = lyapunov and not design.faults and not stopped
@@ -331,24 +338,67 @@ once: 2 × 9.3 s → 10 s for 1000 agents over 1 s; below, as for the paper exam
 the figure process starting meanwhile takes the second core and nothing was gained."""
 
 
-def _planned_samples(T: float, h: float) -> int:
-    """The samples of a run over T at step h that is not stopped early (t = 0 included)."""
+def _output_step(T: float, h: float, output_step: float | None) -> float:
+    """The sample spacing of the runs: ``--output-step`` (validated, a multiple of the step) or the rule."""
     from mascot.simulate.sampling import output_step_for, sample_grid
 
-    return sample_grid(T, h, output_step_for(T, h))[2] + 1
+    if output_step is None:
+        return output_step_for(T, h)
+    if isinstance(output_step, bool) or not math.isfinite(output_step) or output_step <= 0:
+        raise UsageError(f"must be a finite number > 0, found {output_step}", option="--output-step")
+    try:
+        return sample_grid(T, h, output_step)[0]
+    except UsageError as exc:
+        raise UsageError(exc.message, option="--output-step") from None
 
 
-def _keeps_states(T: float, h: float, size: int, full_trajectory: bool) -> bool:
+def _check_runs(design, T: float, h: float, dt: float, *, used: str, observer: bool, audit: bool,
+                full_trajectory: bool, given: dict) -> None:
+    """Refuse, before any work, runs whose steps or kept samples exceed the limits (:mod:`~mascot.simulate.run_size`).
+
+    The runs keep every state only where they store or audit them (the compiled
+    simulator; the python backend keeps w always); the refusal names the first option
+    given of ``given`` (else the design's ``simulation.t_final``) and the changes that
+    would fit, computed: the longest ``--t-final``, the shortest ``--output-step``, and
+    ``--no-lyapunov`` or no ``--full-trajectory`` when either alone would do.
+    """
+    from mascot.simulate.run_size import check_runs, fits, largest_fit
+
+    def plan(audit_on: bool, full: bool) -> list[bool]:
+        keeps = _keeps_states(T, h, dt, design.state_size, full)
+        python = used != "c"
+        return [keeps or audit_on or python] + ([keeps or python] if observer else [])
+
+    states = plan(audit, full_trajectory)
+    longest, spacing = largest_fit(design, T, h, dt, states)
+    hint = [f"with --t-final {longest:.4g} or less", f"with --output-step {spacing:.4g} or more"]
+    if audit and plan(False, full_trajectory) != states and fits(design, T, h, dt, plan(False, full_trajectory)):
+        hint.append("with --no-lyapunov (the audited run keeps every state)")
+    if full_trajectory and fits(design, T, h, dt, plan(audit, False)):
+        hint.append("without --full-trajectory")
+    option = next((o for o, v in given.items() if v is not None), None)
+    check_runs(design, T, h, dt, states, option=option,
+               hint="it fits " + ", ".join(hint[:-1]) + " or " + hint[-1])
+
+
+def _planned_samples(T: float, h: float, dt: float) -> int:
+    """The samples of a run over T at step h, spaced dt, that is not stopped early (t = 0 included)."""
+    from mascot.simulate.sampling import sample_grid
+
+    return sample_grid(T, h, dt)[2] + 1
+
+
+def _keeps_states(T: float, h: float, dt: float, size: int, full_trajectory: bool) -> bool:
     """Whether ``trajectory.npz`` holds w: ``--full-trajectory``, or planned samples × states ≤ STATE_STORE_LIMIT.
 
     Decided from the planned samples, before the runs: a run that does not need w (not
     stored, not audited) has the compiled simulator write only u, y, y^d and z¹.
     """
-    return bool(full_trajectory) or _planned_samples(T, h) * int(size) <= STATE_STORE_LIMIT
+    return bool(full_trajectory) or _planned_samples(T, h, dt) * int(size) <= STATE_STORE_LIMIT
 
 
-def _start_ahead(design, variant, network: bool, configs, T: float, h: float, method: str, screen, ahead: dict,
-                 full_trajectory: bool = False) -> None:
+def _start_ahead(design, variant, network: bool, configs, T: float, h: float, dt: float, method: str, screen,
+                 ahead: dict, full_trajectory: bool = False) -> None:
     """Build both loops and simulators, then start the second compiled run (it runs while the first does).
 
     ``ahead[observer]`` = (loop, project, started run) for the runs started here: the
@@ -356,7 +406,6 @@ def _start_ahead(design, variant, network: bool, configs, T: float, h: float, me
     """
     from mascot.codegen.build import cached_build
     from mascot.codegen.csim import start_c
-    from mascot.simulate.sampling import output_step_for
     from mascot.symbolic.closed_loop import build_closed_loop
 
     built = []
@@ -368,8 +417,8 @@ def _start_ahead(design, variant, network: bool, configs, T: float, h: float, me
             project = cached_build(design, variant=variant, observer=obs, network=network)
         built.append((obs, loop, project))
     first, (obs, loop, project) = built[0], built[1]
-    states = _keeps_states(T, h, first[1].size, full_trajectory)  # the second run is never the audited one
-    ahead[obs] = (loop, project, start_c(design, T, h, project=project, output_step=output_step_for(T, h),
+    states = _keeps_states(T, h, dt, first[1].size, full_trajectory)  # the second run is never the audited one
+    ahead[obs] = (loop, project, start_c(design, T, h, project=project, output_step=dt,
                                          method=method, states=states))
     ahead[first[0]] = (first[1], first[2], None)
 

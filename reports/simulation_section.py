@@ -14,12 +14,37 @@ from typing import Any
 
 from .mathfmt import num, num_column
 
-__all__ = ["simulation_section"]
+__all__ = ["simulation_section", "planned_runs", "check_runs"]
 
 _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
           "tracking_error": "tracking errors yᵢ − yᵈ (Fig. 4)",
           "consensus_error": "consensus errors zᵢ¹ (Fig. 5)",
           "control_input": "control inputs uᵢ (Fig. 6)"}
+
+
+def planned_runs(design, backend: str) -> list[tuple[str, bool, bool]]:
+    """The section's runs, in order: (variant, observer, whether the run records the closed-loop states).
+
+    On the C backend only the run the Lyapunov audit evaluates (the first, when the
+    design schedules no faults) records its states; the python backend records them always.
+    """
+    variants = [design.agents[0].variant] + (["tracking"] if design.agents[0].variant == "as-printed" else [])
+    return [(v, obs, backend != "c" or (k == 0 and obs and not design.faults))
+            for k, v in enumerate(variants) for obs in (True, False)]
+
+
+def check_runs(design, backend: str) -> None:
+    """Refuse, before any work, a section whose runs would exceed the limits (:mod:`mascot.simulate.run_size`).
+
+    Every run is counted as held at once (a conservative estimate: the section keeps two
+    or three results at a time).
+    """
+    from mascot.simulate.run_size import check_runs as check
+    from mascot.simulate.sampling import output_step_for
+
+    T, h = design.simulation.t_final, design.simulation.step
+    check(design, T, h, output_step_for(T, h), [states for *_, states in planned_runs(design, backend)],
+          hint="shorten [simulation] t_final, or run mascot report --no-simulate")
 
 
 def simulation_section(design, work: Path, progress: Callable[[str, float, float], None] | None,
@@ -44,9 +69,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     from .report_figures import MODEL_LABELS, report_figures
 
     T, h = design.simulation.t_final, design.simulation.step
-    variants = [design.agents[0].variant]
-    if variants[0] == "as-printed":
-        variants.append("tracking")
+    plan = planned_runs(design, backend)
+    variants = list(dict.fromkeys(v for v, *_ in plan))
     units = MODEL_LABELS.get(design.system.model or "", ((), "", ""))
     yu, uu = (f" ({units[1]})" if units[1] else ""), (f" ({units[2]})" if units[2] else "")
     rows: list[str] = ["variant", "observer", "agent", f"tracking error{yu}", "% of A",
@@ -68,7 +92,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             label = f"{variant}, {'with' if obs else 'without'} observer"
             cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
             # the compiled simulator records the states only for the run the audit evaluates
-            states = {"states": v_index == 0 and obs and not design.faults} if backend == "c" else {}
+            states = {"states": plan[2 * v_index + (0 if obs else 1)][2]} if backend == "c" else {}
             run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
                                   output_step=output_step_for(T, h), backend=backend, progress=cb, loop=loop,
                                   **states)

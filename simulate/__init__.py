@@ -4,6 +4,7 @@
 - :mod:`.simulation`: the CasADi backend (fixed-step RK4, CVODES, BDF), chunked, with checks.
 - :mod:`.integrators`: fixed-step RK4 as CasADi Functions (mapaccum chunks).
 - :mod:`.sampling`: the output sampling rule.
+- :mod:`.run_size`: what a run keeps, estimated before it starts (the run limits).
 - :mod:`.methods`: the integration methods of each backend.
 - :mod:`.trajectory`: the result of a run and its ``.npz`` file.
 - :mod:`.fault_run`: a design with ``[[faults]]`` run phase by phase.
@@ -23,6 +24,7 @@ _EXPORTS = {
     "DEFAULT_OUTPUT_STEP": ".trajectory", "json_safe": ".trajectory", "FORMAT": ".trajectory",
     "VERSION": ".trajectory",
     "output_step_for": ".sampling",
+    "check_runs": ".run_size", "recorded_values": ".run_size",
     "phase_cuts": ".fault_run", "simulate_with_faults": ".fault_run", "phase_metrics": ".fault_run",
     "shifted_loop": ".fault_run",
     "Metrics": ".metrics", "compute_metrics": ".metrics", "claims_audit": ".metrics",

@@ -186,7 +186,13 @@ def simulate_design(design, *, variant: str | None, observer: bool, network: boo
     ------
     KeyboardInterrupt
         The run was interrupted and ``partial`` is False.
+    DesignError
+        The run's steps, arithmetic or recorded samples exceed the limits (:mod:`.run_size`).
     """
+    from .run_size import check_runs
+
+    # a last guard for library callers; commands check their own runs up front, naming their options
+    check_runs(design, t_final, step, output_step, [backend != "c" or bool(c_options.get("states", True))])
     run = _dispatch(design, variant=variant, observer=observer, network=network, t_final=t_final, step=step,
                     output_step=output_step, backend=backend, method=method, progress=progress, loop=loop,
                     **c_options)

@@ -164,7 +164,7 @@ def test_limits_are_the_documented_ones():
 
 LIMIT_FILES = {"MAX_AGENTS": "limit_agents", "MAX_ORDER": "limit_order", "MAX_DIM": "limit_dim",
                "MAX_OBSERVER_ORDER": "limit_observer_order", "MAX_RULES": "limit_rules",
-               "MAX_STATE": "limit_state_network", "MAX_STEPS": "limit_steps"}
+               "MAX_STATE": "limit_state_network"}
 
 
 @pytest.mark.parametrize("name", sorted(LIMIT_FILES))
@@ -172,7 +172,7 @@ def test_every_limit_has_a_corpus_file_quoting_it(name):
     """Each limit is exceeded by one in a corpus file whose expected message quotes it
     (MAX_FILE_BYTES: test_file_larger_than_the_limit)."""
     value = getattr(loader, name)
-    quoted = f"{value:.0e}" if name == "MAX_STEPS" else str(value)
+    quoted = str(value)
     fragment = expectation(BAD / f"{LIMIT_FILES[name]}.toml")[1]
     assert f"at most {quoted} " in fragment + " " or fragment.endswith(f"limit of {quoted}"), fragment
 
@@ -191,7 +191,7 @@ def test_limits_themselves_are_allowed():
 
 CLI_FILES = ["graph_unpinned_component", "length_initial_state", "value_k_nan", "subsystems_observer_repeated",
              "keys_control_character", "model_unknown", "expr_call_import", "limit_order_huge"]
-SIMULATE_FILES = ["graph_asymmetric", "expr_lambda", "limit_steps"]
+SIMULATE_FILES = ["graph_asymmetric", "expr_lambda"]
 REPORT_FILE = "value_initial_state_inf"
 
 

@@ -133,3 +133,20 @@ def test_target_image_in_qemu_equals_the_host_build(paper, tmp_path, target, rea
         else:
             assert "__aeabi_dmul" in row["double_helpers"]  # the check does see software double
     assert r["calibration_ticks"] in (None, 0) or r["instructions_counted"]
+
+
+@pytest.mark.skipif(bool(_missing()) or compiler() is None, reason="needs the cross toolchain, QEMU and a host cc")
+def test_target_build_with_a_relative_out_folder(tmp_path) -> None:
+    # issue 25: "-o gen_m4" failed with "make: *** gen_m4/target: No such file or directory" (make -C a relative
+    # path from inside that very folder); absolute folders are the test above
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "mascot", "codegen", "--target", "cortex-m3", "--build", "-o", "gen_m4",
+                        "--json"], cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-800:]
+    import json
+
+    summary = json.loads(r.stdout)
+    assert summary["target"]["built"] and summary["target"]["passed"]
+    assert (tmp_path / "gen_m4" / "target" / "image.elf").is_file()
+

@@ -66,9 +66,11 @@ def test_options_beyond_the_limits_are_refused_at_once(args, fragment, tmp_path)
                       str(tmp_path / ("o" if args[0] == "simulate" else "r.parquet"))), fragment)
 
 
-def test_a_design_asking_too_much_is_refused_when_loaded(tmp_path):
-    _one_line(_mascot("check", str(_design(tmp_path, "t_final = 20.0", "t_final = 1e5"))),
-              "simulation.step: 1e+09 integration steps")
+def test_a_long_horizon_is_refused_by_the_commands_that_run_it_not_by_check(tmp_path):
+    long = _design(tmp_path, "t_final = 20.0", "t_final = 1e5")  # 1e5 / 1e-4 = 1e9 steps > 1e8
+    r = _mascot("check", str(long))  # check integrates nothing: it answers (not feasible: exit 1)
+    assert r.returncode == 1 and "Verdict" in r.stdout and r.stderr == "", r.stderr
+    _one_line(_mascot("simulate", str(long), "--out", str(tmp_path / "o")), "simulation.t_final: 1e+09 integration steps")
     centres = "centers = { low = -3.0, high = 3.0, count = 7 }"
     _one_line(_mascot("check", str(_design(tmp_path, centres, centres.replace("count = 7", "count = 8000")))),
               "network.centers.count: expected at most 1000 centres")
