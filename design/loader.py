@@ -635,15 +635,24 @@ class _Resolver:
             filt = {q: as_number(x, f"{bkey}.filter", nonnegative=True) for q, x in enumerate(vals, start=1)}
         dist = self._bound_table(bounds.get("disturbance"), obs_q, f"{bkey}.disturbance")
         weight = self._bound_table(bounds.get("weight"), net_q, f"{bkey}.weight")
-        leader = None if bounds.get("leader") is None else as_number(bounds["leader"], f"{bkey}.leader",
-                                                                     nonnegative=True)
+        leader, rate = (None if bounds.get(k) is None else as_number(bounds[k], f"{bkey}.{k}", nonnegative=True)
+                        for k in ("leader", "leader_rate"))
+        unobserved_q = tuple(q for q in range(1, n + 1) if q not in obs_q)  # docs/check.md §4d
+        unobserved = self._bound_table(bounds.get("unobserved"), unobserved_q, f"{bkey}.unobserved", partial=True)
         return AnalysisSpec(Q=Q, a=consts["a"], b=consts["b"], pi=consts["pi"],
-                            filter_bound=filt, disturbance_bound=dist, weight_bound=weight, leader_bound=leader)
+                            filter_bound=filt, disturbance_bound=dist, weight_bound=weight, leader_bound=leader,
+                            leader_rate_bound=rate, unobserved_bound=unobserved)
 
     @staticmethod
-    def _bound_table(value: Any, subs: tuple[int, ...], key: str) -> dict[int, float]:
+    def _bound_table(value: Any, subs: tuple[int, ...], key: str, partial: bool = False) -> dict[int, float]:
+        """Bounds per subsystem of ``subs``; ``partial``: a table may name only some of them."""
         if value is None:
             return {}
+        if partial and isinstance(value, dict):
+            full = {**{str(q): 0.0 for q in subs}, **value}  # keys checked by per_subsystem, values below
+            given = set(value)
+            return {q: as_number(v, f"{key}.{q}", nonnegative=True)
+                    for q, v in per_subsystem(full, subs, key).items() if str(q) in given}
         return {q: as_number(v, key, nonnegative=True) for q, v in per_subsystem(value, subs, key).items()}
 
     def _claims(self) -> dict[str, float]:

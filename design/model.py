@@ -9,7 +9,7 @@ reads only these objects, never the raw TOML.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -148,6 +148,12 @@ class AnalysisSpec:
     leader_bound : float or None
         Y-bar >= sup_t |y^d(t)|, when given (needed for M where the leader term of
         docs/check.md section 4b is bounded into it).
+    leader_rate_bound : float or None
+        Y-bar_1 >= sup_t |dy^d/dt|, when given (needed for M of the ``tracking`` variant,
+        docs/check.md section 4c).
+    unobserved_bound : dict of int to float
+        q -> a bound on ||D_i^q|| for a subsystem q without an observer whose compounded
+        disturbance is not 0 (docs/check.md section 4d), when given.
     """
 
     Q: dict[int, np.ndarray]
@@ -158,6 +164,8 @@ class AnalysisSpec:
     disturbance_bound: dict[int, float] = field(default_factory=dict)
     weight_bound: dict[int, float] = field(default_factory=dict)
     leader_bound: float | None = None
+    leader_rate_bound: float | None = None
+    unobserved_bound: dict[int, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -272,3 +280,20 @@ class Design:
     def state_size(self) -> int:
         """The size of the closed-loop state: :func:`agent_state_size` summed over the agents."""
         return sum(agent_state_size(a, self.system.order, self.system.dim) for a in self.agents)
+
+    def as_run(self, variant: str | None = None, *, observer: bool = True, network: bool = True) -> "Design":
+        """The design as a run uses it: every agent on ``variant`` (None or ``"per-agent"``: its own), without
+        its observer unless ``observer``, without its networks unless ``network``.
+
+        For the analysis of what is simulated (``mascot simulate --variant tracking --no-observer``
+        is checked as a design whose agents run that): the text, hash and source stay the
+        design file's, so the result is never a key of a build cache.
+        """
+        if (variant in (None, "per-agent") or all(a.variant == variant for a in self.agents)) and (
+                observer or all(a.observer is None for a in self.agents)) and (
+                network or all(a.network is None for a in self.agents)):
+            return self
+        agents = tuple(replace(a, variant=a.variant if variant in (None, "per-agent") else variant,
+                               observer=a.observer if observer else None, network=a.network if network else None)
+                       for a in self.agents)
+        return replace(self, agents=agents)

@@ -130,6 +130,8 @@ class BoundsModel(_Section):
     disturbance: Any = None
     weight: Any = None
     leader: Any = None
+    leader_rate: Any = None
+    unobserved: Any = None
 
 
 class AnalysisModel(_Section):

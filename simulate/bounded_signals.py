@@ -9,7 +9,14 @@ M of (77) holds only where its constants bound these signals (66)-(67), (76), (6
   along the closed loop;
 * ``weight`` (‖W_i^{q*}‖): the least-squares W* of (6), a constant;
 * ``leader`` (Ȳ): |y^d(t)|, for each agent whose ϖ_iᵀG_i¹z_i² theorem1 bounds into M
-  (item 6: n = 2, laws as printed, pinned).
+  (item 6: n = 2, laws as printed, pinned);
+* ``leader_rate`` (Ȳ₁): |ẏ^d(t)|, for every agent of a ``tracking`` loop (theorem1 item 6);
+* ``unobserved`` (D̄^q): |D_i^q(t, x̄^q)|, the compounded disturbance (6)-(7) of a subsystem
+  without an observer (theorem1 item 6).
+
+``design`` is the design *as run*: the variant and switches of ``loop`` (a design whose
+agents run ``tracking``, or have no observer, when the loop does); its perturbations
+(:func:`mascot.verify.proof_gaps.perturbations`) say which agents carry the last three.
 
 So M is a constant only on the set where the bounds hold, and the bounds describe
 closed-loop signals: :func:`check_bounds_along` evaluates the signals along a run and
@@ -31,7 +38,7 @@ __all__ = ["Signal", "bounded_signals", "BoundsAlongRun", "check_bounds_along"]
 class Signal:
     """One bounded signal: its kind, agent and subsystem, and its norm's square as an MX of (t, w)."""
 
-    kind: str  # "filter" | "disturbance" | "weight"
+    kind: str  # "filter" | "disturbance" | "weight" | "leader" | "leader_rate" | "unobserved"
     agent: int
     subsystem: int
     norm2: ca.MX
@@ -58,16 +65,30 @@ def bounded_signals(design, loop, lyap, t: ca.MX, w: ca.MX) -> list[Signal]:
         off += m * r
     for fit in lyap.fits:  # (6)
         out.append(Signal("weight", fit.agent, fit.subsystem, ca.MX(float(np.sum(fit.W ** 2)))))
-    from mascot.verify.proof_gaps import leader_coupled_agents
+    from mascot.symbolic.lyapunov import true_disturbance
+    from mascot.verify.proof_gaps import perturbations
 
     yd = loop.signals(t, w)[1]
-    for agent_index in leader_coupled_agents(design):  # theorem1 item 6
-        out.append(Signal("leader", agent_index, 1, ca.sumsqr(yd)))
+    W_star = {(f.agent, f.subsystem): f.W for f in lyap.fits}
+    for agent_index, ps in perturbations(design).items():  # theorem1 item 6
+        agent, lay = design.agents[agent_index - 1], loop.layout[agent_index - 1]
+        for p in ps:
+            if p.kind == "leader":
+                out.append(Signal("leader", agent_index, p.subsystem, ca.sumsqr(yd)))
+            elif p.kind == "leader_rate":
+                out.append(Signal("leader_rate", agent_index, p.subsystem, ca.sumsqr(ca.jacobian(yd, t))))
+            else:  # unobserved: D^q = Δf + d (− Γ⁻¹W*⊙Φ with an active network), (6)-(7)
+                q = p.subsystem
+                stars = {q: W_star[(agent_index, q)]} if (agent_index, q) in W_star else {}
+                D = true_disturbance(design, agent, (q,), stars).call([t, w[lay.x]])[0]
+                out.append(Signal("unobserved", agent_index, q, ca.sumsqr(D)))
     return out
 
 
 _KEY = {"filter": ("filter_bound", "filter"), "disturbance": ("disturbance_bound", "disturbance"),
-        "weight": ("weight_bound", "weight"), "leader": ("leader_bound", "leader")}
+        "weight": ("weight_bound", "weight"), "leader": ("leader_bound", "leader"),
+        "leader_rate": ("leader_rate_bound", "leader_rate"), "unobserved": ("unobserved_bound", "unobserved")}
+_SCALAR = ("leader", "leader_rate")  # one bound for every agent, no subsystem
 
 
 @dataclass(frozen=True)
@@ -95,7 +116,7 @@ class BoundsAlongRun:
 def run_maxima(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> dict[str, tuple[float, int]]:
     """The largest value of every bounded signal along the samples, per ``[analysis.bounds]`` key.
 
-    Returns ``{"filter[q]" | "disturbance[q]" | "weight[q]" | "leader": (max over agents and
+    Returns ``{"filter[q]" | "disturbance[q]" | "weight[q]" | "unobserved[q]" | "leader" | "leader_rate": (max over agents and
     samples, the agent where it is reached)}``: the smallest bounds for which (66), (67), (76)
     and theorem1 item 6 hold along this run (not beyond it).
     """
@@ -110,7 +131,7 @@ def run_maxima(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> dict[str, tu
         vals = np.asarray(fun.map(len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)
     out: dict[str, tuple[float, int]] = {}
     for j, s in enumerate(signals):
-        key = _KEY[s.kind][1] + ("" if s.kind == "leader" else f"[{s.subsystem}]")
+        key = _KEY[s.kind][1] + ("" if s.kind in _SCALAR else f"[{s.subsystem}]")
         v = float(np.max(vals[j])) if np.all(np.isfinite(vals[j])) else float("inf")
         if key not in out or v > out[key][0]:
             out[key] = (v, s.agent)
@@ -124,9 +145,9 @@ def check_bounds_along(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> Boun
     for s in bounded_signals(design, loop, lyap, ts, ws):
         attr, name = _KEY[s.kind]
         value = getattr(design.agents[s.agent - 1].analysis, attr)
-        bound = value if s.kind == "leader" else value.get(s.subsystem)
+        bound = value if s.kind in _SCALAR else value.get(s.subsystem)
         if bound is not None:
-            where = "" if s.kind == "leader" else f"[{s.subsystem}]"
+            where = "" if s.kind in _SCALAR else f"[{s.subsystem}]"
             chosen.append((s, float(bound), f"agents[{s.agent}].analysis.bounds.{name}{where}"))
     if not chosen:
         return BoundsAlongRun(0, True, None, {})

@@ -260,8 +260,9 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
               thinned: tuple[int, int] | None = None) -> LyapunovAudit:
     """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
 
-    ``report``: the design's :class:`~mascot.verify.check.CheckReport` when the caller has
-    it already (default: :func:`~mascot.verify.check.check_design`; for the paper example a
+    ``report``: the :class:`~mascot.verify.check.CheckReport` of the design as ``loop`` runs it
+    (:meth:`~mascot.design.model.Design.as_run`: its variant and switches) when the caller has
+    it already (default: :func:`~mascot.verify.check.check_design` of that; for the paper example a
     second check in one process takes about 10 ms, its cost is the first import of python-control).
     Runs longer than :data:`AUDIT_WORK` are audited on every k-th sample (:func:`audit_stride`)
     and the last; the notes say how many. ``thinned`` = (k, samples of the run): ``t``, ``w``
@@ -273,6 +274,7 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
         t, w, thinned = thin_for_audit(t, w)
     stride, K = thinned
 
+    design = design.as_run(loop.variant, observer=loop.observer, network=loop.network)  # the laws simulated
     if report is None:
         from mascot.verify.check import check_design
 

@@ -121,29 +121,30 @@ class Refutation:
 
 
 def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Function:
-    """``g(t, w) -> (g, V, Vdot, M)`` of the module docstring, as one CasADi Function (MX)."""
-    from mascot.verify.theorem1 import leader_coupling_rho
+    """``g(t, w) -> (g, V, Vdot, M)`` of the module docstring, as one CasADi Function (MX).
+
+    M is theorem1's one definition (:func:`mascot.verify.theorem1.m_contributions`) with
+    each bound replaced by its signal's value at (t, w) (:mod:`.bounded_signals`), in the
+    smooth form :func:`~mascot.verify.theorem1.evaluate_M_squared`. ``design`` is the
+    design as run (its variant and switches those of ``loop``).
+    """
+    from mascot.verify.proof_gaps import perturbations
+    from mascot.verify.theorem1 import evaluate_M_squared, m_contributions
 
     from .bounded_signals import bounded_signals
 
     t, w = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
     V = lyap.terms(t, w)[5]
     Vd = lyap.Vdot(t, w)
-    M = ca.MX(0)
-    for s in bounded_signals(design, loop, lyap, t, w):  # M of (77) with each bound at its value here
-        agent = design.agents[s.agent - 1]
-        if s.kind == "filter":  # (75)
-            M += 0.5 * s.norm2
-        elif s.kind == "disturbance":  # (76)
-            M += float(agent.analysis.a[s.subsystem]) * s.norm2
-        elif s.kind == "weight":  # (74): (λπ/2) c |W*|²
-            lam, pi = agent.network.leakage[s.subsystem], agent.analysis.pi[s.subsystem]
-            Gi = np.linalg.inv(np.atleast_2d(agent.network.learning_gain[s.subsystem]))
-            c = float(np.linalg.eigvalsh(Gi)[-1]) if rigorous else 1.0
-            M += lam * pi / 2 * c * s.norm2
-        elif rigorous:  # theorem1 item 6 (the printed proof has no such term): λ̄¹h²|y^d|²/(2ρ) ≥ |G¹ᵀϖ|²/(2ρ)
-            h = float(design.graph.pinning[s.agent - 1])
-            M += float(agent.g_bounds[0]) * h * h * s.norm2 / (2 * leader_coupling_rho(agent))
+    norm2 = {(s.agent, s.kind, s.subsystem): s.norm2 for s in bounded_signals(design, loop, lyap, t, w)}
+    active_obs = {(i, q) for i, q in lyap.blocks}
+    active_net = {(f.agent, f.subsystem) for f in lyap.fits}
+    per = perturbations(design) if rigorous else {}
+    parts = [c for agent in design.agents
+             for c in m_contributions(agent, rigorous=rigorous, perturbations=per.get(agent.index, ()))
+             if (c.kind != "disturbance" or (c.agent, c.subsystem) in active_obs)
+             and (c.kind != "weight" or (c.agent, c.subsystem) in active_net)]
+    M = evaluate_M_squared(parts, lambda i, kind, q: norm2[(i, kind, q)])
     g = Vd + kappa * V - M
     return ca.Function("mascot_refute_gap", [t, w], [g, V, Vd, M], ["t", "w"], ["g", "V", "Vdot", "M"])
 

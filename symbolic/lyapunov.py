@@ -12,8 +12,11 @@ r"""The Lyapunov function V of (68) along the closed loop, component by componen
       + \underbrace{\sum_{obs\ q}\tilde{\mathcal D}_i^{qT}P_i^q\tilde{\mathcal D}_i^q}_{V_D}\Big)
 
 - :math:`X^1` is every :math:`x_i^1` stacked and :math:`\mathcal L(\tilde L) = (L + H)\otimes I_m`,
-  exactly as (68) prints: X¹ itself, not :math:`X^1 - 1\otimes y^d`. This part measures the
-  distance of X¹ from **0**, not from the leader (by (20) it is ½(Z¹+ϖ)ᵀX¹).
+  exactly as (68) prints for the laws as printed: X¹ itself, not :math:`X^1 - 1\otimes y^d`.
+  This part measures the distance of X¹ from **0**, not from the leader (by (20) it is
+  ½(Z¹+ϖ)ᵀX¹). For a loop of the ``tracking`` variant it is :math:`\tfrac12 E^T\mathcal L(\tilde L)E`
+  of the tracking error :math:`E = X^1 - 1\otimes y^d(t)` (its gradient is z¹, the ζ those
+  laws use: docs/check.md §4c, :mod:`mascot.verify.theorem1` item 7); V then depends on t.
 - :math:`z_i^q = x_i^q - \bar\alpha_i^{q-1}` (17)-(18); :math:`\varepsilon_i^q = \bar\alpha_i^q - \alpha_i^q`
   (65) is recovered from the filter (19): :math:`\varepsilon = -\Upsilon\dot{\bar\alpha}`, ᾱ̇ read from rhs.
 - :math:`\tilde W = W^* - \hat W` with W* fitted by least squares (:func:`fit_optimal_weights`).
@@ -57,7 +60,8 @@ from .hodo import observer_matrix
 from mascot.design.models import build_model, expression_names
 from .rbf import odot_m, rbf_basis
 
-__all__ = ["TERM_NAMES", "WeightFit", "LyapunovFunctions", "fit_optimal_weights", "lyapunov_terms"]
+__all__ = ["TERM_NAMES", "WeightFit", "LyapunovFunctions", "fit_optimal_weights", "lyapunov_terms",
+           "true_disturbance"]
 
 TERM_NAMES = ("V_consensus", "V_z", "V_eps", "V_W", "V_D", "V")
 """Output names of :attr:`LyapunovFunctions.terms`, in order."""
@@ -183,7 +187,7 @@ def _solve_P(agent: AgentSpec, q: int) -> np.ndarray:
     return (P + P.T) / 2
 
 
-def _true_disturbance(design: Design, agent: AgentSpec, qs: tuple[int, ...],
+def true_disturbance(design: Design, agent: AgentSpec, qs: tuple[int, ...],
                       W_star: Mapping[int, np.ndarray]) -> ca.Function:
     """``(t, x_i) -> D^q`` for q in ``qs``: (7) with (6), D = Δf − Γ⁻¹(W*⊙_mΦ) + d (network q in W_star)."""
     m, model, t = design.system.dim, _model(design, agent), ca.SX.sym("t")
@@ -235,6 +239,8 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
     A = np.asarray(design.graph.adjacency, dtype=float)
     L_tilde = np.diag(A.sum(axis=1)) - A + np.diag(np.asarray(design.graph.pinning, dtype=float))
     X = ca.vertcat(*[w[lay.x.start:lay.x.start + m] for lay in loop.layout])
+    if loop.variant == "tracking":  # docs/check.md §4c: the tracking error E = X¹ − 1⊗y^d
+        X = X - ca.repmat(loop.signals(t, w)[1], N, 1)
     V_cons = 0.5 * ca.bilin(ca.DM(np.kron(L_tilde, np.eye(m))), X, X)  # (68), (20)
     V_z = V_eps = V_W = V_D = ca.MX(0)
     fits, P_used, D_all, Dt_all, blocks = [], {}, [], [], []
@@ -263,7 +269,7 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
         dkey = (_plant_key(agent), tuple(lay.eta),
                 tuple((q, _arr(W_star[q]), _fit_key(agent, q)) for q in sorted(W_star)))
         if dkey not in D_cache:
-            D_cache[dkey] = _true_disturbance(design, agent, tuple(lay.eta), W_star)
+            D_cache[dkey] = true_disturbance(design, agent, tuple(lay.eta), W_star)
         Dfun = D_cache[dkey]
         for q, D in zip(lay.eta, Dfun.call([t, w[lay.x]])):
             gains = agent.observer.gains[q]

@@ -63,9 +63,10 @@ def test_feasible_scalar_design_by_hand():
     # rigorous: observer (S, P) = (0.49975, 0.05); network 2·4(1/2 − (1/2)/(2·2)) with Γ⁻¹ = 1/2
     assert rig[("observer", 2)] == pytest.approx([(0.5 - 0.1 / 400) / 0.05] * 3)
     assert rig[("network", 1)] == pytest.approx([3.0] * 3)
-    # consensus: 2 (20 − (1 + 1)/2)/λ_max(Δ); L + H of the pinned path = [[2,-1,0],[-1,2,-1],[0,-1,1]]
+    # consensus: c = 20 − (1 + 1)/2 = 19, halved by Young against −z¹ᵀẏ^d (tracking, y^d = 0.5 sin t:
+    # docs/check.md §4c): 2 (19/2)/λ_max(Δ); L + H of the pinned path = [[2,-1,0],[-1,2,-1],[0,-1,1]]
     lam_min = np.linalg.eigvalsh(np.array([[2.0, -1, 0], [-1, 2, -1], [0, -1, 1]])).min()
-    assert rig[("consensus", 1)] == pytest.approx([2 * 19 * lam_min] * 3)
+    assert rig[("consensus", 1)] == pytest.approx([19 * lam_min] * 3)
     assert r.kappa_rigorous == pytest.approx(3.0)
     # M per agent: ½·1² + a β² + (λπ/2) |W*|² = 0.5 + 10·0.25 + 4·4 = 19, three agents
     assert r.bounds.M == pytest.approx(57.0)

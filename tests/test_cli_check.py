@@ -23,13 +23,13 @@ def test_check_paper_default_prints_verdict_and_exits_1():
     assert "5.78339" in p.stdout  # λ_max(Δ), see test_check.py for the reference
 
 
-def test_check_json_feasible_design_exits_0_with_printed_only():
-    """feasible_scalar: printed and rigorous κ > 0, but variant tracking leaves (z¹ + ϖ)ᵀC¹ϖ unbounded (h_1 y^d ≠ 0)."""
+def test_check_json_feasible_tracking_design_is_certified():
+    """feasible_scalar: printed and rigorous κ > 0, variant tracking: −z¹ᵀẏ^d is bounded (docs/check.md §4c)."""
     p = run("check", str(DESIGNS / "feasible_scalar.toml"), "--json")
     j = json.loads(p.stdout)
-    assert p.returncode == 1 and j["verdict"] == "printed-only" and not j["certified"]
+    assert p.returncode == 0 and j["verdict"] == "certified" and j["certified"], p.stderr
     assert j["feasible"] is True and j["feasible_rigorous"] is True and j["design"] == "feasible-scalar"
-    assert j["binding"]["term"] == "observer" and "C_i¹ϖ_i" in j["unbounded_terms"][0]
+    assert j["binding"]["term"] == "observer" and j["unbounded_terms"] == []
     p = run("check", str(DESIGNS / "feasible_scalar.toml"), "--printed")
     assert p.returncode == 0, p.stderr
 

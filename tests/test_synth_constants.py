@@ -149,7 +149,9 @@ def test_bound_minimised_matches_hand_formula():
     r = synth_constants(d)
     assert r.minimised == "bound" and r.bound == pytest.approx(ref, rel=1e-6)
     assert check_design(r.design).bounds.z_radius == pytest.approx(r.bound, rel=1e-9)
-    rr = synth_constants(d, rigorous=True)  # the rigorous M (network part × λ_max(Γ⁻¹)) and rate
+    assert synth_constants(d, rigorous=True).minimised == "kappa"  # the rigorous M needs Ȳ₁ (tracking, §4c)
+    d = loads_design(text.replace("weight = 2.0", "weight = 2.0\nleader_rate = 0.5"))
+    rr = synth_constants(d, rigorous=True)  # the rigorous M (network part × λ_max(Γ⁻¹), −z¹ᵀẏ^d) and rate
     assert rr.minimised == "bound" and check_design(rr.design).bounds_rigorous.z_radius == pytest.approx(rr.bound,
                                                                                                          rel=1e-9)
 

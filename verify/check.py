@@ -24,7 +24,7 @@ from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
-from .proof_gaps import leader_coupled_agents, unbounded_terms
+from .proof_gaps import perturbations, unbounded_terms
 from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
 
 __all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list", "VERDICTS"]
@@ -210,7 +210,7 @@ def check_design(design: Design) -> CheckReport:
     terms_rig: list[Term] = []
     undefined = False
     P_all: dict[tuple[int, int], np.ndarray] = {}
-    pins = leader_coupled_agents(design)  # item 6 of theorem1: ϖᵀG¹z² bounded by Young (n = 2, as printed)
+    perturbed = perturbations(design)  # item 6 of theorem1: the signals V̇ keeps, bounded by Young
     for agent in design.agents:
         P: dict[int, np.ndarray] = {}
         if agent.observer is not None:
@@ -235,7 +235,8 @@ def check_design(design: Design) -> CheckReport:
         if len(P) == (len(agent.observer.subsystems) if agent.observer else 0):
             terms.extend(printed_terms(agent, P))
             if lmd is not None:
-                terms_rig.extend(rigorous_terms(agent, P, lmd, leader_coupled=agent.index in pins))
+                terms_rig.extend(rigorous_terms(agent, P, lmd,
+                                                perturbed={p.subsystem for p in perturbed.get(agent.index, ())}))
     failing: dict[tuple[str, str, str], list[int]] = {}
     for c in conditions:
         if not c.holds:
@@ -255,8 +256,10 @@ def check_design(design: Design) -> CheckReport:
                 worst[t.term] = t
         if len(worst) > 1:
             reasons.append("terms ≤ 0: " + ", ".join(f"{t.term} ({_g(t.value)}, agent {t.agent})" for t in worst.values()))
-    base_ok = lem.positive_definite and lem.identity_verified and not undefined and all(c.holds for c in conditions)
-    feasible = bool(base_ok and kap is not None and kap > 0)
+    base_ok = lem.positive_definite and lem.identity_verified and not undefined
+    # C1 gates the printed κ only: it is what replaces the consensus rate by k there; the rigorous
+    # rate has the consensus rate itself in its minimum (theorem1 item 3), so C1 adds nothing to it
+    feasible = bool(base_ok and all(c.holds for c in conditions) and kap is not None and kap > 0)
     feasible_rig = bool(base_ok and kap_r is not None and kap_r > 0)
 
     bounds = bounds_rig = None
@@ -265,7 +268,7 @@ def check_design(design: Design) -> CheckReport:
             bounds = ultimate_bounds(design.agents, P_all, kap, lem.lambda_min, lem.lambda_max, rigorous=False)
         if kap_r is not None and kap_r > 0:
             bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, lem.lambda_min, lem.lambda_max, rigorous=True,
-                                         leader_pins=pins)
+                                         perturbations=perturbed)
 
     claims = _claims(design, lem, conditions, kap)
     gaps = unbounded_terms(design)

@@ -33,19 +33,42 @@ coupling of (14) exists (observer and network on the same q).
    two coefficients equal, and the rigorous virtual and filter rates are twice what is
    left. No term moves into M.
 
-6. Leader coupling (n = 2, laws as printed, ϖ_i = h_i y^d ≠ 0): (63) couples G¹ᵀz¹ where
-   (45) and the proof use G¹ᵀ(z¹ + ϖ), so (72) leaves ϖ_iᵀG_i¹z_i². With
-   |G_i¹ᵀϖ_i|² ≤ λ̄_i¹h_i²Ȳ² (Ȳ ≥ sup|y^d|, ``[analysis.bounds] leader``) and Young's
-   inequality with ρ = v = λ_min(C_i²) − 1/2 (:func:`leader_coupling_rho`), it costs half
-   the final coefficient and adds λ̄_i¹h_i²Ȳ²/(2ρ) to M.
+6. Perturbations, bounded by Young's inequality (:class:`Perturbation`): an additive signal
+   s in the derivative of z_i^q (q = 1: of the consensus part) leaves z^qᵀs in V̇. With
+   |s| ≤ s̄ on the region and ρ > 0, |z^qᵀs| ≤ (ρ/2)|z^q|² + s̄²/(2ρ); mascot takes ρ = v,
+   the coefficient v of |z^q|² itself (:func:`young_rho`), so the coefficient halves and M
+   gains s̄²/(2v); several signals on the same q share one ρ: (Σ s̄)²/(2v). For v ≤ 0 there
+   is no ρ > 0 that helps and no rate: the entry keeps 2v ≤ 0 and no M is computed. The
+   signals (:mod:`.proof_gaps` decides where each is present):
 
-Terms that are not bounded at all (the leader term of the ``tracking`` variant) are
-listed by :mod:`.proof_gaps`; a design carrying one is not certified.
+   * ``leader`` (n = 2, laws as printed, ϖ_i = h_i y^d ≠ 0): (63) couples G¹ᵀz¹ where (45)
+     and the proof use G¹ᵀ(z¹ + ϖ), so (72) leaves ϖ_iᵀG_i¹z_i², a signal of z_i² with
+     |G_i¹ᵀϖ_i| ≤ √λ̄_i¹ h_i Ȳ (Ȳ ≥ sup|y^d|, ``[analysis.bounds] leader``);
+   * ``leader_rate`` (variant ``tracking``, every agent): the first part of V is
+     ½Eᵀ𝓛(L̃)E of the tracking error E = X¹ − 1⊗y^d (item 7), whose derivative keeps
+     −z_i¹ᵀẏ^d, with Ȳ₁ ≥ sup|ẏ^d| (``[analysis.bounds] leader_rate``);
+   * ``unobserved`` (a subsystem q without an observer whose compounded disturbance D_i^q
+     = Δf^q + d^q (− Γ⁻¹W*⊙Φ with a network, (6)-(7)) is not identically 0): z^qᵀD^q
+     stays in V̇ (no D̂ cancels it), with D̄ ≥ sup|D^q| (``[analysis.bounds] unobserved``).
+
+7. The ``tracking`` variant: (36), (37), (45) use ζ = z¹ in place of z¹ + ϖ. V of (68) is
+   taken with ½Eᵀ𝓛(L̃)E, E = X¹ − 1⊗y^d, in place of ½X¹ᵀ𝓛(L̃)X¹. Since 𝓛(L̃)1⊗y^d =
+   h⊗y^d (L1 = 0), Z¹ = 𝓛(L̃)E (16): the gradient of the first part is z¹, and
+   V̇₁ = Σ_i z_i¹ᵀ(ẋ_i¹ − ẏ^d). With (8), (17), (65) and (36) with ζ = z¹,
+   ẋ_i¹ = −C¹z¹ + G¹z² + G¹ε¹ + Γ⁻¹(W̃¹⊙Φ¹) + D̃¹, which is (72) with z¹ + ϖ replaced by z¹
+   throughout, plus −z_i¹ᵀẏ^d: the cross term z¹ᵀG¹z² cancels the −z²ᵀG¹ᵀz¹ of (45) or
+   (63), and z¹ᵀΓ⁻¹(W̃¹⊙Φ¹) the update law (37) with ζ = z¹, as in the printed proof. Lemma 4
+   applies to E as to X¹: ½Eᵀ𝓛E = ½Z¹ᵀΔZ¹ ≤ ½λ_max(Δ)|Z¹|², so item 3 is unchanged.
+
+Terms that are not bounded at all (agents running different variants: V has no single
+first part for both) are listed by :mod:`.proof_gaps`; a design carrying one is not certified.
 
 κ is the minimum over all entries. A negative entry means no rate follows; its value then
 only says so (for c_i < 0 the exact figure would involve λ_min(Δ)).
 
-Ultimate bounds: (78) gives V ≤ M/κ ultimately, and ½λ_min(L(L̃))|X¹|² ≤ ½X¹ᵀL(L̃)X¹,
+Ultimate bounds: (78) gives V ≤ M/κ ultimately (for κ > 0 only: M and the radii are
+computed only for a positive rate), and ½λ_min(L(L̃))|X¹|² ≤ ½X¹ᵀL(L̃)X¹ (E in place of X¹
+for ``tracking``),
 λ_min(P)|𝒟̃|² ≤ 𝒟̃ᵀP𝒟̃, so (79) and (82) need λ_min where λ_max is printed; :class:`Bounds`
 keeps both. 𝒟̃^q is stacked as in (14), [D̃^q; D̃^q(1); ...] in blocks of m; P_i^q is checked
 against (15) for that K_i^q.
@@ -60,7 +83,7 @@ Control of High-Order MIMO Nonlinear Multi-Agent Systems", IEEE Access 11 (2023)
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,8 +92,9 @@ import scipy.linalg
 from mascot.design.model import AgentSpec
 from mascot.design.errors import DesignError
 
-__all__ = ["Term", "Condition", "Bounds", "c1_condition", "printed_terms", "rigorous_terms",
-           "kappa", "ultimate_bounds", "filter_coupling", "leader_coupling_rho"]
+__all__ = ["Term", "Condition", "Bounds", "Perturbation", "Contribution", "c1_condition", "printed_terms",
+           "rigorous_terms", "young_rho", "m_contributions", "evaluate_M", "evaluate_M_squared", "design_bound", "kappa",
+           "ultimate_bounds", "filter_coupling", "leader_coupling_rho"]
 
 
 @dataclass(frozen=True)
@@ -95,6 +119,38 @@ class Condition:
     lhs: float
     rhs: float
     holds: bool
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """A signal in the derivative of z_i^q that V̇ keeps and Young's inequality bounds (module notes, item 6).
+
+    ``kind`` is ``"leader"``, ``"leader_rate"`` or ``"unobserved"``; the bound it needs is
+    ``scale`` times the bound of that signal (√λ̄¹ h_i for ``"leader"``, else 1).
+    """
+
+    kind: str
+    agent: int
+    subsystem: int
+    scale: float
+    formula: str
+
+
+@dataclass(frozen=True)
+class Contribution:
+    """One term of M of (77): ``coefficient`` × (Σ scale × bound of each signal)².
+
+    ``signals`` are (kind, subsystem, scale) of the agent's bounded signals:
+    ``"filter"`` B̄^q (75), ``"disturbance"`` β^{qr} (76), ``"weight"`` ‖W^{q*}‖ (74),
+    and the perturbations of item 6.
+    """
+
+    agent: int
+    subsystem: int
+    kind: str
+    coefficient: float
+    signals: tuple[tuple[str, int, float], ...]
+    formula: str
 
 
 @dataclass(frozen=True)
@@ -231,14 +287,17 @@ def _backstepping(agent: AgentSpec, factor: float) -> list[Term]:
     return out
 
 
-def _filter_coupled(agent: AgentSpec, printed: list[Term]) -> list[Term]:
-    """The rigorous virtual, final and filter rates: twice the coefficients, after :func:`filter_coupling`.
+def _coefficients(agent: AgentSpec) -> list[tuple[str, int, float, str]]:
+    """The rigorous coefficients of |z^q|², |ε^q|² in −V̇, before the perturbations of item 6.
 
-    For q = 2..n−1 the virtual coefficient of z^q and the filter coefficient of ε^{q−1}
-    share the cross term of item 5; the final step (63) has the feed-forward and keeps
-    its coefficient.
+    (term, q, coefficient, formula): ``consensus`` c_i of |z_i¹(+ϖ_i)|² (72), then the
+    virtual, final and filter coefficients after the filter coupling of item 5 (for
+    q = 2..n−1 the virtual coefficient of z^q and the filter coefficient of ε^{q−1} share
+    that cross term; the final step (63) has the feed-forward and keeps its coefficient).
     """
     i = agent.index
+    c = _lmin(agent.C[0]) - (_g_bound(agent, 1) + 1) / 2  # (72)
+    printed = _backstepping(agent, 1.0)
     coef = {(t.term, t.subsystem): t.value for t in printed}
     form = {(t.term, t.subsystem): t.formula for t in printed}
     for q in range(2, len(agent.C)):
@@ -247,8 +306,20 @@ def _filter_coupled(agent: AgentSpec, printed: list[Term]) -> list[Term]:
         coef[("virtual", q)], coef[("filter", q - 1)] = v, f
         form[("virtual", q)] += f" − ρ_{i}^{q}/2"
         form[("filter", q - 1)] += f" − λ_max((Υ_{i}^{q-1})^-1)²/(2ρ_{i}^{q})"
-    return [Term(t.term, i, t.subsystem, 2 * coef[(t.term, t.subsystem)], f"2[{form[(t.term, t.subsystem)]}]")
-            for t in printed]
+    return [("consensus", 1, c, f"λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2")] + [
+        (t.term, t.subsystem, coef[(t.term, t.subsystem)], form[(t.term, t.subsystem)]) for t in printed]
+
+
+def young_rho(agent: AgentSpec, q: int) -> float:
+    """ρ of item 6 for subsystem q: the coefficient v of |z^q|² (q = 1: c_i of the consensus part) itself.
+
+    ρ = v leaves v − ρ/2 = v/2 of the coefficient and adds (Σ s̄)²/(2v) to M; for v ≤ 0
+    there is no rate, whatever ρ.
+    """
+    for term, sub, value, _ in _coefficients(agent):
+        if sub == q and term in ("consensus", "virtual", "final") and (term == "consensus") == (q == 1):
+            return value
+    raise DesignError(f"no coefficient of |z^{q}|² (the order is {len(agent.C)})", key=f"agents[{agent.index}].C")
 
 
 def c1_condition(agent: AgentSpec, lambda_max_delta: float) -> Condition:
@@ -307,33 +378,32 @@ def filter_coupling(v: float, f: float, sigma: float) -> tuple[float, float, flo
 
 
 def leader_coupling_rho(agent: AgentSpec) -> float:
-    """ρ of item 6 (n = 2, as printed): ρ = λ_min(C_i²) − 1/2, the final coefficient v itself.
-
-    |ϖ_iᵀG_i¹z_i²| ≤ (ρ/2)|z_i²|² + λ̄_i¹h_i²Ȳ²/(2ρ) leaves v − ρ/2 = v/2 of the final
-    coefficient (rate v, half the rate without the term) and adds λ̄_i¹h_i²Ȳ²/(2ρ) to M.
-    """
-    return _lmin(agent.C[1]) - 0.5
+    """ρ of item 6 for the ``leader`` signal (n = 2, as printed): :func:`young_rho` of q = 2, λ_min(C_i²) − 1/2."""
+    return young_rho(agent, 2)
 
 
 def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_delta: float, *,
-                   leader_coupled: bool = False) -> list[Term]:
+                   perturbed: Collection[int] = ()) -> list[Term]:
     """The largest rates that follow from V of (68) and the bounds (72)-(76).
 
     ``consensus`` 2[λ_min(C^1) − (λ̄^1+1)/2]/λ_max(Δ) replaces k; virtual, final and filter
-    are twice the printed values (after the filter coupling of item 5; with
-    ``leader_coupled``, n = 2 and the laws as printed with ϖ_i ≠ 0, the final rate is
-    halved by item 6's Young bound, :func:`leader_coupling_rho`); observer is λ_min(P^-1/2 S P^-1/2); network is
+    are twice the printed values (after the filter coupling of item 5); every q in
+    ``perturbed`` (a signal of item 6 enters z^q: q = 1 is the consensus part) has its
+    coefficient halved by Young's inequality with ρ = v (:func:`young_rho`; a coefficient
+    ≤ 0 stays as it is: no rate); observer is λ_min(P^-1/2 S P^-1/2); network is
     2[λ(λ_min(Γ^-1) − λ_max(Γ^-1)/(2π)) − b Σ_ℓ ι λ_max(Γ^-1 kᵀk Γ^-1)]. See the module notes.
-    Parameters as :func:`printed_terms`, plus λ_max(Δ) > 0 of (28).
+    Parameters as :func:`printed_terms`, plus λ_max(Δ) > 0 of (28) and ``perturbed``.
     """
     i, delta = agent.index, _positive(lambda_max_delta, "lambda_max_delta")
-    c = _lmin(agent.C[0]) - (_g_bound(agent, 1) + 1) / 2  # (72)
-    terms = [Term("consensus", i, 1, 2 * c / delta,  # (28), (72)
-                  f"2[λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2]/λ_max(Δ)")] + _filter_coupled(agent, _backstepping(agent, 1.0))
-    if leader_coupled and len(agent.C) == 2:  # item 6: ϖᵀG¹z² absorbed with ρ = v
-        terms = [Term(t.term, t.agent, t.subsystem, t.value / 2 if t.value > 0 else t.value,
-                      f"{t.formula}/2 (ϖ_{i}ᵀG_{i}¹z_{i}² by Young, ρ = λ_min(C_{i}^2) − 1/2)")
-                 if t.term == "final" else t for t in terms]
+    terms = []
+    for term, q, v, f in _coefficients(agent):
+        young = q in perturbed and term in ("consensus", "virtual", "final") and v > 0
+        value = v / 2 if young else v  # item 6: ρ = v
+        f = f"{f} − ρ/2, ρ = {'c' if term == 'consensus' else 'v'} (Young, item 6)" if young else f
+        if term == "consensus":  # (28), (72)
+            terms.append(Term(term, i, 1, 2 * value / delta, f"2[{f}]/λ_max(Δ)"))
+        else:
+            terms.append(Term(term, i, q, 2 * value, f"2[{f}]"))
     for q in agent.observer.subsystems if agent.observer else ():
         S, Pq, f = _observer_S(agent, q, P.get(q))
         mu = float(scipy.linalg.eigh((S + S.T) / 2, Pq, eigvals_only=True)[0])  # S − μP ⪰ 0
@@ -345,6 +415,94 @@ def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_del
                           f"2[λ_{i}^{q}(λ_min(Γ^-1) − λ_max(Γ^-1)/(2π_{i}^{q})) − "
                           f"b_{i}^{q} Σ_ℓ ι λ_max(Γ^-1 kᵀk Γ^-1)]"))
     return terms
+
+
+def m_contributions(agent: AgentSpec, *, rigorous: bool,
+                    perturbations: Sequence[Perturbation] = ()) -> list[Contribution]:
+    """The terms of M of (77) for one agent (:class:`Contribution`), the one definition of M.
+
+    Printed (``rigorous`` False): ½B̄^q² (75), a^q β^{qr2} (76), (λπ/2)‖W^{q*}‖² (74), as (77)
+    prints them. Rigorous: the network part times λ_max((Γ^q)^-1) (item 4), and one term
+    (Σ scale s̄)²/(2ρ_q) per perturbed q (item 6; none where ρ_q = v ≤ 0: then no rate).
+    """
+    i, an = agent.index, agent.analysis
+    out = [Contribution(i, q, "filter", 0.5, (("filter", q, 1.0),), f"½(B̄_{i}^{q})²")  # (75)
+           for q in range(1, len(agent.C))]
+    for q in agent.observer.subsystems if agent.observer else ():
+        out.append(Contribution(i, q, "disturbance", _constant(an.a, q, "analysis.a", agent),  # (76)
+                                (("disturbance", q, 1.0),), f"a_{i}^{q}(β_{i}^{q})²"))
+    for q in agent.network.subsystems if agent.network else ():
+        lam, pi, Gi, _ = _network(agent, q)
+        c = _lmax(Gi) if rigorous else 1.0
+        out.append(Contribution(i, q, "weight", lam * pi / 2 * c, (("weight", q, 1.0),),  # (74), item 4
+                                f"(λ_{i}^{q}π_{i}^{q}/2){' λ_max(Γ^-1)' if rigorous else ''}‖W_{i}^{q}*‖²"))
+    if rigorous:
+        by_q: dict[int, list[Perturbation]] = {}
+        for p in perturbations:
+            by_q.setdefault(p.subsystem, []).append(p)
+        for q, ps in sorted(by_q.items()):
+            rho = young_rho(agent, q)
+            if rho > 0:  # item 6
+                out.append(Contribution(i, q, "perturbation", 1 / (2 * rho),
+                                        tuple((p.kind, q, p.scale) for p in ps),
+                                        f"({' + '.join(p.formula for p in ps)})²/(2ρ_{i}^{q})"))
+    return out
+
+
+def evaluate_M(contributions: Sequence[Contribution], bound: Callable[[int, str, int], object]):
+    """M = Σ coefficient × (Σ scale × bound)² with ``bound(agent, kind, q)`` the bound of each signal.
+
+    ``bound`` returns a number (then M is a float, or None when a bound is None) or a
+    CasADi expression (``mascot refute``: the value of the signal's norm at a state).
+    """
+    M = 0.0
+    for c in contributions:
+        inner = 0.0
+        for kind, q, scale in c.signals:
+            b = bound(c.agent, kind, q)
+            if b is None:
+                return None
+            inner = inner + scale * b
+        M = M + c.coefficient * inner * inner
+    return M
+
+
+def evaluate_M_squared(contributions: Sequence[Contribution], norm2: Callable[[int, str, int], object]):
+    """M from the squares of the signals' norms (``norm2(agent, kind, q)``), smooth where they vanish.
+
+    A term of one signal is exact: coefficient × scale² × norm². A term of K signals uses
+    (Σ_k a_k)² ≤ K Σ_k a_k², an upper bound of :func:`evaluate_M` (so a state where
+    V̇ + κV exceeds this M exceeds the exact one too). For ``mascot refute``, whose
+    gradient-based search needs M differentiable at zero signals.
+    """
+    M = 0.0
+    for c in contributions:
+        parts = [scale * scale * norm2(c.agent, kind, q) for kind, q, scale in c.signals]
+        total = parts[0]
+        for extra in parts[1:]:
+            total = total + extra
+        M = M + c.coefficient * len(parts) * total
+    return M
+
+
+_BOUND_ATTR = {"filter": "filter_bound", "disturbance": "disturbance_bound", "weight": "weight_bound",
+               "unobserved": "unobserved_bound"}
+
+
+def design_bound(agents: Sequence[AgentSpec]) -> Callable[[int, str, int], float | None]:
+    """``bound(agent, kind, q)`` from the agents' ``[analysis.bounds]`` (None where not given)."""
+    by = {a.index: a for a in agents}
+
+    def bound(agent: int, kind: str, q: int) -> float | None:
+        an = by[agent].analysis
+        if kind == "leader":
+            return an.leader_bound
+        if kind == "leader_rate":
+            return an.leader_rate_bound
+        value = getattr(an, _BOUND_ATTR[kind]).get(q)
+        return None if value is None else float(value)
+
+    return bound
 
 
 def kappa(terms: Sequence[Term]) -> tuple[float, Term]:
@@ -360,7 +518,8 @@ def kappa(terms: Sequence[Term]) -> tuple[float, Term]:
 
 def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.ndarray],
                     kappa: float, lambda_min_L: float, lambda_max_L: float, *,
-                    rigorous: bool = False, leader_pins: Mapping[int, float] | None = None) -> Bounds | None:
+                    rigorous: bool = False, perturbations: Mapping[int, Sequence[Perturbation]] | None = None,
+                    bound: Callable[[int, str, int], float | None] | None = None) -> Bounds | None:
     r"""M of (77) and the radii (79)-(82).
 
     .. math::
@@ -368,7 +527,8 @@ def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.
         M = \sum_i\Big[\sum_{q<n}\tfrac12\bar B_i^{q2} + \sum_{obs\ q} a_i^q(\beta_i^{qr})^2
             + \sum_{net\ q}\tfrac{\lambda_i^q\pi_i^q}2 \|W_i^{q*}\|^2\Big]
 
-    (rigorous=True: network part times λ_max((Γ_i^q)^-1)); radii as in :class:`Bounds`.
+    (rigorous=True: network part times λ_max((Γ_i^q)^-1) and the perturbations of item 6,
+    :func:`m_contributions`); radii as in :class:`Bounds`.
 
     Parameters
     ----------
@@ -379,40 +539,29 @@ def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.
     lambda_min_L, lambda_max_L : float
         Extreme eigenvalues of L(L̃) = (L + H) ⊗ I_m (Lemma 4).
     rigorous : bool
-        Use the corrected network part of M (module notes, item 4).
-    leader_pins : mapping of int to float, optional
-        Agent -> h_i for the agents whose ϖ_iᵀG_i¹z_i² is bounded into M (item 6, rigorous
-        only): adds λ̄_i¹h_i²Ȳ²/(2ρ_i), Ȳ from ``[analysis.bounds] leader`` (None without it).
+        M of the rigorous rate (module notes, items 4 and 6).
+    perturbations : mapping of int to sequence of Perturbation, optional
+        Agent -> the signals of item 6 bounded into M (rigorous only; :mod:`.proof_gaps`).
+    bound : callable(agent, kind, q), optional
+        The bound of each signal (default :func:`design_bound`: the design's ``[analysis.bounds]``).
 
     Returns
     -------
     Bounds or None
-        None when kappa <= 0 or any agent lacks a filter, disturbance or weight bound.
+        None when kappa <= 0 (no bound follows from (78)) or a bound M needs is not given.
     """
     if not kappa > 0:
         return None
     if not _positive(lambda_min_L, "lambda_min_L") <= _positive(lambda_max_L, "lambda_max_L"):
         raise DesignError("expected λ_min(L(L̃)) <= λ_max(L(L̃))", key="lambda_max_L")
-    M, D, D_printed = 0.0, {}, {}
-    for ag in agents:
-        an, obs, net = ag.analysis, ag.observer, ag.network
-        for q in range(1, len(ag.C)):
-            if an.filter_bound.get(q) is None:
-                return None
-            M += 0.5 * an.filter_bound[q] ** 2  # (75)
-        for q in obs.subsystems if obs else ():
-            if an.disturbance_bound.get(q) is None:
-                return None
-            M += _constant(an.a, q, "analysis.a", ag) * an.disturbance_bound[q] ** 2  # (76)
-        for q in net.subsystems if net else ():
-            if an.weight_bound.get(q) is None:
-                return None
-            lam, pi, Gi, _ = _network(ag, q)
-            M += lam * pi / 2 * (_lmax(Gi) if rigorous else 1.0) * an.weight_bound[q] ** 2  # (74)
-        if rigorous and leader_pins and ag.index in leader_pins:  # item 6
-            if an.leader_bound is None:
-                return None
-            M += _g_bound(ag, 1) * leader_pins[ag.index] ** 2 * an.leader_bound ** 2 / (2 * leader_coupling_rho(ag))
+    perturbations = perturbations or {}
+    contributions = [c for ag in agents
+                     for c in m_contributions(ag, rigorous=rigorous, perturbations=perturbations.get(ag.index, ()))]
+    M = evaluate_M(contributions, bound or design_bound(agents))
+    if M is None:
+        return None
+    M = float(M)
+    D, D_printed = {}, {}
     for ag in agents:
         for q in ag.observer.subsystems if ag.observer else ():
             Pq = _check_P(ag, q, P.get((ag.index, q)))

@@ -33,7 +33,9 @@ from .blocks import Block, BlockSolver, Choice
 from .design import (GraphSpectrum, agent_signature, apply_constants, blocks_of, bounds_given,
                            graph_spectrum)
 from .certificate import Certificate, certify
-from mascot.verify.theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
+from mascot.verify.proof_gaps import perturbations
+from mascot.verify.theorem1 import (Condition, Term, c1_condition, design_bound, evaluate_M, kappa, m_contributions,
+                                    printed_terms, rigorous_terms, ultimate_bounds)
 
 __all__ = ["A_MAX", "PI_MAX", "BlockConstants", "ConstantsResult", "GraphSpectrum", "graph_spectrum",
            "synth_constants", "apply_constants"]
@@ -134,11 +136,13 @@ def synth_constants(design: Design, *, a_max: float = A_MAX, pi_max: float = PI_
     lem = graph_spectrum(design)
     lmd = lem.lambda_max_delta
     bs = BlockSolver(rigorous, float(a_max), float(pi_max), solver)
+    perturbed = perturbations(design) if rigorous else {}  # theorem1 item 6, as check_design
     groups: dict[bytes, list[AgentSpec]] = {}
     for ag in design.agents:  # identical agents: evaluated once, on the first of them
-        groups.setdefault(agent_signature(ag), []).append(ag)
+        groups.setdefault(agent_signature(ag, perturbed.get(ag.index, ())), []).append(ag)
     reps = [members[0] for members in groups.values()]
-    fixed = [t for ag in reps for t in (rigorous_terms(_bare(ag), {}, lmd) if rigorous else printed_terms(_bare(ag), {}))]
+    fixed = [t for ag in reps for t in (rigorous_terms(_bare(ag), {}, lmd, perturbed=_qs(perturbed, ag))
+                                        if rigorous else printed_terms(_bare(ag), {}))]
     conditions = []
     for members in groups.values():
         c = c1_condition(members[0], lmd)
@@ -158,8 +162,9 @@ def synth_constants(design: Design, *, a_max: float = A_MAX, pi_max: float = PI_
         agents.sort()
     top = {k: bs.max_level(blk) for k, (blk, _, _) in distinct.items()}
     t_max = min([kappa_fixed, *top.values()])
-    use_M = t_max > 0 and bounds_given(design) and bool(distinct)
-    level = _best_level(design, distinct, counts, bs, t_max) if use_M else None
+    M0 = _fixed_M(design, perturbed, rigorous)  # the parts of M no block's constants change
+    use_M = t_max > 0 and M0 is not None and bounds_given(design) and bool(distinct)
+    level = _best_level(M0, distinct, counts, bs, t_max) if use_M else None
     choices = {k: bs.choose(blk, level if use_M else top[k], use_M) for k, (blk, _, _) in distinct.items()}
     Qs = {}
     for k, (blk, _, _) in distinct.items():
@@ -179,12 +184,23 @@ def synth_constants(design: Design, *, a_max: float = A_MAX, pi_max: float = PI_
     constants.sort(key=lambda c: (c.agent, c.subsystem))
     new = apply_constants(design, constants)
     return _evaluate(new, constants, [new.agents[ag.index - 1] for ag in reps], fixed, conditions, distinct, bs,
-                     lem, use_M)
+                     lem, use_M, perturbed)
 
 
-def _best_level(design: Design, distinct, counts, bs: BlockSolver, t_max: float) -> float:
+def _qs(perturbed: dict, agent: AgentSpec) -> set[int]:
+    return {p.subsystem for p in perturbed.get(agent.index, ())}
+
+
+def _fixed_M(design: Design, perturbed: dict, rigorous: bool) -> float | None:
+    """The filter and perturbation parts of M (theorem1.m_contributions), None when a bound is not given."""
+    parts = [c for ag in design.agents for c in m_contributions(_bare(ag), rigorous=rigorous,
+                                                                perturbations=perturbed.get(ag.index, ()))]
+    M = evaluate_M(parts, design_bound(design.agents))
+    return None if M is None else float(M)
+
+
+def _best_level(M0: float, distinct, counts, bs: BlockSolver, t_max: float) -> float:
     """The level minimising M/level, M the (77) sum (quasi-convex: M is convex in the level)."""
-    M0 = sum(0.5 * ag.analysis.filter_bound[q] ** 2 for ag in design.agents for q in range(1, design.system.order))
 
     def ratio(t: float) -> float:
         total = M0
@@ -200,7 +216,8 @@ def _best_level(design: Design, distinct, counts, bs: BlockSolver, t_max: float)
     return min((float(res.x), t_max), key=ratio)
 
 
-def _evaluate(new: Design, constants, reps, fixed, conditions, distinct, bs, lem, use_M) -> ConstantsResult:
+def _evaluate(new: Design, constants, reps, fixed, conditions, distinct, bs, lem, use_M,
+              perturbed: dict) -> ConstantsResult:
     P = {(c.agent, c.subsystem): c.P for c in constants if c.P is not None}
     terms, terms_r, undefined = [], [], False
     for ag in reps:  # κ terms of (77) re-evaluated on the constants found
@@ -210,14 +227,16 @@ def _evaluate(new: Design, constants, reps, fixed, conditions, distinct, bs, lem
             undefined = True
             continue
         terms += printed_terms(ag, Pa)
-        terms_r += rigorous_terms(ag, Pa, lem.lambda_max_delta)
+        terms_r += rigorous_terms(ag, Pa, lem.lambda_max_delta, perturbed=_qs(perturbed, ag))
     kap, bind = kappa(terms) if terms and not undefined else (None, None)
     kap_r, bind_r = kappa(terms_r) if terms_r and not undefined else (None, None)
     goal = kap_r if bs.rigorous else kap
-    feasible = bool(goal is not None and goal > 0 and all(c.holds for c in conditions))
+    # C1 gates the printed κ only (check_design: the rigorous rate holds the consensus rate itself)
+    feasible = bool(goal is not None and goal > 0 and (bs.rigorous or all(c.holds for c in conditions)))
     bound = None
     if feasible and use_M:
-        b = ultimate_bounds(new.agents, P, goal, lem.lambda_min, lem.lambda_max, rigorous=bs.rigorous)
+        b = ultimate_bounds(new.agents, P, goal, lem.lambda_min, lem.lambda_max, rigorous=bs.rigorous,
+                            perturbations=perturbed)
         bound = None if b is None else b.z_radius
     cert = None if feasible else certify(fixed, conditions, distinct, bs)
     if not feasible and cert is None:

@@ -66,7 +66,7 @@ def bounds_given(design: Design) -> bool:
             return False
         if any(an.weight_bound.get(q) is None for q in (ag.network.subsystems if ag.network else ())):
             return False
-    return True
+    return True  # the perturbations' bounds (leader, leader_rate, unobserved): constants._fixed_M
 
 
 def apply_constants(design: Design, constants: list) -> Design:
@@ -110,9 +110,14 @@ def _bytes(x) -> bytes:
     return a.tobytes() + bytes(str(a.shape), "ascii")
 
 
-def agent_signature(agent: AgentSpec) -> bytes:
-    """A digest of every number of an agent that Theorem 1 reads (not its index or initial state)."""
+def agent_signature(agent: AgentSpec, perturbations: tuple = ()) -> bytes:
+    """A digest of every number of an agent that Theorem 1 reads (not its index or initial state).
+
+    ``perturbations`` (:func:`mascot.verify.proof_gaps.perturbations` of the agent) count:
+    they halve coefficients and add to M.
+    """
     parts = [repr((agent.k, agent.g_bounds)).encode(), *map(_bytes, agent.C), b"|", *map(_bytes, agent.Upsilon)]
+    parts += [repr([(p.kind, p.subsystem, p.scale) for p in perturbations]).encode()]
     if agent.observer:
         ob = agent.observer
         parts += [repr((ob.order, ob.subsystems)).encode()] + [_bytes(k) for q in ob.subsystems for k in ob.gains[q]]
@@ -122,7 +127,8 @@ def agent_signature(agent: AgentSpec) -> bytes:
         parts += [_bytes(nw.learning_gain[q]) for q in nw.subsystems]
     an = agent.analysis
     parts += [repr([sorted(d.items()) for d in (an.a, an.b, an.pi, an.filter_bound, an.disturbance_bound,
-                                               an.weight_bound)]).encode()]
+                                               an.weight_bound, an.unobserved_bound)]).encode()]
+    parts += [repr((an.leader_bound, an.leader_rate_bound)).encode()]
     parts += [_bytes(an.Q[q]) for q in sorted(an.Q)]
     return hashlib.sha256(b"\x00".join(parts)).digest()
 
