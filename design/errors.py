@@ -11,12 +11,13 @@ cross toolchain, QEMU), :class:`ToolError`, of which a failed build is a
 :class:`BuildError`.
 
 The command line maps them to exit codes: DesignError and UsageError 2, SolverError 3,
-ToolError (BuildError) 5.
+ToolError (BuildError) 5, ContradictionError (a run against a certificate: a defect) 4.
 """
 
 from __future__ import annotations
 
-__all__ = ["MascotError", "DesignError", "UsageError", "SolverError", "ToolError", "BuildError", "MascotWarning"]
+__all__ = ["MascotError", "DesignError", "UsageError", "SolverError", "ToolError", "BuildError", "ContradictionError",
+           "MascotWarning"]
 
 
 class MascotError(Exception):
@@ -98,6 +99,11 @@ class ToolError(MascotError, RuntimeError):
 
 class BuildError(ToolError):
     """The C compiler or make failed, or is missing (a :class:`ToolError`, exit code 5)."""
+
+
+class ContradictionError(MascotError, RuntimeError):
+    """A result contradicts a certificate mascot issued (a certified design's run leaves its region or
+    diverges): a defect in mascot, reported with the time, agent and signal (exit code 4)."""
 
 
 class MascotWarning(UserWarning):

@@ -623,6 +623,16 @@ class _Resolver:
             else:
                 x = as_number(v, key, positive=True)
                 consts[name] = {q: x for q in range(1, n + 1)}
+        fw = sec.get("filter_weight", 1.0)  # ρ_B of (75), docs/check.md §4e
+        if isinstance(fw, list):
+            if len(fw) != n - 1:
+                raise DesignError(f"expected a number or {n - 1} numbers (q = 1..n-1), found {len(fw)}",
+                                  key=sec.key("filter_weight"))
+            filter_weight = {q: as_number(x, f"{sec.key('filter_weight')}[{q}]", positive=True)
+                             for q, x in enumerate(fw, start=1)}
+        else:
+            x = as_number(fw, sec.key("filter_weight"), positive=True)
+            filter_weight = {q: x for q in range(1, n)}
         bounds = sec.get("bounds", {}) or {}
         bkey = sec.key("bounds")
         filt: dict[int, float] = {}
@@ -641,7 +651,7 @@ class _Resolver:
         unobserved = self._bound_table(bounds.get("unobserved"), unobserved_q, f"{bkey}.unobserved", partial=True)
         return AnalysisSpec(Q=Q, a=consts["a"], b=consts["b"], pi=consts["pi"],
                             filter_bound=filt, disturbance_bound=dist, weight_bound=weight, leader_bound=leader,
-                            leader_rate_bound=rate, unobserved_bound=unobserved)
+                            leader_rate_bound=rate, unobserved_bound=unobserved, filter_weight=filter_weight)
 
     @staticmethod
     def _bound_table(value: Any, subs: tuple[int, ...], key: str, partial: bool = False) -> dict[int, float]:

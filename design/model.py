@@ -139,6 +139,9 @@ class AnalysisSpec:
         q -> Q_i^q of (15), (m r) x (m r), symmetric positive definite; observer q only.
     a, b, pi : dict of int to float
         q -> a_i^q, b_i^q, pi_i^q > 0 of (76) and (74), q = 1..n.
+    filter_weight : dict of int to float
+        q -> ρ_B > 0 of the filter coupling ε^qᵀB^q ≤ (ρ_B/2)|ε^q|² + |B^q|²/(2ρ_B) (75),
+        q = 1..n-1; the paper's (75) is ρ_B = 1 (docs/check.md §4e).
     filter_bound : dict of int to float or None
         q -> B-bar_i^q of (67) (a bound on ||B_i^q||), q = 1..n-1, when given.
     disturbance_bound : dict of int to float or None
@@ -166,6 +169,7 @@ class AnalysisSpec:
     leader_bound: float | None = None
     leader_rate_bound: float | None = None
     unobserved_bound: dict[int, float] = field(default_factory=dict)
+    filter_weight: dict[int, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -141,6 +141,7 @@ class AnalysisModel(_Section):
     a: Any = None
     b: Any = None
     pi: Any = None
+    filter_weight: Any = None
     bounds: BoundsModel | None = None
 
 

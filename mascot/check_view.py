@@ -20,7 +20,10 @@ def _fmt(x: float | None, digits: int = 6) -> str:
     return f"{x:.{digits}g}".replace("-", "−")
 
 
-_VERDICT = {"certified": "[bold green]CERTIFIED[/bold green] (the rigorous rate of Theorem 1 is positive)",
+_VERDICT = {"certified": "[bold green]CERTIFIED[/bold green] (a positive rigorous rate and an invariant region "
+                         "holding the initial states)",
+            "rate-only": "[bold yellow]RATE-ONLY[/bold yellow] (the rigorous rate is positive, but no invariant "
+                         "region holding the initial states was established)",
             "printed-only": "[bold yellow]PRINTED-ONLY[/bold yellow] (the paper's inequality holds, the sound one "
                             "does not)",
             "not feasible": "[bold red]NOT FEASIBLE[/bold red]"}
@@ -103,20 +106,46 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
             t.add_row(c.name, show(c.claimed), show(c.computed), "[green]agrees[/green]" if c.agrees else "[red]disagrees[/red]")
         con.print(t)
 
-    if report.bounds is not None:
-        b = report.bounds
-        con.print(f"M = {_fmt(b.M)}; ultimate bounds (79)-(81): ‖X¹‖ ≤ {_fmt(b.X_radius)}, "
-                  f"‖z‖, ‖W̃‖ ≤ {_fmt(b.z_radius)}")
-    kap = _fmt(report.kappa)
-    kap_r = _fmt(report.kappa_rigorous)
-    bind = report.binding
-    where = f" (binding: {bind.term}, agent {bind.agent}" + (f", q = {bind.subsystem})" if bind.subsystem else ")") if bind else ""
-    con.print(f"κ printed = {kap}{where}; κ rigorous = {kap_r}")
+    tracking = {a.variant for a in design.agents} == {"tracking"}  # the rigorous V measures E (docs/check.md §4c)
+    for label, b in (("printed κ", report.bounds), ("rigorous rate", report.bounds_rigorous)):
+        if b is not None:  # each rate with its own M (docs/check.md §5)
+            first = "‖E‖ = ‖X¹ − 1⊗y^d‖" if tracking and b.rigorous else "‖X¹‖"
+            con.print(f"{label} {_fmt(b.kappa)}: M = {_fmt(b.M)}; ultimately (79)-(81) {first} ≤ "
+                      f"{_fmt(b.X_radius)}, ‖z‖, ‖W̃‖ ≤ {_fmt(b.z_radius)}")
+    con.print(f"κ printed = {_fmt(report.kappa)}{_binding(report.binding)}; "
+              f"rigorous rate = {_fmt(report.kappa_rigorous)}{_binding(report.binding_rigorous)}")
+    _print_region(con, report)
     for r in report.reasons:
         con.print(f"  • {r}")
+    region = "" if report.region is None else (", an invariant region holds the initial states"
+                                                 if report.region.certified else ", no invariant region")
     con.print(f"Verdict: {_VERDICT[report.verdict].split(' (')[0]}: printed κ {'> 0' if report.feasible else 'not > 0'}, "
               f"rigorous rate {'> 0' if report.feasible_rigorous else 'not > 0'}"
-              + (", a term of V̇ is left unbounded" if report.unbounded_terms else "") + ".")
+              + (", a term of V̇ is left unbounded" if report.unbounded_terms else "") + region + ".")
+
+
+def _print_region(con: Console, report: CheckReport) -> None:
+    """The region certificate: the invariant level, V at the initial states, the ultimate bounds."""
+    r = report.region
+    if r is None:
+        return
+    if not r.certified:
+        con.print(f"Region: none established: {escape(r.reason)}")
+        return
+    A = r.amplitude
+    track, cons = max(r.tracking_bound), max(r.consensus_bound)
+    pct = (lambda v: f" ({_fmt(100 * v / A, 4)} % of the leader's amplitude {_fmt(A, 4)})") if A > 0 else (
+        lambda v: "")
+    con.print(f"Region: Ω = {{V ≤ p}} with p = {_fmt(r.p0, 4)} is invariant and holds the initial states "
+              f"(V₀ = {_fmt(r.V0, 4)}); ultimately V ≤ {_fmt(r.p_final, 4)}, so for every agent "
+              f"|y_i − y^d| ≤ {_fmt(track, 4)}{pct(track)} and |z_i¹| ≤ {_fmt(cons, 4)} "
+              f"(rigorous rate {_fmt(r.kappa)}; time enclosed over [0, 10¹⁵ s]; {r.seconds:.2g} s)")
+
+
+def _binding(term) -> str:
+    if term is None:
+        return ""
+    return f" (binding: {term.term}, agent {term.agent}" + (f", q = {term.subsystem})" if term.subsystem else ")")
 
 
 def _generic(formula: str, agent: int) -> str:

@@ -21,7 +21,8 @@ from typing import Annotated, Literal, NoReturn, Optional
 import typer
 from typer.core import TyperCommand, TyperGroup
 
-from mascot.design.errors import DesignError, MascotWarning, SolverError, ToolError, UsageError
+from mascot.design.errors import (ContradictionError, DesignError, MascotWarning, SolverError, ToolError,
+                                  UsageError)
 
 __all__ = ["app", "main"]
 
@@ -84,17 +85,24 @@ def check(design: DesignArg = None, json_out: JsonOpt = False,
           printed: Annotated[bool, typer.Option("--printed", help="Exit 0 when the paper's printed inequality "
                                                 "holds (κ of (77) > 0), even if the sound one does not.")] = False,
           ) -> None:
-    """Check Lemma 4, the observer Lyapunov equations (15) and Theorem 1: certified, printed-only or not feasible.
+    """Check Lemma 4, the observer equations (15), Theorem 1 and a region: certified, rate-only, printed-only, not feasible.
 
-    Exit 0 when the design is certified (the rigorous rate is positive and nothing in
-    V̇ is left unbounded), 1 when not, 2 on bad input. With --printed: exit 0 when the
-    printed κ > 0 (the meaning before the verdicts).
+    Exit 0 when the design is certified (the rigorous rate is positive, nothing in V̇ is
+    left unbounded, and an invariant sublevel set of V holds the initial states), 1 when
+    not, 2 on bad input. With --printed: exit 0 when the printed κ > 0 (the meaning
+    before the verdicts).
     """
     from mascot.design.loader import load_design
     from mascot.verify.check import check_design
 
+    from .simulate_cmd import Screen
+
     d = load_design(design)
-    report = check_design(d)
+    screen = Screen()
+    try:
+        report = check_design(d, progress=screen.step)
+    finally:
+        screen.close()
     if json_out:
         typer.echo(json.dumps(report.to_json(), indent=2, ensure_ascii=False))
     else:
@@ -155,7 +163,7 @@ def simulate(
 
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
                                  t_final=t_final, step=step, method=method, out=out, force=force,
-                                 quiet=json_out or quiet, lyapunov=not no_lyapunov, backend=backend,
+                                 quiet=quiet, lyapunov=not no_lyapunov, backend=backend,
                                  full_trajectory=full_trajectory, agents=agents, output_step=output_step)
     _emit(summary, code, json_out, print_simulate)
 
@@ -217,12 +225,12 @@ def refute(
 
     M is taken at that state: the smallest M for which the theorem's hypotheses hold
     there. Exit 0 when nothing was refuted (no counterexample found in the region with
-    these starts: not a proof), 1 when a rate was refuted, 2 on bad input.
+    these starts: not a proof), 1 when a rate was refuted, 6 when there was nothing to
+    attack (no rate asked is positive), 2 on bad input.
     """
     from .refute_cmd import print_refute, run_refute
 
-    summary, code = run_refute(design, rate=rate, region=region, starts=starts, samples=samples, seed=seed,
-                               quiet=json_out)
+    summary, code = run_refute(design, rate=rate, region=region, starts=starts, samples=samples, seed=seed)
     _emit(summary, code, json_out, print_refute)
 
 
@@ -407,6 +415,8 @@ def main(argv: list[str] | None = None) -> None:
         _fail(2, f"error: {exc}")
     except ToolError as exc:
         _fail(5, f"tool error: {exc}")
+    except ContradictionError as exc:
+        _fail(4, f"error: {exc}")
     except SolverError as exc:
         _fail(3, f"solver error: {exc}")
     except KeyboardInterrupt:

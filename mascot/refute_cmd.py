@@ -1,8 +1,9 @@
 """The work behind ``mascot refute``: options -> the search of :mod:`mascot.simulate.refute` -> a summary.
 
 Exit codes: 0 when no rate was refuted within the budget (never a proof: "no
-counterexample found in region R with N starts"), 1 when a rate was refuted, 2 on bad
-input, 3 on a solver failure.
+counterexample found in region R with N starts"), 1 when a rate was refuted, 6 when
+there was nothing to attack (no rate asked is positive: (77) then claims no decay), 2 on
+bad input, 3 on a solver failure. The JSON's ``status`` says the same in words.
 """
 
 from __future__ import annotations
@@ -10,8 +11,9 @@ from __future__ import annotations
 import math
 
 from mascot.design.errors import UsageError
+from mascot.design.limits import MAX_MAGNITUDE
 
-__all__ = ["run_refute", "print_refute", "RATES"]
+__all__ = ["run_refute", "print_refute", "RATES", "EXIT"]
 
 #: ``--rate`` choices.
 RATES = ("printed", "rigorous", "both")
@@ -29,27 +31,31 @@ def run_refute(design_path, *, rate: str = "both", region: float = 1e6, starts: 
         raise UsageError(f"expected one of {', '.join(RATES)}, found {rate!r}", option="--rate")
     if not (math.isfinite(region) and region > 0):
         raise UsageError(f"must be a finite number > 0, found {region}", option="--region")
+    if region > MAX_MAGNITUDE:  # states beyond it overflow the closed loop's arithmetic (docs/limits.md)
+        raise UsageError(f"must be at most {MAX_MAGNITUDE:g}, found {region:g}", option="--region")
+    if not 0 <= seed < 2 ** 63:
+        raise UsageError(f"must be an integer from 0 to 2^63 − 1, found {seed}", option="--seed")
     if not 1 <= starts <= MAX_STARTS:
         raise UsageError(f"must be between 1 and {MAX_STARTS}, found {starts}", option="--starts")
     if not 1 <= samples <= MAX_SAMPLES:
         raise UsageError(f"must be between 1 and {MAX_SAMPLES}, found {samples}", option="--samples")
     design = load_design(design_path)
     rates = ("printed", "rigorous") if rate == "both" else (rate,)
-    result = _with_status(lambda say: refute(design, rates=rates, region=region, starts=starts, samples=samples,
-                                             seed=seed, progress=say), quiet)
+    from .simulate_cmd import Screen
+
+    screen = Screen(quiet)  # on a terminal, with or without --json: every phase a line on stderr
+    try:
+        result = refute(design, rates=rates, region=region, starts=starts, samples=samples, seed=seed,
+                        progress=screen.step)
+    finally:
+        screen.close()
     summary = result.to_json()
     summary["source"] = design.source
-    return summary, 1 if result.refuted else 0
+    return summary, EXIT[result.status]
 
 
-def _with_status(fn, quiet: bool):
-    if quiet:
-        return fn(None)
-    from rich.console import Console
-
-    con = Console(stderr=True)
-    with con.status("refute") as status:
-        return fn(lambda text: status.update(f"refute: {text}"))
+#: Exit code per :attr:`mascot.simulate.refute.Refutation.status`.
+EXIT = {"not refuted": 0, "refuted": 1, "nothing to attack": 6}
 
 
 def print_refute(summary: dict, console=None) -> None:
@@ -73,5 +79,9 @@ def print_refute(summary: dict, console=None) -> None:
             con.print("  integrating the closed loop from it: V "
                       + ("leaves the bound (78): confirmed" if r["trajectory_confirms"] else
                          "stays inside the bound (78) on the horizons tried: not confirmed"))
+        elif r["status"] == "nothing to attack":
+            con.print(f"[yellow]{name} κ = {kap}: nothing to attack[/yellow] — {escape(r['note'])}")
         else:
             con.print(f"[green]{name} κ = {kap}: not refuted[/green] — {escape(r['note'])}")
+    if summary.get("trajectory_note"):
+        con.print(f"Trajectory starts: {escape(summary['trajectory_note'])}.")

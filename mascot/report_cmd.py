@@ -112,8 +112,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     try:
         from mascot.verify.check import check_design
 
-        with screen.phase("checking Lemma 4 and Theorem 1"):
-            check_design(design)  # its imports (python-control) are the cost; build_report's check is then ~10 ms
+        with screen.phase("checking Lemma 4, Theorem 1 and the region"):
+            report = check_design(design)
         if simulate and used == "c":
             _build_simulators(design, screen)
         section = functools.partial(simulation_section, agents=requested)
@@ -134,7 +134,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         data = build_report(design, text, out, force=force, simulation=sim, codegen=gen if simulate else None,
                             synthesis=lambda work: side.result(),
                             sweeps=[lambda work, t=t, i=i: sweep(work, t, i) for i, t in enumerate(tables, 1)],
-                            refute=(lambda work: _refute(design, work, screen)) if refute else None)
+                            refute=(lambda work: _refute(design, work, screen)) if refute else None, report=report)
     finally:
         side.stop()
     if simulate:

@@ -138,8 +138,16 @@ class Screen:
         finally:
             self.done(task)
 
+    def step(self, label: str) -> None:
+        """End the phase :meth:`step` started last, if any, and start ``label`` (for a callback that says
+        what it is doing now, e.g. ``mascot refute``'s search)."""
+        self.done(getattr(self, "_step", None))
+        self._step = self.start(label)
+
     def close(self) -> None:
         """Stop the display (the lines kept stay on the screen)."""
+        self.done(getattr(self, "_step", None))
+        self._step = None
         if self._bar is not None:
             self._bar.stop()
             self._bar = None
@@ -325,7 +333,22 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         if figures is not None:
             figures.stop()
     code = 130 if stopped else 1 if any(r[1].diverged for r in runs) else 0
+    _contradictions(summary)
     return summary, code
+
+
+def _contradictions(summary: dict) -> None:
+    """A run against its own certificate (written to the files first): a :class:`ContradictionError`."""
+    from mascot.design.errors import ContradictionError
+
+    lyap = summary.get("lyapunov") or {}
+    if lyap.get("contradiction"):
+        raise ContradictionError(lyap["contradiction"] + f"; the run is in {summary['out']}")
+    if lyap.get("verdict") == "certified" and summary.get("diverged"):
+        agent = summary.get("diverged_agent")
+        raise ContradictionError(f"contradiction: the design is certified for these laws, and the run diverges at "
+                                 f"t = {summary['diverged_at']:.6g} s" + (f" (agent {agent})" if agent else "")
+                                 + f": {summary.get('message') or ''}; the run is in {summary['out']}")
 
 
 STATE_STORE_LIMIT = 1e7
@@ -652,7 +675,9 @@ def print_simulate(summary: dict, console=None) -> None:
         con.print(t)
     lyap = summary.get("lyapunov")
     if lyap and lyap.get("verdict"):
-        con.print(f"Theorem 1 verdict (mascot check): {lyap['verdict']}")
+        con.print(f"Theorem 1 verdict of the laws simulated (variant {summary['variant']}, observer "
+                  f"{'on' if summary['observer'] else 'off'}, networks {'on' if summary['network'] else 'off'}; "
+                  f"mascot check of the design as run): {lyap['verdict']}")
     if lyap:
         for c in lyap["checks"]:
             state = "holds" if c["holds"] else f"violated on {100 * c['fraction_violated']:.3g} % of samples"

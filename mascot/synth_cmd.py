@@ -150,8 +150,10 @@ def _check_written(p: Path, r, rigorous: bool) -> dict[str, Any]:
     want, got = (r.kappa_rigorous, rep.kappa_rigorous) if rigorous else (r.kappa, rep.kappa)
     if not ok or got is None or abs(got - want) > 1e-6 * max(1.0, abs(want)):
         raise SolverError(f"mascot check disagrees with synth on {p}: feasible = {ok}, κ = {got} vs {want}")
-    return {"feasible": bool(rep.feasible), "feasible_rigorous": bool(rep.feasible_rigorous),
-            "kappa": _num(rep.kappa), "kappa_rigorous": _num(rep.kappa_rigorous)}
+    return {"verdict": rep.verdict, "certified": rep.certified, "feasible": bool(rep.feasible),
+            "feasible_rigorous": bool(rep.feasible_rigorous), "kappa": _num(rep.kappa),
+            "kappa_rigorous": _num(rep.kappa_rigorous), "binding": _term(rep.binding),
+            "binding_rigorous": _term(rep.binding_rigorous)}
 
 
 def print_synth(s: dict[str, Any]) -> None:

@@ -64,8 +64,11 @@ def print_summary(s: dict[str, Any]) -> None:
         con.print(t)
     if s["feasible"]:
         b = s["binding"]
-        con.print(f"[green]Constants found[/green]: κ = {_g(s['kappa'], 10)}, rigorous rate = "
-                  f"{_g(s['kappa_rigorous'], 10)}" + (f" (binding: {b['term']}, agent {b['agent']})" if b else "")
+        bind = (f" (binding: {b['term']}, agent {b['agent']}" + (f", q = {b['subsystem']})" if b["subsystem"] else ")")
+                if b else "")
+        rig = s["objective"] == "rigorous"  # the binding term is that of the rate synth optimised
+        con.print(f"[green]Constants found[/green]: κ = {_g(s['kappa'], 10)}{'' if rig else bind}, rigorous rate = "
+                  f"{_g(s['kappa_rigorous'], 10)}{bind if rig else ''}"
                   + (f"; ultimate bound (80) sqrt(2M/κ) = {_g(s['bound'])}" if s["bound"] is not None else ""))
     elif s["kappa"] is not None:
         con.print(f"[red]No constants make κ > 0[/red]: best κ = {_g(s['kappa'], 10)}, "
@@ -92,7 +95,7 @@ def print_summary(s: dict[str, Any]) -> None:
             con.print("  Check it: `mascot synth --json` gives Z; see docs/synth.md (verify.lmi.check_dual).")
     if s["out"]:
         chk = s["check"]
-        con.print(f"Wrote [bold]{s['out']}[/bold]; mascot check: feasible = {chk['feasible']}, "
-                  f"κ = {_g(chk['kappa'], 10)}")
+        con.print(f"Wrote [bold]{s['out']}[/bold]; mascot check on it: [bold]{chk['verdict'].upper()}[/bold] "
+                  f"(κ = {_g(chk['kappa'], 10)}, rigorous rate = {_g(chk['kappa_rigorous'], 10)})")
         if s["diff"]:
             con.print(s["diff"], markup=False, highlight=False)

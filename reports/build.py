@@ -51,6 +51,7 @@ def build_report(
     codegen: Callable[[Path], dict[str, Any]] | None = None,
     sweeps: Sequence[Callable[[Path], dict[str, Any]]] = (),
     refute: Callable[[Path], dict[str, Any]] | None = None,
+    report: Any = None,
 ) -> dict[str, Any]:
     """Write the stability report of ``design`` to ``out`` (PDF).
 
@@ -67,6 +68,8 @@ def build_report(
     sweeps : sequence of callable
         One per sweep of the Sweep section, each taking the figure folder and returning
         :func:`.sweep_section.sweep_section`'s data (empty: the section says none was given).
+    report : CheckReport, optional
+        ``check_design(design)`` when the caller has it (its region certificate can take seconds).
 
     Returns
     -------
@@ -78,7 +81,7 @@ def build_report(
     out = check_replaceable(out, option="--output", force=force)
     if not out.parent.exists():
         raise UsageError(f"folder {out.parent} does not exist", option="--output")
-    report = check_design(design)
+    report = check_design(design) if report is None else report
     with tempfile.TemporaryDirectory(prefix="mascot-report-") as tmp:
         work = Path(tmp)
         figures = {"graph": draw_graph(design.graph.adjacency, design.graph.pinning, work / "graph.png").name}

@@ -9,6 +9,8 @@ by :mod:`.mathfmt`, never raw design text. Sweep results are summarised by
 
 from __future__ import annotations
 
+import math
+
 import importlib.metadata as md
 import platform
 from typing import Any
@@ -195,6 +197,7 @@ def _check(report: CheckReport) -> dict[str, Any]:
                   "z": num(bb.z_radius), "W": num(bb.W_radius)}
     return {
         "verdict": report.verdict, "certified": report.certified, "unbounded": list(report.unbounded_terms),
+        "region": _region(report.region),
         "feasible": report.feasible, "feasible_rigorous": report.feasible_rigorous,
         "kappa": num(report.kappa), "kappa_rigorous": num(report.kappa_rigorous),
         "binding": None if b is None else {"term": b.term, "agent": b.agent, "q": b.subsystem, "formula": b.formula},
@@ -223,6 +226,27 @@ def _check(report: CheckReport) -> dict[str, Any]:
     }
 
 
+def _region(r) -> dict[str, Any] | None:
+    """The region certificate for the report: its level, the initial states' V and the ultimate bounds."""
+    if r is None:
+        return None
+    A = r.amplitude
+    track = max(r.tracking_bound) if r.tracking_bound else None
+    cons = max(r.consensus_bound) if r.consensus_bound else None
+    return {
+        "certified": r.certified, "reason": prose(r.reason) if r.reason else None, "V0": num(r.V0),
+        "p0": num(r.p0), "p_final": num(r.p_final), "tracking": num(track, 4), "consensus": num(cons, 4),
+        "tracking_value": track, "amplitude": A if A is not None and math.isfinite(A) else None,
+        "tracking_percent": num(100 * track / A, 4) if track is not None and A and A > 0 else None,
+        "consensus_percent": num(100 * cons / A, 4) if cons is not None and A and A > 0 else None,
+        "levels": [{"p": num(lv.p), "M": num(lv.M), "invariant": lv.invariant, "largest": prose(lv.largest)}
+                   for lv in r.levels],
+        "bounds": [{"kind": b.kind, "agent": b.agent, "q": b.subsystem, "value": num(b.value, 4)}
+                   for b in r.bounds0],
+        "tracking_variant": r.tracking,
+    }
+
+
 def _claims(claims) -> list[dict[str, Any]]:
     out = []
     for c in claims:
@@ -235,12 +259,19 @@ def _claims(claims) -> list[dict[str, Any]]:
 
 
 def verdict(design: Design, report: CheckReport) -> str:
-    """One paragraph: the verdict (certified, printed-only, not feasible), and why."""
+    """One paragraph: the verdict (certified, rate-only, printed-only, not feasible), and why."""
     lem = report.lemma4
-    word = {"certified": "CERTIFIED", "printed-only": "PRINTED-ONLY", "not feasible": "NOT FEASIBLE"}[report.verdict]
+    word = {"certified": "CERTIFIED", "rate-only": "RATE-ONLY", "printed-only": "PRINTED-ONLY",
+            "not feasible": "NOT FEASIBLE"}[report.verdict]
+    reg = report.region
     lead = (f"Verdict: {word}. " + {
-        "certified": "The rate that follows from the Lyapunov function (68) is positive and no term of V̇ is left "
-                     "unbounded. ",
+        "certified": "The rate that follows from the Lyapunov function (68) is positive, no term of V̇ is left "
+                     "unbounded, and a sublevel set of V that holds the initial states is invariant: the "
+                     "trajectories stay in it and end within its ultimate bound. ",
+        "rate-only": "The rate that follows from the Lyapunov function (68) is positive and no term of V̇ is left "
+                     "unbounded, but no invariant region holding the initial states was established"
+                     + (f" ({reg.reason})" if reg is not None and reg.reason else "") + ": the rate holds where the "
+                     "bounds of M hold, and nothing says the trajectories stay there. ",
         "printed-only": "The paper's printed inequality holds, the sound one does not. ",
         "not feasible": ""}[report.verdict])
     if report.feasible:

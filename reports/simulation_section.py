@@ -142,6 +142,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                 f"Variant {variant}: with and without the observer the outputs differ by at most "
                 f"{num(worst['tracking'], 3)} {unit} (agent {worst['agent']}; largest consensus-error difference "
                 f"{num(max(d['consensus'] for d in drawn['observer']), 3)} {unit}).")
+        if v_index == 0:
+            final = {"variant": variant, "diverged": bool(res.diverged), "amplitude": float(met.amplitude),
+                     "tracking": [float(x) for x in met.tracking_error_final],
+                     "consensus": [float(x) for x in met.consensus_error_final]}
         brief += [variant, "on", num(met.tracking_error_percent, 4), num(met.consensus_error_percent, 4),
                   variant, "off", num(met0.tracking_error_percent, 4), num(met0.consensus_error_percent, 4)]
         for obs, (r, m) in ((True, runs[True]), (False, runs[False])):
@@ -172,6 +176,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
            "(77) describe the fault-free loop." if design.faults else ""))
     return {
         "summary": "Simulation (" + "; ".join(summary) + ").",
+        "final": final,  # the design's own variant with the observer: what the region certificate bounds
         "description": description,
         "metrics": {"columns": len(rows), "cells": rows + cells},
         "brief": {"columns": 4, "cells": brief},

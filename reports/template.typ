@@ -13,8 +13,11 @@
 #let rich(x) = if type(x) == str { x } else if type(x) == array { x.map(s => if "m" in s { m(s.m) } else if "c" in s { raw(s.c) } else { s.t }).join() } else { x }
 #let status(s) = if s == "pass" { text(fill: rgb("#1a7f37"))[pass] } else if s == "printed only" { text(fill: rgb("#9a6700"), weight: "bold")[printed only] } else { text(fill: rgb("#cf222e"), weight: "bold")[FAIL] }
 #let agree(flag) = if flag { text(fill: rgb("#1a7f37"))[agrees] } else { text(fill: rgb("#cf222e"), weight: "bold")[disagrees] }
-#let word = (certified: "CERTIFIED", "printed-only": "PRINTED-ONLY", "not feasible": "NOT FEASIBLE").at(chk.verdict)
-#let tone = (certified: rgb("#1a7f37"), "printed-only": rgb("#9a6700"), "not feasible": rgb("#cf222e")).at(chk.verdict)
+#let word = (certified: "CERTIFIED", "rate-only": "RATE-ONLY", "printed-only": "PRINTED-ONLY", "not feasible": "NOT FEASIBLE").at(chk.verdict)
+#let tone = (certified: rgb("#1a7f37"), "rate-only": rgb("#9a6700"), "printed-only": rgb("#9a6700"), "not feasible": rgb("#cf222e")).at(chk.verdict)
+#let legend = ("certified", "rate-only", "printed-only", "not feasible").map(v => if v == chk.verdict { text(weight: "bold", fill: tone)[#v] } else { text(fill: gray)[#v] }).join([ · ])
+#let reg = chk.region
+#let simfinal = if data.simulation != none and "final" in data.simulation { data.simulation.final } else { none }
 #let allclaims = data.claims + if data.simulation != none { data.simulation.claims } else { () }
 
 #set document(title: "Stability report: " + meta.name, author: "mascot")
@@ -40,13 +43,14 @@
 #v(0.2cm)
 #block(fill: luma(245), stroke: 1.5pt + tone, inset: 10pt, radius: 3pt, width: 100%)[
   #text(16pt, weight: "bold", fill: tone)[Verdict: #word]
-  #h(1fr) #text(9pt)[certified · printed-only · not feasible]
+  #h(1fr) #text(9pt)[#legend]
   #v(0.1cm)
   #set par(justify: false)
   #table(columns: (auto, 1fr), stroke: none, inset: (x: 0pt, y: 3pt), column-gutter: 8pt,
     [*κ as printed* (77)], [#chk.kappa#if chk.binding != none [; binding term: *#chk.binding.term*, agent #chk.binding.agent#if chk.binding.q != none [, $q = #chk.binding.q$]]],
     [*rigorous rate* (68)], [#chk.kappa_rigorous#if chk.binding_rigorous != none [; binding term: *#chk.binding_rigorous.term*, agent #chk.binding_rigorous.agent#if chk.binding_rigorous.q != none [, $q = #chk.binding_rigorous.q$]]],
     [*unbounded terms*], [#if chk.unbounded_text.len() == 0 [none: the proof bounds every term of $dot(V)$] else { chk.unbounded_text.map(rich).join(linebreak()) }],
+    [*region*], [#if reg == none [not computed: the rigorous rate is not positive, so no sublevel set of $V$ is invariant.] else if reg.certified [$Omega_p = {V <= p}$ with $p = #reg.p0$ is invariant and holds the initial states ($V_0 = #reg.V0$); ultimately $V <= #reg.p_final$, so every agent's tracking error $|y_i - y^d| <= #reg.tracking$ (#reg.tracking_percent % of the leader's amplitude)#if simfinal != none and not simfinal.diverged [; simulated final #calc.round(calc.max(..simfinal.tracking), digits: 4), #calc.round(reg.tracking_value / calc.max(..simfinal.tracking), digits: 1) times smaller than the bound].] else [none: #rich(reg.reason).]],
     [*synthesis*], [#if data.synthesis == none [not run] else if "headline" in data.synthesis { rich(data.synthesis.headline) } else [see the Synthesis section]],
     ..if data.refute != none { ([*refute*], rich(data.refute.headline)) } else { () },
     ..if data.simulation != none { ([*simulation*], rich(data.simulation.summary)) } else { () },

@@ -1,27 +1,13 @@
-r"""The closed-loop signals that the unknown constants of M (77) bound, as CasADi expressions.
+r"""The signals the constants of M (77) bound, along a run: does a run stay where M holds?
 
-M of (77) holds only where its constants bound these signals (66)-(67), (76), (6):
-
-* ``filter`` (B̄_i^q): B_i^q = −α̇_i^q, the derivative of the virtual control the DSC
-  filter (19) sees; α = ᾱ + Υᾱ̇ since ε = ᾱ − α = −Υᾱ̇ (65);
-* ``disturbance`` (β_i^{qr}): D_i^{q(r)}, the r-th total derivative of the compounded
-  disturbance, D^{(r−1)} from :mod:`mascot.symbolic.lyapunov` differentiated once more
-  along the closed loop;
-* ``weight`` (‖W_i^{q*}‖): the least-squares W* of (6), a constant;
-* ``leader`` (Ȳ): |y^d(t)|, for each agent whose ϖ_iᵀG_i¹z_i² theorem1 bounds into M
-  (item 6: n = 2, laws as printed, pinned);
-* ``leader_rate`` (Ȳ₁): |ẏ^d(t)|, for every agent of a ``tracking`` loop (theorem1 item 6);
-* ``unobserved`` (D̄^q): |D_i^q(t, x̄^q)|, the compounded disturbance (6)-(7) of a subsystem
-  without an observer (theorem1 item 6).
-
-``design`` is the design *as run*: the variant and switches of ``loop`` (a design whose
-agents run ``tracking``, or have no observer, when the loop does); its perturbations
-(:func:`mascot.verify.proof_gaps.perturbations`) say which agents carry the last three.
-
-So M is a constant only on the set where the bounds hold, and the bounds describe
-closed-loop signals: :func:`check_bounds_along` evaluates the signals along a run and
-says whether and when they leave the design's ``[analysis.bounds]``;
-:mod:`.refute` builds M(t, w) from the same expressions.
+The signals are those of :mod:`mascot.symbolic.bounded_signals` (filter B = −α̇,
+disturbance D^{(r)}, weight W*, and the perturbations leader, leader_rate, unobserved of
+:mod:`mascot.verify.theorem1` item 6); :func:`bounded_signals` supplies the perturbations
+of the design as run (:func:`mascot.verify.proof_gaps.perturbations`). M is a constant only
+on the set where the bounds hold: :func:`check_bounds_along` evaluates the signals along a
+run and says whether and when they leave the design's ``[analysis.bounds]``, and
+:func:`run_maxima` gives the smallest bounds one run satisfies. :mod:`.refute` builds
+M(t, w) from the same expressions.
 """
 
 from __future__ import annotations
@@ -31,58 +17,18 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["Signal", "bounded_signals", "BoundsAlongRun", "check_bounds_along"]
+from mascot.symbolic.bounded_signals import Signal
+
+__all__ = ["Signal", "bounded_signals", "BoundsAlongRun", "check_bounds_along", "run_maxima"]
 
 
-@dataclass(frozen=True)
-class Signal:
-    """One bounded signal: its kind, agent and subsystem, and its norm's square as an MX of (t, w)."""
-
-    kind: str  # "filter" | "disturbance" | "weight" | "leader" | "leader_rate" | "unobserved"
-    agent: int
-    subsystem: int
-    norm2: ca.MX
-
-
-def bounded_signals(design, loop, lyap, t: ca.MX, w: ca.MX) -> list[Signal]:
-    """Every signal of the module docstring for ``loop`` (MX symbols ``t``, ``w``), in a fixed order."""
-    f = loop.rhs(t, w)
-
-    def ddt(e: ca.MX) -> ca.MX:  # total derivative along the closed loop
-        return ca.jtimes(e, w, f) + ca.jacobian(e, t)
-
-    out = []
-    for agent, lay in zip(design.agents, loop.layout):
-        for q, sl in lay.alpha_bar.items():  # (66), (67)
-            alpha = w[sl] + ca.DM(np.atleast_2d(agent.Upsilon[q - 1])) @ f[sl]
-            out.append(Signal("filter", agent.index, q, ca.sumsqr(ddt(alpha))))
-    D, _ = lyap.disturbance(t, w)
-    off = 0
-    for agent_index, q in lyap.blocks:  # (76)
-        agent = design.agents[agent_index - 1]
-        m, r = design.system.dim, agent.observer.order
-        out.append(Signal("disturbance", agent_index, q, ca.sumsqr(ddt(D[off + (r - 1) * m: off + r * m]))))
-        off += m * r
-    for fit in lyap.fits:  # (6)
-        out.append(Signal("weight", fit.agent, fit.subsystem, ca.MX(float(np.sum(fit.W ** 2)))))
-    from mascot.symbolic.lyapunov import true_disturbance
+def bounded_signals(design, loop, lyap, t, w) -> list[Signal]:
+    """:func:`mascot.symbolic.bounded_signals.bounded_signals` with the perturbations of ``design`` (as run)."""
+    from mascot.symbolic.bounded_signals import bounded_signals as signals
     from mascot.verify.proof_gaps import perturbations
 
-    yd = loop.signals(t, w)[1]
-    W_star = {(f.agent, f.subsystem): f.W for f in lyap.fits}
-    for agent_index, ps in perturbations(design).items():  # theorem1 item 6
-        agent, lay = design.agents[agent_index - 1], loop.layout[agent_index - 1]
-        for p in ps:
-            if p.kind == "leader":
-                out.append(Signal("leader", agent_index, p.subsystem, ca.sumsqr(yd)))
-            elif p.kind == "leader_rate":
-                out.append(Signal("leader_rate", agent_index, p.subsystem, ca.sumsqr(ca.jacobian(yd, t))))
-            else:  # unobserved: D^q = Δf + d (− Γ⁻¹W*⊙Φ with an active network), (6)-(7)
-                q = p.subsystem
-                stars = {q: W_star[(agent_index, q)]} if (agent_index, q) in W_star else {}
-                D = true_disturbance(design, agent, (q,), stars).call([t, w[lay.x]])[0]
-                out.append(Signal("unobserved", agent_index, q, ca.sumsqr(D)))
-    return out
+    per = {i: [(p.kind, p.subsystem) for p in ps] for i, ps in perturbations(design).items()}
+    return signals(design, loop, lyap, t, w, per)
 
 
 _KEY = {"filter": ("filter_bound", "filter"), "disturbance": ("disturbance_bound", "disturbance"),

@@ -85,6 +85,10 @@ class LyapunovAudit:
     notes: tuple[str, ...] = field(default=())
     verdict: str | None = None
     """The design's verdict (:data:`mascot.verify.check.VERDICTS`) when the audit knows the design."""
+    region: dict | None = None
+    """The certified region (``{"p0", "p_final"}``) of a certified design, else None."""
+    contradiction: str | None = None
+    """For a certified design whose run leaves the certified region {V ≤ p₀}: when, and which part of V."""
 
     def check(self, label: str) -> BoundCheck | None:
         """The check labelled ``label``, or None."""
@@ -223,6 +227,8 @@ def summary(result: LyapunovAudit) -> dict:
                     "M_required": f(c.M_required)} for c in result.checks],
         "notes": list(result.notes),
         "verdict": result.verdict,
+        "region": result.region,
+        "contradiction": result.contradiction,
     }
 
 
@@ -307,4 +313,38 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
             f = along.first
             notes.append(f"from t = {f['t']:.6g} s the run leaves the set where M holds: {f['key']} bounds a signal "
                          f"of {f['value']:.4g} > {f['bound']:.4g}, so (77) with this M is not guaranteed there")
-    return dataclasses.replace(result, verdict=report.verdict, notes=tuple(notes))
+    region = contradiction = None
+    if report.certified:  # invariance: V(t) ≤ max(V(0), M(p₀)/κ) ≤ p₀ on every sample of every run from there
+        reg = report.region
+        region = {"p0": reg.p0, "p_final": reg.p_final}
+        contradiction = region_contradiction(design, loop, lyap, t, result.V, w, reg.p0)
+        notes.append(f"the run stays in the certified region V ≤ {reg.p0:.4g} (largest V {np.nanmax(result.V):.4g})"
+                     if contradiction is None else contradiction)
+    return dataclasses.replace(result, verdict=report.verdict, notes=tuple(notes), region=region,
+                               contradiction=contradiction)
+
+
+#: A run's V above p₀ by more than this (relative) contradicts a region certificate; below, integration error.
+REGION_TOL = 1e-6
+
+
+def region_contradiction(design, loop, lyap, t: np.ndarray, V: np.ndarray, w: np.ndarray, p0: float) -> str | None:
+    """A sentence when the run leaves {V ≤ p₀} (beyond :data:`REGION_TOL`), naming the time, agent and part of V.
+
+    The part is the entry of the error coordinates ξ (:mod:`mascot.symbolic.error_coordinates`)
+    with the largest share of V at the first sample outside: e.g. ε_3¹ component 2.
+    """
+    outside = ~(np.asarray(V) <= p0 * (1 + REGION_TOL))
+    if not outside.any():
+        return None
+    k = int(np.argmax(outside))
+    from mascot.symbolic.error_coordinates import coordinate_names, weight_matrix
+
+    xi = np.asarray(lyap.coordinates(float(t[k]), np.asarray(w[k], dtype=float)), dtype=float).ravel()
+    Wm = weight_matrix(design, loop, lyap)
+    share = 0.5 * xi * (Wm @ xi)
+    j = int(np.nanargmax(np.where(np.isfinite(share), share, np.inf)))
+    name = coordinate_names(design, loop)[j]
+    return (f"contradiction: the run leaves the certified region V ≤ {p0:.6g} at t = {float(t[k]):.6g} s "
+            f"(V = {float(V[k]):.6g}); the largest part of V there is {name}: the region certificate is wrong "
+            "for this run (please report it with the design)")

@@ -91,11 +91,25 @@ class RateRefutation:
     curve: tuple | None = None
     """(τ, V(τ), the bound (78)) of the confirming run from the state, for a figure (not in the JSON)."""
 
+    @property
+    def status(self) -> str:
+        """``"refuted"``, ``"not refuted"`` (searched, nothing found: never a proof) or ``"nothing to attack"``
+        (the rate is undefined or not positive: (77) claims no decay)."""
+        if self.refuted:
+            return "refuted"
+        return "nothing to attack" if self.kappa is None or not self.kappa > 0 else "not refuted"
+
     def to_json(self) -> dict:
-        """The documented JSON object of ``mascot refute --json`` for this rate."""
-        return {"refuted": self.refuted, "g": self.g, "t": self.t, "state": [float(v) for v in self.state],
-                "errors": dict(self.errors), "V": self.V, "Vdot": self.Vdot, "M": self.M, "kappa": self.kappa,
+        """The documented JSON object of ``mascot refute --json`` for this rate (strict JSON: null, never NaN)."""
+        return {"status": self.status, "refuted": self.refuted, "g": _finite(self.g), "t": _finite(self.t),
+                "state": [_finite(v) for v in self.state], "errors": {k: _finite(v) for k, v in self.errors.items()},
+                "V": _finite(self.V), "Vdot": _finite(self.Vdot), "M": _finite(self.M), "kappa": _finite(self.kappa),
                 "trajectory_confirms": self.trajectory_confirms, "note": self.note}
+
+
+def _finite(x) -> float | None:
+    """A number for strict JSON: None for NaN, ±inf and None."""
+    return None if x is None or not np.isfinite(float(x)) else float(x)
 
 
 @dataclass(frozen=True)
@@ -108,15 +122,27 @@ class Refutation:
     samples: int
     seed: int
     rates: dict[str, RateRefutation] = field(default_factory=dict)
+    trajectory_note: str = ""
+    """One line about the design's own run that gave the trajectory starts (its divergence, when it diverged)."""
 
     @property
     def refuted(self) -> bool:
         """Some rate was refuted."""
         return any(r.refuted for r in self.rates.values())
 
+    @property
+    def status(self) -> str:
+        """``"refuted"`` (some rate), ``"nothing to attack"`` (no rate asked is positive) or ``"not refuted"``."""
+        if self.refuted:
+            return "refuted"
+        if self.rates and all(r.status == "nothing to attack" for r in self.rates.values()):
+            return "nothing to attack"
+        return "not refuted"
+
     def to_json(self) -> dict:
-        return {"design": self.design, "region": self.region, "starts": self.starts, "samples": self.samples,
-                "seed": self.seed, "refuted": self.refuted,
+        return {"design": self.design, "region": _finite(self.region), "starts": self.starts, "samples": self.samples,
+                "seed": self.seed, "status": self.status, "refuted": self.refuted,
+                "trajectory_note": self.trajectory_note,
                 "rates": {k: v.to_json() for k, v in self.rates.items()}}
 
 
@@ -190,6 +216,61 @@ def _block_starts(design, loop, traj, region: float, rng) -> tuple[np.ndarray, n
                 ts.append(t_end)
                 ws.append(np.clip(w, -region, region))
     return np.asarray(ts), np.asarray(ws).reshape(len(ts), loop.size)
+
+
+def _ray_starts(design, loop, lyap, P: dict, traj, region: float, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Starts along the slow directions the rate's own terms name (docs/check.md, Refute).
+
+    * the **leakage ray** of each network (agent, q): W̃ = s (v ⊗ u), v the eigenvector of
+      the smallest eigenvalue of Γ⁻¹ (the slowest leakage), u ⊥ Φ̄(Z) at the state, so
+      W̃ ⊙_m Φ = 0: the controller and the observer do not see W̃, and ½|W̃|² decays only at
+      2λ vᵀΓ⁻¹v (about 2λ/λ_max(Γ)), not at the rate the printed κ claims;
+    * the **observer ray** of each observer (agent, q): D̃ moved along the eigenvector of
+      the smallest generalised eigenvalue of (S, P), S = Q − I/2 − cPᵀP (the rigorous
+      observer rate's direction), by changing η (D̂ = η + k x^q).
+
+    Each from the end of the design's own run, at the scales :data:`BLOCK_SCALES` × R, both
+    signs, at most :data:`BLOCK_AGENTS` agents.
+    """
+    from mascot.symbolic.hodo import observer_matrix
+    import scipy.linalg
+
+    base, t_end, m = traj.w[-1], float(traj.t[-1]), design.system.dim
+    fits = {(f.agent, f.subsystem): f.W for f in lyap.fits}
+    directions: list[tuple[slice, np.ndarray, np.ndarray]] = []  # (slice of w, the value at s = 0, unit direction)
+    for agent, lay in list(zip(design.agents, loop.layout))[:BLOCK_AGENTS]:
+        for q, sl in lay.W.items():
+            net = agent.network
+            Z = base[lay.x][(q - 1) * m:q * m]
+            phi = np.exp(-np.sum((Z[None, :] - np.asarray(net.centers, dtype=float).ravel()[:, None]) ** 2, axis=1)
+                         / net.width ** 2)  # (4), rbf.rbf_basis
+            u = rng.standard_normal(phi.size)
+            u -= phi * (u @ phi) / max(phi @ phi, 1e-300)
+            if np.linalg.norm(u) == 0:
+                continue
+            lam, vec = np.linalg.eigh(np.linalg.inv(np.atleast_2d(net.learning_gain[q])))
+            d = np.kron(vec[:, 0], u / np.linalg.norm(u))
+            star = fits.get((agent.index, q), np.zeros(d.size))
+            directions.append((sl, star, -d))  # Ŵ = W* − s d, i.e. W̃ = s d
+        for q, sl in lay.eta.items():
+            Pq = P.get((agent.index, q))
+            if Pq is None:
+                continue
+            K = observer_matrix(agent.observer.gains[q])
+            c = 1 / agent.analysis.a[q] + (1 / agent.analysis.b[q] if agent.network and q in agent.network.subsystems
+                                            else 0.0)
+            S = agent.analysis.Q[q] - np.eye(K.shape[0]) / 2 - c * Pq.T @ Pq  # (76)
+            _, vecs = scipy.linalg.eigh((S + S.T) / 2, Pq)
+            directions.append((sl, base[sl], -vecs[:, 0] / np.linalg.norm(vecs[:, 0])))  # D̃ += s v: η −= s v
+    ts, ws = [], []
+    for sl, zero, d in directions:
+        for sign in (1.0, -1.0):
+            for scale in BLOCK_SCALES:
+                w = base.copy()
+                w[sl] = zero + sign * scale * region * d
+                ts.append(t_end)
+                ws.append(np.clip(w, -region, region))
+    return np.asarray(ts, dtype=float), np.asarray(ws, dtype=float).reshape(len(ts), loop.size)
 
 
 def _errors(design, loop, lyap, t: float, w: np.ndarray) -> dict[str, float]:
@@ -280,7 +361,12 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
     say("the design's own trajectory (structured starts)")
     horizon = min(T, 2.0)
     traj = simulate(loop, horizon, design.simulation.step, output_step=max(design.simulation.step, horizon / 200))
-    out = Refutation(design.name, float(region), int(starts), int(samples), int(seed))
+    note = (f"the design's own run diverges at t = {traj.diverged_at:.6g} s"
+            + (f" (agent {traj.diverged_agent})" if traj.diverged_agent else "")
+            + f": only its {traj.t.size} states before that are trajectory starts" if traj.diverged else
+            f"the design's own run over its first {horizon:g} s gives {traj.t.size} trajectory starts")
+    say(note)
+    out = Refutation(design.name, float(region), int(starts), int(samples), int(seed), trajectory_note=note)
     for rate in rates:
         kappa = report.kappa if rate == "printed" else report.kappa_rigorous
         if kappa is None or not kappa > 0:
@@ -293,6 +379,8 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
         ts = rng.uniform(0.0, T, samples)
         ws = rng.uniform(-region, region, (samples, loop.size))
         bt, bw = _block_starts(design, loop, traj, region, rng)
+        rt, rw = _ray_starts(design, loop, lyap, P, traj, region, rng)
+        bt, bw = np.concatenate([rt, bt]), np.concatenate([rw, bw])  # the structured starts: rays first
         cand_t = np.concatenate([ts, traj.t, bt])
         cand_w = np.concatenate([ws, np.clip(traj.w, -region, region), bw])
         with np.errstate(all="ignore"):

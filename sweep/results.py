@@ -16,12 +16,12 @@ from typing import Any
 from mascot.design.files import atomic_file
 
 from .cases import Case
+from .rows import COLUMNS
 
 __all__ = ["RESULT_COLUMNS", "OUTPUT_SUFFIXES", "results_table", "write_results", "is_divergence", "is_failed"]
 
-#: The columns of every row after the varied keys.
-RESULT_COLUMNS = ("case", "verdict", "feasible", "kappa", "binding", "tracking_error_percent", "consensus_error_percent",
-                  "diverged", "backend", "wall_time", "error", "hash")
+#: The columns of every row after the varied keys (:data:`.rows.COLUMNS`).
+RESULT_COLUMNS = tuple(COLUMNS)
 #: The results file formats, by extension.
 OUTPUT_SUFFIXES = (".parquet", ".csv")
 
@@ -83,8 +83,8 @@ def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o")
             pq.write_table(pa.table({}), f)
         return
     cols = {k: [r[k] for r in table] for k in table[0]}
-    types = {"case": pa.int64(), "verdict": pa.string(), "feasible": pa.bool_(), "diverged": pa.bool_(), "binding": pa.string(),
-             "backend": pa.string(), "error": pa.string(), "hash": pa.string()}
+    arrow = {"int64": pa.int64(), "string": pa.string(), "bool": pa.bool_()}  # float64 columns: as the varied keys
+    types = {k: arrow[kind] for k, (_, kind) in COLUMNS.items() if kind in arrow}
     arrays = {}
     for k, v in cols.items():
         t = types.get(k)

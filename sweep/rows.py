@@ -11,14 +11,22 @@ from typing import Any
 
 from mascot.design.errors import DesignError
 
-__all__ = ["empty_row", "failed_row", "error_text", "check_fields"]
+__all__ = ["COLUMNS", "empty_row", "failed_row", "error_text", "check_fields"]
+
+#: Every column of a row after the varied keys, in order: name -> (the value of an unset row, its
+#: Arrow type); the one definition of the row (:mod:`.results` writes these columns).
+COLUMNS: dict[str, tuple[Any, str]] = {
+    "case": (None, "int64"), "verdict": ("", "string"), "feasible": (None, "bool"), "kappa": (None, "float64"),
+    "binding": ("", "string"), "kappa_rigorous": (None, "float64"), "binding_rigorous": ("", "string"),
+    "tracking_error_percent": (None, "float64"), "consensus_error_percent": (None, "float64"),
+    "diverged": (None, "bool"), "backend": ("", "string"), "wall_time": (0.0, "float64"), "error": ("", "string"),
+    "hash": ("", "string"),
+}
 
 
 def empty_row(case) -> dict[str, Any]:
     """Every column of ``case``'s row, unset."""
-    return {"case": case.index, "verdict": "", "feasible": None, "kappa": None, "binding": "",
-            "tracking_error_percent": None, "consensus_error_percent": None, "diverged": None, "backend": "",
-            "wall_time": 0.0, "error": "", "hash": case.hash}
+    return {**{k: v for k, (v, _) in COLUMNS.items()}, "case": case.index, "hash": case.hash}
 
 
 def error_text(exc: BaseException) -> str:
@@ -32,10 +40,14 @@ def failed_row(case, exc: BaseException) -> dict[str, Any]:
     return {**empty_row(case), "error": error_text(exc)}
 
 
+def _binding(b) -> str:
+    return "" if b is None else f"{b.term} (agent {b.agent}" + (f", q = {b.subsystem})" if b.subsystem else ")")
+
+
 def check_fields(report) -> dict[str, Any]:
-    """The columns verdict, feasible, kappa and binding of a check report."""
-    b = report.binding
-    binding = "" if b is None else f"{b.term} (agent {b.agent}" + (f", q = {b.subsystem})" if b.subsystem else ")")
+    """The columns verdict, feasible, kappa, binding, kappa_rigorous and binding_rigorous of a check report."""
     return {"verdict": report.verdict,  # certified | printed-only | not feasible (mascot.verify.check.VERDICTS)
             "feasible": bool(report.feasible), "kappa": None if report.kappa is None else float(report.kappa),
-            "binding": binding}
+            "binding": _binding(report.binding),
+            "kappa_rigorous": None if report.kappa_rigorous is None else float(report.kappa_rigorous),
+            "binding_rigorous": _binding(report.binding_rigorous)}

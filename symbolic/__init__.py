@@ -8,6 +8,8 @@
 - :mod:`.agent`: one CasADi Function per distinct agent controller.
 - :mod:`.closed_loop`: the network-wide right-hand side over the graph (and faults).
 - :mod:`.lyapunov`: the Lyapunov function (68) term by term and its derivative.
+- :mod:`.bounded_signals`: the signals the constants of M (77) bound (B = −α̇, D^{(r)}, W*, ...).
+- :mod:`.error_coordinates`: the coordinates ξ of V and the state as a function of them.
 - :mod:`.threads`: the process-wide lock around CasADi work in threads (dask tasks).
 """
 
@@ -28,7 +30,10 @@ _EXPORTS = {
     "noise_signal": ".closed_loop", "NOISE_TERMS": ".closed_loop", "build_closed_loop": ".closed_loop",
     "leader_function": ".closed_loop",
     "TERM_NAMES": ".lyapunov", "WeightFit": ".lyapunov", "LyapunovFunctions": ".lyapunov",
-    "fit_optimal_weights": ".lyapunov", "lyapunov_terms": ".lyapunov",
+    "fit_optimal_weights": ".lyapunov", "lyapunov_terms": ".lyapunov", "true_disturbance": ".lyapunov",
+    "Signal": ".bounded_signals", "bounded_signals": ".bounded_signals",
+    "NotTriangular": ".error_coordinates", "ErrorCoordinates": ".error_coordinates",
+    "error_coordinates": ".error_coordinates",
     "casadi_lock": ".threads",
 }
 

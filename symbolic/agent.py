@@ -39,7 +39,7 @@ from .rbf import network_input, rbf_basis
 __all__ = ["InternalLayout", "AgentController", "controller_function"]
 
 _CACHE_SIZE = 256
-_CACHE: OrderedDict[tuple, tuple[ca.Function, ca.Function, "InternalLayout", ca.Function]] = OrderedDict()
+_CACHE: OrderedDict[tuple, tuple[ca.Function, ca.Function, "InternalLayout", ca.Function, ca.Function]] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,10 @@ class AgentController:
     consensus : casadi.Function
         ``(x, xn, yd (pinned only)) -> (z1)``: the consensus error z_i^1 of (16), the same
         expression the controller uses (the compiled simulator writes it as a signal).
+    alpha : casadi.Function
+        ``(x, xn, yd (pinned only), xi) -> (alpha)``: the virtual controls α^1..α^{n−1} of
+        (36), (45), (54) stacked ((n − 1) m values; α^q reads ᾱ^{q−1}, never ᾱ^q): the
+        error coordinates ε^q = ᾱ^q − α^q of (65) and their inverse (:mod:`.error_coordinates`).
     """
 
     function: ca.Function
@@ -93,6 +97,7 @@ class AgentController:
     pinned: bool
     layout: InternalLayout
     consensus: ca.Function | None = None
+    alpha: ca.Function | None = None
 
 
 def _nums(a: object) -> tuple:
@@ -153,7 +158,7 @@ def _chain(model: AgentModelSX, agent: AgentSpec, ze: ca.SX, z1: ca.SX, abar: di
 
 def _build(design: Design, agent: AgentSpec, weights: tuple[float, ...], h: float, variant: str,
            obs_q: tuple[int, ...], net_q: tuple[int, ...],
-           name: str) -> tuple[ca.Function, ca.Function, InternalLayout, ca.Function]:
+           name: str) -> tuple[ca.Function, ca.Function, InternalLayout, ca.Function, ca.Function]:
     sysm = design.system
     n, m, s = sysm.order, sysm.dim, sysm.inputs
     model = build_model(sysm.model, n, m, s, agent.parameters, sysm.F, sysm.G, key="system")
@@ -202,7 +207,9 @@ def _build(design: Design, agent: AgentSpec, weights: tuple[float, ...], h: floa
     xi0 = ca.vertcat(*[parts[k] for k in sorted(parts)]) if parts else ca.SX(0, 1)
     init = ca.Function(name + "_init", ins, [xi0], names, ["xi0"])
     consensus = ca.Function(name + "_z1", ins, [z1], names, ["z1"])  # (16)
-    return fun, init, lay, consensus
+    alphas = ca.vertcat(*[alpha[q] for q in range(1, n)]) if n > 1 else ca.SX(0, 1)
+    alpha_fun = ca.Function(name + "_alpha", [*ins, xi], [alphas], [*names, "xi"], ["alpha"])  # (36), (45), (54)
+    return fun, init, lay, consensus, alpha_fun
 
 
 def controller_function(design: Design, agent: AgentSpec, *, variant: str, observer: bool = True,
@@ -246,5 +253,5 @@ def controller_function(design: Design, agent: AgentSpec, *, variant: str, obser
             _CACHE.popitem(last=False)
     else:
         _CACHE.move_to_end(key)
-    fun, init, lay, consensus = hit
-    return AgentController(fun, init, neighbours, weights, h > 0, lay, consensus)
+    fun, init, lay, consensus, alpha = hit
+    return AgentController(fun, init, neighbours, weights, h > 0, lay, consensus, alpha)

@@ -119,6 +119,10 @@ class LyapunovFunctions:
     blocks: tuple[tuple[int, int], ...]
     fits: tuple[WeightFit, ...]
     P: dict[tuple[int, int], np.ndarray]
+    coordinates: ca.Function | None = None
+    """``mascot_lyapunov_coordinates(t, w) -> (xi)``: the error coordinates ξ of V in the layout of w
+    (:mod:`.error_coordinates`: agent i's x slot [E_i or X_i; z_i^2..z_i^n], η^q slot 𝒟̃_i^q, Ŵ^q slot W̃_i^q,
+    ᾱ^q slot ε_i^q)."""
 
 
 def _known(agent: AgentSpec, x: tuple[ca.SX, ...], t: ca.SX, q: int, m: int) -> tuple[ca.SX, ca.SX]:
@@ -243,6 +247,14 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
         X = X - ca.repmat(loop.signals(t, w)[1], N, 1)
     V_cons = 0.5 * ca.bilin(ca.DM(np.kron(L_tilde, np.eye(m))), X, X)  # (68), (20)
     V_z = V_eps = V_W = V_D = ca.MX(0)
+    xi = [None] * loop.size  # the error coordinates, slot by slot (error_coordinates' layout)
+
+    def put(sl: slice, value: ca.MX) -> None:
+        for j, k in enumerate(range(sl.start, sl.stop)):
+            xi[k] = value[j]
+
+    for k, lay in enumerate(loop.layout):
+        put(slice(lay.x.start, lay.x.start + m), X[k * m:(k + 1) * m])
     fits, P_used, D_all, Dt_all, blocks = [], {}, [], [], []
     # agents of equal models share their W* fit and D Function (a ring of 1000 copies: one of each)
     fit_cache: dict[tuple, WeightFit] = {}
@@ -252,8 +264,10 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
         x = [w[lay.x.start + j * m:lay.x.start + (j + 1) * m] for j in range(n)]
         for q in range(2, n + 1):
             V_z += 0.5 * ca.sumsqr(x[q - 1] - w[lay.alpha_bar[q - 1]])  # (17), (18)
+            put(slice(lay.x.start + (q - 1) * m, lay.x.start + q * m), x[q - 1] - w[lay.alpha_bar[q - 1]])
         for q in range(1, n):
             eps = -ca.mtimes(ca.DM(np.atleast_2d(agent.Upsilon[q - 1])), dw[lay.alpha_bar[q]])  # (19), (65)
+            put(lay.alpha_bar[q], eps)
             V_eps += 0.5 * ca.sumsqr(eps)
         W_star = {}
         for q in lay.W:
@@ -264,6 +278,7 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
             fits.append(fit)
             W_star[q] = fit.W
             V_W += 0.5 * ca.sumsqr(ca.DM(fit.W) - w[lay.W[q]])  # W̃ = W* − Ŵ
+            put(lay.W[q], ca.DM(fit.W) - w[lay.W[q]])
         if not lay.eta:
             continue
         dkey = (_plant_key(agent), tuple(lay.eta),
@@ -280,6 +295,7 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
             Dhat = [eta[l * m:(l + 1) * m] + ca.mtimes(ca.DM(np.atleast_2d(k)), x[q - 1])
                     for l, k in enumerate(gains)]  # (9), (11)
             Dt = ca.vertcat(*stack) - ca.vertcat(*Dhat)  # (14)
+            put(lay.eta[q], Dt)
             Pq = np.asarray(P[(i, q)], dtype=float) if P is not None and (i, q) in P else _solve_P(agent, q)
             if Pq.shape != (m * len(gains),) * 2:
                 raise ValueError(f"lyapunov_terms: P[{(i, q)}] must be {m * len(gains)} square; found {Pq.shape}")
@@ -296,4 +312,6 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
     dist = ca.Function("mascot_lyapunov_disturbance", [t, w],
                        [ca.vertcat(*D_all) if D_all else empty, ca.vertcat(*Dt_all) if Dt_all else empty],
                        ["t", "w"], ["D", "D_tilde"])
-    return LyapunovFunctions(terms, Vdot, dist, loop.size, tuple(blocks), tuple(fits), P_used)
+    xi = [ca.MX(0) if v is None else v for v in xi]  # fault states (actuators) have no coordinate
+    coords = ca.Function("mascot_lyapunov_coordinates", [t, w], [ca.vertcat(*xi)], ["t", "w"], ["xi"])
+    return LyapunovFunctions(terms, Vdot, dist, loop.size, tuple(blocks), tuple(fits), P_used, coords)

@@ -23,13 +23,15 @@ def test_check_paper_default_prints_verdict_and_exits_1():
     assert "5.78339" in p.stdout  # λ_max(Δ), see test_check.py for the reference
 
 
-def test_check_json_feasible_tracking_design_is_certified():
-    """feasible_scalar: printed and rigorous κ > 0, variant tracking: −z¹ᵀẏ^d is bounded (docs/check.md §4c)."""
+def test_check_json_feasible_tracking_design_is_rate_only():
+    """feasible_scalar: printed and rigorous κ > 0, variant tracking: −z¹ᵀẏ^d is bounded (docs/check.md §4c), but no
+    invariant region holds the initial states (the filter term of M; tests/test_region.py): rate-only, exit 1."""
     p = run("check", str(DESIGNS / "feasible_scalar.toml"), "--json")
     j = json.loads(p.stdout)
-    assert p.returncode == 0 and j["verdict"] == "certified" and j["certified"], p.stderr
+    assert p.returncode == 1 and j["verdict"] == "rate-only" and not j["certified"], p.stderr
     assert j["feasible"] is True and j["feasible_rigorous"] is True and j["design"] == "feasible-scalar"
     assert j["binding"]["term"] == "observer" and j["unbounded_terms"] == []
+    assert j["region"]["certified"] is False and "filter" in j["region"]["reason"]
     p = run("check", str(DESIGNS / "feasible_scalar.toml"), "--printed")
     assert p.returncode == 0, p.stderr
 

@@ -195,7 +195,7 @@ def test_screen_keeps_long_phases_drops_short_ones_and_is_silent_when_quiet_or_n
         assert console.file.getvalue() == ""
 
 
-def test_simulate_names_its_phases_on_a_terminal_and_json_keeps_stderr_clean(tmp_path) -> None:
+def test_simulate_names_its_phases_on_a_terminal_also_with_json_and_quiet_keeps_stderr_clean(tmp_path) -> None:
     args = ("simulate", "--t-final", "0.05", "--backend", "python")
     p = _mascot(*args, "--out", str(tmp_path / "a"), TTY_COMPATIBLE="1")
     assert p.returncode in (0, 1), p.stderr
@@ -204,9 +204,11 @@ def test_simulate_names_its_phases_on_a_terminal_and_json_keeps_stderr_clean(tmp
                  "drawing the figures (second process)", "drawing the Lyapunov figure"):
         assert name in p.stderr, name
     assert (tmp_path / "a" / "lyapunov.png").exists() and (tmp_path / "a" / "compare_tracking.png").exists()
-    for flag, folder in (("--json", "b"), ("--quiet", "c")):
-        p = _mascot(*args, flag, "--out", str(tmp_path / folder), TTY_COMPATIBLE="1")
-        assert p.returncode in (0, 1) and p.stderr == "", p.stderr
+    p = _mascot(*args, "--json", "--out", str(tmp_path / "b"), TTY_COMPATIBLE="1")
+    assert p.returncode in (0, 1) and "simulating (with observer, python, rk4)" in p.stderr, p.stderr
+    assert json.loads(p.stdout)["t_final"] == 0.05  # stdout stays one JSON object
+    p = _mascot(*args, "--quiet", "--out", str(tmp_path / "c"), TTY_COMPATIBLE="1")
+    assert p.returncode in (0, 1) and p.stderr == "", p.stderr
 
 
 # --- outputs where a user expects them ----------------------------------------------------------------------------

@@ -104,14 +104,81 @@ def test_a_certified_design_is_not_refuted_with_the_same_budget(capsys, tmp_path
     code, out = _cli(capsys, "check", str(p), "--json")
     assert code == 0 and json.loads(out)["verdict"] == "certified"
     code, out = _cli(capsys, "refute", str(p), "--json")
-    doc = json.loads(out)
-    assert code == 0 and not doc["refuted"]
+    doc = _strict(out)
+    assert code == 0 and not doc["refuted"] and doc["status"] == "not refuted"
     for r in doc["rates"].values():
         assert not r["refuted"] and r["trajectory_confirms"] is None
         assert r["note"].startswith("no counterexample found in region R = 1e+06 with 512 samples")
 
 
+def _strict(text: str) -> dict:
+    """json.loads that refuses NaN and ±Infinity (Python's own json accepts them; strict parsers do not)."""
+    def bad(token):
+        raise ValueError(f"not strict JSON: {token}")
+
+    return json.loads(text, parse_constant=bad)
+
+
+def test_the_leakage_ray_refutes_a_printed_rate_its_leakage_cannot_carry(capsys, tmp_path):
+    """Issue 26: feasible_scalar with Γ = 1000 on q = 1 (λ = 4): printed κ = 0.49975 (observer-bound), but along
+    W̃ ⊥ Φ the controller and observer do not see W̃ and ½|W̃|² decays at 2λ/Γ = 0.008 ≪ κ. By hand at
+    W̃ = s d, |d| = 1: V̇ + κV − M ≈ (κ − 0.008) s²/2 − M, positive for s of order R = 1e6. The default budget
+    refutes the printed rate (and not the rigorous one, 2λ(1/Γ − 1/(4Γ)) = 0.006 < 0.008)."""
+    p = tmp_path / "leak.toml"
+    text = (DESIGNS / "feasible_scalar.toml").read_text()
+    assert "learning_gain = 2.0" in text
+    p.write_text(text.replace("learning_gain = 2.0", "learning_gain = 1000.0"))
+    code, out = _cli(capsys, "refute", str(p), "--json")
+    doc = _strict(out)
+    assert code == 1 and doc["status"] == "refuted"
+    assert doc["rates"]["printed"]["status"] == "refuted" and doc["rates"]["printed"]["kappa"] == pytest.approx(0.49975)
+    assert doc["rates"]["rigorous"]["status"] == "not refuted"
+    assert doc["rates"]["rigorous"]["kappa"] == pytest.approx(2 * 4 * (1 / 1000 - 1 / 4000))
+    # the ray start alone: W̃ ⊥ Φ at the state, and g > 0 there (the gap Function of the search)
+    from mascot.design.loader import load_design
+    from mascot.simulate.refute import _ray_starts, gap_function
+    from mascot.simulate.simulation import simulate
+    from mascot.symbolic.closed_loop import build_closed_loop
+    from mascot.symbolic.lyapunov import lyapunov_terms
+    from mascot.verify.check import check_design
+
+    design = load_design(p)
+    rep = check_design(design)
+    P = {(o.agent, o.subsystem): o.check.P for o in rep.observers}
+    loop = build_closed_loop(design, None)
+    lyap = lyapunov_terms(design, loop, P=P)
+    traj = simulate(loop, 0.1, 1e-3, output_step=1e-2)
+    ts, ws = _ray_starts(design, loop, lyap, P, traj, 1e6, np.random.default_rng(0))
+    gap = gap_function(design, loop, lyap, rep.kappa, rigorous=False)
+    g = np.asarray(gap.map(ts.size)(ts[None, :], ws.T)[0]).ravel()
+    assert np.nanmax(g) > 1e9
+
+
+def test_nothing_to_attack_has_its_own_status_and_exit_code(capsys):
+    """The paper example: both rates ≤ 0 (check: −1399 and −2799.8), so (77) claims no decay: exit 6, not 0."""
+    code, out = _cli(capsys, "refute", "--json")
+    doc = _strict(out)
+    assert code == 6 and doc["status"] == "nothing to attack" and not doc["refuted"]
+    assert {r["status"] for r in doc["rates"].values()} == {"nothing to attack"}
+    assert all(r["g"] is None and r["V"] is None for r in doc["rates"].values())  # null, never NaN
+
+
+def test_progress_reaches_stderr_with_json(tmp_path):
+    """On a terminal (forced with TTY_COMPATIBLE=1) refute --json shows its phases on stderr, stdout stays JSON."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "TTY_COMPATIBLE": "1", "COLUMNS": "120"}
+    r = subprocess.run([sys.executable, "-m", "mascot", "refute", "--json", "--samples", "8", "--starts", "1"],
+                       capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 6, r.stderr[-500:]
+    _strict(r.stdout)
+    assert "building V, V̇ and M(t, w)" in r.stderr and "trajectory" in r.stderr
+
+
 @pytest.mark.parametrize("args, option", [(["--rate", "fast"], "--rate"), (["--region", "0"], "--region"),
+                                          (["--region", "1e308"], "--region"), (["--seed", "-1"], "--seed"),
                                           (["--starts", "0"], "--starts"), (["--samples", "1000000"], "--samples")])
 def test_bad_options(capsys, args, option):
     with pytest.raises(SystemExit) as exc:
@@ -149,3 +216,11 @@ def test_report_refute_puts_the_counterexample_on_page_1(fixed, tmp_path):
     assert "refuted (printed)" in " ".join(pages[0].split())
     text = " ".join(" ".join(pages).split())
     assert "Counterexamples" in text and "REFUTED at t =" in text and "V from the state that refutes" in text
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in DESIGNS.glob("*.toml")))
+def test_the_json_is_strict_on_every_test_design(capsys, name):
+    code, out = _cli(capsys, "refute", str(DESIGNS / name), "--json", "--samples", "4", "--starts", "1")
+    doc = _strict(out)
+    assert code in (0, 1, 6) and doc["status"] in ("refuted", "not refuted", "nothing to attack")
+    assert code == {"not refuted": 0, "refuted": 1, "nothing to attack": 6}[doc["status"]]

@@ -65,8 +65,8 @@ def test_page_budget_and_verdict_on_page_one(paper):
                   "consensus_error_percent (tracking)", "network_only_error_percent (tracking)"):
         assert claim in first, claim
     assert first.count("disagrees") >= 1 and "agrees" in first
-    # the proposed fix of the synthesis (README: λ 2 → 13.4, Γ 10 I → 257 I)
-    assert "13.4" in first and "257" in first
+    # the fix for the rate the verdict rests on (README: synth --gains --rigorous, leakage λ 2 → 341)
+    assert "synth --gains --rigorous" in first and "2.0 → 341" in first
 
 
 def test_no_number_split_from_its_unit(paper):

@@ -32,8 +32,9 @@ values = [10.0, 100.0]
 what = "check"
 """
 
-#: A results file written before the verdict column existed: it is still read (verdict empty).
-HEADER = ["network.leakage", "label", *(c for c in RESULT_COLUMNS if c != "verdict")]
+#: A results file written before the verdict and rigorous columns existed: it is still read (those empty).
+HEADER = ["network.leakage", "label",
+          *(c for c in RESULT_COLUMNS if c not in ("verdict", "kappa_rigorous", "binding_rigorous"))]
 #: Five cases: 1 and 5 feasible, 3 diverged, 4 invalid (failed: no κ, no metrics).
 HAND = [
     [1.0, '"a"', 1, True, 0.5, "k (agent 1)", 2.0, 1.0, False, "python", 0.1, "", "h1"],

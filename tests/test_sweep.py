@@ -244,3 +244,22 @@ def test_a_lost_worker_s_cases_are_retried(tmp_path):
             assert pids[0] not in client.run(os.getpid).values()  # the nanny replaced the killed process
     assert killed and s["ran"] == 6 and s["failed"] == 0
     assert _strip(_rows(tmp_path / "serial.parquet")) == _strip(_rows(tmp_path / "dask.parquet"))
+
+
+def test_rows_carry_the_rigorous_rate_and_its_binding_term(tmp_path):
+    """Issue 26: a row says the rate the verdict rests on. Reference: mascot check of the same case written
+    out by hand (the paper example with that leakage and learning gain)."""
+    from mascot.design.loader import loads_design
+    from mascot.verify.check import check_design
+
+    p = _write(tmp_path, GRID.replace("count = 3", "count = 2"))
+    run_sweep(p, tmp_path / "r.parquet", serial=True)
+    text = (EXAMPLES / "jin2023_uav.toml").read_text(encoding="utf-8")
+    assert "leakage = 2.0" in text and "learning_gain = 10.0" in text
+    for row in _rows(tmp_path / "r.parquet"):
+        lam, gam = row["network.leakage"], row["network.learning_gain"]
+        rep = check_design(loads_design(text.replace("leakage = 2.0", f"leakage = {lam!r}")
+                                        .replace("learning_gain = 10.0", f"learning_gain = {gam!r}")))
+        assert row["kappa_rigorous"] == pytest.approx(rep.kappa_rigorous, rel=1e-12)
+        b = rep.binding_rigorous
+        assert row["binding_rigorous"] == f"{b.term} (agent {b.agent}, q = {b.subsystem})"

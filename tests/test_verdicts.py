@@ -56,34 +56,42 @@ def test_the_leader_term_decides_what_is_left_unbounded():
 
 
 @pytest.mark.parametrize("name, verdict", [
-    ("tracking, y^d = 0", "certified"),  # both κ > 0 (test_cli_check), nothing unbounded
-    ("tracking", "certified"),           # −z¹ᵀẏ^d bounded into half the consensus rate and M
-    ("as-printed", "certified"),         # ϖᵀG¹z² bounded into half the final rate and M
+    # the rates are positive and nothing is unbounded, but no invariant region holds the initial states:
+    # the filter term ½B̄² of M grows ~10⁹ times faster than κp (tests/test_region.py)
+    ("tracking, y^d = 0", "rate-only"),
+    ("tracking", "rate-only"),           # −z¹ᵀẏ^d bounded into half the consensus rate and M
+    ("as-printed", "rate-only"),         # ϖᵀG¹z² bounded into half the final rate and M
     ("mixed", "printed-only"),           # two first parts of V: unbounded
+    ("region", "certified"),             # region_scalar.toml: an invariant region (test_region.py, by hand)
 ])
-def test_verdicts_of_the_scalar_design(name, verdict):
+def test_verdicts_of_the_scalar_designs(name, verdict):
     text = {"tracking, y^d = 0": _variant(SCALAR, "tracking", "0"), "tracking": SCALAR,
-            "as-printed": _variant(SCALAR, "as-printed"), "mixed": _mixed(SCALAR)}[name]
+            "as-printed": _variant(SCALAR, "as-printed"), "mixed": _mixed(SCALAR),
+            "region": (DESIGNS / "region_scalar.toml").read_text(encoding="utf-8")}[name]
     rep = check_design(loads_design(text))
     assert rep.feasible and rep.feasible_rigorous  # the rates do not depend on y^d
     assert rep.verdict == verdict and rep.certified is (verdict == "certified")
+    assert rep.rate_sound is (verdict in ("certified", "rate-only"))
 
 
-def test_the_paper_example_is_not_feasible_and_the_verdicts_are_three():
-    assert VERDICTS == ("certified", "printed-only", "not feasible")
+def test_the_paper_example_is_not_feasible_and_the_verdicts_are_four():
+    assert VERDICTS == ("certified", "rate-only", "printed-only", "not feasible")
     rep = check_design(load_design())
     assert rep.verdict == "not feasible" and not rep.feasible and not rep.certified
 
 
 def test_check_exits_0_only_for_certified_and_json_carries_the_verdict(tmp_path):
-    for name, text, code in (("zero", _variant(SCALAR, "tracking", "0"), 0), ("mixed", _mixed(SCALAR), 1)):
+    region = (DESIGNS / "region_scalar.toml").read_text(encoding="utf-8")
+    for name, text, code, verdict in (("region", region, 0, "certified"), ("zero", _variant(SCALAR, "tracking", "0"),
+                                                                          1, "rate-only"),
+                                      ("mixed", _mixed(SCALAR), 1, "printed-only")):
         p = tmp_path / f"{name}.toml"
         p.write_text(text, encoding="utf-8")
         r = subprocess.run([sys.executable, "-m", "mascot", "check", str(p), "--json"], capture_output=True,
                            text=True, timeout=120)
         doc = json.loads(r.stdout)
-        assert r.returncode == code and doc["verdict"] == ("certified" if code == 0 else "printed-only"), r.stderr
-        assert {"feasible", "feasible_rigorous", "verdict", "certified", "unbounded_terms"} <= doc.keys()
+        assert r.returncode == code and doc["verdict"] == verdict, r.stderr
+        assert {"feasible", "feasible_rigorous", "verdict", "certified", "unbounded_terms", "region"} <= doc.keys()
         r = subprocess.run([sys.executable, "-m", "mascot", "check", str(p), "--printed"], capture_output=True,
                            text=True, timeout=120)
         assert r.returncode == 0  # --printed: the paper's inequality alone
@@ -207,4 +215,4 @@ def test_an_unobserved_disturbance_halves_the_rate_where_it_enters():
     lam = 2 - 2 * math.cos(math.pi / 7)
     consensus = {t.agent: t.value for t in rep.terms_rigorous if t.term == "consensus"}
     assert consensus == pytest.approx({1: 38 * lam, 2: 19 * lam, 3: 38 * lam}, rel=1e-9)
-    assert rep.certified and rep.bounds_rigorous is None  # the design gives no D̄: M is not computed
+    assert rep.rate_sound and rep.bounds_rigorous is None  # the design gives no D̄: M is not computed

@@ -29,12 +29,16 @@ from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigor
 
 __all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list", "VERDICTS"]
 
-#: The three verdicts, used by every command (docs/check.md, "Verdicts"):
+#: The four verdicts, used by every command (docs/check.md, "Verdicts"):
 #: ``certified``: the rigorous rate is positive, no term of V̇ is left unbounded
-#: (:mod:`.proof_gaps`) and M is finite where the design bounds the unknown constants;
+#: (:mod:`.proof_gaps`), and an invariant sublevel set of V holds the design's initial
+#: states (:mod:`.region`): the trajectories stay in it and end within its ultimate bound;
+#: ``rate-only``: the rate is positive and nothing is unbounded, but no such region was
+#: established (the rate is sound where the bounds of M hold, and nothing says the
+#: trajectories stay there);
 #: ``printed-only``: the paper's printed inequality holds but the sound one does not;
-#: ``not feasible``: neither.
-VERDICTS = ("certified", "printed-only", "not feasible")
+#: ``not feasible``: none of these.
+VERDICTS = ("certified", "rate-only", "printed-only", "not feasible")
 
 _PAIR = {"k": "consensus"}
 
@@ -81,17 +85,28 @@ class CheckReport:
     reasons: list[str] = field(default_factory=list)
     topologies: list[dict[str, Any]] = field(default_factory=list)
     unbounded_terms: list[str] = field(default_factory=list)
+    region: Any = None
+    """The :class:`~.region.RegionCertificate` (None when not computed: ``check_design(region=False)``)."""
 
     @property
-    def certified(self) -> bool:
-        """The rigorous rate is positive, nothing in V̇ is unbounded, and M is finite where it is computed."""
+    def rate_sound(self) -> bool:
+        """The rigorous rate is positive and nothing in V̇ is unbounded (the first two conditions of certified)."""
         M = None if self.bounds_rigorous is None else self.bounds_rigorous.M
         return bool(self.feasible_rigorous and not self.unbounded_terms and (M is None or math.isfinite(M)))
 
     @property
+    def certified(self) -> bool:
+        """:attr:`rate_sound`, and an invariant region holds the initial states (:mod:`.region`)."""
+        return bool(self.rate_sound and self.region is not None and self.region.certified)
+
+    @property
     def verdict(self) -> str:
         """One of :data:`VERDICTS`."""
-        return "certified" if self.certified else "printed-only" if self.feasible else "not feasible"
+        if self.certified:
+            return "certified"
+        if self.rate_sound:
+            return "rate-only"
+        return "printed-only" if self.feasible else "not feasible"
 
     def to_json(self) -> dict[str, Any]:
         """The documented ``mascot check --json`` object."""
@@ -144,6 +159,7 @@ class CheckReport:
             "bounds_rigorous": _bounds(self.bounds_rigorous),
             "topologies": [dict(t) for t in self.topologies],
             "unbounded_terms": list(self.unbounded_terms),
+            "region": None if self.region is None else self.region.to_json(),
         }
 
 
@@ -183,12 +199,17 @@ def _key(*arrays: np.ndarray) -> tuple:
     return tuple((a.shape, a.tobytes()) for a in arrays)
 
 
-def check_design(design: Design) -> CheckReport:
-    """Check a design against Lemma 4 and Theorem 1.
+def check_design(design: Design, *, region: bool = True, progress=None) -> CheckReport:
+    """Check a design against Lemma 4 and Theorem 1, and certify a region where the rate is sound.
 
     Parameters
     ----------
     design : Design
+    region : bool
+        Also compute the region certificate (:mod:`.region`) when the rigorous rate is
+        positive and nothing is unbounded; without it the verdict is at best ``rate-only``.
+    progress : callable(str), optional
+        Told what the region certificate is doing (it can take seconds).
 
     Returns
     -------
@@ -280,7 +301,7 @@ def check_design(design: Design) -> CheckReport:
             end = "the end" if t["end"] is None else f"t = {_g(t['end'])} s"
             reasons.append(f"under the faults, L(L̃) is not positive definite from t = {_g(t['start'])} s to {end} "
                            "(Lemma 4 fails there; Theorem 1 assumes a fixed graph)")
-    return CheckReport(
+    report = CheckReport(
         design=design.name,
         source=design.source,
         feasible=feasible,
@@ -301,6 +322,16 @@ def check_design(design: Design) -> CheckReport:
         topologies=topologies,
         unbounded_terms=gaps,
     )
+    if region and report.rate_sound:
+        from dataclasses import replace
+
+        from .region import region_certificate
+
+        cert = region_certificate(design, report, progress=progress)
+        if not cert.certified:
+            reasons.append(f"rate only, not certified: {cert.reason}")
+        report = replace(report, region=cert)
+    return report
 
 
 def _topologies(design: Design, nominal: Lemma4Result) -> list[dict[str, Any]]:

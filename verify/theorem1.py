@@ -300,6 +300,11 @@ def _coefficients(agent: AgentSpec) -> list[tuple[str, int, float, str]]:
     printed = _backstepping(agent, 1.0)
     coef = {(t.term, t.subsystem): t.value for t in printed}
     form = {(t.term, t.subsystem): t.formula for t in printed}
+    for q in range(1, len(agent.C)):  # (75) with εᵀB ≤ (ρ_B/2)|ε|² + |B|²/(2ρ_B): ½ + ρ_B/2 in place of 1
+        rho = _filter_weight(agent, q)
+        if rho != 1.0:
+            coef[("filter", q)] += 0.5 - rho / 2
+            form[("filter", q)] = f"λ_min((Υ_{i}^{q})^-1) − 1/2 − ρ_B/2 (ρ_B = {rho:g})"
     for q in range(2, len(agent.C)):
         sigma = _lmax(np.linalg.inv(np.atleast_2d(agent.Upsilon[q - 2])))
         v, f, _ = filter_coupling(coef[("virtual", q)], coef[("filter", q - 1)], sigma)
@@ -308,6 +313,11 @@ def _coefficients(agent: AgentSpec) -> list[tuple[str, int, float, str]]:
         form[("filter", q - 1)] += f" − λ_max((Υ_{i}^{q-1})^-1)²/(2ρ_{i}^{q})"
     return [("consensus", 1, c, f"λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2")] + [
         (t.term, t.subsystem, coef[(t.term, t.subsystem)], form[(t.term, t.subsystem)]) for t in printed]
+
+
+def _filter_weight(agent: AgentSpec, q: int) -> float:
+    """ρ_B of the filter coupling of subsystem q (docs/check.md §4e; 1 when not given: the paper's (75))."""
+    return float(agent.analysis.filter_weight.get(q, 1.0))
 
 
 def young_rho(agent: AgentSpec, q: int) -> float:
@@ -422,11 +432,14 @@ def m_contributions(agent: AgentSpec, *, rigorous: bool,
     """The terms of M of (77) for one agent (:class:`Contribution`), the one definition of M.
 
     Printed (``rigorous`` False): ½B̄^q² (75), a^q β^{qr2} (76), (λπ/2)‖W^{q*}‖² (74), as (77)
-    prints them. Rigorous: the network part times λ_max((Γ^q)^-1) (item 4), and one term
-    (Σ scale s̄)²/(2ρ_q) per perturbed q (item 6; none where ρ_q = v ≤ 0: then no rate).
+    prints them. Rigorous: B̄^q²/(2ρ_B) (ρ_B the agent's ``filter_weight``), the network part
+    times λ_max((Γ^q)^-1) (item 4), and one term (Σ scale s̄)²/(2ρ_q) per perturbed q (item 6;
+    none where ρ_q = v ≤ 0: then no rate).
     """
     i, an = agent.index, agent.analysis
-    out = [Contribution(i, q, "filter", 0.5, (("filter", q, 1.0),), f"½(B̄_{i}^{q})²")  # (75)
+    weights = {q: _filter_weight(agent, q) if rigorous else 1.0 for q in range(1, len(agent.C))}
+    out = [Contribution(i, q, "filter", 1 / (2 * weights[q]), (("filter", q, 1.0),),  # (75), §4e
+                        f"½(B̄_{i}^{q})²" if weights[q] == 1.0 else f"(B̄_{i}^{q})²/(2ρ_B)")
            for q in range(1, len(agent.C))]
     for q in agent.observer.subsystems if agent.observer else ():
         out.append(Contribution(i, q, "disturbance", _constant(an.a, q, "analysis.a", agent),  # (76)

@@ -127,7 +127,7 @@ def agent_signature(agent: AgentSpec, perturbations: tuple = ()) -> bytes:
         parts += [_bytes(nw.learning_gain[q]) for q in nw.subsystems]
     an = agent.analysis
     parts += [repr([sorted(d.items()) for d in (an.a, an.b, an.pi, an.filter_bound, an.disturbance_bound,
-                                               an.weight_bound, an.unobserved_bound)]).encode()]
+                                               an.weight_bound, an.unobserved_bound, an.filter_weight)]).encode()]
     parts += [repr((an.leader_bound, an.leader_rate_bound)).encode()]
     parts += [_bytes(an.Q[q]) for q in sorted(an.Q)]
     return hashlib.sha256(b"\x00".join(parts)).digest()
