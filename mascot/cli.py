@@ -214,23 +214,29 @@ def refute(
     design: DesignArg = None,
     rate: Annotated[Literal["printed", "rigorous", "both"], typer.Option(
         "--rate", help="The rate to attack: printed, rigorous or both.")] = "both",
-    region: Annotated[float, typer.Option("--region", help="R: search t in [0, t_final] and every closed-loop "
-                                          "state in [−R, R].")] = 1e6,
-    starts: Annotated[int, typer.Option("--starts", help="IPOPT starts per rate.")] = 9,
-    samples: Annotated[int, typer.Option("--samples", help="Random states sampled per rate.")] = 512,
+    box: Annotated[float, typer.Option("--box", help="R: search t in [0, t_final] and every closed-loop "
+                                       "state in [−R, R].")] = 1e6,
+    region: Annotated[bool, typer.Option("--region", help="Instead: search the certified region {V ≤ p₀} (or "
+                                         "{V ≤ V₀}) for states where a signal exceeds the supremum the "
+                                         "certificate computed (a self-test of its enclosures).")] = False,
+    starts: Annotated[int, typer.Option("--starts", help="IPOPT starts per rate (per signal with --region).")] = 9,
+    samples: Annotated[int, typer.Option("--samples", help="Random states sampled per rate (per signal with "
+                                         "--region).")] = 512,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the samples and directions.")] = 0,
     json_out: JsonOpt = False,
 ) -> None:
     """Search for a state where V̇ + κV − M > 0, breaking (77) for the printed κ or the rigorous rate.
 
     M is taken at that state: the smallest M for which the theorem's hypotheses hold
-    there. Exit 0 when nothing was refuted (no counterexample found in the region with
+    there. Exit 0 when nothing was refuted (no counterexample found in the box with
     these starts: not a proof), 1 when a rate was refuted, 6 when there was nothing to
-    attack (no rate asked is positive), 2 on bad input.
+    attack (no rate asked is positive), 2 on bad input. With --region: exit 1 when a
+    state of the region exceeds a computed supremum (a defect of the certificate), else 0.
     """
     from .refute_cmd import print_refute, run_refute
 
-    summary, code = run_refute(design, rate=rate, region=region, starts=starts, samples=samples, seed=seed)
+    summary, code = run_refute(design, rate=rate, box=box, starts=starts, samples=samples, seed=seed,
+                               region_test=region)
     _emit(summary, code, json_out, print_refute)
 
 
@@ -255,10 +261,15 @@ def synth(
     Exit 0 found, 1 certified impossible for the given gains (or no gains within the
     caps), 2 bad input, 3 solver failure. See docs/synth.md.
     """
+    from .simulate_cmd import Screen
     from .synth_cmd import print_synth, run_synth
 
-    summary, code = run_synth(design, gains=gains, out=out, force=force, a_max=a_max, pi_max=pi_max,
-                              target_kappa=target_kappa, solver=solver, rigorous=rigorous)
+    screen = Screen()  # every phase a line on stderr (on a terminal), with --json too
+    try:
+        summary, code = run_synth(design, gains=gains, out=out, force=force, a_max=a_max, pi_max=pi_max,
+                                  target_kappa=target_kappa, solver=solver, rigorous=rigorous, progress=screen.step)
+    finally:
+        screen.close()
     _emit(summary, code, json_out, print_synth)
 
 

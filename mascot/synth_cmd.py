@@ -40,7 +40,17 @@ def constant_edits(design: Design) -> list[Edit]:
          for ag in design.agents if ag.analysis.Q}
     if Q:
         edits.append(Edit("analysis", "Q", Q))
+    weights = {ag.index: [float(ag.analysis.filter_weight.get(q, 1.0)) for q in range(1, n)] for ag in design.agents}
+    if any(v != 1.0 for vals in weights.values() for v in vals):  # ρ_B of (75), docs/check.md §4e
+        edits.append(Edit("analysis", "filter_weight", {i: v[0] if len(set(v)) == 1 else v for i, v in weights.items()}))
     return edits
+
+
+def region_edits(original: Design, design: Design) -> list[Edit]:
+    """``controller.filter_time_constants`` where the region synthesis shortened Υ."""
+    changed = {ag.index: [toml_gain(u) for u in ag.Upsilon] for ag, old in zip(design.agents, original.agents)
+               if any(not np.array_equal(np.asarray(u), np.asarray(v)) for u, v in zip(ag.Upsilon, old.Upsilon))}
+    return [Edit("controller", "filter_time_constants", changed)] if changed else []
 
 
 def _term(t) -> dict | None:
@@ -79,8 +89,15 @@ def _agents(ids) -> str:
 
 def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path | None = None, force: bool = False,
               a_max: float | None = None, pi_max: float | None = None, target_kappa: float | None = None,
-              solver: str = "clarabel", rigorous: bool = False) -> tuple[dict[str, Any], int]:
-    """Run ``mascot synth``; returns (summary, exit code). See docs/synth.md."""
+              solver: str = "clarabel", rigorous: bool = False,
+              progress=None) -> tuple[dict[str, Any], int]:
+    """Run ``mascot synth``; returns (summary, exit code). See docs/synth.md.
+
+    With ``rigorous``, after the constants (and gains) of a positive rigorous rate, the
+    filter weight ρ_B (with ``gains`` also Υ) for a region holding the initial states
+    (:mod:`mascot.verify.synth.region`); exit 0 only when the result is certified.
+    ``progress(text)`` is told each phase.
+    """
     from mascot.design.files import check_writable
     from mascot.design.loader import load_design, loads_design
     from mascot.verify.lmi import solver_order
@@ -95,19 +112,38 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         raise UsageError(f"{out} exists; use --force to overwrite", option="-o")
     if out is not None:
         check_writable(out, option="-o")  # before the synthesis, not after it
+    say = progress or (lambda text: None)
     d0 = load_design(path)
     design, changes, reason, doc, doc1, g = d0, [], None, None, None, None
     if gains:
         from mascot.verify.synth.gains import synth_gains
 
+        say(f"searching gains for the {'rigorous rate' if rigorous else 'printed κ'} (pole placements, leakage, Γ)")
         g = synth_gains(d0, target=target_kappa, a_max=a_max, pi_max=pi_max, solver=solver, rigorous=rigorous)
         target_kappa, changes, reason = g.target, list(g.changes), g.reason
         if g.reachable:
             _, doc = source_document(d0)
             doc1 = apply_edits(doc, g.edits)
             design = loads_design(dumps(doc1), source=f"{d0.source} (gains edited)")
+    if reason is None:
+        say("the proof's constants P, a, b, π (one SDP per distinct block)")
     r = synth_constants(design, a_max=a_max, pi_max=pi_max, rigorous=rigorous, solver=solver) \
         if reason is None else None
+    region, constants_used = None, "synth"
+    if rigorous and r is not None and r.feasible:  # the rate is sound: now a region holding the initial states
+        from mascot.verify.check import check_design
+        from mascot.verify.synth.region import synth_region
+
+        # from the constants synth found, and from the design's own when they give a sound rate too (the
+        # rate-maximising constants need not give the smallest region): the certified one with the smaller bound
+        starts = [r.design] + ([design] if check_design(design, region=False).rate_sound else [])
+        tries = [(start, synth_region(start, gains=gains, check=check_design, progress=progress)) for start in starts]
+        good = [(st, rg) for st, rg in tries if rg.certified]
+        before, region = min(good, key=lambda g: max(g[1].certificate.tracking_bound)) if good else tries[0]
+        constants_used = "synth" if before is r.design else "design"
+        if region.certified:
+            r = _replace_design(r, region.design)
+            changes = changes + _upsilon_changes(before, region.design)
     summary: dict[str, Any] = {
         "design": d0.name, "source": d0.source, "feasible": bool(r is not None and r.feasible),
         "objective": "rigorous" if rigorous else "printed", "minimised": r.minimised if r else None,
@@ -124,6 +160,10 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         "gains_changed": [{"agents": list(c.agents), "gain": c.gain, "old": c.old, "new": c.new, "why": c.why}
                           for c in changes],
         "gains_reason": reason, "distinct_blocks": r.distinct_blocks if r else 0, "solves": r.solves if r else 0,
+        "region": None if region is None else {
+            "certified": region.certified, "filter_weight": region.filter_weight, "constants_used": constants_used,
+            "upsilon_scale": region.upsilon_scale, "reason": region.reason or None,
+            "certificate": None if region.certificate is None else region.certificate.to_json()},
         "out": None, "check": None, "diff": None,
     }
     if r is None or not r.feasible:
@@ -132,16 +172,18 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         if doc is None:
             _, doc = source_document(d0)
             doc1 = doc
-        doc2 = apply_edits(doc1, constant_edits(r.design))
+        doc2 = apply_edits(doc1, constant_edits(r.design) + (region_edits(design, r.design) if region else []))
         text = dumps(doc2, _header(d0, r, changes, rigorous))
         p = write_text(out, text, force=force)
         summary["out"], summary["diff"] = str(p), diff(d0.text, dumps(doc2), d0.source, str(p))
-        summary["check"] = _check_written(p, r, rigorous)
-    return summary, 0
+        say(f"mascot check of {p}")
+        summary["check"] = _check_written(p, r, rigorous, region)
+    # --rigorous asks for a certified design: a sound rate without a region is not found (docs/synth.md)
+    return summary, 0 if region is None or region.certified else 1
 
 
-def _check_written(p: Path, r, rigorous: bool) -> dict[str, Any]:
-    """`mascot check` on the written file must agree with synth."""
+def _check_written(p: Path, r, rigorous: bool, region=None) -> dict[str, Any]:
+    """`mascot check` on the written file must agree with synth (the rate, and the region when one was found)."""
     from mascot.design.loader import load_design
     from mascot.verify.check import check_design
 
@@ -150,10 +192,41 @@ def _check_written(p: Path, r, rigorous: bool) -> dict[str, Any]:
     want, got = (r.kappa_rigorous, rep.kappa_rigorous) if rigorous else (r.kappa, rep.kappa)
     if not ok or got is None or abs(got - want) > 1e-6 * max(1.0, abs(want)):
         raise SolverError(f"mascot check disagrees with synth on {p}: feasible = {ok}, κ = {got} vs {want}")
+    if region is not None and region.certified and not rep.certified:
+        raise SolverError(f"mascot check disagrees with synth on {p}: synth found a region, check does not "
+                          f"({rep.region.reason if rep.region else 'no region computed'})")
     return {"verdict": rep.verdict, "certified": rep.certified, "feasible": bool(rep.feasible),
             "feasible_rigorous": bool(rep.feasible_rigorous), "kappa": _num(rep.kappa),
             "kappa_rigorous": _num(rep.kappa_rigorous), "binding": _term(rep.binding),
             "binding_rigorous": _term(rep.binding_rigorous)}
+
+
+def _replace_design(r, design: Design):
+    """The constants result with the design the region synthesis edited (its rates re-evaluated by check)."""
+    from dataclasses import replace
+
+    from mascot.verify.check import check_design
+
+    rep = check_design(design, region=False)
+    return replace(r, design=design, kappa=rep.kappa, kappa_rigorous=rep.kappa_rigorous, binding=rep.binding,
+                   binding_rigorous=rep.binding_rigorous, terms=rep.terms, terms_rigorous=rep.terms_rigorous)
+
+
+def _upsilon_changes(before: Design, after: Design) -> list:
+    """The Υ the region synthesis shortened, as gain changes (for the header and the summary)."""
+    from mascot.verify.synth.edits import GainChange
+
+    out = []
+    for a, b in zip(before.agents, after.agents):
+        old = [toml_gain(u) for u in a.Upsilon]
+        new = [toml_gain(u) for u in b.Upsilon]
+        if old != new:
+            out.append((old, new, a.index))
+    if not out:
+        return []
+    agents = tuple(i for *_, i in out)
+    return [GainChange(agents, "controller.filter_time_constants", out[0][0], out[0][1],
+                       "a faster DSC filter admits the filter weight ρ_B the region needs (docs/check.md §4e)")]
 
 
 def print_synth(s: dict[str, Any]) -> None:

@@ -73,6 +73,22 @@ def print_summary(s: dict[str, Any]) -> None:
     elif s["kappa"] is not None:
         con.print(f"[red]No constants make κ > 0[/red]: best κ = {_g(s['kappa'], 10)}, "
                   f"rigorous rate = {_g(s['kappa_rigorous'], 10)}")
+    reg = s.get("region")
+    if reg:
+        c = reg["certificate"] or {}
+        if reg["certified"]:
+            A = c.get("amplitude") or 0
+            track = max(c.get("tracking_bound") or [float("nan")])
+            con.print(f"[green]Region[/green]: with the filter weight ρ_B = {_g(reg['filter_weight'], 6)}"
+                      + (f" and Υ × {_g(reg['upsilon_scale'])}" if reg["upsilon_scale"] != 1 else "")
+                      + f", Ω = {{V ≤ {_g(c.get('p0'), 4)}}} is invariant and holds the initial states "
+                      f"(V₀ = {_g(c.get('V0'), 4)}); ultimately |y_i − y^d| ≤ {_g(track, 4)}"
+                      + (f" ({_g(100 * track / A, 4)} % of the leader's amplitude)" if A else "")
+                      + ("; with the design's own Q, a, b, π (they give the smaller region than the constants "
+                         "above, which maximise the rate)" if reg.get("constants_used") == "design" else ""))
+        else:
+            con.print(f"[yellow]No region[/yellow] holding the initial states (the rate alone is sound): "
+                      f"{escape(reg['reason'] or '')}")
     cert = s["certificate"]
     if cert:
         con.print(f"[bold]Certificate ({cert['kind']})[/bold]: {cert['argument']}")

@@ -97,18 +97,18 @@ def test_the_printed_rate_of_the_synthesised_paper_design_is_refuted_and_confirm
     assert g == pytest.approx(r["g"], rel=1e-3)
 
 
-def test_a_certified_design_is_not_refuted_with_the_same_budget(capsys, tmp_path):
-    """feasible_scalar with y^d ≡ 0: certified, rigorous rate 3 (test_verdicts); neither rate is refuted."""
+def test_a_design_with_a_sound_rate_is_not_refuted_with_the_same_budget(capsys, tmp_path):
+    """feasible_scalar with y^d ≡ 0: rigorous rate 3, nothing unbounded (test_verdicts); neither rate is refuted."""
     p = tmp_path / "regulate.toml"
     p.write_text((DESIGNS / "feasible_scalar.toml").read_text().replace('output = ["0.5*sin(t)"]', 'output = ["0"]'))
     code, out = _cli(capsys, "check", str(p), "--json")
-    assert code == 0 and json.loads(out)["verdict"] == "certified"
+    assert code == 1 and json.loads(out)["verdict"] == "rate-only"  # the rate is sound; no region (test_region.py)
     code, out = _cli(capsys, "refute", str(p), "--json")
     doc = _strict(out)
     assert code == 0 and not doc["refuted"] and doc["status"] == "not refuted"
     for r in doc["rates"].values():
         assert not r["refuted"] and r["trajectory_confirms"] is None
-        assert r["note"].startswith("no counterexample found in region R = 1e+06 with 512 samples")
+        assert r["note"].startswith("no counterexample found in the box R = 1e+06 with 512 samples")
 
 
 def _strict(text: str) -> dict:
@@ -177,8 +177,8 @@ def test_progress_reaches_stderr_with_json(tmp_path):
     assert "building V, V̇ and M(t, w)" in r.stderr and "trajectory" in r.stderr
 
 
-@pytest.mark.parametrize("args, option", [(["--rate", "fast"], "--rate"), (["--region", "0"], "--region"),
-                                          (["--region", "1e308"], "--region"), (["--seed", "-1"], "--seed"),
+@pytest.mark.parametrize("args, option", [(["--rate", "fast"], "--rate"), (["--box", "0"], "--box"),
+                                          (["--box", "1e308"], "--box"), (["--seed", "-1"], "--seed"),
                                           (["--starts", "0"], "--starts"), (["--samples", "1000000"], "--samples")])
 def test_bad_options(capsys, args, option):
     with pytest.raises(SystemExit) as exc:
@@ -193,7 +193,7 @@ def test_the_rigorous_rate_of_the_rigorous_paper_design_is_not_refuted(capsys, t
 
     out = tmp_path / "certified.toml"
     s, code = run_synth(None, gains=True, rigorous=True, out=out)
-    assert code == 0 and s["check"]["feasible_rigorous"]
+    assert code == 1 and s["check"]["feasible_rigorous"]  # a sound rate; no region (the verdict rate-only)
     code, text = _cli(capsys, "refute", str(out), "--rate", "rigorous", "--json")
     r = json.loads(text)["rates"]["rigorous"]
     assert code == 0 and not r["refuted"] and r["kappa"] == pytest.approx(s["check"]["kappa_rigorous"])
@@ -224,3 +224,16 @@ def test_the_json_is_strict_on_every_test_design(capsys, name):
     doc = _strict(out)
     assert code in (0, 1, 6) and doc["status"] in ("refuted", "not refuted", "nothing to attack")
     assert code == {"not refuted": 0, "refuted": 1, "nothing to attack": 6}[doc["status"]]
+
+
+def test_the_region_self_test_finds_no_state_above_the_suprema(capsys):
+    """refute --region on the hand-derived design: the search reaches every supremum (linear signals: the
+    enclosure is exact, found/supremum = 1 to 1e-9) and exceeds none; JSON strict."""
+    code, out = _cli(capsys, "refute", str(DESIGNS / "region_scalar.toml"), "--region", "--json", "--samples", "400",
+                     "--starts", "2")
+    doc = _strict(out)
+    assert code == 0 and doc["status"] == "not refuted" and doc["verdict"] == "certified"
+    t = doc["region_test"]
+    assert t["level_kind"] == "p0" and not t["refuted"]
+    for s in t["signals"]:
+        assert not s["exceeded"] and s["ratio"] == pytest.approx(1.0, abs=1e-6), s

@@ -96,12 +96,14 @@ def test_rigorous_gains_for_the_paper_example_reach_the_rigorous_target(tmp_path
     block, an independent path from the search's LMI bisection) finds the rigorous rate ≥ the target 2."""
     out = tmp_path / "rigorous.toml"
     s, code = run_synth(None, gains=True, rigorous=True, out=out)
-    assert code == 0 and s["objective"] == "rigorous" and s["target_kappa"] == pytest.approx(2.0)
+    assert s["objective"] == "rigorous" and s["target_kappa"] == pytest.approx(2.0)
     rep = check_design(load_design(out))
     assert rep.feasible_rigorous and rep.kappa_rigorous >= 2.0 * (1 - 1e-6)
     assert s["check"]["feasible_rigorous"] and s["check"]["kappa_rigorous"] == pytest.approx(rep.kappa_rigorous)
-    # n = 2 with the laws as printed: ϖᵀG¹z² is bounded into half the final rate (docs/check.md §4b): certified
-    assert rep.verdict == "certified" and not rep.unbounded_terms
+    # n = 2 with the laws as printed: ϖᵀG¹z² is bounded into half the final rate (docs/check.md §4b): the rate
+    # is sound, but no region holds the paper's initial states (the observer's β of M, docs/check.md §5): exit 1
+    assert rep.verdict == "rate-only" and not rep.unbounded_terms and code == 1
+    assert s["region"]["certified"] is False and s["region"]["reason"]
     gains = {c["gain"] for c in s["gains_changed"]}
     assert "network.leakage" in gains  # the rigorous leakage 2λ(λ_min(Γ⁻¹) − …) needs λ far above 2
 
