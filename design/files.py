@@ -63,13 +63,26 @@ def refuse_link(path: str | Path, option: str) -> None:
                          "(remove it or give another path)", option=option)
 
 
+def _status(path: Path, option: str) -> os.stat_result | None:
+    """``os.stat(path)`` (following links), None when nothing is there; any other failure a UsageError."""
+    try:
+        return os.stat(path)
+    except OSError as exc:
+        if exc.errno in _MISSING:
+            return None
+        raise UsageError(f"cannot use {path}: {exc.strerror or exc}", option=option) from None  # a name too long
+    except ValueError as exc:  # a NUL byte in the name
+        raise UsageError(f"cannot use {path!r}: {exc}", option=option) from None
+
+
 def check_replaceable(path: str | Path, *, option: str, force: bool) -> Path:
     """Refuse a destination file that is a link, a directory, or exists without ``force``; return it as a Path."""
     p = Path(path)
     refuse_link(p, option)
-    if p.exists() and not force:
+    st = _status(p, option)
+    if st is not None and not force:
         raise UsageError(f"{p} exists; use --force to overwrite it", option=option)
-    if p.is_dir():
+    if st is not None and stat.S_ISDIR(st.st_mode):
         raise UsageError(f"{p} is a directory", option=option)
     return p
 
@@ -86,26 +99,28 @@ def check_writable(path: str | Path, *, option: str, folder: bool = False) -> No
     Raises
     ------
     UsageError
-        Naming ``option``, with the reason.
+        Naming ``option``, with the reason (a name too long or holding a NUL byte too).
     """
     p = Path(path)
     refuse_link(p, option)
+    st = _status(p, option)
     if folder:
-        if p.exists() and not p.is_dir():
+        if st is not None and not stat.S_ISDIR(st.st_mode):
             raise UsageError(f"{p} exists and is not a directory", option=option)
         target = p
-        while not target.exists():
+        while _status(target, option) is None:
             if target.parent == target:
                 break
             target = target.parent
         if not target.is_dir():
             raise UsageError(f"cannot create {p}: {target} is not a directory", option=option)
     else:
-        if p.is_dir():
+        if st is not None and stat.S_ISDIR(st.st_mode):
             raise UsageError(f"{p} is a directory, expected a file", option=option)
         target = p.parent if str(p.parent) else Path(".")
-        if not target.is_dir():
-            why = "is not a directory" if target.exists() else "does not exist"
+        above = _status(target, option)
+        if above is None or not stat.S_ISDIR(above.st_mode):
+            why = "is not a directory" if above is not None else "does not exist"
             raise UsageError(f"cannot write {p}: the folder {target} {why}", option=option)
     try:
         fd, probe = _temporary(target / ".mascot-write-probe", option)

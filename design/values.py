@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DesignError
+from .errors import DesignError, UsageError
 from .limits import MAX_MAGNITUDE, MIN_POSITIVE
 
-__all__ = ["agent_ranges", "figure_text", "as_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
+__all__ = ["agent_ranges", "figure_text", "as_number", "as_option_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
 
 
 def agent_ranges(ids, dash: str = "\u2013") -> str:
@@ -102,6 +102,29 @@ def as_number(
     if below is not None and not x < below:
         raise DesignError(f"expected a number < {below:g}, found {describe(value)}", key=key)
     return x
+
+
+def as_option_number(value: Any, option: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """A command-line option's number under the rules of :func:`as_number` (finite, magnitude, sign).
+
+    Raises
+    ------
+    UsageError
+        Naming ``option`` (``"--t-final"``), with what was expected and found.
+
+    Examples
+    --------
+    >>> as_option_number(0.5, "--t-final", positive=True)
+    0.5
+    >>> as_option_number(float("inf"), "--t-final", positive=True)
+    Traceback (most recent call last):
+    ...
+    mascot.design.errors.UsageError: --t-final: expected a finite number, found inf
+    """
+    try:
+        return as_number(value, option, positive=positive, nonnegative=nonnegative)
+    except DesignError as exc:
+        raise UsageError(exc.message, option=option) from None
 
 
 def as_gain(

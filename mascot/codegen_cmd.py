@@ -25,6 +25,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mascot.design.errors import UsageError
+from mascot.design.values import as_option_number
 
 __all__ = ["run_codegen", "print_codegen", "target_lines", "fmu_lines"]
 
@@ -39,8 +40,8 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
     from mascot.design.files import check_writable
     from mascot.design.loader import load_design
 
-    if validation_horizon is not None and not validation_horizon > 0:
-        raise UsageError(f"must be > 0, found {validation_horizon}", option="--validation-horizon")
+    if validation_horizon is not None:  # finite, 1e-12 ... 1e12 (docs/limits.md)
+        as_option_number(validation_horizon, "--validation-horizon", positive=True)
     if samples < 1:
         raise UsageError(f"must be >= 1, found {samples}", option="--samples")
     tgt = None

@@ -72,9 +72,9 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         On bad input (``--sweep`` for a results file that is missing or not one).
     """
     from mascot.design.loader import load_design
-    from mascot.reports.build import build_report
+    from mascot.reports.build import build_report, report_timestamp
     from mascot.reports.sweep_section import read_results, sweep_section
-    from mascot.design.files import check_writable
+    from mascot.design.files import check_replaceable, check_writable
     from mascot.reports.simulation_section import simulation_section
     from mascot.simulate.backends import check_backend
 
@@ -101,9 +101,9 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         check_runs(design, used)  # what the section's runs would keep, before any of them starts
     text = design.text
     out = Path(out) if out is not None else Path(f"{sanitise(design.name)}-report.pdf")
-    if out.exists() and not force:
-        raise UsageError(f"{out} exists; use --force to overwrite it", option="--output")
+    check_replaceable(out, option="--output", force=force)
     check_writable(out, option="--output")  # before the simulations, not after them
+    report_timestamp()  # a malformed SOURCE_DATE_EPOCH is refused before the work too
     tables = [read_results(p) for p in sweeps]  # bad --sweep input fails before the simulations run
     from mascot.reports.codegen_section import report_section
 

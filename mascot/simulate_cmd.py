@@ -26,6 +26,7 @@ from typing import Any
 from pathlib import Path
 
 from mascot.design.errors import DesignError, UsageError
+from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
 __all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "Screen", "pick_backend"]
@@ -149,9 +150,9 @@ def _times(design, t_final: float | None, step: float | None) -> tuple[float, fl
     T = design.simulation.t_final if t_final is None else t_final
     h = design.simulation.step if step is None else step
     for v, given, key in ((T, t_final, "--t-final"), (h, step, "--step")):
-        if not (math.isfinite(v) and v > 0):
-            if given is not None:
-                raise UsageError(f"must be a finite number > 0, found {v}", option=key)
+        if given is not None:  # finite, 1e-12 ... 1e12 as every number of a design (docs/limits.md)
+            as_option_number(v, key, positive=True)
+        elif not (math.isfinite(v) and v > 0):
             raise DesignError(f"must be a finite number > 0, found {v}", key="simulation." + key[2:].replace("-", "_"))
     if h > T:
         if step is None and t_final is None:
@@ -344,8 +345,7 @@ def _output_step(T: float, h: float, output_step: float | None) -> float:
 
     if output_step is None:
         return output_step_for(T, h)
-    if isinstance(output_step, bool) or not math.isfinite(output_step) or output_step <= 0:
-        raise UsageError(f"must be a finite number > 0, found {output_step}", option="--output-step")
+    as_option_number(output_step, "--output-step", positive=True)  # finite, 1e-12 ... 1e12 (docs/limits.md)
     try:
         return sample_grid(T, h, output_step)[0]
     except UsageError as exc:

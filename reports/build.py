@@ -22,22 +22,41 @@ from typing import Any
 from mascot.design.model import Design
 from mascot.design.errors import UsageError
 from mascot.design.files import atomic_file, check_replaceable
+from mascot.design.values import describe
 from mascot.verify.check import check_design
 from .context import report_context
 from .graph_figure import draw_graph
 
-__all__ = ["build_report", "report_date", "report_timestamp"]
+__all__ = ["build_report", "report_date", "report_timestamp", "MAX_EPOCH"]
+
+
+#: The latest ``SOURCE_DATE_EPOCH`` a date can be written for (9999-12-31 23:59:59 UTC).
+MAX_EPOCH = 253_402_300_799
 
 
 def report_timestamp() -> int:
-    """Seconds since 1970 (UTC) of the report: ``SOURCE_DATE_EPOCH`` when set (reproducible builds), else now."""
+    """Seconds since 1970 (UTC) of the report: ``SOURCE_DATE_EPOCH`` when set (reproducible builds), else now.
+
+    Raises
+    ------
+    UsageError
+        ``SOURCE_DATE_EPOCH`` is set but not a whole number of seconds 0 ... :data:`MAX_EPOCH`
+        in ASCII digits (the reproducible-builds specification asks a build to fail on a
+        malformed value rather than to ignore it).
+    """
     epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
-    return int(epoch) if epoch.isdigit() else int(_dt.datetime.now(_dt.timezone.utc).timestamp())
+    if not epoch:
+        return int(_dt.datetime.now(_dt.timezone.utc).timestamp())
+    if not (epoch.isascii() and epoch.isdigit()) or len(epoch) > 12 or int(epoch) > MAX_EPOCH:
+        raise UsageError(f"expected seconds since 1970-01-01 UTC, 0 to {MAX_EPOCH}, in digits; found {describe(epoch)}",
+                         option="SOURCE_DATE_EPOCH")
+    return int(epoch)
 
 
-def report_date() -> str:
-    """The report's date: today (UTC), or ``SOURCE_DATE_EPOCH`` when set (reproducible builds)."""
-    return _dt.datetime.fromtimestamp(report_timestamp(), _dt.timezone.utc).strftime("%Y-%m-%d")
+def report_date(stamp: int | None = None) -> str:
+    """The report's date (UTC) of ``stamp`` (default :func:`report_timestamp`: today, or ``SOURCE_DATE_EPOCH``)."""
+    return _dt.datetime.fromtimestamp(report_timestamp() if stamp is None else stamp, _dt.timezone.utc).strftime(
+        "%Y-%m-%d")
 
 
 def build_report(
@@ -76,6 +95,7 @@ def build_report(
     import typst
 
     out = check_replaceable(out, option="--output", force=force)
+    stamp = report_timestamp()  # the PDF's CreationDate: now, or SOURCE_DATE_EPOCH when set (checked before the work)
     if not out.parent.exists():
         raise UsageError(f"folder {out.parent} does not exist", option="--output")
     report = check_design(design)
@@ -94,13 +114,12 @@ def build_report(
             figures.update({f["name"]: f["file"] for f in sim.get("figures", [])})
             if sim.get("lyapunov") and sim["lyapunov"].get("file"):
                 figures["lyapunov"] = sim["lyapunov"]["file"]
-        data = report_context(design, report, text=text, date=report_date(), simulation=sim, synthesis=syn,
+        data = report_context(design, report, text=text, date=report_date(stamp), simulation=sim, synthesis=syn,
                               codegen=gen, figures=figures, sweeps=swp, refute=ref)
         (work / "data.json").write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
         template = resources.files("mascot.reports").joinpath("template.typ").read_text(encoding="utf-8")
         (work / "report.typ").write_text(template, encoding="utf-8")
         pdf = work / "report.pdf"
-        stamp = report_timestamp()  # the PDF's CreationDate: now, or SOURCE_DATE_EPOCH when set
         typst.compile(str(work / "report.typ"), output=str(pdf), root=str(work), ignore_system_fonts=True,
                       timestamp=stamp)
         try:  # a new, unpredictable temporary file renamed over ``out``, never through a link

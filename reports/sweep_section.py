@@ -20,7 +20,9 @@ import csv
 import hashlib
 import json
 import math
+import os
 import shutil
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -184,9 +186,12 @@ def read_results(path: str | Path) -> SweepTable:
     path = Path(path)
     if path.suffix not in OUTPUT_SUFFIXES:
         raise _bad(path, f"unknown extension {path.suffix or '(none)'!r}, expected .parquet or .csv")
-    if not path.exists():
-        raise _bad(path, "no such file")
-    if not path.is_file():
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError) as exc:  # missing, a name too long, a NUL byte
+        missing = isinstance(exc, FileNotFoundError)
+        raise _bad(path, "no such file" if missing else f"cannot open: {getattr(exc, 'strerror', None) or exc}")             from None
+    if not stat.S_ISREG(st.st_mode):
         raise _bad(path, "not a file")
     columns, raw = _read_parquet(path) if path.suffix == ".parquet" else _read_csv(path)
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]

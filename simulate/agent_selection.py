@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mascot.design.errors import UsageError
+from mascot.design.values import describe
 
 __all__ = ["MAX_SHOWN", "PERCENTILES", "ShownAgent", "select_agents", "parse_agents", "error_bands",
            "agent_statistics"]
@@ -32,6 +33,7 @@ MAX_SHOWN = 5
 """Agents drawn by default when there are more (all of them up to this many)."""
 PERCENTILES = (0.0, 10.0, 50.0, 90.0, 100.0)
 """The across-agent percentiles of the summary (0 and 100: the best and the worst agent)."""
+_MAX_DIGITS = 18  # more digits than any agent number (MAX_AGENTS) can have
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,10 @@ def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> l
     [0, 2]
     >>> parse_agents("all", 4)
     'all'
+    >>> parse_agents("²", 4)
+    Traceback (most recent call last):
+    ...
+    mascot.design.errors.UsageError: --agents: expected agent numbers 1..4 separated by commas, or 'all'; found '²'
     """
     if text is None:
         return None
@@ -60,12 +66,13 @@ def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> l
     out = set()
     for part in text.split(","):
         part = part.strip()
-        if not part.isdigit():
+        if not (part.isascii() and part.isdigit()):  # isdigit alone takes '²' and other digits int() refuses
             raise UsageError(f"expected agent numbers 1..{n_agents} separated by commas, or 'all'; "
-                             f"found {part!r}", option=option)
-        i = int(part)
-        if not 1 <= i <= n_agents:
-            raise UsageError(f"agent {i} does not exist: the design has agents 1..{n_agents}", option=option)
+                             f"found {describe(part)}", option=option)
+        i = int(part) if len(part) <= _MAX_DIGITS else None  # int() refuses over 4300 digits
+        if i is None or not 1 <= i <= n_agents:
+            raise UsageError(f"agent {describe(part)} does not exist: the design has agents 1..{n_agents}",
+                             option=option)
         out.add(i - 1)
     return sorted(out)
 

@@ -168,8 +168,9 @@ def expand(spec: SweepSpec, sweep_path: str | Path | None = None, base: dict | N
             set_key(doc, v.key, value, where=f"vary[{i}].key")
         try:
             text = tomli_w.dumps(doc)
+            digest = case_hash(doc, run)  # a non-finite number is refused here (JSON has none), not later
         except (TypeError, ValueError) as exc:
-            raise DesignError(f"case {n}: cannot write the design as TOML: {exc}", key="vary") from None
+            raise DesignError(f"case {n}: cannot write the design as TOML and JSON: {exc}", key="vary") from None
         build = shared_build
         if build is None and any(runtime):
             bdoc = copy.deepcopy(base)
@@ -178,6 +179,6 @@ def expand(spec: SweepSpec, sweep_path: str | Path | None = None, base: dict | N
                     set_key(bdoc, v.key, value, where=f"vary[{i}].key")
             build = tomli_w.dumps(bdoc)
         cases.append(Case(index=n, values={v.key: value for v, value in zip(spec.vary, combo)}, text=text,
-                          hash=case_hash(doc, run), build_text="" if build is None or build == text else build,
+                          hash=digest, build_text="" if build is None or build == text else build,
                           runtime_keys=tuple(v.key for v, rt in zip(spec.vary, runtime) if rt)))
     return cases

@@ -16,12 +16,12 @@ from typing import Any
 from mascot.design.files import atomic_file
 
 from .cases import Case
+from .rows import COLUMNS
 
 __all__ = ["RESULT_COLUMNS", "OUTPUT_SUFFIXES", "results_table", "write_results", "is_divergence", "is_failed"]
 
 #: The columns of every row after the varied keys.
-RESULT_COLUMNS = ("case", "verdict", "feasible", "kappa", "binding", "tracking_error_percent", "consensus_error_percent",
-                  "diverged", "backend", "wall_time", "error", "hash")
+RESULT_COLUMNS = tuple(COLUMNS)
 #: The results file formats, by extension.
 OUTPUT_SUFFIXES = (".parquet", ".csv")
 

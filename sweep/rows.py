@@ -2,16 +2,27 @@
 
 :func:`check_fields` is the one place that turns a :class:`~mascot.verify.check.CheckReport`
 into row values, used by every case (:mod:`.run`) and by the shared check of a build
-design (:mod:`.runtime_plan`), so the two cannot disagree on a column.
+design (:mod:`.runtime_plan`), so the two cannot disagree on a column. :func:`is_row`
+says whether a value read back (from the journal) is a row as :func:`empty_row` and the
+runs make them: every column present with its type.
 """
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from mascot.design.errors import DesignError
 
-__all__ = ["empty_row", "failed_row", "error_text", "check_fields"]
+__all__ = ["COLUMNS", "BACKENDS", "empty_row", "failed_row", "error_text", "check_fields", "is_row"]
+
+#: The columns of a row, in order, and what each holds ("number": an int or float, not a bool).
+COLUMNS = {"case": "int", "verdict": "verdict", "feasible": "bool or None", "kappa": "number or None",
+           "binding": "str", "tracking_error_percent": "number or None", "consensus_error_percent": "number or None",
+           "diverged": "bool or None", "backend": "backend", "wall_time": "number", "error": "str", "hash": "hash"}
+#: The ``backend`` of a row: empty (check only, or the case failed before it ran), ``python`` or ``c``.
+BACKENDS = ("", "python", "c")
+_HASH = re.compile(r"[0-9a-f]{64}")
 
 
 def empty_row(case) -> dict[str, Any]:
@@ -19,6 +30,43 @@ def empty_row(case) -> dict[str, Any]:
     return {"case": case.index, "verdict": "", "feasible": None, "kappa": None, "binding": "",
             "tracking_error_percent": None, "consensus_error_percent": None, "diverged": None, "backend": "",
             "wall_time": 0.0, "error": "", "hash": case.hash}
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _verdict(v: Any) -> bool:
+    from mascot.verify.check import VERDICTS
+
+    return v == "" or (isinstance(v, str) and v in VERDICTS)
+
+
+_CHECKS = {"int": lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
+           "verdict": _verdict,
+           "bool or None": lambda v: v is None or isinstance(v, bool),
+           "number or None": lambda v: v is None or _number(v),
+           "number": lambda v: _number(v) and v >= 0,
+           "str": lambda v: isinstance(v, str),
+           "backend": lambda v: isinstance(v, str) and v in BACKENDS,
+           "hash": lambda v: isinstance(v, str) and _HASH.fullmatch(v) is not None}
+
+
+def is_row(row: Any) -> bool:
+    """Whether ``row`` is a row of one case: a dict with every column of :data:`COLUMNS`, each of its type.
+
+    The journal's reader trusts only such rows (a line that is valid JSON but not a row
+    mascot wrote, such as ``kappa = "abc"`` or ``feasible = "maybe"``, is not a finished
+    case); columns beyond :data:`COLUMNS` are not allowed either.
+
+    >>> from types import SimpleNamespace
+    >>> row = empty_row(SimpleNamespace(index=1, hash="0" * 64))
+    >>> is_row(row), is_row({**row, "kappa": "abc"}), is_row({**row, "feasible": "maybe"})
+    (True, False, False)
+    """
+    if not isinstance(row, dict) or set(row) != set(COLUMNS):
+        return False
+    return all(_CHECKS[kind](row[name]) for name, kind in COLUMNS.items())
 
 
 def error_text(exc: BaseException) -> str:

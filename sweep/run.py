@@ -233,7 +233,7 @@ def _output_path(output: str | Path | None, sweep_path: str | Path) -> Path:
     out = Path(output) if output is not None else Path(sweep_path).with_suffix(".results.parquet")
     if out.suffix not in OUTPUT_SUFFIXES:
         raise UsageError(f"unknown extension {out.suffix or '(none)'!r}, expected .parquet or .csv", option="-o")
-    if out.is_dir():
+    if os.path.isdir(out):
         raise UsageError(f"{out} is a directory, expected a results file", option="-o")
     return out
 

@@ -40,6 +40,18 @@ def _finite(v: float, what: str) -> float:
     return v
 
 
+def _non_finite(value: Any) -> str | None:
+    """The first non-finite float in ``value`` (a number, or lists and tables of them), as text; else None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    items = value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+    for x in items:
+        bad = _non_finite(x)
+        if bad is not None:
+            return bad
+    return None
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
@@ -101,6 +113,10 @@ class VarySpec(_Model):
     def _values(cls, v: list[Any] | None) -> list[Any] | None:
         if v is not None and not v:
             raise ValueError("values must not be empty")
+        for j, x in enumerate(v or (), 1):
+            bad = _non_finite(x)
+            if bad is not None:
+                raise ValueError(f"values[{j}] holds {bad}: every number a sweep sets must be finite")
         return v
 
     @model_validator(mode="after")

@@ -89,3 +89,17 @@ def test_report_is_deterministic(tmp_path, monkeypatch):
         assert p.returncode == 0, p.stderr
     assert pdf_text(a) == pdf_text(b)
     assert "2023-11-14" in pdf_text(a)  # the date comes from SOURCE_DATE_EPOCH
+
+
+def test_a_malformed_source_date_epoch_is_refused_not_ignored(monkeypatch):
+    """The reproducible-builds rule: a malformed SOURCE_DATE_EPOCH fails (exit 2), it is not replaced by now."""
+    from mascot.design.errors import UsageError
+    from mascot.reports.build import MAX_EPOCH, report_date, report_timestamp
+
+    for bad in ("²", "１７", "1e9", "-5", "12 34", str(MAX_EPOCH + 1), "9" * 5000):
+        monkeypatch.setenv("SOURCE_DATE_EPOCH", bad)
+        with pytest.raises(UsageError) as info:
+            report_timestamp()
+        assert info.value.option == "SOURCE_DATE_EPOCH" and "\n" not in str(info.value)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", f" {MAX_EPOCH} ")
+    assert report_timestamp() == MAX_EPOCH and report_date() == "9999-12-31"

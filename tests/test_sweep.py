@@ -95,11 +95,22 @@ def test_set_key_replaces_and_names_missing_paths():
     ('[[vary]]\nkey = "a"\nvalues = [1]\n[[vary]]\nkey = "a"\nvalues = [2]\n', "vary[2].key: key 'a' is already"),
     ('name = 1\n[[vary]]\nkey = "a"\nvalues = [1]\n', "name:"),
     ('base = "x.toml"\n', "vary: a sweep needs"),
+    ('[[vary]]\nkey = "network.leakage"\nvalues = [1.0, nan]\n', "vary[1].values: values[2] holds nan"),
+    ('[[vary]]\nkey = "agents[1].initial_state"\nvalues = [[0, 0, 0, 0, 0, -inf]]\n', "values[1] holds -inf"),
+    ('[[vary]]\nkey = "agents[1].parameters"\nvalues = [{ c = { d = [inf] } }]\n', "values[1] holds inf"),
 ])
 def test_bad_sweeps_name_the_key(text, fragment):
     with pytest.raises(DesignError) as e:
         loads_sweep(text, "s.toml")
     assert fragment in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_non_finite_number_anywhere_in_a_case_is_refused_before_any_case_runs():
+    spec = loads_sweep(GRID)
+    base, _ = base_document(spec, None)
+    base["claims"]["lambda_max_delta"] = float("nan")  # a base that bypassed the loader: the hash needs JSON
+    with pytest.raises(DesignError, match=r"vary: case 1: cannot write the design as TOML and JSON"):
+        expand(spec, None, base)
 
 
 def test_grid_expansion_and_hashes():
