@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mascot.design.errors import DesignError, UsageError
-from mascot.design.files import write_file
+from mascot.design.files import refuse_links_below, write_file
 from . import naming
 from .fmu_spec import FmuSpec, closed_loop_fmu, controller_fmu, unit_wrapper
 from .fmu_xml import model_description
@@ -231,6 +231,7 @@ def build_fmus(project: Path, fmu: dict) -> dict:
     """
     from .build import make
 
+    refuse_links_below(Path(project), option="-o")  # right before make: no FMU's binaries/ is a link
     check_platform()
     make(Path(fmu["folder"]), ("all",))
     out = []

@@ -17,14 +17,13 @@ every design that differs only in runtime inputs, and keys the build cache.
 
 Every file is written through :func:`mascot.design.files.write_file` (CasADi's into a
 private temporary folder first): a temporary file beside it renamed into place, never
-through a link; :func:`check_out_dir` refuses an output folder holding a symbolic link.
+through a link; :func:`check_out_dir` refuses an output folder holding a symbolic link anywhere below it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import tempfile
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ from pathlib import Path
 import casadi as ca
 
 from mascot.design.errors import UsageError
-from mascot.design.files import write_file
+from mascot.design.files import check_output_folder, write_file
 from . import naming
 from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
@@ -104,23 +103,13 @@ def versions_line() -> str:
 def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
     """Refuse a path that is a file, a non-empty folder without ``force``, or a folder holding a symbolic link.
 
-    Every generated file (and what ``make`` builds) goes directly into ``out_dir``; a link
-    there would send a write outside it, so any link among its entries is refused,
-    with or without ``force``.
+    Every generated file (and what ``make`` builds: ``build/lib``, ``target/build``, the
+    FMUs' ``binaries``) goes below ``out_dir``; a link anywhere in its tree would send a
+    write outside it, so one is refused, with or without ``force``
+    (:func:`mascot.design.files.check_output_folder`; the builds check again right
+    before ``make`` runs).
     """
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"{out_dir} exists and is not a directory", option=key)
-    if not out_dir.is_dir():
-        return
-    with os.scandir(out_dir) as it:
-        entries = sorted(it, key=lambda e: e.name)
-    if entries and not force:
-        raise UsageError(f"{out_dir} is not empty; use --force to write into it", option=key)
-    links = [e.name for e in entries if e.is_symlink()]
-    if links:
-        raise UsageError(f"{out_dir / links[0]} is a symbolic link inside the output folder; mascot does not "
-                         "write through links (remove it or choose another folder)", option=key)
+    check_output_folder(out_dir, option=key, force=force)
 
 
 def _write_all(out_dir: Path, contents: dict[str, bytes], key: str = "-o") -> None:

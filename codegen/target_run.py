@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.errors import BuildError
+from mascot.design.files import refuse_links_below
 from .build import run_tool as _run
 from .target_image import casadi_reference
 from .targets import TARGET_DIR, Target, missing_tools
@@ -130,6 +131,7 @@ def _double_helpers(folder: Path, objs: list[str]) -> list[str]:
 
 def run_target(gen, target: Target, jobs: int = 2) -> dict:
     """Build ``target/`` of the generated project ``gen``, run host and QEMU, compare (module docstring)."""
+    refuse_links_below(Path(gen.out_dir), option="-o")  # right before make: target/build is not a link
     missing = missing_tools()
     if missing:
         raise BuildError(f"the target build needs {', '.join(missing)} on PATH (Debian: apt-get install "

@@ -215,8 +215,11 @@ def validate_project(design, project: Path, gen, horizon: float | None, samples:
     """
     import subprocess
 
+    from mascot.design.files import refuse_links_below
+
     from .build import make
 
+    refuse_links_below(project, option="-o")  # again right before make: nothing it writes goes through a link
     make(project, ("all", "shared"))
     p = subprocess.run([str(project / "mascot_example")], capture_output=True, text=True, timeout=120)
     example = {"ok": p.returncode == 0, "returncode": p.returncode, "output": p.stdout.strip().splitlines()[-1:]}

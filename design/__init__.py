@@ -47,6 +47,7 @@ _EXPORTS = {
     "per_q": ".writer",
     "atomic_file": ".files", "write_file": ".files", "refuse_link": ".files", "open_append": ".files",
     "read_regular_file": ".files", "file_kind": ".files", "check_writable": ".files", "check_replaceable": ".files",
+    "refuse_links_below": ".files", "check_output_folder": ".files",
 }
 
 __all__ = sorted(_EXPORTS)

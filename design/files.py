@@ -31,8 +31,8 @@ from typing import IO
 
 from .errors import DesignError, UsageError
 
-__all__ = ["atomic_file", "write_file", "refuse_link", "open_append", "read_regular_file", "file_kind",
-           "check_writable", "check_replaceable"]
+__all__ = ["atomic_file", "write_file", "refuse_link", "refuse_links_below", "open_append", "read_regular_file",
+           "file_kind", "check_writable", "check_replaceable", "check_output_folder"]
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _BINARY = getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
@@ -129,6 +129,69 @@ def check_writable(path: str | Path, *, option: str, folder: bool = False) -> No
     os.close(fd)
     with contextlib.suppress(OSError):
         os.unlink(probe)
+
+
+def refuse_links_below(folder: str | Path, option: str) -> None:
+    """Refuse a symbolic link, or anything but a regular file or a folder, anywhere below ``folder``.
+
+    The whole tree is walked without following links (``folder`` itself may be a link:
+    that is where the user sent the output). A link below it (``DIR/build/lib`` planted
+    to point outside) would let a build or a writer put files outside ``folder``; a FIFO
+    or a device would make a compiler writing there block or write into the device.
+
+    Raises
+    ------
+    UsageError
+        Naming ``option`` and the first such entry (in sorted order, depth first).
+    """
+    stack = [Path(folder)]
+    while stack:
+        here = stack.pop()
+        try:
+            with os.scandir(here) as it:
+                entries = sorted(it, key=lambda e: e.name, reverse=True)
+        except OSError as exc:
+            raise UsageError(f"cannot read {here}: {exc.strerror or exc}", option=option) from None
+        for e in entries:
+            path = Path(here) / e.name
+            try:
+                mode = e.stat(follow_symlinks=False).st_mode
+            except OSError:  # removed meanwhile: nothing is there to write through
+                continue
+            if stat.S_ISLNK(mode):
+                raise UsageError(f"{path} is a symbolic link inside the output folder; mascot does not write "
+                                 "through links (remove it or choose another folder)", option=option)
+            if stat.S_ISDIR(mode):
+                stack.append(path)
+            elif not stat.S_ISREG(mode):
+                raise UsageError(f"{path} is {file_kind(mode)} inside the output folder, expected regular files and "
+                                 "folders only (remove it or choose another folder)", option=option)
+
+
+def check_output_folder(path: str | Path, *, option: str, force: bool) -> Path:
+    """Refuse an output folder that is not a folder, is not empty without ``force``, or holds a link below it.
+
+    A missing folder is fine (it will be created). See :func:`refuse_links_below`.
+
+    Raises
+    ------
+    UsageError
+        Naming ``option``.
+    """
+    p = Path(path)
+    st = _status(p, option)
+    if st is None:
+        return p
+    if not stat.S_ISDIR(st.st_mode):
+        raise UsageError(f"{p} exists and is not a directory", option=option)
+    try:
+        empty = not os.listdir(p)
+    except OSError as exc:
+        raise UsageError(f"cannot read {p}: {exc.strerror or exc}", option=option) from None
+    if not empty and not force:
+        raise UsageError(f"{p} is not empty; use --force to write into it", option=option)
+    refuse_links_below(p, option)
+    return p
 
 
 def _temporary(dest: Path, option: str) -> tuple[int, Path]:

@@ -162,14 +162,6 @@ def _times(design, t_final: float | None, step: float | None) -> tuple[float, fl
     return float(T), float(h)
 
 
-def _check_out(out: Path, force: bool) -> None:
-    if out.exists():
-        if not out.is_dir():
-            raise UsageError(f"{out} exists and is not a directory", option="--out")
-        if any(out.iterdir()) and not force:
-            raise UsageError(f"{out} is not empty; use --force to write into it", option="--out")
-
-
 def _layout_json(loop) -> list[dict]:
     def sl(s):
         return [s.start, s.stop]
@@ -211,7 +203,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     Before any run, what the runs would keep is estimated (:func:`mascot.simulate.run_size.check_runs`):
     every state only for the run the trajectory stores or the audit evaluates.
     """
-    from mascot.design.files import check_writable
+    from mascot.design.files import check_output_folder, check_writable
     from mascot.design.loader import load_design
     from mascot.simulate.backends import check_backend, simulate_design
     from mascot.simulate.metrics import claims_audit, compute_metrics
@@ -231,7 +223,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
-    _check_out(out, force)
+    check_output_folder(out, option="--out", force=force)  # not a file, empty unless --force, no link below it
     check_writable(out, option="--out", folder=True)  # before the runs, not after them
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
     # the figures are drawn in a second process while this one audits; it starts up during the runs

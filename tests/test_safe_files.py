@@ -8,6 +8,7 @@ subprocess with a timeout, so a regression that blocks fails instead of hanging.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -182,6 +183,111 @@ def test_codegen_refuses_a_link_inside_the_output_folder(tmp_path, name):
     assert sorted(os.listdir(gen)) == sorted(project.files)  # no temporary file left behind
     assert all(stat.S_ISREG(os.lstat(gen / f).st_mode) for f in project.files)
     assert victim.read_bytes() == VICTIM
+
+
+@needs_links
+def test_refuse_links_below_walks_the_whole_tree(tmp_path):
+    from mascot.design.files import check_output_folder, refuse_links_below
+
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    out = tmp_path / "out"
+    (out / "a" / "b" / "c").mkdir(parents=True)
+    (out / "a" / "file.txt").write_text("x")
+    refuse_links_below(out, "-o")  # regular files and folders only: fine
+    os.symlink(outside, out / "a" / "b" / "c" / "deep")
+    with pytest.raises(UsageError) as info:
+        refuse_links_below(out, "-o")
+    assert info.value.option == "-o" and str(out / "a" / "b" / "c" / "deep") in str(info.value)
+    with pytest.raises(UsageError, match="is not empty"):
+        check_output_folder(out, option="--out", force=False)
+    with pytest.raises(UsageError, match="symbolic link inside the output folder"):
+        check_output_folder(out, option="--out", force=True)
+    (out / "a" / "b" / "c" / "deep").unlink()
+    os.symlink(out, tmp_path / "via-link")
+    assert check_output_folder(tmp_path / "via-link", option="--out", force=True) == tmp_path / "via-link"
+    if hasattr(os, "mkfifo"):  # a FIFO would make a compiler writing there block
+        os.mkfifo(out / "a" / "mascot_ctrl1.o")
+        with pytest.raises(UsageError, match="named pipe"):
+            refuse_links_below(out, "-o")
+
+
+#: The three plantings of issue 25: a folder that make writes into, linked to a folder outside the output.
+PLANTINGS = {"build/lib": [], "target/build": ["--target", "cortex-m4f"],
+             "fmu/mascot_feasible_scalar_closed_loop/binaries": ["--fmu"]}
+
+
+@needs_links
+@pytest.mark.parametrize("planted", list(PLANTINGS))
+def test_codegen_build_refuses_a_link_planted_deep_in_the_output_folder(tmp_path, planted, capsys):
+    from mascot.cli import main
+
+    if planted.startswith("fmu"):
+        pytest.importorskip("fmpy")
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    out = tmp_path / "DIR"
+    (out / planted).parent.mkdir(parents=True)
+    os.symlink(outside, out / planted)
+    with pytest.raises(SystemExit) as info:
+        main(["codegen", str(FEASIBLE), "-o", str(out), "--force", "--build", *PLANTINGS[planted]])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.count("\n") == 1, err
+    assert err.startswith("error: -o: ") and f"{out / planted} is a symbolic link" in err
+    assert os.listdir(outside) == [] and sorted(os.listdir(out)) == [planted.split("/")[0]]  # nothing written
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    """A generated project of the feasible design, with its target folder and FMU folders (no build)."""
+    from mascot.codegen.generate import generate_project
+    from mascot.codegen.targets import get_target, write_target
+    from mascot.design.loader import load_design
+
+    root = tmp_path_factory.mktemp("planted")
+    design = load_design(FEASIBLE)
+    gen = generate_project(design, root / "DIR", force=True)
+    write_target(gen, get_target("cortex-m4f"))
+    fmu = None
+    if importlib.util.find_spec("fmpy") is not None:
+        from mascot.codegen.fmu import write_fmus
+
+        fmu = write_fmus(gen, design)
+    return design, gen, fmu
+
+
+@needs_links
+@pytest.mark.parametrize("planted", list(PLANTINGS))
+def test_a_link_planted_after_generation_is_refused_right_before_make(tmp_path, generated, planted):
+    """Between the up-front check and make, a link can appear: each build checks the tree again, and make never runs."""
+    design, gen, fmu = generated
+    out = Path(gen.out_dir)
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (out / planted).parent.mkdir(parents=True, exist_ok=True)
+    os.symlink(outside, out / planted)
+    try:
+        with pytest.raises(UsageError) as info:
+            if planted == "build/lib":
+                from mascot.codegen.validate import validate_project
+
+                validate_project(design, out, gen, 0.01, 4, None, True, True)
+            elif planted == "target/build":
+                from mascot.codegen.target_run import run_target
+                from mascot.codegen.targets import get_target
+
+                run_target(gen, get_target("cortex-m4f"))
+            else:
+                if fmu is None:
+                    pytest.skip("needs FMPy")
+                from mascot.codegen.fmu import build_fmus
+
+                build_fmus(out, fmu)
+        assert info.value.option == "-o" and f"{out / planted} is a symbolic link" in str(info.value)
+        assert os.listdir(outside) == []
+        assert not (out / "mascot_sim").exists() and not (out / "target" / "image.elf").exists()
+    finally:
+        (out / planted).unlink()
 
 
 @needs_links
