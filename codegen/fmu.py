@@ -196,9 +196,9 @@ def write_fmus(gen: Generated, design: Design) -> dict:
         for name in FMI_HEADERS:
             contents[f"sources/{name}"] = (headers / name).read_bytes()
         for name, data in contents.items():
-            write_file(folder / name, data, option="-o")
+            write_file(folder / name, data, option="-o", replace=gen.force)
             files.append(f"{FMU_DIR}/{s.identifier}/{name}")
-    write_file(root / "Makefile", _makefile(specs), option="-o")
+    write_file(root / "Makefile", _makefile(specs), option="-o", replace=gen.force)
     files.append(f"{FMU_DIR}/Makefile")
     fmus = [{"kind": s.kind, "agent": s.agent, "identifier": s.identifier, "file": s.file_name, "guid": s.guid,
              "folder": str(root / s.identifier), "variables": len(s.variables), "built": False} for s in specs]
@@ -217,10 +217,11 @@ def _version() -> str:
     return __version__
 
 
-def build_fmus(project: Path, fmu: dict) -> dict:
+def build_fmus(project: Path, fmu: dict, *, force: bool = True) -> dict:
     """Compile every FMU of ``fmu`` (the result of :func:`write_fmus`) and zip it into ``project``.
 
     Returns ``fmu`` with every entry ``built``, its archive's ``path`` and ``sha256``.
+    ``force=False``: an archive is written only where no file is (``--force`` not given).
 
     Raises
     ------
@@ -236,17 +237,18 @@ def build_fmus(project: Path, fmu: dict) -> dict:
     make(Path(fmu["folder"]), ("all",))
     out = []
     for entry in fmu["fmus"]:
-        dest = zip_fmu(Path(entry["folder"]), Path(project) / entry["file"])
+        dest = zip_fmu(Path(entry["folder"]), Path(project) / entry["file"], replace=force)
         out.append({**entry, "built": True, "path": str(dest),
                     "sha256": hashlib.sha256(dest.read_bytes()).hexdigest()})
     return {**fmu, "fmus": out}
 
 
-def zip_fmu(folder: Path, dest: Path) -> Path:
+def zip_fmu(folder: Path, dest: Path, *, replace: bool = True) -> Path:
     """Zip the FMU ``folder`` (``modelDescription.xml``, ``sources/``, ``binaries/``) into ``dest``, deterministically.
 
     Entries are sorted by path, dated 1980-01-01 00:00, mode 0644 (0755 for the binary),
     deflated at level 9; nothing else of the folder (no build leftovers) is included.
+    ``replace=False``: ``dest`` is written only where no file is by then.
     """
     folder = Path(folder)
     names = ["modelDescription.xml"] + sorted(
@@ -260,7 +262,7 @@ def zip_fmu(folder: Path, dest: Path) -> Path:
             info.create_system = 3  # unix: the mode below is meaningful
             info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
             zf.writestr(info, (folder / name).read_bytes(), compresslevel=9)
-    write_file(dest, buf.getvalue(), option="-o")
+    write_file(dest, buf.getvalue(), option="-o", replace=replace)
     return Path(dest)
 
 

@@ -54,7 +54,13 @@ RUNTIME_FILES = (naming.INPUTS_HEADER, naming.EXAMPLE_SOURCE, naming.MANIFEST)
 
 @dataclass(frozen=True)
 class Generated:
-    """A generated project: its folder, spec, written files, work sizes and manifest."""
+    """A generated project: its folder, spec, written files, work sizes and manifest.
+
+    ``force``: the project was generated with ``force`` (``--force``): the files written
+    into it later (the target image, the FMUs) may replace existing ones too; without it
+    each is written only where no file is (:func:`mascot.design.files.write_file`,
+    ``replace=False``).
+    """
 
     out_dir: Path
     spec: CodegenSpec
@@ -62,6 +68,7 @@ class Generated:
     sizes: dict[str, WorkSize]
     manifest: dict
     real: str
+    force: bool = False
 
 
 def project_hash(design, variant: str | None, observer: bool, network: bool, real: str) -> str:
@@ -112,11 +119,15 @@ def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
     check_output_folder(out_dir, option=key, force=force)
 
 
-def _write_all(out_dir: Path, contents: dict[str, bytes], key: str = "-o") -> None:
-    """Write each file of ``contents`` (name -> bytes) into ``out_dir``, atomically and never through a link."""
+def _write_all(out_dir: Path, contents: dict[str, bytes], key: str = "-o", *, replace: bool) -> None:
+    """Write each file of ``contents`` (name -> bytes) into ``out_dir``, atomically and never through a link.
+
+    ``replace=False``: a file that appeared in ``out_dir`` since :func:`check_out_dir` is
+    kept and the write refused (a :class:`UsageError`).
+    """
     for name, data in contents.items():
         try:
-            write_file(out_dir / name, data, option=key)
+            write_file(out_dir / name, data, option=key, replace=replace)
         except OSError as exc:
             raise UsageError(f"cannot write {out_dir / name}: {exc.strerror or exc}", option=key) from None
 
@@ -196,7 +207,7 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
         "Makefile": _template("Makefile.in", subs),
         "CMakeLists.txt": _template("CMakeLists.txt.in", subs),
     }
-    _write_all(out_dir, {**generated, **{name: text.encode("utf-8") for name, text in texts.items()}})
+    _write_all(out_dir, {**generated, **{name: text.encode("utf-8") for name, text in texts.items()}}, replace=force)
     files = sorted([*texts, *(f"{f}.{e}" for f in reg.files for e in ("c", "h"))])
     digests = {f: hashlib.sha256((out_dir / f).read_bytes()).hexdigest() for f in files}
     manifest = {
@@ -211,5 +222,5 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
         "work": {k: vars(v) for k, v in sizes.items()}, "files": digests,
     }
     _write_all(out_dir, {naming.MANIFEST: (json.dumps(manifest, indent=1, allow_nan=False, default=str) + "\n")
-                         .encode("utf-8")})
-    return Generated(out_dir, spec, tuple([*files, naming.MANIFEST]), sizes, manifest, real)
+                         .encode("utf-8")}, replace=force)
+    return Generated(out_dir, spec, tuple([*files, naming.MANIFEST]), sizes, manifest, real, force)

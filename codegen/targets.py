@@ -100,5 +100,5 @@ def write_target(gen, target: Target, steps: int = STEPS) -> list[str]:
         "test_data.h": test_data_header(spec, gen.real, gen.manifest["step"], steps),
     }
     for name, text in texts.items():
-        write_file(folder / name, text, option="-o")
+        write_file(folder / name, text, option="-o", replace=gen.force)
     return [f"{TARGET_DIR}/{name}" for name in texts]

@@ -3,7 +3,10 @@
 Every file mascot writes goes through :func:`atomic_file` (or :func:`write_file`): the
 bytes go to a new temporary file in the destination's folder, created exclusively
 (``O_CREAT | O_EXCL | O_NOFOLLOW``) under an unpredictable name, and that file is
-renamed over the destination with :func:`os.replace` only when it is complete. A
+renamed over the destination with :func:`os.replace` only when it is complete; or, for a
+command without ``--force`` (``replace=False``), linked to the destination only if
+nothing is there by then (:func:`_publish`), so that a file which appeared after the
+command's up-front check is never replaced. A
 destination that is a symbolic link is refused (:class:`~.errors.UsageError` naming the
 caller's option) instead of being written through; since a rename replaces a link
 planted after that check rather than following it, no write ever reaches a link's
@@ -207,18 +210,58 @@ def _temporary(dest: Path, option: str) -> tuple[int, Path]:
     raise UsageError(f"cannot create a temporary file in {folder}", option=option)
 
 
+#: errno values of a file system that has no hard links (:func:`_publish` then claims the name with ``O_EXCL``).
+_NO_HARD_LINKS = {getattr(errno, name) for name in ("EPERM", "ENOTSUP", "EOPNOTSUPP", "EXDEV", "EMLINK", "ENOSYS",
+                                                     "EACCES") if hasattr(errno, name)}
+
+
+def _publish(tmp: Path, dest: Path, *, replace: bool, option: str) -> None:
+    """Put the complete file ``tmp`` at ``dest``: over what is there (``replace``), or only where nothing is.
+
+    Without ``replace`` the last step is exclusive: a hard link ``dest`` -> ``tmp``
+    (``os.link`` fails if ``dest`` exists, whatever appeared there since the caller's
+    up-front check), then ``tmp`` is removed; where the file system has no hard links,
+    ``dest`` is claimed by an ``O_CREAT | O_EXCL`` open and the file renamed over the claim.
+    """
+    if replace:
+        os.replace(tmp, dest)
+        return
+    taken = UsageError(f"{dest} exists (it appeared while mascot worked); use --force to overwrite it",
+                       option=option)
+    try:
+        os.link(tmp, dest, follow_symlinks=False)
+    except FileExistsError:
+        raise taken from None
+    except OSError as exc:
+        if exc.errno not in _NO_HARD_LINKS:
+            raise
+        try:
+            os.close(os.open(dest, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _BINARY, 0o666))
+        except FileExistsError:
+            raise taken from None
+        os.replace(tmp, dest)
+        return
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+
+
 @contextlib.contextmanager
 def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: str = "utf-8",
-                newline: str | None = None, fsync: bool = False) -> Iterator[IO]:
+                newline: str | None = None, fsync: bool = False, replace: bool = True) -> Iterator[IO]:
     """Open a new temporary file that replaces ``path`` when the ``with`` block ends without error.
 
     Parameters
     ----------
     path : str or Path
         The destination. A symbolic link there is refused; an existing regular file is
-        replaced (keeping its permission bits).
+        replaced (keeping its permission bits) when ``replace``.
     option : str
         The option that named the destination (``"-o"``), for the :class:`~.errors.UsageError`.
+    replace : bool
+        Whether the file may replace one at ``path``. ``False`` (a command without
+        ``--force``) makes the final step exclusive (:func:`_publish`): a file that
+        appeared at ``path`` after the command's up-front check, such as the output of a
+        second run started at the same time, is kept and this write refused.
     text : bool
         Yield a text file (``encoding``, ``newline`` as for :func:`open`) instead of a binary one.
     fsync : bool
@@ -232,7 +275,8 @@ def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: 
     Raises
     ------
     UsageError
-        ``path`` is a symbolic link, or its folder has no room for a temporary file.
+        ``path`` is a symbolic link, or its folder has no room for a temporary file, or
+        (``replace=False``) a file is at ``path`` when the write completes.
     OSError
         The folder does not exist or cannot be written (the caller words it).
     """
@@ -255,7 +299,7 @@ def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: 
             if fsync:
                 os.fsync(f.fileno())
         refuse_link(dest, option)
-        os.replace(tmp, dest)
+        _publish(tmp, dest, replace=replace, option=option)
     except BaseException:
         if fd >= 0:
             os.close(fd)
@@ -265,10 +309,14 @@ def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: 
 
 
 def write_file(path: str | Path, data: bytes | str, *, option: str, encoding: str = "utf-8",
-               fsync: bool = False) -> Path:
-    """Write ``data`` (bytes, or text in ``encoding``) to ``path`` through :func:`atomic_file`; return the path."""
+               fsync: bool = False, replace: bool = True) -> Path:
+    """Write ``data`` (bytes, or text in ``encoding``) to ``path`` through :func:`atomic_file`; return the path.
+
+    ``replace=False``: refuse (a :class:`~.errors.UsageError` naming ``option``) a file that
+    is at ``path`` when the write completes, instead of replacing it.
+    """
     blob = data.encode(encoding) if isinstance(data, str) else bytes(data)
-    with atomic_file(path, option=option, fsync=fsync) as f:
+    with atomic_file(path, option=option, fsync=fsync, replace=replace) as f:
         f.write(blob)
     return Path(path)
 

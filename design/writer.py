@@ -131,11 +131,12 @@ def write_text(path: str | Path, text: str, force: bool = False) -> Path:
     """Write ``text`` to a new file; an existing file only with ``force``, a symbolic link never.
 
     The text goes to a temporary file beside ``path`` that replaces it atomically
-    (:func:`~mascot.design.files.write_file`).
+    (:func:`~mascot.design.files.write_file`); without ``force`` only where no file is by
+    then (one that appeared after the check above is kept, and the write refused).
     """
     p = check_replaceable(path, option="-o", force=force)
     try:
-        write_file(p, text, option="-o")
+        write_file(p, text, option="-o", replace=force)
     except OSError as exc:
         raise UsageError(f"cannot write {p}: {exc.strerror or exc}", option="-o") from None
     return p

@@ -102,7 +102,7 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         from mascot.codegen.fmu import build_fmus
         from mascot.codegen.fmu_check import check_fmus
 
-        summary["fmu"] = build_fmus(Path(out), summary["fmu"])
+        summary["fmu"] = build_fmus(Path(out), summary["fmu"], force=force)
         summary["files"] += [e["file"] for e in summary["fmu"]["fmus"]]
         summary["fmu"]["validation"] = check_fmus(design, summary["fmu"], Path(out), horizon, gen)
         ok = ok and summary["fmu"]["validation"]["passed"]

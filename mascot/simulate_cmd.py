@@ -308,7 +308,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         summary["stopped"] = stopped or None
         _agent_summary(summary, design, main[2], requested)
         main = comp = res = run = None  # runs holds the results: _write frees their states once written
-        stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen,
+        stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen, force=force,
                          figures=figures if audit else None, precision=summary["trajectory_precision"]) or stopped
     finally:
         for *_, handle in ahead.values():  # a run started ahead and never waited for (Ctrl-C, an error)
@@ -520,7 +520,8 @@ class _FigureProcess:
 
 
 def _write(out: Path, design, runs, claims, summary: dict, backend: str = "python", *,
-           figures: _FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32") -> str:
+           figures: _FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32",
+           force: bool = False) -> str:
     """Write the trajectories and ``metrics.json``, audit, draw the figures; return what a Ctrl-C stopped, or "".
 
     The trajectories and ``metrics.json`` are written with Ctrl-C held until they are
@@ -530,14 +531,23 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     take the time of the longer one on two cores; without it there is no audit and the
     figures are drawn here. A Ctrl-C in the audit or the
     drawing stops both, and ``metrics.json`` then says so (key ``stopped``).
+
+    Without ``force`` the trajectories and the first ``metrics.json`` are written only where
+    no file is by then (:func:`mascot.design.files.write_file`, ``replace=False``): a second
+    ``mascot simulate`` into the same new ``--out``, started at the same time, fails at its
+    first file instead of replacing the other's, and draws no figure.
     """
     from mascot.design.files import write_file
     from mascot.simulate.simulation import save_npz
 
     screen = screen or Screen(True)
 
+    written: set[str] = set()  # the files this run wrote already: the second metrics.json replaces its first
+
     def write_summary() -> None:
-        write_file(out / "metrics.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n", option="--out")
+        write_file(out / "metrics.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n", option="--out",
+                   replace=force or "metrics.json" in written)
+        written.add("metrics.json")
 
     stopped = ""
     try:
@@ -549,7 +559,7 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
                         "layout": _layout_json(loop), "backend": backend}
                 keep = summary.get("trajectory_states", "stored") == "stored"
                 save_npz(res if keep else _light(res), out / fname, {**meta, "states_stored": keep}, option="--out",
-                         precision=precision)
+                         precision=precision, replace=force)
             write_summary()
     except KeyboardInterrupt:  # held until the files above were complete
         stopped = "writing the trajectories"

@@ -123,7 +123,7 @@ def build_report(
         typst.compile(str(work / "report.typ"), output=str(pdf), root=str(work), ignore_system_fonts=True,
                       timestamp=stamp)
         try:  # a new, unpredictable temporary file renamed over ``out``, never through a link
-            with pdf.open("rb") as src, atomic_file(out, option="--output") as dst:
+            with pdf.open("rb") as src, atomic_file(out, option="--output", replace=force) as dst:
                 shutil.copyfileobj(src, dst)
         except OSError as exc:
             raise UsageError(f"cannot write {out}: {exc.strerror or exc}", option="--output") from None

@@ -136,7 +136,7 @@ def json_safe(value):
 
 
 def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = None, *, option: str = "-o",
-             precision: str = "float64") -> Path:
+             precision: str = "float64", replace: bool = True) -> Path:
     """Write ``result`` and ``meta`` (JSON-serialisable) in the layout above.
 
     ``precision`` ``"float32"`` stores w, y, yd, z1 and u as float32 (half the bytes, about
@@ -145,8 +145,9 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
     The same inputs give the same bytes (fixed zip timestamps, no pickle); the file
     is written to a new temporary file beside ``path`` first and then renamed over it
     (:func:`mascot.design.files.atomic_file`); a ``path`` that is a symbolic link is a
-    :class:`~mascot.design.errors.UsageError` naming ``option``. NaN/Inf in ``meta``
-    are stored as ``null``.
+    :class:`~mascot.design.errors.UsageError` naming ``option``, and so is (``replace=False``)
+    a file that is at ``path`` when the write completes. NaN/Inf in ``meta`` are stored as
+    ``null``.
     """
     meta = dict(meta or {})
     clash = {"format", "version", "result", "precision"} & meta.keys()
@@ -158,7 +159,7 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
                      **meta})
     blob = np.frombuffer(json.dumps(doc, ensure_ascii=False, sort_keys=True, allow_nan=False).encode(), np.uint8)
     path = Path(path)
-    with atomic_file(path, option=option) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as zf:
+    with atomic_file(path, option=option, replace=replace) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as zf:
         for name, arr, dtype in [*((n, getattr(result, n), "<f8" if n == "t" else _PRECISION[precision])
                                    for n in _ARRAYS), ("meta", blob, "|u1")]:
             info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))

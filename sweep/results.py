@@ -57,19 +57,20 @@ def results_table(cases: list[Case], rows: dict[str, dict]) -> list[dict[str, An
     return table
 
 
-def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o") -> None:
+def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o", *, replace: bool = True) -> None:
     """Write the table as Parquet (``.parquet``) or CSV (``.csv``).
 
     Through a temporary file beside ``output`` renamed over it
     (:func:`mascot.design.files.atomic_file`): a failed write leaves ``output`` as it was,
     and an ``output`` that is a symbolic link is a :class:`~mascot.design.errors.UsageError`
-    naming ``option``.
+    naming ``option``; so is, with ``replace=False``, a file at ``output`` by the time the
+    table is complete.
     """
     output.parent.mkdir(parents=True, exist_ok=True)
     if output.suffix == ".csv":
         import csv
 
-        with atomic_file(output, option=option, text=True, newline="") as f:
+        with atomic_file(output, option=option, text=True, newline="", replace=replace) as f:
             if table:
                 w = csv.DictWriter(f, fieldnames=list(table[0]))
                 w.writeheader()
@@ -79,7 +80,7 @@ def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o")
     import pyarrow.parquet as pq
 
     if not table:
-        with atomic_file(output, option=option) as f:
+        with atomic_file(output, option=option, replace=replace) as f:
             pq.write_table(pa.table({}), f)
         return
     cols = {k: [r[k] for r in table] for k in table[0]}
@@ -91,5 +92,5 @@ def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o")
         if t is None:
             t = pa.string() if any(isinstance(x, str) for x in v) else pa.float64()
         arrays[k] = pa.array(v, type=t)
-    with atomic_file(output, option=option) as f:
+    with atomic_file(output, option=option, replace=replace) as f:
         pq.write_table(pa.table(arrays), f)

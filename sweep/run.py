@@ -238,15 +238,20 @@ def _output_path(output: str | Path | None, sweep_path: str | Path) -> Path:
     return out
 
 
-def _check_output(out: Path, journal: Path, force: bool) -> None:
-    """Refuse links, and an existing ``out`` that is not this sweep's (no journal beside it) unless ``force``."""
+def _check_output(out: Path, journal: Path, force: bool) -> bool:
+    """Refuse links, and an existing ``out`` that is not this sweep's (no journal beside it) unless ``force``.
+
+    Returns whether the results table may replace a file at ``out`` when it is written:
+    with ``force``, or when ``out`` is there now (this sweep's own results, a rerun). A
+    file that appears at ``out`` only later (another run's) is never replaced without ``force``.
+    """
     refuse_link(out, option="-o")
     refuse_link(journal, option="-o")
-    if os.path.lexists(journal):
-        return
-    if out.exists() and not force:
+    there = os.path.lexists(out)
+    if there and not force and not os.path.lexists(journal):
         raise UsageError(f"{out} exists and is not the results of a sweep (no {journal.name} beside it); "
                          "use --force to replace it", option="-o")
+    return force or there
 
 
 def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, scheduler: str | None = None,
@@ -286,7 +291,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
         spec = load_sweep(sweep_path)
     out = _output_path(output, sweep_path)
     journal = journal_path(out)
-    _check_output(out, journal, force)
+    replace = _check_output(out, journal, force)
     check_writable(out, option="-o")  # before the cases, not after them
     if cases is None:
         base, _ = base_document(spec, sweep_path)
@@ -319,7 +324,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
                                retries=retries, batch=batch)
     elapsed = time.perf_counter() - start
     table = results_table(cases, done)
-    write_results(table, out)
+    write_results(table, out, replace=replace)
     if figure_libs is not None:
         figure_libs.join()
     figure = summary_figure(spec, cases, table, out.with_suffix(".png"))

@@ -228,7 +228,7 @@ PATHS = ["x" * 300 + ".pdf", "a/" * 3000 + "x.csv", "r\x00.pdf", "", ".", "s.tom
 
 @pytest.mark.parametrize("command, option", [
     (["report"], "-o"), (["simulate", "--t-final", "0.5"], "--out"), (["codegen"], "-o"),
-    (["report", "--no-simulate"], "--sweep"), (["synth"], "-o")])
+    (["sweep", "s.toml"], "-o"), (["report", "--no-simulate"], "--sweep"), (["synth"], "-o")])
 @pytest.mark.parametrize("value", PATHS, ids=["long name", "long path", "NUL", "empty", "folder", "below a file"])
 def test_hostile_paths_exit_2_with_one_line_never_4(light, capsys, request, command, option, value):
     if command == ["synth"] and value in PATHS[:2]:  # mascot/synth_cmd.py asks Path.exists() first
