@@ -13,6 +13,10 @@
   closer than ``radius``), ``weight`` (every edge, default 1).
 
 ``pinning`` is a list of N values or a table ``{ agent = h }`` (the rest 0).
+
+Every weight and pinning gain is 0 or of magnitude 1e-12 ... 1e12
+(:func:`~.values.as_magnitude`, docs/limits.md): the analysis squares and inverts
+L + H, so a weight of 1e308 overflows and one of 1e-300 makes it numerically singular.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .errors import DesignError
-from .values import as_number, describe
+from .values import as_magnitude, as_number, as_numbers, describe
 
 __all__ = ["build_adjacency", "build_pinning", "GRAPH_KINDS"]
 
@@ -34,7 +38,7 @@ _ALL_PARAMS = {"neighbours", "center", "rows", "cols", "radius", "seed"}
 
 def _generated(kind: str, N: int, g: Any) -> np.ndarray:
     A = np.zeros((N, N))
-    w = 1.0 if g.weight is None else float(g.weight)
+    w = 1.0 if g.weight is None else as_number(g.weight, "graph.weight", positive=True)
     for name in sorted(_ALL_PARAMS - _PARAMS[kind]):
         if getattr(g, name) is not None:
             raise DesignError(f"is not a parameter of kind = {kind!r} (its parameters: "
@@ -88,7 +92,8 @@ def _edges(edges: list[list[float]], N: int, weight: float | None) -> np.ndarray
         i, j = int(i), int(j)
         if i == j:
             raise DesignError(f"a self-loop at agent {i}: the graph has no loops (a_ii = 0)", key=key)
-        w = as_number(e[2], f"{key}[3]", positive=True) if len(e) == 3 else (1.0 if weight is None else weight)
+        w = as_number(e[2], f"{key}[3]", positive=True) if len(e) == 3 else (
+            1.0 if weight is None else as_number(weight, "graph.weight", positive=True))
         if A[i - 1, j - 1] != 0:
             raise DesignError(f"the edge {i}–{j} is listed twice", key=key)
         A[i - 1, j - 1] = A[j - 1, i - 1] = w
@@ -109,7 +114,7 @@ def build_adjacency(g: Any, N: int) -> np.ndarray:
         if len(rows) != N or any(len(r) != N for r in rows):
             raise DesignError(f"expected an N x N matrix with N = system.agents = {N}, found {len(rows)} rows of "
                               f"lengths {sorted({len(r) for r in rows})}", key="graph.adjacency")
-        return np.array(rows, dtype=float)
+        return as_numbers(rows, "graph.adjacency", tiny=False)
     if g.edges is not None:
         for name in _ALL_PARAMS:
             if getattr(g, name) is not None:
@@ -125,8 +130,9 @@ def build_pinning(pinning: list[float] | dict[str, float], N: int) -> np.ndarray
         for name, v in pinning.items():
             if not name.isascii() or not name.isdigit() or not 1 <= int(name) <= N:
                 raise DesignError(f"expected an agent number in 1..{N} as key, found {name!r}", key="graph.pinning")
-            h[int(name) - 1] = as_number(v, f"graph.pinning.{name}", nonnegative=True)
+            as_number(v, f"graph.pinning.{name}", nonnegative=True)
+            h[int(name) - 1] = as_magnitude(v, f"graph.pinning.{name}")
         return h
     if len(pinning) != N:
         raise DesignError(f"expected {N} values (one per agent), found {len(pinning)}", key="graph.pinning")
-    return np.array(pinning, dtype=float)
+    return as_numbers(pinning, "graph.pinning", tiny=False)

@@ -15,7 +15,11 @@ The limits (documented in docs/limits.md):
 * :data:`MAX_TOPOLOGY_BYTES` for the dense topologies ``check`` builds, one N x N
   matrix per distinct fault phase;
 * :data:`MAX_MAGNITUDE` and :data:`MIN_POSITIVE`: the magnitudes of numbers the
-  analysis can certify (a gain of 1e308 overflows Lemma 4 and Theorem 1's products).
+  analysis can certify (a gain of 1e308 overflows Lemma 4 and Theorem 1's products);
+  every number of a design keeps them (weights and pinning gains, model parameters and
+  initial states included: 0 or 1e-12 ... 1e12 where the size matters);
+* :data:`MAX_DERIVED` for a quantity computed from them before the analysis multiplies
+  it further (λ̄ = λ_max(G Gᵀ) of a constant G).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import math
 from .errors import DesignError, UsageError
 
 __all__ = ["MAX_STEPS", "MAX_STATE_STEPS", "MAX_TRAJECTORY_BYTES", "MAX_TOPOLOGY_BYTES", "MAX_MAGNITUDE",
-           "MIN_POSITIVE", "MAX_WORKERS_PER_CPU", "check_run_size", "check_topologies"]
+           "MIN_POSITIVE", "MAX_DERIVED", "MAX_WORKERS_PER_CPU", "check_run_size", "check_topologies"]
 
 #: Integration steps of one run (the paper example: 2e5).
 MAX_STEPS = 100_000_000
@@ -39,6 +43,9 @@ MAX_TOPOLOGY_BYTES = 2 * 1024 ** 3
 MAX_MAGNITUDE = 1e12
 #: Smallest positive number where a design asks for one (time constants, gains, inertias).
 MIN_POSITIVE = 1e-12
+#: Largest derived quantity the loader passes on (λ̄ = λ_max(G Gᵀ); the paper example: 53890): far below the
+#: float range, so the products of Theorem 1 with numbers inside :data:`MAX_MAGNITUDE` stay finite.
+MAX_DERIVED = 1e100
 #: ``mascot sweep --workers`` at most this many worker processes per CPU.
 MAX_WORKERS_PER_CPU = 4
 

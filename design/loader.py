@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import math
 import re
 import sys
 import tomllib
@@ -34,14 +35,14 @@ from .model import (
     agent_state_size,
 )
 from .errors import DesignError, MascotWarning
-from .limits import MAX_STEPS
+from .limits import MAX_DERIVED, MAX_STEPS
 from .files import read_regular_file
 from .faults import fault_notes, parse_faults
 from .graphs import build_adjacency, build_pinning
 from .schema import DesignModel, validate_document
 from .expressions import MAX_LITERAL, check_name, parse_vector
 from .models import BUILTIN_MODELS, build_model, expression_names
-from .values import as_gain, as_number, as_subsystem_list, describe, per_subsystem, printable
+from .values import as_gain, as_magnitude, as_number, as_numbers, as_subsystem_list, describe, per_subsystem, printable
 from .claims import KNOWN_CLAIMS
 from .graph_structure import validate_graph
 
@@ -302,12 +303,14 @@ class _Resolver:
         return self._models[memo]
 
     def _parameters(self, params: Mapping[str, float], key: str) -> None:
-        """Parameter names must be usable in expressions and not shadow t or the states x1..xn."""
-        for name in params:
+        """Parameter names must be usable in expressions and not shadow t or the states x1..xn; values 0 or
+        of magnitude 1e-12 ... 1e12 (:func:`~.values.as_magnitude`: an inertia of 1e-308 makes G overflow)."""
+        for name, value in params.items():
             check_name(name, "parameter", f"{key}.{printable(name)}")
             if name == "t" or re.fullmatch(r"x[0-9]+", name):
                 raise DesignError(f"parameter name '{name}' is reserved (t is time, x1..xn are the states)",
                                   key=f"{key}.{name}")
+            as_magnitude(value, f"{key}.{name}")
 
     def _system(self) -> SystemSpec:
         sysm = self.m_.system
@@ -404,6 +407,7 @@ class _Resolver:
                 f"expected n*m = {n}*{m} = {n * m} values (x^1 then x^2 ...), found {len(x0)}",
                 key=x0_key,
             )
+        x0 = as_numbers(x0, x0_key)  # |x| <= 1e12 as every number of a design
         t = ca.SX.sym("t")
         terms: dict[str, dict[int, tuple[str, ...]]] = {}
         for what, with_t in (("uncertainty", False), ("disturbance", True)):
@@ -441,7 +445,7 @@ class _Resolver:
         analysis = self._analysis(_Merged("analysis", self._layers(i, "analysis")), observer, network)
         return AgentSpec(
             index=i,
-            initial_state=np.array(x0, dtype=float),
+            initial_state=x0,
             parameters=params,
             uncertainty=terms["uncertainty"],
             disturbance=terms["disturbance"],
@@ -494,7 +498,15 @@ class _Resolver:
             value = float("nan")
             if not ca.symvar(Gq):
                 Gn = np.array(ca.evalf(Gq), dtype=float)
-                lam = float(np.linalg.eigvalsh(Gn @ Gn.T).max())
+                with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused below, not printed
+                    GGt = Gn @ Gn.T
+                    lam = float(np.linalg.eigvalsh(GGt).max()) if np.isfinite(GGt).all() else math.inf
+                if not (math.isfinite(lam) and lam <= MAX_DERIVED):
+                    raise DesignError(f"λ_max(G^{q} G^{q}ᵀ) = {lam:.3g} (G^{q} has entries up to "
+                                      f"{np.abs(Gn).max():.3g}), more than {MAX_DERIVED:g}: beyond what the analysis "
+                                      "can certify (docs/limits.md)",
+                                      key="system.parameters" if self.m_.system.model != "expressions"
+                                      else f"system.G.{q}")
                 rank = np.linalg.matrix_rank(Gn)
                 if rank < self.m:
                     what = "invertible" if q < n else "of full row rank (a right inverse)"
@@ -652,4 +664,7 @@ class _Resolver:
                 hint = difflib.get_close_matches(name, KNOWN_CLAIMS, n=1)
                 raise DesignError(f"unknown claim {name!r}" + (f" (did you mean '{hint[0]}'?)" if hint else "")
                                   + f"; known: {', '.join(sorted(KNOWN_CLAIMS))}", key=f"claims.{printable(name)}")
+        for name, value in self.m_.claims.items():  # a claimed number keeps the magnitudes of every number
+            if not isinstance(value, bool):
+                as_number(value, f"claims.{name}")
         return dict(self.m_.claims)

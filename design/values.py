@@ -16,7 +16,7 @@ import numpy as np
 from .errors import DesignError, UsageError
 from .limits import MAX_MAGNITUDE, MIN_POSITIVE
 
-__all__ = ["agent_ranges", "figure_text", "as_number", "as_option_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
+__all__ = ["agent_ranges", "figure_text", "as_number", "as_magnitude", "as_numbers", "as_option_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
 
 
 def agent_ranges(ids, dash: str = "\u2013") -> str:
@@ -60,6 +60,8 @@ def describe(value: Any) -> str:
     """A short repr of a user value for an error message."""
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
         return f"an integer of {len(str(abs(value))) if value.bit_length() < 14_000 else 'over 4000'} digits"
+    if isinstance(value, float) and math.isfinite(value) and abs(value) >= 1e12 and value.is_integer():
+        return next(t for t in (f"{value:.{d}g}" for d in (6, 12, 17)) if float(t) == value)  # 1e+13, not 1000...0.0
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -102,6 +104,63 @@ def as_number(
     if below is not None and not x < below:
         raise DesignError(f"expected a number < {below:g}, found {describe(value)}", key=key)
     return x
+
+
+def as_magnitude(value: Any, key: str) -> float:
+    """A finite number that is 0 or of magnitude :data:`~.limits.MIN_POSITIVE` ... :data:`~.limits.MAX_MAGNITUDE`.
+
+    For the numbers whose size, not only whose sign, the analysis depends on: a graph
+    weight a_ij or h_i (0: no edge, no pin), a model parameter (an inertia of 1e-308 makes
+    G = l/I overflow).
+
+    Raises
+    ------
+    DesignError
+        Naming ``key``.
+
+    Examples
+    --------
+    >>> as_magnitude(0, "graph.pinning[2]"), as_magnitude(-2.5, "system.parameters.c")
+    (0.0, -2.5)
+    >>> as_magnitude(1e-300, "system.parameters.I_phi")
+    Traceback (most recent call last):
+    ...
+    mascot.design.errors.DesignError: system.parameters.I_phi: expected 0 or a magnitude at least 1e-12 (what the analysis can certify), found 1e-300
+    """
+    x = as_number(value, key)
+    if x != 0 and abs(x) < MIN_POSITIVE:
+        raise DesignError(f"expected 0 or a magnitude at least {MIN_POSITIVE:g} (what the analysis can certify), "
+                          f"found {describe(value)}", key=key)
+    return x
+
+
+def as_numbers(values: Any, key: str, *, tiny: bool = True) -> np.ndarray:
+    """``values`` (numbers, or nested lists of them) as a float array inside the magnitude limits.
+
+    Every entry is checked as :func:`as_number` does (finite, magnitude at most
+    :data:`~.limits.MAX_MAGNITUDE`), and with ``tiny=False`` as :func:`as_magnitude` (0 or
+    at least :data:`~.limits.MIN_POSITIVE`), at numpy speed: a 1000 x 1000 adjacency
+    costs milliseconds. The error names the first entry outside, ``key[i][j]`` counted
+    from 1.
+
+    Examples
+    --------
+    >>> as_numbers([[0, 1e13], [1, 0]], "graph.adjacency")
+    Traceback (most recent call last):
+    ...
+    mascot.design.errors.DesignError: graph.adjacency[1][2]: expected a magnitude at most 1e+12 (what the analysis can certify), found 1e+13
+    """
+    a = np.asarray(values, dtype=float)
+    mag = np.abs(a)
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(a) | (mag > MAX_MAGNITUDE)
+        if not tiny:
+            bad |= (mag < MIN_POSITIVE) & (a != 0)
+    if bad.any():
+        at = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = key + "".join(f"[{i + 1}]" for i in at)
+        (as_number if tiny else as_magnitude)(float(a[at]), where)
+    return a
 
 
 def as_option_number(value: Any, option: str, *, positive: bool = False, nonnegative: bool = False) -> float:

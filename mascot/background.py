@@ -12,7 +12,12 @@ def send_outcome(conn, compute: Callable[[], Any]) -> None:
     """Run ``compute()`` and send ``(True, result)`` or ``(False, exception)`` over ``conn``, then close it.
 
     An exception that does not pickle is sent as a RuntimeError with its type and text.
+    Warnings are printed as the command's own process prints them: one line each
+    (:mod:`mascot.warning_lines`).
     """
+    from .warning_lines import install
+
+    install()
     try:
         conn.send((True, compute()))
     except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import warnings
 from pathlib import Path
 from collections.abc import Callable
 from typing import Annotated, Literal, NoReturn, Optional
@@ -21,7 +20,8 @@ from typing import Annotated, Literal, NoReturn, Optional
 import typer
 from typer.core import TyperCommand, TyperGroup
 
-from mascot.design.errors import DesignError, MascotWarning, SolverError, ToolError, UsageError
+from mascot.design.errors import DesignError, SolverError, ToolError, UsageError
+from mascot.warning_lines import install as install_warning_lines
 
 __all__ = ["app", "main"]
 
@@ -372,17 +372,9 @@ def _emit(summary: dict, code: int, json_out: bool, view: Callable[[dict], None]
     raise typer.Exit(code)
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None, _default=warnings.showwarning) -> None:
-    """mascot's own warnings (:class:`~mascot.design.errors.MascotWarning`) as one line on stderr."""
-    if issubclass(category, MascotWarning):
-        print(" ".join(f"warning: {message}".split()), file=sys.stderr)
-    else:
-        _default(message, category, filename, lineno, file, line)
-
-
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the console script: run the app and map errors to exit codes."""
-    warnings.showwarning = _show_warning
+    install_warning_lines()  # every warning one line (numpy's and scipy's too), never Python's raw block
     try:  # typer >= 0.29 vendors click: its command line raises these classes, not click's
         from typer._click import exceptions as click
     except ImportError:  # pragma: no cover - older typer on click

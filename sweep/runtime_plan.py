@@ -17,9 +17,10 @@ values. Two facts make such a case cheap:
    build design's check columns (a guard on fact 1, for this design). If anything does
    not fit, there is no plan and every case takes the full path.
 
-A case's value is used directly only where the loader would take it as it is: a finite
-``int`` or ``float`` (not ``bool``) for a number, a list of them of the build design's
-length for a whole initial state. Any other value, and any run that does not finish
+A case's value is used directly only where the loader would take it as it is: an ``int``
+or ``float`` (not ``bool``) inside the magnitude limits (0 or 1e-12 ... 1e12,
+:func:`mascot.design.values.as_magnitude`) for a number, a list of them of the build
+design's length for a whole initial state. Any other value, and any run that does not finish
 cleanly, goes through the loader and the full simulation (:func:`.run.run_case`), which
 gives the loader's error or the divergence message.
 """
@@ -27,13 +28,15 @@ gives the loader's error or the divergence message.
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from mascot.design.errors import DesignError
+from mascot.design.values import as_magnitude
 
 __all__ = ["RuntimePlan", "plan_runtime", "PROBE_START"]
 
@@ -110,13 +113,13 @@ class RuntimePlan:
 
 
 def _number(v: Any) -> float | None:
+    """``v`` as a float if the loader would take it as it is anywhere (finite, 0 or 1e-12 ... 1e12), else None."""
     if type(v) not in (int, float):  # bool, str, None, lists: not plain
         return None
     try:
-        x = float(v)
-    except OverflowError:
+        return as_magnitude(v, "value")  # an initial state takes any |x| <= 1e12: a tiny one takes the full path
+    except DesignError:
         return None
-    return x if math.isfinite(x) else None
 
 
 def _plain_numbers(v: Any, n: int) -> list[float] | None:

@@ -192,7 +192,7 @@ def test_the_plan_puts_every_value_where_the_loader_does(tmp_path) -> None:
     assert sorted(labels[j] for j in plan.p_dest[plan.p_src == at]) == ["ph1"] * 3  # agents 2-4, not agent 1
 
 
-@pytest.mark.parametrize("bad", [True, "0.5", float("nan"), math.inf, None, 10 ** 400, [0.1, 0.2]])
+@pytest.mark.parametrize("bad", [True, "0.5", float("nan"), math.inf, None, 10 ** 400, [0.1, 0.2], 1e13, -1e300, 1e-300])
 def test_values_the_loader_would_question_leave_the_plan(tmp_path, bad) -> None:
     _, cases = _cases(tmp_path)
     plan = plan_runtime(cases[0].build, cases[0].runtime_keys)
