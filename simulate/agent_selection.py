@@ -71,8 +71,8 @@ def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> l
                              f"found {describe(part)}", option=option)
         i = int(part) if len(part) <= _MAX_DIGITS else None  # int() refuses over 4300 digits
         if i is None or not 1 <= i <= n_agents:
-            raise UsageError(f"agent {describe(part)} does not exist: the design has agents 1..{n_agents}",
-                             option=option)
+            raise UsageError(f"agent {describe(part) if i is None else i} does not exist: the design has agents "
+                             f"1..{n_agents}", option=option)
         out.add(i - 1)
     return sorted(out)
 

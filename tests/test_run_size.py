@@ -78,7 +78,7 @@ def test_check_accepts_the_large_design_and_simulate_says_what_to_change(ring20,
     assert not (tmp_path / "gen").exists() or not any((tmp_path / "gen").iterdir())
 
 
-@pytest.mark.parametrize("value, fragment", [("0", "must be a finite number > 0"), ("nan", "must be a finite number"),
+@pytest.mark.parametrize("value, fragment", [("0", "expected a number > 0"), ("nan", "expected a finite number"),
                                              ("0.00015", "not a multiple of the step"),
                                              ("30", "longer than t_final")])
 def test_bad_output_steps_are_refused(value, fragment, tmp_path):
