@@ -17,14 +17,13 @@ every design that differs only in runtime inputs, and keys the build cache.
 
 Every file is written through :func:`mascot.design.files.write_file` (CasADi's into a
 private temporary folder first): a temporary file beside it renamed into place, never
-through a link; :func:`check_out_dir` refuses an output folder holding a symbolic link.
+through a link; :func:`check_out_dir` refuses an output folder holding a symbolic link anywhere below it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import tempfile
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ from pathlib import Path
 import casadi as ca
 
 from mascot.design.errors import UsageError
-from mascot.design.files import write_file
+from mascot.design.files import check_output_folder, write_file
 from . import naming
 from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
@@ -55,7 +54,13 @@ RUNTIME_FILES = (naming.INPUTS_HEADER, naming.EXAMPLE_SOURCE, naming.MANIFEST)
 
 @dataclass(frozen=True)
 class Generated:
-    """A generated project: its folder, spec, written files, work sizes and manifest."""
+    """A generated project: its folder, spec, written files, work sizes and manifest.
+
+    ``force``: the project was generated with ``force`` (``--force``): the files written
+    into it later (the target image, the FMUs) may replace existing ones too; without it
+    each is written only where no file is (:func:`mascot.design.files.write_file`,
+    ``replace=False``).
+    """
 
     out_dir: Path
     spec: CodegenSpec
@@ -63,6 +68,7 @@ class Generated:
     sizes: dict[str, WorkSize]
     manifest: dict
     real: str
+    force: bool = False
 
 
 def project_hash(design, variant: str | None, observer: bool, network: bool, real: str) -> str:
@@ -104,30 +110,24 @@ def versions_line() -> str:
 def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
     """Refuse a path that is a file, a non-empty folder without ``force``, or a folder holding a symbolic link.
 
-    Every generated file (and what ``make`` builds) goes directly into ``out_dir``; a link
-    there would send a write outside it, so any link among its entries is refused,
-    with or without ``force``.
+    Every generated file (and what ``make`` builds: ``build/lib``, ``target/build``, the
+    FMUs' ``binaries``) goes below ``out_dir``; a link anywhere in its tree would send a
+    write outside it, so one is refused, with or without ``force``
+    (:func:`mascot.design.files.check_output_folder`; the builds check again right
+    before ``make`` runs).
     """
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"{out_dir} exists and is not a directory", option=key)
-    if not out_dir.is_dir():
-        return
-    with os.scandir(out_dir) as it:
-        entries = sorted(it, key=lambda e: e.name)
-    if entries and not force:
-        raise UsageError(f"{out_dir} is not empty; use --force to write into it", option=key)
-    links = [e.name for e in entries if e.is_symlink()]
-    if links:
-        raise UsageError(f"{out_dir / links[0]} is a symbolic link inside the output folder; mascot does not "
-                         "write through links (remove it or choose another folder)", option=key)
+    check_output_folder(out_dir, option=key, force=force)
 
 
-def _write_all(out_dir: Path, contents: dict[str, bytes], key: str = "-o") -> None:
-    """Write each file of ``contents`` (name -> bytes) into ``out_dir``, atomically and never through a link."""
+def _write_all(out_dir: Path, contents: dict[str, bytes], key: str = "-o", *, replace: bool) -> None:
+    """Write each file of ``contents`` (name -> bytes) into ``out_dir``, atomically and never through a link.
+
+    ``replace=False``: a file that appeared in ``out_dir`` since :func:`check_out_dir` is
+    kept and the write refused (a :class:`UsageError`).
+    """
     for name, data in contents.items():
         try:
-            write_file(out_dir / name, data, option=key)
+            write_file(out_dir / name, data, option=key, replace=replace)
         except OSError as exc:
             raise UsageError(f"cannot write {out_dir / name}: {exc.strerror or exc}", option=key) from None
 
@@ -207,7 +207,7 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
         "Makefile": _template("Makefile.in", subs),
         "CMakeLists.txt": _template("CMakeLists.txt.in", subs),
     }
-    _write_all(out_dir, {**generated, **{name: text.encode("utf-8") for name, text in texts.items()}})
+    _write_all(out_dir, {**generated, **{name: text.encode("utf-8") for name, text in texts.items()}}, replace=force)
     files = sorted([*texts, *(f"{f}.{e}" for f in reg.files for e in ("c", "h"))])
     digests = {f: hashlib.sha256((out_dir / f).read_bytes()).hexdigest() for f in files}
     manifest = {
@@ -222,5 +222,5 @@ def generate_project(design, out_dir: Path, *, variant: str | None = None, obser
         "work": {k: vars(v) for k, v in sizes.items()}, "files": digests,
     }
     _write_all(out_dir, {naming.MANIFEST: (json.dumps(manifest, indent=1, allow_nan=False, default=str) + "\n")
-                         .encode("utf-8")})
-    return Generated(out_dir, spec, tuple([*files, naming.MANIFEST]), sizes, manifest, real)
+                         .encode("utf-8")}, replace=force)
+    return Generated(out_dir, spec, tuple([*files, naming.MANIFEST]), sizes, manifest, real, force)

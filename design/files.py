@@ -3,7 +3,10 @@
 Every file mascot writes goes through :func:`atomic_file` (or :func:`write_file`): the
 bytes go to a new temporary file in the destination's folder, created exclusively
 (``O_CREAT | O_EXCL | O_NOFOLLOW``) under an unpredictable name, and that file is
-renamed over the destination with :func:`os.replace` only when it is complete. A
+renamed over the destination with :func:`os.replace` only when it is complete; or, for a
+command without ``--force`` (``replace=False``), linked to the destination only if
+nothing is there by then (:func:`_publish`), so that a file which appeared after the
+command's up-front check is never replaced. A
 destination that is a symbolic link is refused (:class:`~.errors.UsageError` naming the
 caller's option) instead of being written through; since a rename replaces a link
 planted after that check rather than following it, no write ever reaches a link's
@@ -31,8 +34,8 @@ from typing import IO
 
 from .errors import DesignError, UsageError
 
-__all__ = ["atomic_file", "write_file", "refuse_link", "open_append", "read_regular_file", "file_kind",
-           "check_writable", "check_replaceable"]
+__all__ = ["atomic_file", "write_file", "refuse_link", "refuse_links_below", "open_append", "read_regular_file",
+           "file_kind", "check_writable", "check_replaceable", "check_output_folder"]
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _BINARY = getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0)
@@ -63,13 +66,26 @@ def refuse_link(path: str | Path, option: str) -> None:
                          "(remove it or give another path)", option=option)
 
 
+def _status(path: Path, option: str) -> os.stat_result | None:
+    """``os.stat(path)`` (following links), None when nothing is there; any other failure a UsageError."""
+    try:
+        return os.stat(path)
+    except OSError as exc:
+        if exc.errno in _MISSING:
+            return None
+        raise UsageError(f"cannot use {path}: {exc.strerror or exc}", option=option) from None  # a name too long
+    except ValueError as exc:  # a NUL byte in the name
+        raise UsageError(f"cannot use {path!r}: {exc}", option=option) from None
+
+
 def check_replaceable(path: str | Path, *, option: str, force: bool) -> Path:
     """Refuse a destination file that is a link, a directory, or exists without ``force``; return it as a Path."""
     p = Path(path)
     refuse_link(p, option)
-    if p.exists() and not force:
+    st = _status(p, option)
+    if st is not None and not force:
         raise UsageError(f"{p} exists; use --force to overwrite it", option=option)
-    if p.is_dir():
+    if st is not None and stat.S_ISDIR(st.st_mode):
         raise UsageError(f"{p} is a directory", option=option)
     return p
 
@@ -86,26 +102,28 @@ def check_writable(path: str | Path, *, option: str, folder: bool = False) -> No
     Raises
     ------
     UsageError
-        Naming ``option``, with the reason.
+        Naming ``option``, with the reason (a name too long or holding a NUL byte too).
     """
     p = Path(path)
     refuse_link(p, option)
+    st = _status(p, option)
     if folder:
-        if p.exists() and not p.is_dir():
+        if st is not None and not stat.S_ISDIR(st.st_mode):
             raise UsageError(f"{p} exists and is not a directory", option=option)
         target = p
-        while not target.exists():
+        while _status(target, option) is None:
             if target.parent == target:
                 break
             target = target.parent
         if not target.is_dir():
             raise UsageError(f"cannot create {p}: {target} is not a directory", option=option)
     else:
-        if p.is_dir():
+        if st is not None and stat.S_ISDIR(st.st_mode):
             raise UsageError(f"{p} is a directory, expected a file", option=option)
         target = p.parent if str(p.parent) else Path(".")
-        if not target.is_dir():
-            why = "is not a directory" if target.exists() else "does not exist"
+        above = _status(target, option)
+        if above is None or not stat.S_ISDIR(above.st_mode):
+            why = "is not a directory" if above is not None else "does not exist"
             raise UsageError(f"cannot write {p}: the folder {target} {why}", option=option)
     try:
         fd, probe = _temporary(target / ".mascot-write-probe", option)
@@ -114,6 +132,69 @@ def check_writable(path: str | Path, *, option: str, folder: bool = False) -> No
     os.close(fd)
     with contextlib.suppress(OSError):
         os.unlink(probe)
+
+
+def refuse_links_below(folder: str | Path, option: str) -> None:
+    """Refuse a symbolic link, or anything but a regular file or a folder, anywhere below ``folder``.
+
+    The whole tree is walked without following links (``folder`` itself may be a link:
+    that is where the user sent the output). A link below it (``DIR/build/lib`` planted
+    to point outside) would let a build or a writer put files outside ``folder``; a FIFO
+    or a device would make a compiler writing there block or write into the device.
+
+    Raises
+    ------
+    UsageError
+        Naming ``option`` and the first such entry (in sorted order, depth first).
+    """
+    stack = [Path(folder)]
+    while stack:
+        here = stack.pop()
+        try:
+            with os.scandir(here) as it:
+                entries = sorted(it, key=lambda e: e.name, reverse=True)
+        except OSError as exc:
+            raise UsageError(f"cannot read {here}: {exc.strerror or exc}", option=option) from None
+        for e in entries:
+            path = Path(here) / e.name
+            try:
+                mode = e.stat(follow_symlinks=False).st_mode
+            except OSError:  # removed meanwhile: nothing is there to write through
+                continue
+            if stat.S_ISLNK(mode):
+                raise UsageError(f"{path} is a symbolic link inside the output folder; mascot does not write "
+                                 "through links (remove it or choose another folder)", option=option)
+            if stat.S_ISDIR(mode):
+                stack.append(path)
+            elif not stat.S_ISREG(mode):
+                raise UsageError(f"{path} is {file_kind(mode)} inside the output folder, expected regular files and "
+                                 "folders only (remove it or choose another folder)", option=option)
+
+
+def check_output_folder(path: str | Path, *, option: str, force: bool) -> Path:
+    """Refuse an output folder that is not a folder, is not empty without ``force``, or holds a link below it.
+
+    A missing folder is fine (it will be created). See :func:`refuse_links_below`.
+
+    Raises
+    ------
+    UsageError
+        Naming ``option``.
+    """
+    p = Path(path)
+    st = _status(p, option)
+    if st is None:
+        return p
+    if not stat.S_ISDIR(st.st_mode):
+        raise UsageError(f"{p} exists and is not a directory", option=option)
+    try:
+        empty = not os.listdir(p)
+    except OSError as exc:
+        raise UsageError(f"cannot read {p}: {exc.strerror or exc}", option=option) from None
+    if not empty and not force:
+        raise UsageError(f"{p} is not empty; use --force to write into it", option=option)
+    refuse_links_below(p, option)
+    return p
 
 
 def _temporary(dest: Path, option: str) -> tuple[int, Path]:
@@ -129,18 +210,58 @@ def _temporary(dest: Path, option: str) -> tuple[int, Path]:
     raise UsageError(f"cannot create a temporary file in {folder}", option=option)
 
 
+#: errno values of a file system that has no hard links (:func:`_publish` then claims the name with ``O_EXCL``).
+_NO_HARD_LINKS = {getattr(errno, name) for name in ("EPERM", "ENOTSUP", "EOPNOTSUPP", "EXDEV", "EMLINK", "ENOSYS",
+                                                     "EACCES") if hasattr(errno, name)}
+
+
+def _publish(tmp: Path, dest: Path, *, replace: bool, option: str) -> None:
+    """Put the complete file ``tmp`` at ``dest``: over what is there (``replace``), or only where nothing is.
+
+    Without ``replace`` the last step is exclusive: a hard link ``dest`` -> ``tmp``
+    (``os.link`` fails if ``dest`` exists, whatever appeared there since the caller's
+    up-front check), then ``tmp`` is removed; where the file system has no hard links,
+    ``dest`` is claimed by an ``O_CREAT | O_EXCL`` open and the file renamed over the claim.
+    """
+    if replace:
+        os.replace(tmp, dest)
+        return
+    taken = UsageError(f"{dest} exists (it appeared while mascot worked); use --force to overwrite it",
+                       option=option)
+    try:
+        os.link(tmp, dest, follow_symlinks=False)
+    except FileExistsError:
+        raise taken from None
+    except OSError as exc:
+        if exc.errno not in _NO_HARD_LINKS:
+            raise
+        try:
+            os.close(os.open(dest, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _BINARY, 0o666))
+        except FileExistsError:
+            raise taken from None
+        os.replace(tmp, dest)
+        return
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+
+
 @contextlib.contextmanager
 def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: str = "utf-8",
-                newline: str | None = None, fsync: bool = False) -> Iterator[IO]:
+                newline: str | None = None, fsync: bool = False, replace: bool = True) -> Iterator[IO]:
     """Open a new temporary file that replaces ``path`` when the ``with`` block ends without error.
 
     Parameters
     ----------
     path : str or Path
         The destination. A symbolic link there is refused; an existing regular file is
-        replaced (keeping its permission bits).
+        replaced (keeping its permission bits) when ``replace``.
     option : str
         The option that named the destination (``"-o"``), for the :class:`~.errors.UsageError`.
+    replace : bool
+        Whether the file may replace one at ``path``. ``False`` (a command without
+        ``--force``) makes the final step exclusive (:func:`_publish`): a file that
+        appeared at ``path`` after the command's up-front check, such as the output of a
+        second run started at the same time, is kept and this write refused.
     text : bool
         Yield a text file (``encoding``, ``newline`` as for :func:`open`) instead of a binary one.
     fsync : bool
@@ -154,7 +275,8 @@ def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: 
     Raises
     ------
     UsageError
-        ``path`` is a symbolic link, or its folder has no room for a temporary file.
+        ``path`` is a symbolic link, or its folder has no room for a temporary file, or
+        (``replace=False``) a file is at ``path`` when the write completes.
     OSError
         The folder does not exist or cannot be written (the caller words it).
     """
@@ -177,7 +299,7 @@ def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: 
             if fsync:
                 os.fsync(f.fileno())
         refuse_link(dest, option)
-        os.replace(tmp, dest)
+        _publish(tmp, dest, replace=replace, option=option)
     except BaseException:
         if fd >= 0:
             os.close(fd)
@@ -187,10 +309,14 @@ def atomic_file(path: str | Path, *, option: str, text: bool = False, encoding: 
 
 
 def write_file(path: str | Path, data: bytes | str, *, option: str, encoding: str = "utf-8",
-               fsync: bool = False) -> Path:
-    """Write ``data`` (bytes, or text in ``encoding``) to ``path`` through :func:`atomic_file`; return the path."""
+               fsync: bool = False, replace: bool = True) -> Path:
+    """Write ``data`` (bytes, or text in ``encoding``) to ``path`` through :func:`atomic_file`; return the path.
+
+    ``replace=False``: refuse (a :class:`~.errors.UsageError` naming ``option``) a file that
+    is at ``path`` when the write completes, instead of replacing it.
+    """
     blob = data.encode(encoding) if isinstance(data, str) else bytes(data)
-    with atomic_file(path, option=option, fsync=fsync) as f:
+    with atomic_file(path, option=option, fsync=fsync, replace=replace) as f:
         f.write(blob)
     return Path(path)
 

@@ -26,6 +26,7 @@ from typing import Any
 from pathlib import Path
 
 from mascot.design.errors import DesignError, UsageError
+from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
 __all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "Screen", "pick_backend"]
@@ -157,9 +158,9 @@ def _times(design, t_final: float | None, step: float | None) -> tuple[float, fl
     T = design.simulation.t_final if t_final is None else t_final
     h = design.simulation.step if step is None else step
     for v, given, key in ((T, t_final, "--t-final"), (h, step, "--step")):
-        if not (math.isfinite(v) and v > 0):
-            if given is not None:
-                raise UsageError(f"must be a finite number > 0, found {v}", option=key)
+        if given is not None:  # finite, 1e-12 ... 1e12 as every number of a design (docs/limits.md)
+            as_option_number(v, key, positive=True)
+        elif not (math.isfinite(v) and v > 0):
             raise DesignError(f"must be a finite number > 0, found {v}", key="simulation." + key[2:].replace("-", "_"))
     if h > T:
         if step is None and t_final is None:
@@ -167,14 +168,6 @@ def _times(design, t_final: float | None, step: float | None) -> tuple[float, fl
         raise UsageError(f"the step {h} is longer than the horizon t_final = {T}",
                          option="--step" if step is not None else "--t-final")
     return float(T), float(h)
-
-
-def _check_out(out: Path, force: bool) -> None:
-    if out.exists():
-        if not out.is_dir():
-            raise UsageError(f"{out} exists and is not a directory", option="--out")
-        if any(out.iterdir()) and not force:
-            raise UsageError(f"{out} is not empty; use --force to write into it", option="--out")
 
 
 def _layout_json(loop) -> list[dict]:
@@ -218,7 +211,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     Before any run, what the runs would keep is estimated (:func:`mascot.simulate.run_size.check_runs`):
     every state only for the run the trajectory stores or the audit evaluates.
     """
-    from mascot.design.files import check_writable
+    from mascot.design.files import check_output_folder, check_writable
     from mascot.design.loader import load_design
     from mascot.simulate.backends import check_backend, simulate_design
     from mascot.simulate.metrics import claims_audit, compute_metrics
@@ -238,7 +231,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
-    _check_out(out, force)
+    check_output_folder(out, option="--out", force=force)  # not a file, empty unless --force, no link below it
     check_writable(out, option="--out", folder=True)  # before the runs, not after them
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
     # the figures are drawn in a second process while this one audits; it starts up during the runs
@@ -323,7 +316,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
         summary["stopped"] = stopped or None
         _agent_summary(summary, design, main[2], requested)
         main = comp = res = run = None  # runs holds the results: _write frees their states once written
-        stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen,
+        stopped = _write(out, design, runs, claims, summary, backend=used, screen=screen, force=force,
                          figures=figures if audit else None, precision=summary["trajectory_precision"]) or stopped
     finally:
         for *_, handle in ahead.values():  # a run started ahead and never waited for (Ctrl-C, an error)
@@ -367,8 +360,7 @@ def _output_step(T: float, h: float, output_step: float | None) -> float:
 
     if output_step is None:
         return output_step_for(T, h)
-    if isinstance(output_step, bool) or not math.isfinite(output_step) or output_step <= 0:
-        raise UsageError(f"must be a finite number > 0, found {output_step}", option="--output-step")
+    as_option_number(output_step, "--output-step", positive=True)  # finite, 1e-12 ... 1e12 (docs/limits.md)
     try:
         return sample_grid(T, h, output_step)[0]
     except UsageError as exc:
@@ -551,7 +543,8 @@ class _FigureProcess:
 
 
 def _write(out: Path, design, runs, claims, summary: dict, backend: str = "python", *,
-           figures: _FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32") -> str:
+           figures: _FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32",
+           force: bool = False) -> str:
     """Write the trajectories and ``metrics.json``, audit, draw the figures; return what a Ctrl-C stopped, or "".
 
     The trajectories and ``metrics.json`` are written with Ctrl-C held until they are
@@ -561,14 +554,23 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     take the time of the longer one on two cores; without it there is no audit and the
     figures are drawn here. A Ctrl-C in the audit or the
     drawing stops both, and ``metrics.json`` then says so (key ``stopped``).
+
+    Without ``force`` the trajectories and the first ``metrics.json`` are written only where
+    no file is by then (:func:`mascot.design.files.write_file`, ``replace=False``): a second
+    ``mascot simulate`` into the same new ``--out``, started at the same time, fails at its
+    first file instead of replacing the other's, and draws no figure.
     """
     from mascot.design.files import write_file
     from mascot.simulate.simulation import save_npz
 
     screen = screen or Screen(True)
 
+    written: set[str] = set()  # the files this run wrote already: the second metrics.json replaces its first
+
     def write_summary() -> None:
-        write_file(out / "metrics.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n", option="--out")
+        write_file(out / "metrics.json", json.dumps(summary, indent=2, ensure_ascii=False) + "\n", option="--out",
+                   replace=force or "metrics.json" in written)
+        written.add("metrics.json")
 
     stopped = ""
     try:
@@ -580,7 +582,7 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
                         "layout": _layout_json(loop), "backend": backend}
                 keep = summary.get("trajectory_states", "stored") == "stored"
                 save_npz(res if keep else _light(res), out / fname, {**meta, "states_stored": keep}, option="--out",
-                         precision=precision)
+                         precision=precision, replace=force)
             write_summary()
     except KeyboardInterrupt:  # held until the files above were complete
         stopped = "writing the trajectories"
