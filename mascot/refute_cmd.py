@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from mascot.design.errors import UsageError
-from mascot.design.limits import MAX_MAGNITUDE
+from mascot.design.values import as_option_number
 
 __all__ = ["run_refute", "print_refute", "RATES", "EXIT"]
 
@@ -33,10 +33,7 @@ def run_refute(design_path, *, rate: str = "both", box: float = 1e6, starts: int
 
     if rate not in RATES:
         raise UsageError(f"expected one of {', '.join(RATES)}, found {rate!r}", option="--rate")
-    if not (math.isfinite(box) and box > 0):
-        raise UsageError(f"must be a finite number > 0, found {box}", option="--box")
-    if box > MAX_MAGNITUDE:  # states beyond it overflow the closed loop's arithmetic (docs/limits.md)
-        raise UsageError(f"must be at most {MAX_MAGNITUDE:g}, found {box:g}", option="--box")
+    box = as_option_number(box, "--box", positive=True)  # finite, 1e-12 ... 1e12 (docs/limits.md)
     if not 0 <= seed < 2 ** 63:
         raise UsageError(f"must be an integer from 0 to 2^63 − 1, found {seed}", option="--seed")
     if not 1 <= starts <= MAX_STARTS:

@@ -98,19 +98,26 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
     (:mod:`mascot.verify.synth.region`); exit 0 only when the result is certified.
     ``progress(text)`` is told each phase.
     """
-    from mascot.design.files import check_writable
+    from mascot.design.files import check_replaceable, check_writable
+    from mascot.design.values import as_option_number
     from mascot.design.loader import load_design, loads_design
     from mascot.verify.lmi import solver_order
     from mascot.verify.synth.constants import A_MAX, PI_MAX, synth_constants
 
     solver_order(solver)
-    a_max = A_MAX if a_max is None else a_max
-    pi_max = PI_MAX if pi_max is None else pi_max
-    if target_kappa is not None and not gains:
-        raise UsageError("only used with --gains", option="--target-kappa")
-    if out is not None and Path(out).exists() and not force:
-        raise UsageError(f"{out} exists; use --force to overwrite", option="-o")
+    # every option checked before any work (a bad cap used to surface after a long search, or as an internal
+    # error): finite, inside the magnitudes, and π_max > 1/2 (below it the leakage term is never positive)
+    a_max = A_MAX if a_max is None else as_option_number(a_max, "--a-max", positive=True)
+    pi_max = PI_MAX if pi_max is None else as_option_number(pi_max, "--pi-max", positive=True)
+    if not pi_max > 0.5:
+        raise UsageError(f"must be above 1/2 (1 − 1/(2π) of the leakage term is ≤ 0 below), found {pi_max:g}",
+                         option="--pi-max")
+    if target_kappa is not None:
+        if not gains:
+            raise UsageError("only used with --gains", option="--target-kappa")
+        target_kappa = as_option_number(target_kappa, "--target-kappa", positive=True)
     if out is not None:
+        check_replaceable(out, option="-o", force=force)  # exists without --force, a link, a bad path: exit 2
         check_writable(out, option="-o")  # before the synthesis, not after it
     say = progress or (lambda text: None)
     d0 = load_design(path)

@@ -32,7 +32,6 @@ from hypothesis import strategies as st
 
 from mascot.cli import main
 
-LEAD = pytest.mark.xfail(strict=False, reason="lead: synth/refute option validation")
 
 #: Hostile values of every kind the module docstring lists (drawn from, beside random text and numbers).
 HOSTILE = ["²", "¹²", "１", "١٢", "٣", "1\u0301", "\u200f1", "\u00a01", "1\x00", "\x1b[2J", "🙂", "", " ", "-",
@@ -154,10 +153,10 @@ OPTIONS = [
     (["refute"], "--starts", "count"),
     (["refute"], "--samples", "count"),
 ]
-#: The options of the commands the lead is rewriting (synth, refute) that fail the property today: run on the
-#: fixed hostile values, outside hypothesis, each marked xfail (strict=False) until their validation lands.
+#: The options of synth and refute: run on the fixed hostile values, outside hypothesis (inside it, failing
+#: examples of these once crashed pytest with a CPython 3.11.7 AST recursion bug).
 LEAD_OPTIONS = [
-    (["refute"], "--region", "positive"),
+    (["refute"], "--box", "positive"),
     (["refute"], "--seed", "seed"),
     (["synth"], "--a-max", "positive"),
     (["synth"], "--pi-max", "positive"),
@@ -195,8 +194,7 @@ def _property(command: list[str], option: str, kind: str, value: str, capsys) ->
         assert code == 2, (value, code, err)
 
 
-@pytest.mark.parametrize("command, option, kind", [pytest.param(c, o, k, id=f"{c[0]} {o}", marks=LEAD)
-                                                   for c, o, k in LEAD_OPTIONS])
+@pytest.mark.parametrize("command, option, kind", [pytest.param(c, o, k, id=f"{c[0]} {o}") for c, o, k in LEAD_OPTIONS])
 def test_hostile_values_of_the_synth_and_refute_options(light, capsys, command, option, kind):
     for value in HOSTILE:
         _property(command, option, kind, value, capsys)
@@ -230,9 +228,7 @@ PATHS = ["x" * 300 + ".pdf", "a/" * 3000 + "x.csv", "r\x00.pdf", "", ".", "s.tom
     (["report"], "-o"), (["simulate", "--t-final", "0.5"], "--out"), (["codegen"], "-o"),
     (["sweep", "s.toml"], "-o"), (["report", "--no-simulate"], "--sweep"), (["synth"], "-o")])
 @pytest.mark.parametrize("value", PATHS, ids=["long name", "long path", "NUL", "empty", "folder", "below a file"])
-def test_hostile_paths_exit_2_with_one_line_never_4(light, capsys, request, command, option, value):
-    if command == ["synth"] and value in PATHS[:2]:  # mascot/synth_cmd.py asks Path.exists() first
-        request.applymarker(LEAD)
+def test_hostile_paths_exit_2_with_one_line_never_4(light, capsys, command, option, value):
     code, err = _run([*command, option, value], capsys)
     lines = err.strip("\n").splitlines()
     assert code in (0, 1, 2, 130), (code, err)
