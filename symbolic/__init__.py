@@ -22,7 +22,7 @@ _EXPORTS = {
     "VARIANTS": ".laws", "check_variant": ".laws", "zeta": ".laws", "nn_term": ".laws", "known_rate": ".laws",
     "alpha_1": ".laws", "alpha_2": ".laws", "alpha_q": ".laws", "control": ".laws",
     "control_first_order": ".laws", "weight_rate": ".laws", "filter_rate": ".laws",
-    "plant_function": ".plant", "plant_parameters": ".plant",
+    "plant_function": ".plant", "plant_parameters": ".plant", "disturbance_function": ".plant",
     "InternalLayout": ".agent", "AgentController": ".agent", "controller_function": ".agent",
     "AgentLayout": ".closed_loop", "ClosedLoop": ".closed_loop", "PhaseFaults": ".closed_loop",
     "noise_signal": ".closed_loop", "NOISE_TERMS": ".closed_loop", "build_closed_loop": ".closed_loop",

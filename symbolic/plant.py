@@ -18,6 +18,13 @@ d, that is the plant alone (:func:`plant_parameters`). With ``runtime=True``
 generated C simulator then reads their values (and the initial states) at run time, so
 designs that differ only there share one compiled simulator (docs/codegen.md).
 
+Disturbances as inputs
+----------------------
+With ``disturbance_input=True`` :func:`plant_function` takes d = [d^1; ...; d^n] as an
+input instead of the design's expressions (the python-control export,
+:mod:`mascot.simulate.control_systems`); :func:`disturbance_function` evaluates the
+design's d^q, so that feeding it back reproduces the design's plant.
+
 References
 ----------
 F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eq. (1).
@@ -33,9 +40,9 @@ import casadi as ca
 from mascot.design.model import AgentSpec, Design
 
 from mascot.design.expressions import names_in, parse_vector
-from mascot.design.models import build_model, expression_names, model_expressions
+from mascot.design.models import AgentModelSX, build_model, expression_names, model_expressions
 
-__all__ = ["plant_function", "plant_parameters"]
+__all__ = ["plant_function", "plant_parameters", "disturbance_function"]
 
 _CACHE: dict[tuple, ca.Function] = {}
 _CACHE_SIZE = 256
@@ -68,7 +75,8 @@ def _model_and_leader_names(model: str, F: tuple, G: tuple, leader: tuple[str, .
     return names_in([e for v in F for e in v] + [e for mat in G for row in mat for e in row] + list(leader))
 
 
-def plant_function(design: Design, agent: AgentSpec, *, runtime: bool = False) -> ca.Function:
+def plant_function(design: Design, agent: AgentSpec, *, runtime: bool = False,
+                   disturbance_input: bool = False) -> ca.Function:
     """The right-hand side of (1) for one agent.
 
     Parameters
@@ -78,12 +86,16 @@ def plant_function(design: Design, agent: AgentSpec, *, runtime: bool = False) -
         One of ``design.agents``.
     runtime : bool
         Keep :func:`plant_parameters` symbolic, as the input ``p`` (in that order).
+    disturbance_input : bool
+        Take d = [d^1; ...; d^n] (n m values) as the last input ``d`` in place of the
+        design's disturbance expressions (Δf stays the design's).
 
     Returns
     -------
     casadi.Function
         ``mascot_plant_<hash>(t[1], x[n m], u[s]) -> (xdot[n m])``, x = [x^1; ...; x^n];
-        with ``runtime``, ``(t, x, u, p[len(plant_parameters)]) -> (xdot)``.
+        with ``runtime``, ``(t, x, u, p[len(plant_parameters)]) -> (xdot)``; with
+        ``disturbance_input``, ``d[n m]`` follows as the last input.
         Agents with the same model, parameters, Δf and d share one Function object
         (with ``runtime``, whatever the values of the runtime parameters).
 
@@ -95,24 +107,24 @@ def plant_function(design: Design, agent: AgentSpec, *, runtime: bool = False) -
     sysm = design.system
     names = plant_parameters(design, agent) if runtime else ()
     fixed = tuple(sorted((k, v) for k, v in agent.parameters.items() if k not in names))
+    disturbance = {} if disturbance_input else agent.disturbance
     key = (sysm.model, sysm.order, sysm.dim, sysm.inputs, sysm.F, sysm.G, fixed, runtime, names,
-           tuple(sorted(agent.uncertainty.items())), tuple(sorted(agent.disturbance.items())))
+           tuple(sorted(agent.uncertainty.items())), tuple(sorted(disturbance.items())), disturbance_input)
     if key in _CACHE:
         return _CACHE[key]
     n, m, s = sysm.order, sysm.dim, sysm.inputs
     model = build_model(sysm.model, n, m, s, agent.parameters, sysm.F, sysm.G, key="system")
     t, u, p = ca.SX.sym("t"), ca.SX.sym("u", s), ca.SX.sym("p", len(names))
-    at = f"agents[{agent.index}]"
+    d = ca.SX.sym("d", n * m) if disturbance_input else None
     symbolic = {name: p[k] for k, name in enumerate(names)}
     rows = []
     for q in range(1, n + 1):
-        scalars = {**agent.parameters, **symbolic, "t": t}
-        vectors = expression_names(model.x, q)
         extra = ca.SX.zeros(m, 1)
-        for what, table in (("uncertainty", agent.uncertainty), ("disturbance", agent.disturbance)):
+        for what, table in (("uncertainty", agent.uncertainty), ("disturbance", disturbance)):
             if q in table:
-                extra = extra + parse_vector(table[q], scalars=scalars, vectors=vectors,
-                                             key=f"{at}.{what}.{q}", length=m)
+                extra = extra + _expression(agent, model, what, q, table[q], {**symbolic, "t": t})
+        if d is not None:
+            extra = extra + d[(q - 1) * m:q * m]
         drive = u if q == n else model.x[q]
         rows.append(model.F[q - 1] + ca.mtimes(model.G[q - 1], drive) + extra)  # (1)
     x = ca.vertcat(*model.x)
@@ -120,5 +132,32 @@ def plant_function(design: Design, agent: AgentSpec, *, runtime: bool = False) -
     if len(_CACHE) >= _CACHE_SIZE:
         _CACHE.pop(next(iter(_CACHE)))
     ins, labels = ([t, x, u, p], ["t", "x", "u", "p"]) if runtime else ([t, x, u], ["t", "x", "u"])
+    if d is not None:
+        ins, labels = [*ins, d], [*labels, "d"]
     _CACHE[key] = ca.Function(name, ins, [ca.vertcat(*rows)], labels, ["xdot"])
     return _CACHE[key]
+
+
+def _expression(agent: AgentSpec, model: AgentModelSX, what: str, q: int, texts: tuple[str, ...],
+                scalars: dict) -> ca.SX:
+    """Δf^q or d^q of ``agent`` (``what``: ``"uncertainty"`` or ``"disturbance"``) in the model's states."""
+    return parse_vector(texts, scalars={**agent.parameters, **scalars}, vectors=expression_names(model.x, q),
+                        key=f"agents[{agent.index}].{what}.{q}", length=model.x[q - 1].shape[0])
+
+
+def disturbance_function(design: Design, agent: AgentSpec) -> ca.Function:
+    """The design's disturbances of one agent, d = [d^1; ...; d^n] (absent q: 0).
+
+    Returns
+    -------
+    casadi.Function
+        ``mascot_disturbance(t[1], x[n m]) -> (d[n m])``: with it as the ``d`` input,
+        ``plant_function(..., disturbance_input=True)`` equals :func:`plant_function`.
+    """
+    sysm = design.system
+    n, m = sysm.order, sysm.dim
+    model = build_model(sysm.model, n, m, sysm.inputs, agent.parameters, sysm.F, sysm.G, key="system")
+    t = ca.SX.sym("t")
+    rows = [_expression(agent, model, "disturbance", q, agent.disturbance[q], {"t": t})
+            if q in agent.disturbance else ca.SX.zeros(m, 1) for q in range(1, n + 1)]
+    return ca.Function("mascot_disturbance", [t, ca.vertcat(*model.x)], [ca.vertcat(*rows)], ["t", "x"], ["d"])
