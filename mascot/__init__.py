@@ -27,6 +27,7 @@ _EXPORTS = {
     "synth_constants": "mascot.verify.synth.constants", "synth_gains": "mascot.verify.synth.gains",
     "build_closed_loop": "mascot.symbolic.closed_loop",
     "simulate_design": "mascot.simulate.backends",
+    "to_control": "mascot.simulate.control_systems", "initial_state": "mascot.simulate.control_systems",
     "compute_metrics": "mascot.simulate.metrics",
     "generate_project": "mascot.codegen.generate", "run_sweep": "mascot.sweep.run",
     "build_report": "mascot.reports.build",

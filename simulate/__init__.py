@@ -12,6 +12,7 @@
 - :mod:`.lyapunov_audit`: V̇ ≤ −κV + M of (77) checked along a run.
 - :mod:`.bounded_signals`: the signals the constants of M bound, and whether a run stays inside them.
 - :mod:`.refute`: a state where V̇ + κV − M > 0, M taken at that state (``mascot refute``).
+- :mod:`.control_systems`: the closed loop, a controller, a plant as python-control systems.
 """
 
 from mascot.design._exports import lazy_exports
@@ -36,6 +37,9 @@ _EXPORTS = {
     "Signal": ".bounded_signals", "bounded_signals": ".bounded_signals", "BoundsAlongRun": ".bounded_signals",
     "check_bounds_along": ".bounded_signals",
     "RateRefutation": ".refute", "Refutation": ".refute", "refute": ".refute", "gap_function": ".refute",
+    "PARTS": ".control_systems", "SystemFunctions": ".control_systems", "system_functions": ".control_systems",
+    "gain_parameters": ".control_systems", "scaled_design": ".control_systems", "to_control": ".control_systems",
+    "initial_state": ".control_systems",
 }
 
 __all__ = sorted(_EXPORTS)
