@@ -13,6 +13,7 @@
 - :mod:`.bounded_signals`: the signals the constants of M bound, and whether a run stays inside them.
 - :mod:`.refute`: a state where V̇ + κV − M > 0, M taken at that state (``mascot refute``).
 - :mod:`.control_systems`: the closed loop, a controller, a plant as python-control systems.
+- :mod:`.linearize`: their linearisation by automatic differentiation (``control.StateSpace``).
 """
 
 from mascot.design._exports import lazy_exports
@@ -40,6 +41,8 @@ _EXPORTS = {
     "PARTS": ".control_systems", "SystemFunctions": ".control_systems", "system_functions": ".control_systems",
     "gain_parameters": ".control_systems", "scaled_design": ".control_systems", "to_control": ".control_systems",
     "initial_state": ".control_systems",
+    "OperatingPoint": ".linearize", "operating_point": ".linearize", "linearize": ".linearize",
+    "linearized_poles": ".linearize",
 }
 
 __all__ = sorted(_EXPORTS)
