@@ -54,9 +54,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -66,6 +66,9 @@ from mascot.design.model import VARIANTS, AgentSpec, Design
 from mascot.symbolic.agent import AgentController, controller_function
 from mascot.symbolic.closed_loop import leader_function
 from mascot.symbolic.plant import disturbance_function, plant_function
+
+if TYPE_CHECKING:  # python-control is imported when a system is made (about 1 s)
+    import control
 
 __all__ = ["PARTS", "LEADER", "DISTURBANCES", "SystemFunctions", "system_functions", "gain_parameters",
            "scaled_design", "to_control", "initial_state"]
@@ -246,17 +249,8 @@ def system_functions(design: Design, part: str = "closed-loop", *, agent: int | 
     Parameters
     ----------
     design : Design
-    part : {"closed-loop", "controller", "plant"}
-    agent : int, optional
-        The agent (1..N) of a ``"controller"`` or ``"plant"``.
-    variant : {"as-printed", "tracking"}, optional
-        The controller variant of every agent (None: each agent's own).
-    observer, network : bool
-        With the HODO, with the RBF networks.
-    leader : {"input", "design"}
-        y^d as the input ``yd`` or the design's expression inside.
-    disturbances : {"design", "inputs"}
-        d_i^q from the design's expressions or as inputs.
+    part, agent, variant, observer, network, leader, disturbances
+        As :func:`to_control`.
     params : dict, optional
         Gain factors (:func:`gain_parameters`) to build with.
 
@@ -446,7 +440,8 @@ class _Functions:
     and kept (at most :data:`_PARAM_CACHE` values).
     """
 
-    def __init__(self, build, defaults: dict[str, float], start: dict[str, float], first: SystemFunctions):
+    def __init__(self, build: Callable[[dict[str, float]], SystemFunctions], defaults: dict[str, float],
+                 start: dict[str, float], first: SystemFunctions):
         self._build, self._defaults, self._names = build, defaults, tuple(defaults)
         self._cache = {self._key(start): self._evaluators(first)}
 
@@ -476,7 +471,7 @@ class _Functions:
 
 def to_control(design: Design, part: str = "closed-loop", *, agent: int | None = None, variant: str | None = None,
                observer: bool = True, network: bool = True, leader: str = "input", disturbances: str = "design",
-               params: Mapping[str, float] | None = None, name: str | None = None):
+               params: Mapping[str, float] | None = None, name: str | None = None) -> control.NonlinearIOSystem:
     """One part of ``design`` as a ``control.NonlinearIOSystem`` (see the module docstring).
 
     Parameters

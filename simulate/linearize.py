@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -38,7 +38,10 @@ import numpy as np
 from mascot.design.errors import SolverError, UsageError
 from mascot.design.model import Design
 
-from .control_systems import scaled_design, system_functions, SystemFunctions
+from .control_systems import SystemFunctions, scaled_design, system_functions
+
+if TYPE_CHECKING:  # python-control is imported when a system is made (about 1 s)
+    import control
 
 __all__ = ["MAX_STATES", "OperatingPoint", "operating_point", "jacobians", "linearize", "linearized_poles"]
 
@@ -170,7 +173,7 @@ def jacobians(fns: SystemFunctions, point: OperatingPoint) -> tuple[np.ndarray, 
 def linearize(design: Design, at: float | OperatingPoint | Mapping[str, Any] = 0.0, *, part: str = "closed-loop",
               agent: int | None = None, variant: str | None = None, observer: bool = True, network: bool = True,
               leader: str = "input", disturbances: str = "design", params: Mapping[str, float] | None = None,
-              method: str = "rk4", step: float | None = None, name: str | None = None):
+              method: str = "rk4", step: float | None = None, name: str | None = None) -> control.StateSpace:
     """The linearisation of an exported system at ``at``, by automatic differentiation.
 
     Parameters

@@ -2,10 +2,11 @@
 
 References, each independent of the export under test:
 
-- mascot's own simulation (``simulate_design``, python backend, ``method="cvodes"``: CVODES
-  at rtol 1e-8, atol 1e-10, the tightest of its methods; measured here, it is within 2.5e-8
-  (y) and 4.9e-8 (u) relative of RK4 at a step of 1e-5 s over the same 2 s, so a 1e-6
-  bound tests the export, not the reference);
+- mascot's own simulation (``simulate_design``, python backend), twice: what ``mascot
+  simulate`` runs by default (RK4 at the design's step 1e-4 s, the reference backend of
+  docs/simulation.md) and CVODES (rtol 1e-8, atol 1e-10). Measured here over the same
+  2 s, RK4 at 1e-4 s is within 7.4e-10 (y) and 2.9e-9 (u) relative of RK4 at 1e-5 s and CVODES
+  within 2.5e-8 and 4.9e-8, so a 1e-6 bound tests the export, not the references;
 - the closed loop mascot simulates, ``build_closed_loop`` (its own assembly of the
   controllers and plants: rhs and signals);
 - ``control.interconnect`` of the exported per-agent controllers and plants, wired in this
@@ -91,10 +92,10 @@ def paper():
 
 
 @pytest.fixture(scope="module")
-def reference(paper):
-    """mascot's own run of the paper example over 2 s (CVODES, see the module docstring)."""
-    return simulate_design(paper, variant=None, observer=True, network=True, t_final=2.0, step=1e-4,
-                           output_step=1e-3, method="cvodes").result
+def references(paper):
+    """mascot's own runs of the paper example over 2 s, by method (see the module docstring)."""
+    return {method: simulate_design(paper, variant=None, observer=True, network=True, t_final=2.0, step=1e-4,
+                                    output_step=1e-3, method=method).result for method in ("rk4", "cvodes")}
 
 
 def _split(design, Y: np.ndarray):
@@ -105,35 +106,36 @@ def _split(design, Y: np.ndarray):
             Y[:, 2 * N * m:].reshape(-1, N, s))
 
 
-def test_paper_closed_loop_input_output_response_matches_mascot_simulate(paper, reference):
-    """The done-when of issue 31: LSODA through python-control vs mascot's run, 1e-6 relative in y and u."""
-    T = reference.t
+def test_paper_closed_loop_input_output_response_matches_mascot_simulate(paper, references):
+    """The done-when of issue 31: LSODA through python-control vs mascot's runs, 1e-6 relative in y and u."""
+    T = references["rk4"].t
     loop = to_control(paper)  # y^d as the input yd
     start = time.perf_counter()
     r = control.input_output_response(loop, T, _yd(paper, T), initial_state(paper), solve_ivp_method="LSODA",
                                       solve_ivp_kwargs=TIGHT)
     wall = time.perf_counter() - start
     y, z1, u = _split(paper, r.outputs)
-    dy, du, dz = _rel(y, reference.y), _rel(u, reference.u), _rel(z1, reference.z1)
-    print(f"LSODA vs mascot cvodes: y {dy:.2e}, u {du:.2e}, z1 {dz:.2e} relative; {wall:.2f} s")
-    assert dy < 1e-6 and du < 1e-6 and dz < 1e-6, (dy, du, dz)
+    for method, ref in references.items():
+        dy, du, dz = _rel(y, ref.y), _rel(u, ref.u), _rel(z1, ref.z1)
+        print(f"LSODA vs mascot {method}: y {dy:.2e}, u {du:.2e}, z1 {dz:.2e} relative; LSODA {wall:.2f} s")
+        assert dy < 1e-6 and du < 1e-6 and dz < 1e-6, (method, dy, du, dz)
     # the leader inside (no input to interpolate), RK45
     inside = to_control(paper, leader="design")
     assert inside.ninputs == 0
     r = control.input_output_response(inside, T, np.zeros((0, T.size)), initial_state(paper),
                                       solve_ivp_method="RK45", solve_ivp_kwargs=TIGHT)
     y, _, u = _split(paper, r.outputs)
-    dy, du = _rel(y, reference.y), _rel(u, reference.u)
-    print(f"RK45 (leader inside) vs mascot cvodes: y {dy:.2e}, u {du:.2e} relative")
+    dy, du = _rel(y, references["rk4"].y), _rel(u, references["rk4"].u)
+    print(f"RK45 (leader inside) vs mascot rk4: y {dy:.2e}, u {du:.2e} relative")
     assert dy < 1e-6 and du < 1e-6, (dy, du)
 
 
-def test_interconnect_of_controllers_and_plants_reproduces_the_closed_loop(paper, reference):
+def test_interconnect_of_controllers_and_plants_reproduces_the_closed_loop(paper, references):
     """control.interconnect wired by the graph vs the exported closed loop: 1e-9 over 2 s (same solver)."""
     net, x0 = wired(paper)
     loop = to_control(paper)
     np.testing.assert_array_equal(x0, initial_state(paper))
-    T = reference.t
+    T = references["rk4"].t
     kw = dict(solve_ivp_method="LSODA", solve_ivp_kwargs=TIGHT, return_x=True)
     a = control.input_output_response(net, T, _yd(paper, T), x0, **kw)
     b = control.input_output_response(loop, T, _yd(paper, T), x0, **kw)
