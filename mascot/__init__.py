@@ -27,6 +27,8 @@ _EXPORTS = {
     "synth_constants": "mascot.verify.synth.constants", "synth_gains": "mascot.verify.synth.gains",
     "build_closed_loop": "mascot.symbolic.closed_loop",
     "simulate_design": "mascot.simulate.backends",
+    "to_control": "mascot.simulate.control_systems", "initial_state": "mascot.simulate.control_systems",
+    "linearize": "mascot.simulate.linearize", "linearized_poles": "mascot.simulate.linearize",
     "compute_metrics": "mascot.simulate.metrics",
     "generate_project": "mascot.codegen.generate", "run_sweep": "mascot.sweep.run",
     "build_report": "mascot.reports.build",
