@@ -79,8 +79,8 @@ def test_the_audit_says_where_the_run_leaves_the_bounds():
     assert any("stay within them along the run" in n for n in run_audit(design, loop, res.t, res.w).notes)
 
 
-def test_run_maxima_are_the_smallest_bounds_and_certify_the_rigorous_paper_design(tmp_path):
-    """synth --gains --rigorous on the paper example (certified, M unknown without bounds): with the
+def test_run_maxima_are_the_smallest_bounds_and_hold_for_the_rigorous_paper_design(tmp_path):
+    """synth --gains --rigorous on the paper example (rate-only, M unknown without bounds): with the
     bounds run_maxima measures along a 2 s run (rounded up by 1 %), check_design computes the rigorous M
     of (77), and V̇ ≤ −κV + M holds on every sample of that run (V, V̇ from the symbolic V of (68), M from
     verify.theorem1: two independent paths). The maxima are the bounds: 1 % below them is exceeded."""
@@ -92,7 +92,7 @@ def test_run_maxima_are_the_smallest_bounds_and_certify_the_rigorous_paper_desig
 
     out = tmp_path / "rig.toml"
     _, code = run_synth(None, gains=True, rigorous=True, out=out)
-    assert code == 0
+    assert code == 1  # the rate is sound, but no region holds the paper's initial states: rate-only
     text = out.read_text(encoding="utf-8")
     design = loads_design(text)
     loop = build_closed_loop(design, None, observer=True, network=True)
