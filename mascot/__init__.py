@@ -25,6 +25,8 @@ _EXPORTS = {
     "SolverError": "mascot.design.errors", "BuildError": "mascot.design.errors",
     "check_design": "mascot.verify.check", "CheckReport": "mascot.verify.check",
     "synth_constants": "mascot.verify.synth.constants", "synth_gains": "mascot.verify.synth.gains",
+    "synthesize": "mascot.verify.synth.pipeline", "region_certificate": "mascot.verify.region",
+    "ContradictionError": "mascot.design.errors", "ToolError": "mascot.design.errors",
     "build_closed_loop": "mascot.symbolic.closed_loop",
     "simulate_design": "mascot.simulate.backends",
     "to_control": "mascot.simulate.control_systems", "initial_state": "mascot.simulate.control_systems",

@@ -680,6 +680,13 @@ def print_simulate(summary: dict, console=None) -> None:
         con.print(f"Theorem 1 verdict of the laws simulated (variant {summary['variant']}, observer "
                   f"{'on' if summary['observer'] else 'off'}, networks {'on' if summary['network'] else 'off'}; "
                   f"mascot check of the design as run): {lyap['verdict']}")
+        reg = lyap.get("region")
+        met = summary.get("metrics") or {}
+        if reg and met.get("tracking_error_final") and not summary.get("diverged"):
+            bound, sim = max(reg["tracking_bound"]), max(met["tracking_error_final"])
+            con.print(f"Certified ultimate tracking bound {_fmt(bound)} (every agent, from V ≤ {_fmt(reg['p_final'])}); "
+                      f"simulated final {_fmt(sim)}: the bound is {_fmt(bound / sim, 3)} times the simulated error"
+                      if sim > 0 else f"Certified ultimate tracking bound {_fmt(bound)}")
     if lyap:
         for c in lyap["checks"]:
             state = "holds" if c["holds"] else f"violated on {100 * c['fraction_violated']:.3g} % of samples"

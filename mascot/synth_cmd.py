@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from mascot.design.model import Design
-from mascot.design.writer import Edit, apply_edits, diff, dumps, per_q, source_document, toml_gain, write_text
+from mascot.design.writer import diff, dumps, write_text
 from mascot.design.errors import SolverError, UsageError
 
-__all__ = ["run_synth", "print_synth", "constant_edits"]
+__all__ = ["run_synth", "print_synth"]
 
 
 def _num(x: Any) -> float | None:
@@ -27,30 +27,6 @@ def _num(x: Any) -> float | None:
 
 def _mat(M: np.ndarray | None) -> list | None:
     return None if M is None else [[float(v) for v in row] for row in np.asarray(M)]
-
-
-def constant_edits(design: Design) -> list[Edit]:
-    """[analysis] Q (per observer q), a, b, pi (one number or a list of n) of every agent."""
-    n = design.system.order
-    edits = []
-    for key in ("a", "b", "pi"):
-        vals = {ag.index: [float(getattr(ag.analysis, key)[q]) for q in range(1, n + 1)] for ag in design.agents}
-        edits.append(Edit("analysis", key, {i: v[0] if len(set(v)) == 1 else v for i, v in vals.items()}))
-    Q = {ag.index: per_q({q: toml_gain(ag.analysis.Q[q]) for q in sorted(ag.analysis.Q)})
-         for ag in design.agents if ag.analysis.Q}
-    if Q:
-        edits.append(Edit("analysis", "Q", Q))
-    weights = {ag.index: [float(ag.analysis.filter_weight.get(q, 1.0)) for q in range(1, n)] for ag in design.agents}
-    if any(v != 1.0 for vals in weights.values() for v in vals):  # ρ_B of (75), docs/check.md §4e
-        edits.append(Edit("analysis", "filter_weight", {i: v[0] if len(set(v)) == 1 else v for i, v in weights.items()}))
-    return edits
-
-
-def region_edits(original: Design, design: Design) -> list[Edit]:
-    """``controller.filter_time_constants`` where the region synthesis shortened Υ."""
-    changed = {ag.index: [toml_gain(u) for u in ag.Upsilon] for ag, old in zip(design.agents, original.agents)
-               if any(not np.array_equal(np.asarray(u), np.asarray(v)) for u, v in zip(ag.Upsilon, old.Upsilon))}
-    return [Edit("controller", "filter_time_constants", changed)] if changed else []
 
 
 def _term(t) -> dict | None:
@@ -100,9 +76,10 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
     """
     from mascot.design.files import check_replaceable, check_writable
     from mascot.design.values import as_option_number
-    from mascot.design.loader import load_design, loads_design
+    from mascot.design.loader import load_design
     from mascot.verify.lmi import solver_order
-    from mascot.verify.synth.constants import A_MAX, PI_MAX, synth_constants
+    from mascot.verify.synth.constants import A_MAX, PI_MAX
+    from mascot.verify.synth.pipeline import synthesize
 
     solver_order(solver)
     # every option checked before any work (a bad cap used to surface after a long search, or as an internal
@@ -121,36 +98,11 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         check_writable(out, option="-o")  # before the synthesis, not after it
     say = progress or (lambda text: None)
     d0 = load_design(path)
-    design, changes, reason, doc, doc1, g = d0, [], None, None, None, None
-    if gains:
-        from mascot.verify.synth.gains import synth_gains
-
-        say(f"searching gains for the {'rigorous rate' if rigorous else 'printed κ'} (pole placements, leakage, Γ)")
-        g = synth_gains(d0, target=target_kappa, a_max=a_max, pi_max=pi_max, solver=solver, rigorous=rigorous)
-        target_kappa, changes, reason = g.target, list(g.changes), g.reason
-        if g.reachable:
-            _, doc = source_document(d0)
-            doc1 = apply_edits(doc, g.edits)
-            design = loads_design(dumps(doc1), source=f"{d0.source} (gains edited)")
-    if reason is None:
-        say("the proof's constants P, a, b, π (one SDP per distinct block)")
-    r = synth_constants(design, a_max=a_max, pi_max=pi_max, rigorous=rigorous, solver=solver) \
-        if reason is None else None
-    region, constants_used = None, "synth"
-    if rigorous and r is not None and r.feasible:  # the rate is sound: now a region holding the initial states
-        from mascot.verify.check import check_design
-        from mascot.verify.synth.region import synth_region
-
-        # from the constants synth found, and from the design's own when they give a sound rate too (the
-        # rate-maximising constants need not give the smallest region): the certified one with the smaller bound
-        starts = [r.design] + ([design] if check_design(design, region=False).rate_sound else [])
-        tries = [(start, synth_region(start, gains=gains, check=check_design, progress=progress)) for start in starts]
-        good = [(st, rg) for st, rg in tries if rg.certified]
-        before, region = min(good, key=lambda g: max(g[1].certificate.tracking_bound)) if good else tries[0]
-        constants_used = "synth" if before is r.design else "design"
-        if region.certified:
-            r = _replace_design(r, region.design)
-            changes = changes + _upsilon_changes(before, region.design)
+    syn = synthesize(d0, gains=gains, rigorous=rigorous, target=target_kappa, a_max=a_max, pi_max=pi_max,
+                     solver=solver, progress=say)
+    r, g, region, changes = syn.constants, syn.gains, syn.region, syn.changes
+    if g is not None:
+        target_kappa = g.target
     summary: dict[str, Any] = {
         "design": d0.name, "source": d0.source, "feasible": bool(r is not None and r.feasible),
         "objective": "rigorous" if rigorous else "printed", "minimised": r.minimised if r else None,
@@ -160,33 +112,32 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         "constants": [{"agent": c.agent, "subsystem": c.subsystem, "kind": c.kind, "a": _num(c.a), "b": _num(c.b),
                        "pi": _num(c.pi), "P": _mat(c.P), "Q": _mat(c.Q)} for c in (r.constants if r else ())],
         "certificate": r.certificate.to_json() if r and r.certificate else
-        (g.certificate.to_json() if gains and g.certificate else None),
+        (g.certificate.to_json() if g is not None and g.certificate else None),
         "solver": r.solver if r else "none",
         "caps": {"a_max": float(a_max), "pi_max": float(pi_max)},
         "target_kappa": _num(target_kappa) if gains else None,
         "gains_changed": [{"agents": list(c.agents), "gain": c.gain, "old": c.old, "new": c.new, "why": c.why}
                           for c in changes],
-        "gains_reason": reason, "distinct_blocks": r.distinct_blocks if r else 0, "solves": r.solves if r else 0,
+        "gains_reason": g.reason if g is not None else None,
+        "distinct_blocks": r.distinct_blocks if r else 0, "solves": r.solves if r else 0,
         "region": None if region is None else {
-            "certified": region.certified, "filter_weight": region.filter_weight, "constants_used": constants_used,
-            "upsilon_scale": region.upsilon_scale, "reason": region.reason or None,
+            "certified": region.certified, "filter_weight": region.filter_weight,
+            "constants_used": syn.constants_used, "upsilon_scale": region.upsilon_scale,
+            "reason": region.reason or None,
             "certificate": None if region.certificate is None else region.certificate.to_json()},
         "out": None, "check": None, "diff": None,
     }
     if r is None or not r.feasible:
         return summary, 1
     if out is not None:
-        if doc is None:
-            _, doc = source_document(d0)
-            doc1 = doc
-        doc2 = apply_edits(doc1, constant_edits(r.design) + (region_edits(design, r.design) if region else []))
-        text = dumps(doc2, _header(d0, r, changes, rigorous))
+        doc = syn.document()
+        text = dumps(doc, _header(d0, r, changes, rigorous))
         p = write_text(out, text, force=force)
-        summary["out"], summary["diff"] = str(p), diff(d0.text, dumps(doc2), d0.source, str(p))
+        summary["out"], summary["diff"] = str(p), diff(d0.text, dumps(doc), d0.source, str(p))
         say(f"mascot check of {p}")
         summary["check"] = _check_written(p, r, rigorous, region)
     # --rigorous asks for a certified design: a sound rate without a region is not found (docs/synth.md)
-    return summary, 0 if region is None or region.certified else 1
+    return summary, 0 if syn.found else 1
 
 
 def _check_written(p: Path, r, rigorous: bool, region=None) -> dict[str, Any]:
@@ -206,34 +157,6 @@ def _check_written(p: Path, r, rigorous: bool, region=None) -> dict[str, Any]:
             "feasible_rigorous": bool(rep.feasible_rigorous), "kappa": _num(rep.kappa),
             "kappa_rigorous": _num(rep.kappa_rigorous), "binding": _term(rep.binding),
             "binding_rigorous": _term(rep.binding_rigorous)}
-
-
-def _replace_design(r, design: Design):
-    """The constants result with the design the region synthesis edited (its rates re-evaluated by check)."""
-    from dataclasses import replace
-
-    from mascot.verify.check import check_design
-
-    rep = check_design(design, region=False)
-    return replace(r, design=design, kappa=rep.kappa, kappa_rigorous=rep.kappa_rigorous, binding=rep.binding,
-                   binding_rigorous=rep.binding_rigorous, terms=rep.terms, terms_rigorous=rep.terms_rigorous)
-
-
-def _upsilon_changes(before: Design, after: Design) -> list:
-    """The Υ the region synthesis shortened, as gain changes (for the header and the summary)."""
-    from mascot.verify.synth.edits import GainChange
-
-    out = []
-    for a, b in zip(before.agents, after.agents):
-        old = [toml_gain(u) for u in a.Upsilon]
-        new = [toml_gain(u) for u in b.Upsilon]
-        if old != new:
-            out.append((old, new, a.index))
-    if not out:
-        return []
-    agents = tuple(i for *_, i in out)
-    return [GainChange(agents, "controller.filter_time_constants", out[0][0], out[0][1],
-                       "a faster DSC filter admits the filter weight ρ_B the region needs (docs/check.md §4e)")]
 
 
 def print_synth(s: dict[str, Any]) -> None:

@@ -23,15 +23,16 @@ __all__ = ["synthesis_section"]
 def synthesis_section(design: Design) -> dict[str, Any]:
     """The section's data: a summary paragraph, a table and a one-line ``headline`` for page 1.
 
-    It speaks of the rate the verdict rests on (docs/check.md §4): the constants that
-    maximise the rigorous rate for the design's gains, and, when none make it positive,
-    the certificate and the smallest gain changes that do (``mascot synth --gains
-    --rigorous``: the certified fix).
+    It speaks of what the verdict rests on (docs/check.md): the constants that maximise
+    the rigorous rate for the design's gains and a region for them (``mascot synth
+    --rigorous``), and, when that does not certify the design, the gain changes that
+    reach the rigorous rate and the region for them (``mascot synth --gains --rigorous``):
+    the certified fix, or why there is none.
     """
-    from mascot.verify.synth.constants import synth_constants
-    from mascot.verify.synth.gains import synth_gains
+    from mascot.verify.synth.pipeline import synthesize
 
-    r = synth_constants(design, rigorous=True)
+    syn = synthesize(design, rigorous=True)
+    r = syn.constants
     parts: list[str] = []
     cells: list[str] = []
     if r.feasible:
@@ -39,47 +40,76 @@ def synthesis_section(design: Design) -> dict[str, Any]:
         parts.append(f"Constants exist for the design's gains ({r.solver}, {r.distinct_blocks} distinct block(s)): "
                      f"with them the rigorous rate is {num(r.kappa_rigorous)} (binding: "
                      f"{b.term if b else '—'}{f', agent {b.agent}' if b else ''}) and κ as printed {num(r.kappa)}.")
+        parts.append(_region_sentence(syn))
         cells = ["agent", "q", "a", "b", "π", "λ(P) min … max"]
         for c in r.constants:
             lam = np.linalg.eigvalsh(c.P) if c.P is not None else None
             cells += [str(c.agent), str(c.subsystem), num(c.a), num(c.b), num(c.pi),
                       "—" if lam is None else f"{num(lam[0], 4)} … {num(lam[-1], 4)}"]
-        headline = (f"Constants exist for the design's gains: the rigorous rate is {num(r.kappa_rigorous)} with them "
-                    "(constants per agent in the Synthesis section; `mascot synth --rigorous -o FILE` writes them).")
-        return {"summary": " ".join(parts), "table": {"columns": 6, "cells": cells}, "headline": headline}
-    cert = r.certificate
-    parts.append(f"No constants P, a, b, π make the rigorous rate positive for the design's gains (best rate within "
-                 f"the caps a ≤ {num(r.a_max)}, π ≤ {num(r.pi_max)}: {num(r.kappa_rigorous)}; solver {r.solver}).")
-    if cert is not None:
-        parts.append(f"Certificate ({cert.kind.replace('_', ' ')}): {cert.argument}")
-        for it in cert.items:
-            if "binding" in it:
-                who = agent_list(list(it.get("agents", [])))
-                parts.append(f"For agents {who}, subsystem {it.get('subsystem')}: {it['binding']}.")
-            dual = it.get("dual")
-            if dual:
-                parts.append(f"The limiting LMI's optimal margin is {num(it.get('margin'))} < 0; its dual certificate "
-                             f"Z (trace Z₁₁ = 1, λmin(Z) = {num(dual.get('Z_min_eig'), 3)}, λmin(W) = "
-                             f"{num(dual.get('W_min_eig'), 3)}) bounds every admissible margin by "
-                             f"{num(dual.get('robust_bound'))} (the JSON of `mascot synth --rigorous --json` holds Z "
-                             "and the recipe to check it with numpy).")
-    headline = (f"No constants P, a, b, π make the rigorous rate positive for these gains (best {num(r.kappa_rigorous)})"
-                + (f"; certificate: {cert.kind.replace('_', ' ')}" if cert is not None else "") + ".")
-    g = synth_gains(design, rigorous=True)
-    if g.reachable and g.changes:
-        parts.append(f"Gains that reach the rigorous rate {num(g.target)} (`mascot synth --gains --rigorous`: the "
-                     "smallest change in the log-ratio norm within the caps):")
-        cells = ["agents", "gain", "from", "to", "why"]
-        for c in g.changes:
-            cells += [agent_list(list(c.agents)), f"`{c.gain}`", str(c.old), str(c.new), c.why]
-        headline += (" Proposed fix (`mascot synth --gains --rigorous`): "
-                     + ", ".join(f"`{c.gain}` {c.old} → {c.new}" for c in g.changes)
-                     + f" (agents {agent_list(sorted({a for c in g.changes for a in c.agents}))}) reaches the "
-                       f"rigorous rate {num(g.target)}.")
+        if syn.found:
+            headline = (f"Certified with constants for the design's gains (`mascot synth --rigorous -o FILE` writes "
+                        f"them): {_region_sentence(syn)}")
+            return {"summary": " ".join(parts), "table": {"columns": 6, "cells": cells}, "headline": headline}
+        headline = (f"Constants exist that make the rigorous rate {num(r.kappa_rigorous)} for these gains, but "
+                    f"{_region_sentence(syn, short=True)}")
     else:
-        parts.append(f"No gain change within the caps makes the rigorous rate positive: {g.reason or '—'}.")
+        cert = r.certificate
+        parts.append(f"No constants P, a, b, π make the rigorous rate positive for the design's gains (best rate "
+                     f"within the caps a ≤ {num(r.a_max)}, π ≤ {num(r.pi_max)}: {num(r.kappa_rigorous)}; solver "
+                     f"{r.solver}).")
+        if cert is not None:
+            parts.append(f"Certificate ({cert.kind.replace('_', ' ')}): {cert.argument}")
+            for it in cert.items:
+                if "binding" in it:
+                    who = agent_list(list(it.get("agents", [])))
+                    parts.append(f"For agents {who}, subsystem {it.get('subsystem')}: {it['binding']}.")
+                dual = it.get("dual")
+                if dual:
+                    parts.append(f"The limiting LMI's optimal margin is {num(it.get('margin'))} < 0; its dual "
+                                 f"certificate Z (trace Z₁₁ = 1, λmin(Z) = {num(dual.get('Z_min_eig'), 3)}, λmin(W) = "
+                                 f"{num(dual.get('W_min_eig'), 3)}) bounds every admissible margin by "
+                                 f"{num(dual.get('robust_bound'))} (the JSON of `mascot synth --rigorous --json` "
+                                 "holds Z and the recipe to check it with numpy).")
+        headline = (f"No constants P, a, b, π make the rigorous rate positive for these gains (best "
+                    f"{num(r.kappa_rigorous)})" + (f"; certificate: {cert.kind.replace('_', ' ')}" if cert else "")
+                    + ".")
+    fix = synthesize(design, gains=True, rigorous=True)
+    if fix.constants is not None and fix.changes:
+        parts.append(f"Gains that reach the rigorous rate {num(fix.gains.target)} (`mascot synth --gains --rigorous`: "
+                     "the smallest change in the log-ratio norm within the caps):")
+        cells = ["agents", "gain", "from", "to", "why"]
+        for c in fix.changes:
+            cells += [agent_list(list(c.agents)), f"`{c.gain}`", str(c.old), str(c.new), c.why]
+        parts.append(_region_sentence(fix))
+        which = "Certified fix" if fix.found else "Proposed fix for the rate"
+        headline += (f" {which} (`mascot synth --gains --rigorous`): "
+                     + ", ".join(f"`{c.gain}` {c.old} → {c.new}" for c in fix.changes)
+                     + f" (agents {agent_list(sorted({a for c in fix.changes for a in c.agents}))}) reaches the "
+                       f"rigorous rate {num(fix.gains.target)}; " + _region_sentence(fix, short=True))
+    else:
+        why = fix.gains.reason if fix.gains is not None and fix.gains.reason else "—"
+        parts.append(f"No gain change within the caps makes the rigorous rate positive: {why}.")
         headline += " No gain change within the caps makes the rigorous rate positive."
     out: dict[str, Any] = {"summary": " ".join(parts), "headline": headline}
     if cells:
-        out["table"] = {"columns": 5, "cells": cells}
+        out["table"] = {"columns": 5 if cells[0] == "agents" else 6, "cells": cells}
     return out
+
+
+def _region_sentence(syn, short: bool = False) -> str:
+    """The region the synthesis found, or why none: one sentence."""
+    reg = syn.region
+    if reg is None:
+        return "no region was searched (the rigorous rate is not positive)."
+    if reg.certified:
+        c = reg.certificate
+        A = c.amplitude
+        track = max(c.tracking_bound)
+        pct = f" ({num(100 * track / A, 4)} % of the leader's amplitude)" if A and A > 0 else ""
+        return (f"with the filter weight ρ_B = {num(reg.filter_weight, 4)}"
+                + (f" and Υ × {num(reg.upsilon_scale)}" if reg.upsilon_scale != 1 else "")
+                + f" the region V ≤ {num(c.p0, 4)} holds the initial states and is invariant; ultimately every "
+                  f"agent's tracking error is at most {num(track, 4)}{pct}.")
+    if short:
+        return "no invariant region holds the initial states (Synthesis section)."
+    return f"No invariant region holds the initial states: {reg.reason}."

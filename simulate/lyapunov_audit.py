@@ -316,7 +316,8 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
     region = contradiction = None
     if report.certified:  # invariance: V(t) ≤ max(V(0), M(p₀)/κ) ≤ p₀ on every sample of every run from there
         reg = report.region
-        region = {"p0": reg.p0, "p_final": reg.p_final}
+        region = {"p0": reg.p0, "p_final": reg.p_final, "tracking_bound": list(reg.tracking_bound),
+                  "consensus_bound": list(reg.consensus_bound)}
         contradiction = region_contradiction(design, loop, lyap, t, result.V, w, reg.p0)
         notes.append(f"the run stays in the certified region V ≤ {reg.p0:.4g} (largest V {np.nanmax(result.V):.4g})"
                      if contradiction is None else contradiction)

@@ -7,6 +7,8 @@
 - :mod:`.poles`: observer poles -> the gains and the matrix K of (14).
 - :mod:`.gains`: the smallest gain changes (log-ratio norm, within caps) reaching a target κ.
 - :mod:`.edits`: those changes as design-file edits.
+- :mod:`.region`: the filter weight (and filters) for an invariant region holding the initial states.
+- :mod:`.pipeline`: the whole synthesis in one call (:func:`~.pipeline.synthesize`, what ``mascot synth`` runs).
 """
 
 from mascot.design._exports import lazy_exports
@@ -20,6 +22,8 @@ _EXPORTS = {
     "GainChange": ".edits", "build_edits": ".edits",
     "Block": ".blocks", "Choice": ".blocks", "BlockSolver": ".blocks",
     "coefficients": ".poles", "observer_block": ".poles",
+    "RegionSynthesis": ".region", "synth_region": ".region", "best_filter_weight": ".region",
+    "Synthesis": ".pipeline", "synthesize": ".pipeline", "constant_edits": ".pipeline", "region_edits": ".pipeline",
 }
 
 __all__ = sorted(_EXPORTS)
