@@ -26,11 +26,14 @@ import numpy as np
 from mascot.design.errors import UsageError
 from mascot.design.values import describe
 
-__all__ = ["MAX_SHOWN", "PERCENTILES", "ShownAgent", "select_agents", "parse_agents", "error_bands",
+__all__ = ["MAX_SHOWN", "MAX_DRAWN", "PERCENTILES", "ShownAgent", "select_agents", "parse_agents", "error_bands",
            "agent_statistics"]
 
 MAX_SHOWN = 5
 """Agents drawn by default when there are more (all of them up to this many)."""
+MAX_DRAWN = 50
+"""Agents ``--agents`` may ask to draw: the per-agent figures have a row per agent (1000 rows took
+matplotlib over 13 minutes here); the summary figure covers every agent whatever is drawn."""
 PERCENTILES = (0.0, 10.0, 50.0, 90.0, 100.0)
 """The across-agent percentiles of the summary (0 and 100: the best and the worst agent)."""
 _MAX_DIGITS = 18  # more digits than any agent number (MAX_AGENTS) can have
@@ -62,6 +65,10 @@ def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> l
     if text is None:
         return None
     if text.strip().lower() == "all":
+        if n_agents > MAX_DRAWN:  # work estimated up front: a row per agent
+            raise UsageError(f"'all' would draw {n_agents} agents, a row each; at most {MAX_DRAWN} (a list of "
+                             "agents, or none: the default draws five and the summary figure covers all)",
+                             option=option)
         return "all"
     out = set()
     for part in text.split(","):
@@ -74,6 +81,8 @@ def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> l
             raise UsageError(f"agent {describe(part) if i is None else i} does not exist: the design has agents "
                              f"1..{n_agents}", option=option)
         out.add(i - 1)
+    if len(out) > MAX_DRAWN:
+        raise UsageError(f"{len(out)} agents would be drawn, a row each; at most {MAX_DRAWN}", option=option)
     return sorted(out)
 
 

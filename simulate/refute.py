@@ -54,6 +54,38 @@ __all__ = ["RateRefutation", "Refutation", "refute", "gap_function", "confirm_ru
 REL_TOL = 1e-9
 
 
+class _Interrupts:
+    """Ctrl-C during IPOPT, kept: CasADi turns the KeyboardInterrupt raised in its iteration
+    callback into a warning and a finished (stopped) solve, so the interrupt would be lost and the
+    search would go on. Inside this block a SIGINT still stops the solve (the handler raises, as
+    Python's does) and is remembered; :meth:`check` raises it after the solver returns.
+    """
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.hit, self._previous = False, None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.hit = True
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        if self.hit:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
 @dataclass(frozen=True)
 class RateRefutation:
     """The search for one rate.
@@ -320,6 +352,25 @@ def confirm_run(design, loop, gap: ca.Function, kappa: float, t0: float, w0: np.
     return (False, *shown)
 
 
+def _ipopt_starts(solver, gap, picks, cand_t, cand_w, lbx, ubx, interrupts: _Interrupts, say) -> list:
+    """IPOPT from each pick; (g, t, w) of every start that evaluates. A Ctrl-C ends the search (KeyboardInterrupt)."""
+    found = []
+    for n, k in enumerate(picks, 1):
+        say(n)
+        x0 = np.r_[cand_t[k], cand_w[k]]
+        try:
+            sol = solver(x0=x0, lbx=lbx, ubx=ubx)
+        except RuntimeError:  # a start that fails to evaluate: keep the others
+            interrupts.check()
+            continue
+        interrupts.check()  # CasADi ends a solve on Ctrl-C and returns: the interrupt is ours to raise
+        xs = np.asarray(sol["x"]).ravel()
+        gv = float(gap(xs[0], xs[1:])[0])
+        if np.isfinite(gv):
+            found.append((gv, float(xs[0]), xs[1:].copy()))
+    return found
+
+
 def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: float = 1e6, starts: int = 9,
            samples: int = 512, seed: int = 0, max_iter: int = 150,
            progress: Callable[[str], None] | None = None) -> Refutation:
@@ -402,17 +453,12 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
             "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-8})
         lbx = np.r_[0.0, -region * np.ones(loop.size)]
         ubx = np.r_[T, region * np.ones(loop.size)]
-        for n, k in enumerate(picks[:starts], 1):
-            say(f"{rate} κ = {kappa:.6g}: IPOPT start {n}/{min(starts, len(picks))}")
-            x0 = np.r_[cand_t[k], cand_w[k]]
-            try:
-                sol = solver(x0=x0, lbx=lbx, ubx=ubx)
-            except RuntimeError:  # a start that fails to evaluate: keep the others
-                continue
-            xs = np.asarray(sol["x"]).ravel()
-            gv = float(gap(xs[0], xs[1:])[0])
-            if np.isfinite(gv) and gv > best[0]:
-                best = (gv, float(xs[0]), xs[1:].copy())
+        with _Interrupts() as interrupts:
+            found = _ipopt_starts(solver, gap, picks[:starts], cand_t, cand_w, lbx, ubx, interrupts,
+                                  lambda n: say(f"{rate} κ = {kappa:.6g}: IPOPT start {n}/{min(starts, len(picks))}"))
+        for gv, tx, wx in found:
+            if gv > best[0]:
+                best = (gv, tx, wx)
         gv, tb, wb = best
         g, V, Vd, M = (float(v) for v in gap(tb, wb))
         refuted = bool(np.isfinite(g) and g > REL_TOL * (1 + abs(Vd) + abs(kappa * V) + abs(M)))
@@ -517,11 +563,14 @@ def refute_region(design, report, *, samples: int = 2000, starts: int = 3, seed:
             "ipopt.tol": 1e-10})
         for k in order[:starts]:
             x0 = np.r_[ts[k], L.T @ xi[k]]
-            try:
-                sol = solver(x0=x0, lbx=np.r_[0.0, -np.inf * np.ones(n)], ubx=np.r_[horizon, np.inf * np.ones(n)],
-                             lbg=0.0, ubg=2 * level)
-            except RuntimeError:
-                continue
+            with _Interrupts() as interrupts:
+                try:
+                    sol = solver(x0=x0, lbx=np.r_[0.0, -np.inf * np.ones(n)],
+                                 ubx=np.r_[horizon, np.inf * np.ones(n)], lbg=0.0, ubg=2 * level)
+                except RuntimeError:
+                    interrupts.check()
+                    continue
+                interrupts.check()
             x = np.asarray(sol["x"], dtype=float).ravel()
             if float(np.sum(x[1:] ** 2)) > 2 * level:  # outside Ω_p (solver tolerance): not a counterexample
                 x[1:] *= math.sqrt(2 * level / float(np.sum(x[1:] ** 2)))

@@ -237,3 +237,32 @@ def test_the_region_self_test_finds_no_state_above_the_suprema(capsys):
     assert t["level_kind"] == "p0" and not t["refuted"]
     for s in t["signals"]:
         assert not s["exceeded"] and s["ratio"] == pytest.approx(1.0, abs=1e-6), s
+
+
+def test_a_ctrl_c_inside_ipopt_is_not_lost():
+    """CasADi turns a KeyboardInterrupt raised in IPOPT's callback into a warning and a returned solve (issue 25:
+    refute went on and exited 0). A stand-in solver does what CasADi does (catches the interrupt, returns); the
+    search must raise it after that solve, and not start the next one."""
+    import os
+    import signal
+
+    from mascot.simulate.refute import _Interrupts, _ipopt_starts
+
+    calls = []
+
+    def solver(**kwargs):
+        calls.append(kwargs["x0"])
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while "IPOPT" runs
+            for _ in range(10_000):  # Python runs the handler at its next check: here
+                pass
+        except KeyboardInterrupt:
+            pass  # what CasADi's callback wrapper does
+        return {"x": np.zeros(3)}
+
+    gap = lambda t, w: [0.0]  # noqa: E731
+    with pytest.raises(KeyboardInterrupt):
+        with _Interrupts() as interrupts:
+            _ipopt_starts(solver, gap, [0, 1, 2], np.zeros(3), np.zeros((3, 2)), None, None, interrupts, lambda n: None)
+    assert len(calls) == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is put back
