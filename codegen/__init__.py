@@ -20,7 +20,7 @@ test image, ``fmu_*`` for the FMUs).
 See docs/codegen.md.
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "BuildError": ".build", "CFLAGS": ".build", "cache_root": ".build", "compiler": ".build",

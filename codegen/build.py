@@ -30,7 +30,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from mascot.design.errors import BuildError
+from mascot.kernel.errors import BuildError
 from . import naming
 
 __all__ = ["BuildError", "CFLAGS", "cache_root", "compiler", "have_compiler", "run_tool", "make", "build_hash",

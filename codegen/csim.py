@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mascot.design.errors import DesignError, SolverError, UsageError
+from mascot.kernel.errors import DesignError, SolverError, UsageError
 from mascot.simulate.trajectory import SimulationResult
 from . import naming
 

@@ -33,8 +33,8 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mascot.design.errors import DesignError, UsageError
-from mascot.design.files import refuse_links_below, write_file
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.files import refuse_links_below, write_file
 from . import naming
 from .fmu_spec import FmuSpec, closed_loop_fmu, controller_fmu, unit_wrapper
 from .fmu_xml import model_description
@@ -212,7 +212,7 @@ def _tool() -> str:
 
 
 def _version() -> str:
-    from mascot.design.version import __version__
+    from mascot.kernel.version import __version__
 
     return __version__
 

@@ -75,7 +75,7 @@ def check_fmus(design, fmu: dict, project: Path, horizon: float | None, gen: Gen
     UsageError
         FMPy does not import (``--fmu``).
     """
-    from mascot.design.errors import UsageError
+    from mascot.kernel.errors import UsageError
     from mascot.simulate.sampling import output_step_for
     from .csim import simulate_c
     from .fmu import INSTALL_HINT

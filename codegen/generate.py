@@ -15,7 +15,7 @@ every file but the runtime defaults ``mascot_inputs.h``, the example ``main.c`` 
 the manifest) is the same for
 every design that differs only in runtime inputs, and keys the build cache.
 
-Every file is written through :func:`mascot.design.files.write_file` (CasADi's into a
+Every file is written through :func:`mascot.kernel.files.write_file` (CasADi's into a
 private temporary folder first): a temporary file beside it renamed into place, never
 through a link; :func:`check_out_dir` refuses an output folder holding a symbolic link anywhere below it.
 """
@@ -32,8 +32,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from mascot.design.errors import UsageError
-from mascot.design.files import check_output_folder, write_file
+from mascot.kernel.errors import UsageError
+from mascot.kernel.files import check_output_folder, write_file
 from . import naming
 from .example import example_source
 from .functions import REALS, FunctionRegistry, WorkSize
@@ -58,7 +58,7 @@ class Generated:
 
     ``force``: the project was generated with ``force`` (``--force``): the files written
     into it later (the target image, the FMUs) may replace existing ones too; without it
-    each is written only where no file is (:func:`mascot.design.files.write_file`,
+    each is written only where no file is (:func:`mascot.kernel.files.write_file`,
     ``replace=False``).
     """
 
@@ -102,7 +102,7 @@ def structure_hash(out_dir: Path, files: list[str]) -> str:
 
 
 def versions_line() -> str:
-    from mascot.design.version import __version__
+    from mascot.kernel.version import __version__
 
     return f"mascot {__version__} ({naming.GENERATOR_VERSION}, CasADi {ca.__version__})"
 
@@ -113,7 +113,7 @@ def check_out_dir(out_dir: Path, force: bool, key: str = "-o") -> None:
     Every generated file (and what ``make`` builds: ``build/lib``, ``target/build``, the
     FMUs' ``binaries``) goes below ``out_dir``; a link anywhere in its tree would send a
     write outside it, so one is refused, with or without ``force``
-    (:func:`mascot.design.files.check_output_folder`; the builds check again right
+    (:func:`mascot.kernel.files.check_output_folder`; the builds check again right
     before ``make`` runs).
     """
     check_output_folder(out_dir, option=key, force=force)

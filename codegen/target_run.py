@@ -38,8 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mascot.design.errors import BuildError
-from mascot.design.files import refuse_links_below
+from mascot.kernel.errors import BuildError
+from mascot.kernel.files import refuse_links_below
 from .build import run_tool as _run
 from .target_image import casadi_reference
 from .targets import TARGET_DIR, Target, missing_tools

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from . import naming
 from .target_image import STEPS, test_data_header, test_main_source
 
@@ -82,7 +82,7 @@ def write_target(gen, target: Target, steps: int = STEPS) -> list[str]:
 
     The files are relative to the project folder (``target/Makefile``, ...).
     """
-    from mascot.design.files import write_file
+    from mascot.kernel.files import write_file
 
     folder = Path(gen.out_dir) / TARGET_DIR
     if folder.is_symlink() or (folder.exists() and not folder.is_dir()):

@@ -215,7 +215,7 @@ def validate_project(design, project: Path, gen, horizon: float | None, samples:
     """
     import subprocess
 
-    from mascot.design.files import refuse_links_below
+    from mascot.kernel.files import refuse_links_below
 
     from .build import make
 

@@ -1,7 +1,7 @@
-"""The design language: the TOML design file, its validation and resolution, and the errors.
+"""The design language: the TOML design file, its validation and resolution.
 
-- :mod:`.errors`: every exception mascot raises on purpose (DesignError with the key path,
-  UsageError naming an option, SolverError, BuildError).
+The errors, safe files, limits and lazy exports every layer uses are in :mod:`mascot.kernel`.
+
 - :mod:`.schema`: the file's structure as pydantic models (unknown keys are errors).
 - :mod:`.loader`: a file or text -> a resolved :class:`~.model.Design`, every value checked
   against the dimensions (:func:`load_design`, :func:`loads_design`).
@@ -14,16 +14,12 @@
 - :mod:`.faults`: the ``[[faults]]`` schedule and the topologies it produces.
 - :mod:`.claims`: the numbers a paper states, and how they are compared.
 - :mod:`.writer`: edited designs written back with the source's comments (tomlkit).
-- :mod:`.files`: safe file access: atomic writes never through a symlink, reads of regular files only.
-- :mod:`.version`: the version of mascot.
 - ``data/``: the embedded default design, the paper's Section IV example.
 """
 
-from ._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
-    "MascotError": ".errors", "DesignError": ".errors", "UsageError": ".errors", "SolverError": ".errors",
-    "BuildError": ".errors",
     "VARIANTS": ".model", "SystemSpec": ".model", "GraphSpec": ".model", "ObserverSpec": ".model",
     "NetworkSpec": ".model", "AnalysisSpec": ".model", "AgentSpec": ".model", "SimulationSpec": ".model",
     "Design": ".model",
@@ -45,9 +41,6 @@ _EXPORTS = {
     "Edit": ".writer", "source_document": ".writer", "apply_edits": ".writer", "dumps": ".writer",
     "diff": ".writer", "write_text": ".writer", "toml_gain": ".writer", "toml_value": ".writer",
     "per_q": ".writer",
-    "atomic_file": ".files", "write_file": ".files", "refuse_link": ".files", "open_append": ".files",
-    "read_regular_file": ".files", "file_kind": ".files", "check_writable": ".files", "check_replaceable": ".files",
-    "refuse_links_below": ".files", "check_output_folder": ".files",
 }
 
 __all__ = sorted(_EXPORTS)

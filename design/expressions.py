@@ -4,7 +4,7 @@ A design file writes model terms as strings (``"2*sin(t) + 15"``,
 ``"x2[1]*x2[2]*(I_theta - I_psi)/I_phi"``). They are read with :func:`ast.parse`
 (``mode="eval"``) and the syntax tree is walked node by node, building SX from the
 constructs listed below; the text is never evaluated as Python. Anything else is a
-:class:`~mascot.design.errors.DesignError` carrying the key of the offending value.
+:class:`~mascot.kernel.errors.DesignError` carrying the key of the offending value.
 
 Grammar
 -------
@@ -53,7 +53,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import casadi
 
-from .errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["ALLOWED_FUNCTIONS", "CONSTANTS", "MAX_LENGTH", "MAX_NODES", "MAX_DEPTH", "MAX_LITERAL",
            "MAX_EXPONENT", "check_name", "names_in", "parse_expression", "parse_vector", "parse_matrix"]

@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DesignError
-from .limits import check_topologies
+from mascot.kernel.errors import DesignError
+from mascot.kernel.limits import check_topologies
 from .values import as_number, describe
 
 __all__ = ["fault_notes", "Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at"]

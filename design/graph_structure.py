@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["graph_structure", "components", "square_matrix", "validate_graph"]
 

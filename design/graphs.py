@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DesignError
+from mascot.kernel.errors import DesignError
 from .values import as_magnitude, as_number, as_numbers, describe
 
 __all__ = ["build_adjacency", "build_pinning", "GRAPH_KINDS"]

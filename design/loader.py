@@ -2,7 +2,7 @@
 
 :func:`load_design` is the one entry point. It never evaluates text from the file:
 expressions go through the whitelisting parser of :mod:`mascot.design.expressions`.
-Errors are :class:`~mascot.design.errors.DesignError` naming the file and the key path.
+Errors are :class:`~mascot.kernel.errors.DesignError` naming the file and the key path.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ from .model import (
     SystemSpec,
     agent_state_size,
 )
-from .errors import DesignError, MascotWarning
-from .limits import MAX_DERIVED, MAX_STEPS
-from .files import read_regular_file
+from mascot.kernel.errors import DesignError, MascotWarning
+from mascot.kernel.limits import MAX_DERIVED, MAX_STEPS
+from mascot.kernel.files import read_regular_file
 from .faults import fault_notes, parse_faults
 from .graphs import build_adjacency, build_pinning
 from .schema import DesignModel, validate_document

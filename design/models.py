@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .errors import DesignError
+from mascot.kernel.errors import DesignError
 from .expressions import parse_matrix, parse_vector
 
 __all__ = ["AgentModelSX", "BuiltinModel", "BUILTIN_MODELS", "build_model", "model_expressions", "state_symbols",

@@ -20,7 +20,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import DesignError
+from mascot.kernel.errors import DesignError
 from .values import printable as _printable
 
 __all__ = [

@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DesignError, UsageError
-from .limits import MAX_MAGNITUDE, MIN_POSITIVE
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.limits import MAX_MAGNITUDE, MIN_POSITIVE
 
 __all__ = ["agent_ranges", "figure_text", "as_number", "as_magnitude", "as_numbers", "as_option_number", "as_gain", "per_subsystem", "as_subsystem_list", "describe", "printable"]
 
@@ -125,7 +125,7 @@ def as_magnitude(value: Any, key: str) -> float:
     >>> as_magnitude(1e-300, "system.parameters.I_phi")
     Traceback (most recent call last):
     ...
-    mascot.design.errors.DesignError: system.parameters.I_phi: expected 0 or a magnitude at least 1e-12 (what the analysis can certify), found 1e-300
+    mascot.kernel.errors.DesignError: system.parameters.I_phi: expected 0 or a magnitude at least 1e-12 (what the analysis can certify), found 1e-300
     """
     x = as_number(value, key)
     if x != 0 and abs(x) < MIN_POSITIVE:
@@ -148,7 +148,7 @@ def as_numbers(values: Any, key: str, *, tiny: bool = True) -> np.ndarray:
     >>> as_numbers([[0, 1e13], [1, 0]], "graph.adjacency")
     Traceback (most recent call last):
     ...
-    mascot.design.errors.DesignError: graph.adjacency[1][2]: expected a magnitude at most 1e+12 (what the analysis can certify), found 1e+13
+    mascot.kernel.errors.DesignError: graph.adjacency[1][2]: expected a magnitude at most 1e+12 (what the analysis can certify), found 1e+13
     """
     a = np.asarray(values, dtype=float)
     mag = np.abs(a)
@@ -178,7 +178,7 @@ def as_option_number(value: Any, option: str, *, positive: bool = False, nonnega
     >>> as_option_number(float("inf"), "--t-final", positive=True)
     Traceback (most recent call last):
     ...
-    mascot.design.errors.UsageError: --t-final: expected a finite number, found inf
+    mascot.kernel.errors.UsageError: --t-final: expected a finite number, found inf
     """
     try:
         return as_number(value, option, positive=positive, nonnegative=nonnegative)

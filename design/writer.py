@@ -38,8 +38,8 @@ from tomlkit.container import Container, OutOfOrderTableProxy
 from tomlkit.items import InlineTable, Item
 
 from .model import Design
-from .errors import DesignError, UsageError
-from .files import check_replaceable, write_file
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.files import check_replaceable, write_file
 
 __all__ = ["Edit", "source_document", "apply_edits", "dumps", "diff", "write_text", "toml_gain", "toml_value", "per_q"]
 
@@ -131,7 +131,7 @@ def write_text(path: str | Path, text: str, force: bool = False) -> Path:
     """Write ``text`` to a new file; an existing file only with ``force``, a symbolic link never.
 
     The text goes to a temporary file beside ``path`` that replaces it atomically
-    (:func:`~mascot.design.files.write_file`); without ``force`` only where no file is by
+    (:func:`~mascot.kernel.files.write_file`); without ``force`` only where no file is by
     then (one that appeared after the check above is kept, and the write refused).
     """
     p = check_replaceable(path, option="-o", force=force)

@@ -16,17 +16,17 @@ Examples
 False
 """
 
-from mascot.design._exports import lazy_exports
-from mascot.design.version import __version__
+from mascot.kernel.lazy_exports import lazy_exports
+from mascot.kernel.version import __version__
 
 _EXPORTS = {
     "Design": "mascot.design.model", "load_design": "mascot.design.loader", "loads_design": "mascot.design.loader",
-    "MascotError": "mascot.design.errors", "DesignError": "mascot.design.errors", "UsageError": "mascot.design.errors",
-    "SolverError": "mascot.design.errors", "BuildError": "mascot.design.errors",
+    "MascotError": "mascot.kernel.errors", "DesignError": "mascot.kernel.errors", "UsageError": "mascot.kernel.errors",
+    "SolverError": "mascot.kernel.errors", "BuildError": "mascot.kernel.errors",
     "check_design": "mascot.verify.check", "CheckReport": "mascot.verify.check",
     "synth_constants": "mascot.verify.synth.constants", "synth_gains": "mascot.verify.synth.gains",
     "synthesize": "mascot.verify.synth.pipeline", "region_certificate": "mascot.verify.region",
-    "ContradictionError": "mascot.design.errors", "ToolError": "mascot.design.errors",
+    "ContradictionError": "mascot.kernel.errors", "ToolError": "mascot.kernel.errors",
     "build_closed_loop": "mascot.symbolic.closed_loop",
     "simulate_design": "mascot.simulate.backends",
     "to_control": "mascot.simulate.control_systems", "initial_state": "mascot.simulate.control_systems",

@@ -20,7 +20,7 @@ from typing import Annotated, Literal, NoReturn, Optional
 import typer
 from typer.core import TyperCommand, TyperGroup
 
-from mascot.design.errors import ContradictionError, DesignError, SolverError, ToolError, UsageError
+from mascot.kernel.errors import ContradictionError, DesignError, SolverError, ToolError, UsageError
 from mascot.warning_lines import install as install_warning_lines
 
 __all__ = ["app", "main"]

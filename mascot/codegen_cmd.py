@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.design.values import as_option_number
 
 __all__ = ["run_codegen", "print_codegen", "target_lines", "fmu_lines"]
@@ -37,7 +37,7 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
     """Run ``mascot codegen``; return (summary, exit code). See the module docstring."""
     from mascot.codegen.generate import generate_project
     from mascot.codegen.validate import DEFAULT_HORIZON, validate_project
-    from mascot.design.files import check_writable
+    from mascot.kernel.files import check_writable
     from mascot.design.loader import load_design
 
     if validation_horizon is not None:  # finite, 1e-12 ... 1e12 (docs/limits.md)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.design.values import as_option_number
 
 __all__ = ["run_refute", "print_refute", "RATES", "EXIT"]

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Callable
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 
 __all__ = ["run_report"]
 
@@ -74,7 +74,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     from mascot.design.loader import load_design
     from mascot.reports.build import build_report, report_timestamp
     from mascot.reports.sweep_section import read_results, sweep_section
-    from mascot.design.files import check_replaceable, check_writable
+    from mascot.kernel.files import check_replaceable, check_writable
     from mascot.reports.simulation_section import simulation_section
     from mascot.simulate.backends import check_backend
 

@@ -25,7 +25,7 @@ import threading
 from typing import Any
 from pathlib import Path
 
-from mascot.design.errors import DesignError, UsageError
+from mascot.kernel.errors import DesignError, UsageError
 from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
@@ -211,7 +211,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     Before any run, what the runs would keep is estimated (:func:`mascot.simulate.run_size.check_runs`):
     every state only for the run the trajectory stores or the audit evaluates.
     """
-    from mascot.design.files import check_output_folder, check_writable
+    from mascot.kernel.files import check_output_folder, check_writable
     from mascot.design.loader import load_design
     from mascot.simulate.backends import check_backend, simulate_design
     from mascot.simulate.metrics import claims_audit, compute_metrics
@@ -332,7 +332,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
 
 def _contradictions(summary: dict) -> None:
     """A run against its own certificate (written to the files first): a :class:`ContradictionError`."""
-    from mascot.design.errors import ContradictionError
+    from mascot.kernel.errors import ContradictionError
 
     lyap = summary.get("lyapunov") or {}
     if lyap.get("contradiction"):
@@ -556,11 +556,11 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     drawing stops both, and ``metrics.json`` then says so (key ``stopped``).
 
     Without ``force`` the trajectories and the first ``metrics.json`` are written only where
-    no file is by then (:func:`mascot.design.files.write_file`, ``replace=False``): a second
+    no file is by then (:func:`mascot.kernel.files.write_file`, ``replace=False``): a second
     ``mascot simulate`` into the same new ``--out``, started at the same time, fails at its
     first file instead of replacing the other's, and draws no figure.
     """
-    from mascot.design.files import write_file
+    from mascot.kernel.files import write_file
     from mascot.simulate.simulation import save_npz
 
     screen = screen or Screen(True)

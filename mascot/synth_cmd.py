@@ -2,7 +2,7 @@
 
 :func:`run_synth` returns the documented JSON summary and the exit code (0 found, 1
 certified impossible / not reachable within the caps); bad input raises
-:class:`~mascot.design.errors.DesignError` (2), solver trouble :class:`~mascot.design.errors.SolverError` (3).
+:class:`~mascot.kernel.errors.DesignError` (2), solver trouble :class:`~mascot.kernel.errors.SolverError` (3).
 :func:`print_synth` renders the summary with rich.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 
 from mascot.design.model import Design
 from mascot.design.writer import diff, dumps, write_text
-from mascot.design.errors import SolverError, UsageError
+from mascot.kernel.errors import SolverError, UsageError
 
 __all__ = ["run_synth", "print_synth"]
 
@@ -74,7 +74,7 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
     (:mod:`mascot.verify.synth.region`); exit 0 only when the result is certified.
     ``progress(text)`` is told each phase.
     """
-    from mascot.design.files import check_replaceable, check_writable
+    from mascot.kernel.files import check_replaceable, check_writable
     from mascot.design.values import as_option_number
     from mascot.design.loader import load_design
     from mascot.verify.lmi import solver_order

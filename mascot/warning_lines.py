@@ -6,7 +6,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from mascot.design.errors import MascotWarning
+from mascot.kernel.errors import MascotWarning
 
 __all__ = ["show_warning", "install"]
 
@@ -14,7 +14,7 @@ __all__ = ["show_warning", "install"]
 def show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001 - warnings' signature
     """Print a warning as one line: ``warning: ...``.
 
-    mascot's own (:class:`~mascot.design.errors.MascotWarning`) say only their message; any
+    mascot's own (:class:`~mascot.kernel.errors.MascotWarning`) say only their message; any
     other (a numpy ``RuntimeWarning``, a scipy or matplotlib warning) also its category
     and where it arose (``RuntimeWarning: overflow encountered in matmul
     (verify/theorem1.py:120)``), never the source line and traceback-like block Python

@@ -13,7 +13,7 @@
 - ``template.typ``: the Typst template.
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "build_report": ".build", "report_date": ".build", "report_timestamp": ".build",

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from mascot.design.model import Design
-from mascot.design.errors import UsageError
-from mascot.design.files import atomic_file, check_replaceable
+from mascot.kernel.errors import UsageError
+from mascot.kernel.files import atomic_file, check_replaceable
 from mascot.design.values import describe
 from mascot.verify.check import check_design
 from .context import report_context

@@ -3,7 +3,7 @@
 :func:`read_results` reads the table :func:`mascot.sweep.run.write_results` wrote
 (Parquet with pyarrow, CSV with the csv module) and checks it: the file exists, has a
 known extension and the columns ``case``, ``feasible`` and ``kappa``, and every cell
-has the type of its column. Every problem is a one-line :class:`~mascot.design.errors.DesignError`
+has the type of its column. Every problem is a one-line :class:`~mascot.kernel.errors.DesignError`
 naming ``--sweep``. :func:`summarise` computes the section's numbers from the rows and
 :func:`sweep_section` formats them (with :func:`.mathfmt.num`), copies the summary
 figure ``RESULTS.png`` (written by :func:`mascot.sweep.run.summary_figure`, may be
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.errors import DesignError, UsageError
+from mascot.kernel.errors import DesignError, UsageError
 from mascot.sweep.results import OUTPUT_SUFFIXES, RESULT_COLUMNS, is_failed
 
 from .mathfmt import num

@@ -16,7 +16,7 @@
 - :mod:`.linearize`: their linearisation by automatic differentiation (``control.StateSpace``).
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "BACKENDS": ".backends", "PYTHON_METHODS": ".methods", "C_METHODS": ".methods", "Run": ".backends",

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.design.values import describe
 
 __all__ = ["MAX_SHOWN", "MAX_DRAWN", "PERCENTILES", "ShownAgent", "select_agents", "parse_agents", "error_bands",
@@ -60,7 +60,7 @@ def parse_agents(text: str | None, n_agents: int, option: str = "--agents") -> l
     >>> parse_agents("²", 4)
     Traceback (most recent call last):
     ...
-    mascot.design.errors.UsageError: --agents: expected agent numbers 1..4 separated by commas, or 'all'; found '²'
+    mascot.kernel.errors.UsageError: --agents: expected agent numbers 1..4 separated by commas, or 'all'; found '²'
     """
     if text is None:
         return None

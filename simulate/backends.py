@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from mascot.design.errors import DesignError, UsageError
+from mascot.kernel.errors import DesignError, UsageError
 
 from .methods import C_METHODS, PYTHON_METHODS
 from .trajectory import SimulationResult

@@ -61,7 +61,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.design.model import VARIANTS, AgentSpec, Design
 from mascot.symbolic.agent import AgentController, controller_function
 from mascot.symbolic.closed_loop import leader_function

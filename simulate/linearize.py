@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from mascot.design.errors import SolverError, UsageError
+from mascot.kernel.errors import SolverError, UsageError
 from mascot.design.model import Design
 
 from .control_systems import SystemFunctions, scaled_design, system_functions

@@ -4,7 +4,7 @@ The design file alone does not say what a command will hold: ``mascot check`` in
 nothing, and ``mascot simulate`` records the closed-loop state w only for the run it stores
 or audits. :func:`recorded_values` counts the values a run keeps per sample, and
 :func:`check_runs` refuses, before any work, the runs a command would start when their
-steps, their arithmetic or what they keep exceed the limits of :mod:`mascot.design.limits`.
+steps, their arithmetic or what they keep exceed the limits of :mod:`mascot.kernel.limits`.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from collections.abc import Sequence
 
 import math
 
-from mascot.design.errors import DesignError, UsageError
-from mascot.design.limits import MAX_TRAJECTORY_BYTES, check_run_size
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.limits import MAX_TRAJECTORY_BYTES, check_run_size
 
 from .sampling import output_step_for, sample_grid
 
@@ -61,8 +61,8 @@ def check_runs(design, t_final: float, step: float, output_step: float | None, s
     ------
     DesignError or UsageError
         Steps, state-steps or the memory of the recorded samples beyond
-        :data:`~mascot.design.limits.MAX_STEPS`, :data:`~mascot.design.limits.MAX_STATE_STEPS`
-        or :data:`~mascot.design.limits.MAX_TRAJECTORY_BYTES`.
+        :data:`~mascot.kernel.limits.MAX_STEPS`, :data:`~mascot.kernel.limits.MAX_STATE_STEPS`
+        or :data:`~mascot.kernel.limits.MAX_TRAJECTORY_BYTES`.
     """
     if output_step is None:
         output_step = output_step_for(t_final, step)

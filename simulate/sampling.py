@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from .trajectory import DEFAULT_OUTPUT_STEP
 
 __all__ = ["output_step_for", "sample_grid"]

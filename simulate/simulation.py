@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from .methods import PYTHON_METHODS
 from .sampling import sample_grid as _grid
 from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz

@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mascot.design.errors import DesignError
-from mascot.design.files import atomic_file
+from mascot.kernel.errors import DesignError
+from mascot.kernel.files import atomic_file
 
 __all__ = ["SimulationResult", "save_npz", "load_npz", "json_safe", "DEFAULT_OUTPUT_STEP", "FORMAT", "VERSION"]
 
@@ -144,8 +144,8 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
 
     The same inputs give the same bytes (fixed zip timestamps, no pickle); the file
     is written to a new temporary file beside ``path`` first and then renamed over it
-    (:func:`mascot.design.files.atomic_file`); a ``path`` that is a symbolic link is a
-    :class:`~mascot.design.errors.UsageError` naming ``option``, and so is (``replace=False``)
+    (:func:`mascot.kernel.files.atomic_file`); a ``path`` that is a symbolic link is a
+    :class:`~mascot.kernel.errors.UsageError` naming ``option``, and so is (``replace=False``)
     a file that is at ``path`` when the write completes. NaN/Inf in ``meta`` are stored as
     ``null``.
     """

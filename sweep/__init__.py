@@ -12,7 +12,7 @@
 - :mod:`.figure`: the summary figure.
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "SweepSpec": ".spec", "VarySpec": ".spec", "RunSpec": ".spec", "GridRange": ".spec", "UniformRange": ".spec",

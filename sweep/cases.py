@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from .keys import parse_key, set_key
 from .spec import MAX_CASES, SweepSpec, VarySpec
 
@@ -86,7 +86,7 @@ def case_hash(document: dict, run: dict) -> str:
 
 def base_document(spec: SweepSpec, sweep_path: str | Path | None) -> tuple[dict, str]:
     """The parsed base design and its source name (``base`` is relative to the sweep file)."""
-    from mascot.design.files import read_regular_file
+    from mascot.kernel.files import read_regular_file
     from mascot.design.loader import MAX_FILE_BYTES, default_design_text, load_design
 
     if spec.base is None:

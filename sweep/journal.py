@@ -17,8 +17,8 @@ import os
 from pathlib import Path
 from typing import TextIO
 
-from mascot.design.errors import DesignError, UsageError
-from mascot.design.files import open_append, read_regular_file
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.files import open_append, read_regular_file
 
 from .rows import is_row
 
@@ -66,8 +66,8 @@ def open_journal(path: Path, option: str = "-o") -> TextIO:
     """``path`` opened for appending rows (created if missing), its last line ended first.
 
     A journal whose last line has no newline (a crash cut it) gets one, so the next row
-    starts on a line of its own. Never through a link (:func:`mascot.design.files.open_append`:
-    a :class:`~mascot.design.errors.UsageError` naming ``option``).
+    starts on a line of its own. Never through a link (:func:`mascot.kernel.files.open_append`:
+    a :class:`~mascot.kernel.errors.UsageError` naming ``option``).
     """
     fd = open_append(path, option=option)
     try:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["parse_key", "set_key"]
 

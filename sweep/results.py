@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from mascot.design.files import atomic_file
+from mascot.kernel.files import atomic_file
 
 from .cases import Case
 from .rows import COLUMNS
@@ -61,8 +61,8 @@ def write_results(table: list[dict[str, Any]], output: Path, option: str = "-o",
     """Write the table as Parquet (``.parquet``) or CSV (``.csv``).
 
     Through a temporary file beside ``output`` renamed over it
-    (:func:`mascot.design.files.atomic_file`): a failed write leaves ``output`` as it was,
-    and an ``output`` that is a symbolic link is a :class:`~mascot.design.errors.UsageError`
+    (:func:`mascot.kernel.files.atomic_file`): a failed write leaves ``output`` as it was,
+    and an ``output`` that is a symbolic link is a :class:`~mascot.kernel.errors.UsageError`
     naming ``option``; so is, with ``replace=False``, a file at ``output`` by the time the
     table is complete.
     """

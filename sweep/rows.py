@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["COLUMNS", "BACKENDS", "empty_row", "failed_row", "error_text", "check_fields", "is_row"]
 

@@ -30,9 +30,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from mascot.design.errors import DesignError, UsageError
-from mascot.design.limits import MAX_WORKERS_PER_CPU
-from mascot.design.files import check_writable, refuse_link
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.limits import MAX_WORKERS_PER_CPU
+from mascot.kernel.files import check_writable, refuse_link
 
 from .builds import SimBuild, prepare_simulator
 from .cases import Case, base_document, expand
@@ -339,7 +339,7 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
 
 
 def _max_workers() -> int:
-    """The most LocalCluster workers this machine runs: :data:`~mascot.design.limits.MAX_WORKERS_PER_CPU` per CPU."""
+    """The most LocalCluster workers this machine runs: :data:`~mascot.kernel.limits.MAX_WORKERS_PER_CPU` per CPU."""
     return MAX_WORKERS_PER_CPU * max(1, os.cpu_count() or 1)
 
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.values import as_magnitude
 
 __all__ = ["RuntimePlan", "plan_runtime", "PROBE_START"]
@@ -177,7 +177,7 @@ def plan_runtime(build_text: str, keys: Sequence[str]) -> RuntimePlan | None:
     import tomli_w
 
     from mascot.codegen.inputs import runtime_inputs
-    from mascot.design.errors import DesignError
+    from mascot.kernel.errors import DesignError
     from mascot.design.loader import loads_design
     from mascot.verify.check import check_design
     from .keys import parse_key, set_key

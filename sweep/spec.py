@@ -4,7 +4,7 @@ A sweep names a base design (``base``, relative to the sweep file; omitted: the
 embedded paper example), the keys to vary (``[[vary]]``), how to combine them
 (``mode = "grid"`` or ``"monte-carlo"``) and what to run per case (``[run]``).
 Unknown keys are errors; every error is a one-line
-:class:`~mascot.design.errors.DesignError` naming its key path (``vary[2].grid.count``).
+:class:`~mascot.kernel.errors.DesignError` naming its key path (``vary[2].grid.count``).
 See docs/sweep.md.
 """
 
@@ -18,8 +18,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-from mascot.design.errors import DesignError
-from mascot.design.files import read_regular_file
+from mascot.kernel.errors import DesignError
+from mascot.kernel.files import read_regular_file
 from mascot.design.schema import format_key
 from mascot.simulate.methods import C_METHODS, PYTHON_METHODS
 

@@ -13,7 +13,7 @@
 - :mod:`.threads`: the process-wide lock around CasADi work in threads (dask tasks).
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "hodo_estimates": ".hodo", "hodo_eta_dot": ".hodo", "observer_error_dynamics": ".hodo",

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["hodo_estimates", "hodo_eta_dot", "observer_error_dynamics", "observer_matrix"]
 

@@ -50,7 +50,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.model import VARIANTS
 
 from .rbf import gamma_inv_blocks, odot_m, phi_odot

@@ -52,7 +52,7 @@ import numpy as np
 import scipy.linalg
 
 from mascot.design.model import AgentSpec, Design
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 
 from .closed_loop import ClosedLoop
 from mascot.design.expressions import parse_vector

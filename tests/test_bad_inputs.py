@@ -27,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mascot.design import loader
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.loader import load_design, loads_design
 from mascot.design.expressions import parse_expression
 

@@ -60,7 +60,7 @@ class _Design:
 
 
 def test_auto_resolves_to_c_only_with_a_compiler_a_c_method_no_faults_and_a_long_enough_run() -> None:
-    from mascot.design.errors import UsageError
+    from mascot.kernel.errors import UsageError
     from mascot.simulate.backends import AUTO_MIN_WORK, resolve_backend
 
     d = _Design()

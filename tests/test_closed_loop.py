@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.loader import default_design_text, load_design, loads_design
 from mascot.symbolic.agent import controller_function
 from mascot.symbolic.closed_loop import build_closed_loop

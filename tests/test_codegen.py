@@ -21,7 +21,7 @@ from mascot.codegen import naming
 from mascot.codegen.build import have_compiler, make
 from mascot.codegen.generate import generate_project
 from mascot.codegen.validate import CONTROLLER_TOL, _Lib, validate_controllers
-from mascot.design.errors import DesignError, UsageError
+from mascot.kernel.errors import DesignError, UsageError
 from mascot.design.loader import default_design_text, load_design, loads_design
 
 DESIGNS = Path(__file__).parent / "data" / "designs"

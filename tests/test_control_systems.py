@@ -26,7 +26,7 @@ import control
 import numpy as np
 import pytest
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.design.loader import default_design_text, load_design, loads_design
 from mascot.simulate.backends import simulate_design
 from mascot.simulate.control_systems import gain_parameters, initial_state, system_functions, to_control

@@ -1,4 +1,4 @@
-"""Tests of the exclusive final write (mascot.design.files, ``replace=False``) and of every writer of a user-named file.
+"""Tests of the exclusive final write (mascot.kernel.files, ``replace=False``) and of every writer of a user-named file.
 
 Two runs started together both pass the up-front "exists?" check; the second used to
 replace the first's output silently at its final rename. Here the race is made
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 
 DESIGNS = Path(__file__).parent / "data" / "designs"
 FEASIBLE = DESIGNS / "feasible_scalar.toml"
@@ -43,7 +43,7 @@ def _appears_after(monkeypatch, module, name: str, path_of):
 
 @pytest.mark.parametrize("links", [True, False], ids=["hard links", "no hard links"])
 def test_write_file_without_replace_never_replaces_a_file(tmp_path, monkeypatch, links):
-    from mascot.design.files import write_file
+    from mascot.kernel.files import write_file
 
     if not links:  # a file system without hard links: the name is claimed with O_EXCL instead
         def no_link(*args, **kwargs):
@@ -125,7 +125,7 @@ def test_sweep_does_not_replace_a_results_file_that_appeared(tmp_path, monkeypat
 
 
 def test_simulate_does_not_replace_the_trajectory_of_a_run_that_wrote_first(tmp_path, monkeypatch):
-    import mascot.design.files as files
+    import mascot.kernel.files as files
     from mascot.simulate_cmd import run_simulate
 
     out = tmp_path / "sim"

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design import expressions
 from mascot.design.expressions import (
     ALLOWED_FUNCTIONS,

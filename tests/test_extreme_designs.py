@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.loader import loads_design
 
 ROOT = Path(__file__).resolve().parent.parent

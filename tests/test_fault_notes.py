@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import MascotWarning
+from mascot.kernel.errors import MascotWarning
 from mascot.design.loader import loads_design
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.faults import parse_faults, topology_at, topology_phases
 from mascot.design.loader import default_design_text, loads_design
 from mascot.verify.check import check_design

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.loader import load_design, loads_design
 from mascot.verify.check import check_design
 

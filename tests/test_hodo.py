@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.symbolic import hodo
 from mascot.symbolic.hodo import hodo_estimates, hodo_eta_dot, observer_error_dynamics, observer_matrix
 

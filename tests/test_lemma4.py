@@ -16,7 +16,7 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.graph_structure import validate_graph
 from mascot.verify.lemma4 import _identity_residual, check_lemma4, laplacian
 

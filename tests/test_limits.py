@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import DesignError, UsageError
-from mascot.design.limits import (MAX_STATE_STEPS, MAX_STEPS, MAX_TRAJECTORY_BYTES, check_run_size,
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.limits import (MAX_STATE_STEPS, MAX_STEPS, MAX_TRAJECTORY_BYTES, check_run_size,
                                   check_topologies)
 
 ROOT = Path(__file__).resolve().parent.parent

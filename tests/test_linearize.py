@@ -22,7 +22,7 @@ import control
 import numpy as np
 import pytest
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.design.loader import load_design
 from mascot.simulate import linearize as lin_module
 from mascot.simulate.backends import simulate_design

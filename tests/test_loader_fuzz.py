@@ -9,7 +9,7 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.loader import loads_design
 from mascot.design.schema import validate_document
 

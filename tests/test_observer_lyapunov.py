@@ -14,7 +14,7 @@ import re
 import numpy as np
 import pytest
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.symbolic.hodo import observer_matrix
 from mascot.verify.observer_lyapunov import check_observer
 

@@ -158,7 +158,7 @@ def test_the_coordinates_invert_the_state_map(scalar):
 def test_leaving_a_certified_region_is_reported_as_a_contradiction(scalar):
     """A run whose V exceeds p₀ names the time and the largest part of V there (here z_2² component 1, by
     construction of the state); a run inside is no contradiction; simulate turns one into exit 4."""
-    from mascot.design.errors import ContradictionError
+    from mascot.kernel.errors import ContradictionError
     from mascot.simulate.lyapunov_audit import region_contradiction
     from mascot.simulate_cmd import _contradictions
 

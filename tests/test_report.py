@@ -93,7 +93,7 @@ def test_report_is_deterministic(tmp_path, monkeypatch):
 
 def test_a_malformed_source_date_epoch_is_refused_not_ignored(monkeypatch):
     """The reproducible-builds rule: a malformed SOURCE_DATE_EPOCH fails (exit 2), it is not replaced by now."""
-    from mascot.design.errors import UsageError
+    from mascot.kernel.errors import UsageError
     from mascot.reports.build import MAX_EPOCH, report_date, report_timestamp
 
     for bad in ("²", "１７", "1e9", "-5", "12 34", str(MAX_EPOCH + 1), "9" * 5000):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.reports.mathfmt import num
 from mascot.reports.sweep_section import read_results, summarise, sweep_section
 from mascot.sweep import run_sweep

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import DesignError, UsageError
-from mascot.design.limits import MAX_TRAJECTORY_BYTES
+from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.limits import MAX_TRAJECTORY_BYTES
 from mascot.design.loader import load_design
 from mascot.simulate.run_size import check_runs, largest_fit, recorded_values, signal_values
 

@@ -23,7 +23,7 @@ from mascot.codegen.build import cache_root, cached_build, have_compiler
 from mascot.codegen.csim import simulate_c
 from mascot.codegen.generate import RUNTIME_FILES, code_text, generate_project
 from mascot.codegen.inputs import read_inputs, runtime_inputs, write_inputs
-from mascot.design.errors import SolverError
+from mascot.kernel.errors import SolverError
 from mascot.design.loader import load_design, loads_design
 from mascot.simulate.simulation import simulate
 from mascot.symbolic.agent import controller_function

@@ -1,4 +1,4 @@
-"""Tests of mascot.design.files and its users: no write through a link, no read of a FIFO, no silent replace.
+"""Tests of mascot.kernel.files and its users: no write through a link, no read of a FIFO, no silent replace.
 
 Hostile inputs: a symbolic link planted at a predictable temporary name or inside an
 output folder, a FIFO given as a design, sweep or base file, an unrelated file given as
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.design.errors import DesignError, UsageError
+from mascot.kernel.errors import DesignError, UsageError
 
 DESIGNS = Path(__file__).parent / "data" / "designs"
 FEASIBLE = DESIGNS / "feasible_scalar.toml"
@@ -68,7 +68,7 @@ def _one_line_error(p: subprocess.CompletedProcess, *fragments: str) -> None:
 # -- the helpers -----------------------------------------------------------------------
 @needs_links
 def test_atomic_file_refuses_a_link_and_a_failed_write_leaves_nothing(tmp_path):
-    from mascot.design.files import atomic_file, write_file
+    from mascot.kernel.files import atomic_file, write_file
 
     victim = _victim(tmp_path)
     dest = tmp_path / "out.bin"
@@ -94,7 +94,7 @@ def test_atomic_file_refuses_a_link_and_a_failed_write_leaves_nothing(tmp_path):
 
 @needs_fifo
 def test_read_regular_file_refuses_fifos_devices_and_directories(tmp_path):
-    from mascot.design.files import read_regular_file
+    from mascot.kernel.files import read_regular_file
 
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
@@ -115,8 +115,8 @@ def test_read_regular_file_refuses_fifos_devices_and_directories(tmp_path):
 @needs_fifo
 def test_a_fifo_swapped_in_after_the_stat_is_caught_on_the_open_file(tmp_path, monkeypatch):
     """The path passes the stat, then is a FIFO when opened: O_NONBLOCK and fstat refuse it without blocking."""
-    from mascot.design import files
-    from mascot.design.files import read_regular_file
+    from mascot.kernel import files
+    from mascot.kernel.files import read_regular_file
 
     regular, fifo = tmp_path / "ok.toml", tmp_path / "pipe.toml"
     regular.write_text("x = 1\n")
@@ -187,7 +187,7 @@ def test_codegen_refuses_a_link_inside_the_output_folder(tmp_path, name):
 
 @needs_links
 def test_refuse_links_below_walks_the_whole_tree(tmp_path):
-    from mascot.design.files import check_output_folder, refuse_links_below
+    from mascot.kernel.files import check_output_folder, refuse_links_below
 
     outside = tmp_path / "outside"
     outside.mkdir()

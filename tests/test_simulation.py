@@ -15,7 +15,7 @@ import pytest
 from scipy.linalg import expm
 
 from _handmade import blowup_loop, tracking_loop
-from mascot.design.errors import DesignError, UsageError
+from mascot.kernel.errors import DesignError, UsageError
 from mascot.simulate.simulation import DEFAULT_OUTPUT_STEP, load_npz, save_npz, simulate
 
 

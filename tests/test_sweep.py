@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.sweep import expand, loads_sweep, parse_key, run_sweep, set_key
 from mascot.sweep.cases import base_document
 

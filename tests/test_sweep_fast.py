@@ -24,7 +24,7 @@ import pytest
 from mascot.codegen.build import cached_build, have_compiler
 from mascot.codegen.csim import SIGNALS, BatchRun, read_raw, run_batch, run_simulator
 from mascot.codegen.inputs import runtime_inputs, write_inputs
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.loader import load_design, loads_design
 from mascot.sweep import expand, loads_sweep
 from mascot.sweep.builds import prepare_simulator

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 from mascot.sweep.journal import read_journal
 from mascot.sweep.rows import COLUMNS, is_row
 from mascot.sweep.run import run_sweep

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from mascot.design.model import AgentSpec, AnalysisSpec, NetworkSpec, ObserverSpec
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.verify.theorem1 import (
     Bounds, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds,
 )

@@ -9,7 +9,7 @@
   gain changes that reach a target κ (``mascot synth``).
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "ObserverEntry": ".check", "CheckReport": ".check", "check_design": ".check", "group_terms": ".check",

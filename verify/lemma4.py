@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.design.graph_structure import components as _components
 from mascot.design.graph_structure import graph_structure as _structure
 from mascot.design.graph_structure import square_matrix

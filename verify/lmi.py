@@ -24,7 +24,7 @@ t ≤ tr Z₂₂ − 1/2, since 0 ≤ tr(G Z) + tr(PW) = tr Z₂₂ − 1/2 − 
 Every status is sorted: ``optimal`` is re-checked with numpy eigenvalues before use;
 ``*_inaccurate`` and anything else are "not decided" and passed to the fallback solver;
 a problem that cannot be infeasible but is reported so, or a failed re-check on every
-solver, is a :class:`~mascot.design.errors.SolverError`.
+solver, is a :class:`~mascot.kernel.errors.SolverError`.
 
 References
 ----------
@@ -40,7 +40,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from mascot.design.errors import DesignError, SolverError, UsageError
+from mascot.kernel.errors import DesignError, SolverError, UsageError
 
 __all__ = ["SOLVERS", "LMI_TOL", "Capacity", "Margin", "DualCheck", "solver_order", "observer_capacity",
            "limiting_margin", "check_dual"]

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["ObserverCheck", "check_observer", "SPD_RTOL", "KRONECKER_MAX"]
 

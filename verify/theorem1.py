@@ -90,7 +90,7 @@ import numpy as np
 import scipy.linalg
 
 from mascot.design.model import AgentSpec
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 
 __all__ = ["Term", "Condition", "Bounds", "Perturbation", "Contribution", "c1_condition", "printed_terms",
            "rigorous_terms", "young_rho", "m_contributions", "evaluate_M", "evaluate_M_squared", "design_bound", "kappa",

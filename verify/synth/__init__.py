@@ -11,7 +11,7 @@
 - :mod:`.pipeline`: the whole synthesis in one call (:func:`~.pipeline.synthesize`, what ``mascot synth`` runs).
 """
 
-from mascot.design._exports import lazy_exports
+from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "A_MAX": ".constants", "PI_MAX": ".constants", "BlockConstants": ".constants",

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.optimize
 
 from mascot.design.model import AgentSpec, Design
-from mascot.design.errors import DesignError, SolverError
+from mascot.kernel.errors import DesignError, SolverError
 
 from mascot.verify.lmi import LMI_TOL
 from mascot.verify.observer_lyapunov import SPD_RTOL

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mascot.design.model import AgentSpec, Design
-from mascot.design.errors import DesignError
+from mascot.kernel.errors import DesignError
 from mascot.symbolic.hodo import observer_matrix
 
 from mascot.verify.lemma4 import PD_RTOL, laplacian

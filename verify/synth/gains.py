@@ -26,7 +26,7 @@ import numpy as np
 
 from mascot.design.model import Design
 from mascot.design.writer import Edit
-from mascot.design.errors import UsageError
+from mascot.kernel.errors import UsageError
 
 from .blocks import Block, BlockSolver
 from .edits import GainChange, build_edits

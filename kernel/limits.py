@@ -93,7 +93,7 @@ def check_run_size(states: int, t_final: float, step: float, output_step: float 
     >>> check_run_size(144, 1e12, 1e-4, 1e-3, option="--t-final")
     Traceback (most recent call last):
     ...
-    mascot.design.errors.UsageError: --t-final: 1e+16 integration steps (t_final / step), at most 1e+08
+    mascot.kernel.errors.UsageError: --t-final: 1e+16 integration steps (t_final / step), at most 1e+08
     """
     steps = t_final / step
     if output_step is None:
@@ -121,7 +121,7 @@ def check_topologies(phases: int, agents: int, key: str = "faults") -> None:
     >>> check_topologies(6000, 1000)
     Traceback (most recent call last):
     ...
-    mascot.design.errors.DesignError: faults: 6000 distinct topologies of 1000 x 1000 need 44.7 GiB, at most 2 GiB
+    mascot.kernel.errors.DesignError: faults: 6000 distinct topologies of 1000 x 1000 need 44.7 GiB, at most 2 GiB
     """
     size = phases * agents * agents * 8
     if size > MAX_TOPOLOGY_BYTES:
