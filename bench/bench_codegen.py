@@ -101,8 +101,8 @@ def _list(a) -> str:
 def controller_timing(project: Path, spec) -> dict:
     import casadi as ca
 
-    from mascot.codegen.build import compiler
-    from mascot.codegen.samples import operating_point, random_inputs
+    from mascot.codegen.toolchain import compiler
+    from mascot.codegen.operating_points import operating_point, random_inputs
 
     blocks = []
     for cs in spec.controllers:
@@ -163,7 +163,7 @@ def rhs_operations(spec) -> dict:
 def _jac_ops(spec) -> int:
     import casadi as ca
 
-    from mascot.codegen.jacobian import jacobian_expressions, jacobian_kinds
+    from mascot.simulate.compiled.jacobian_blocks import jacobian_expressions, jacobian_kinds
 
     kind_of, firsts = jacobian_kinds(spec)
     per_kind = {}
@@ -185,7 +185,7 @@ def run_c(exe: Path, T: float, dt: float, *, h: float | None = None, method: str
           signals: tuple[str, ...] | None = None, shape: tuple[int, int] | None = None) -> dict:
     """Best-of-``repeats`` wall time of one ``mascot_sim`` run: RK4 at ``h``, or ``method`` at ``rtol``
     (``signals``: the record's blocks, default w and u)."""
-    from mascot.codegen.csim import run_simulator
+    from mascot.simulate.compiled.simulator_process import run_simulator
 
     every = 1 if h is None else max(1, round(dt / h))
     samples = int(np.floor(T / dt + 1e-9))
@@ -204,7 +204,7 @@ def run_c(exe: Path, T: float, dt: float, *, h: float | None = None, method: str
 
 def compiled_rows(exe: Path, T: float, dt: float, h: float, W_ref, inputs: Path, target_of, full: bool) -> list[dict]:
     """RK4 at h, 2.5h, 5h, 10h; rk45 and every Rosenbrock tableau over RTOLS (all, or up to the first match)."""
-    from mascot.codegen.csim import ROSENBROCK
+    from mascot.simulate.compiled.simulator_process import ROSENBROCK
 
     rows = []
     for hc in (h, 2.5 * h, 5 * h, 10 * h):
@@ -329,14 +329,14 @@ def cheapest(rows, err):
 
 def compare(design, T: float, label: str, *, ref_h: float, full_c: bool = True, casadi_rk4: bool = False) -> dict:
     """Section 3 for one design and horizon (see the module docstring)."""
-    from mascot.codegen.build import cached_build
-    from mascot.codegen.inputs import runtime_inputs, write_inputs
-    from mascot.codegen.spec import network_spec
+    from mascot.simulate.compiled.build_cache import cached_build
+    from mascot.simulate.compiled.runtime_inputs import runtime_inputs, write_inputs
+    from mascot.codegen.project_spec import network_spec
 
     h, dt = design.simulation.step, 1e-3
     with tempfile.TemporaryDirectory() as tmp:  # the build cost, from nothing
-        from mascot.codegen.build import make
-        from mascot.codegen.generate import generate_project
+        from mascot.codegen.toolchain import make
+        from mascot.simulate.compiled.project import generate_project
 
         g0 = time.perf_counter()
         generate_project(design, Path(tmp) / "p")
@@ -454,8 +454,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--stiff", action="store_true", help="also the paper example with a 100x faster DSC filter, 2 s")
     ap.add_argument("--json", type=Path, help="write the figures as JSON")
     args = ap.parse_args(argv)
-    from mascot.codegen.build import cached_build
-    from mascot.codegen.spec import network_spec
+    from mascot.simulate.compiled.build_cache import cached_build
+    from mascot.codegen.project_spec import network_spec
     from mascot.design.loader import load_design
 
     design = load_design(None)

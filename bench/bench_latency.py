@@ -65,7 +65,7 @@ def main() -> None:
     ap.add_argument("--json", type=Path, help="write the figures to this file")
     args = ap.parse_args()
     repeat = 1 if args.quick else args.repeat
-    from mascot.codegen.build import have_compiler
+    from mascot.codegen.toolchain import have_compiler
 
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, C compiler: {have_compiler()}, "
           f"load average {load():.2f} at the start")

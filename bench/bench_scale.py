@@ -93,9 +93,10 @@ def bench_check(Ns, hetero: bool) -> list[dict]:
 def bench_sim(Ns, T: float, h: float) -> list[dict]:
     from bench_codegen import rhs_operations
 
-    from mascot.codegen.build import cached_build
-    from mascot.codegen.csim import run_simulator, simulate_c
-    from mascot.codegen.spec import network_spec
+    from mascot.simulate.compiled.build_cache import cached_build
+    from mascot.simulate.compiled.simulator_process import run_simulator
+    from mascot.simulate.compiled.backend import simulate_c
+    from mascot.codegen.project_spec import network_spec
     from mascot.design.loader import loads_design
     from mascot.simulate.simulation import simulate
     from mascot.symbolic.closed_loop import build_closed_loop
@@ -134,8 +135,8 @@ def bench_sim(Ns, T: float, h: float) -> list[dict]:
 
 
 def headline(N: int, T: float, h: float) -> dict:
-    from mascot.codegen.build import cached_build
-    from mascot.codegen.csim import simulate_c
+    from mascot.simulate.compiled.build_cache import cached_build
+    from mascot.simulate.compiled.backend import simulate_c
     from mascot.design.loader import loads_design
 
     with tempfile.TemporaryDirectory() as cache:
@@ -150,7 +151,7 @@ def headline(N: int, T: float, h: float) -> dict:
         d2 = loads_design(design_text(N, t_final=T), f"<ring {N}>")
         res2 = simulate_c(d2, T, h)
         total_cached = time.perf_counter() - t1
-        from mascot.codegen.csim import run_simulator
+        from mascot.simulate.compiled.simulator_process import run_simulator
         every = round(1e-3 / h)
         samples = round(T / 1e-3)
         t_raw, _ = timed(run_simulator, project / "mascot_sim", Path(cache) / "raw.bin", h, every, samples)

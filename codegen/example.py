@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import naming
-from .spec import CodegenSpec
+from .project_spec import CodegenSpec
 
 __all__ = ["example_source", "literal", "STEPS"]
 

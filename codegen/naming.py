@@ -37,12 +37,12 @@ __all__ = ["GENERATOR_VERSION", "c_identifier", "prefix", "ctrl_name", "consensu
 GENERATOR_VERSION = "mascot-codegen-11"
 
 MODEL_FILE = "mascot_model"          # .c/.h: plants, leader, per-agent Jacobians (CasADi CodeGenerator)
-AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.header)
-AGENT_SOURCE = "mascot_agent.c"      # eval/init/update wrappers (codegen.header)
-NETWORK_HEADER = "mascot_network.h"  # graph (CSR) and layout (codegen.network_c)
-INPUTS_HEADER = "mascot_inputs.h"    # default runtime inputs: initial states, plant parameters (codegen.inputs)
-SIM_SOURCE = "mascot_sim.c"          # the closed-loop simulator (template)
-EXAMPLE_SOURCE = "main.c"            # the example (template)
+AGENT_HEADER = "mascot_agent.h"      # the hand-readable header (codegen.agent_library)
+AGENT_SOURCE = "mascot_agent.c"      # eval/init/update wrappers (codegen.agent_library)
+NETWORK_HEADER = "mascot_network.h"  # graph (CSR) and layout (simulate.compiled.network_header)
+INPUTS_HEADER = "mascot_inputs.h"    # default runtime inputs x(0), p (simulate.compiled.runtime_inputs)
+SIM_SOURCE = "mascot_sim.c"          # the closed-loop simulator (simulate/compiled/templates/simulator.c)
+EXAMPLE_SOURCE = "main.c"            # the example (codegen.example)
 LIBRARY = "libmascot_agent.a"
 MANIFEST = "mascot_codegen.json"
 RAW_MAGIC = b"MASCOTTR"
@@ -93,7 +93,7 @@ def leader_dot_name(pre: str) -> str:
 
 
 def jac_name(pre: str, k: int) -> str:
-    """The Jacobian block Function of agent kind ``k`` (1-based; :func:`.jacobian.jacobian_kinds`)."""
+    """The Jacobian block Function of agent kind ``k`` (1-based; :func:`mascot.simulate.compiled.jacobian_blocks.jacobian_kinds`)."""
     return f"{pre}_jac{int(k)}"
 
 

@@ -32,7 +32,7 @@ _EXPORTS = {
     "to_control": "mascot.simulate.control_systems", "initial_state": "mascot.simulate.control_systems",
     "linearize": "mascot.simulate.linearize", "linearized_poles": "mascot.simulate.linearize",
     "compute_metrics": "mascot.simulate.metrics",
-    "generate_project": "mascot.codegen.generate", "run_sweep": "mascot.sweep.run",
+    "generate_project": "mascot.simulate.compiled.project", "run_sweep": "mascot.sweep.run",
     "build_report": "mascot.reports.build",
 }
 

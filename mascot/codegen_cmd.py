@@ -1,19 +1,19 @@
 """The work behind ``mascot codegen``: generate, optionally build, run the example and validate.
 
-:func:`run_codegen` writes the C project (:func:`mascot.codegen.generate.generate_project`)
+:func:`run_codegen` writes the C project (:func:`mascot.simulate.compiled.project.generate_project`)
 into the output folder (new or empty unless ``force``); with ``build`` it runs
 ``make all shared``, runs ``./mascot_example``, compares the compiled controllers with
 CasADi on ``samples`` random inputs each and the compiled closed loop with the CasADi
-RK4 backend (:mod:`mascot.codegen.validate`), over ``validation_horizon`` seconds
-(default :data:`~mascot.codegen.validate.DEFAULT_HORIZON`, or the design's horizon if
+RK4 backend (:mod:`mascot.deploy.validation`), over ``validation_horizon`` seconds
+(default :data:`~mascot.deploy.validation.DEFAULT_HORIZON`, or the design's horizon if
 shorter; ``None`` with ``full=True``: the design's whole horizon). With ``target``
 (``--target cortex-m4f|cortex-m3``) it also writes the test image folder ``target/``
-(:mod:`mascot.codegen.targets`) and, with ``build``, builds it, runs it in QEMU and
-compares with the host build (:mod:`mascot.codegen.target_run`). With ``fmu``
+(:mod:`mascot.deploy.targets.boards`) and, with ``build``, builds it, runs it in QEMU and
+compares with the host build (:mod:`mascot.deploy.targets.qemu_run`). With ``fmu``
 (``--fmu``) it also writes the FMI 2.0 co-simulation FMUs' folders under ``fmu/``
-(:mod:`mascot.codegen.fmu`: the closed loop, one controller per agent) and, with
+(:mod:`mascot.deploy.fmu.writer`: the closed loop, one controller per agent) and, with
 ``build``, compiles and zips them into ``<name>_closed_loop.fmu`` /
-``<name>_controller_<i>.fmu`` and checks them with FMPy (:mod:`mascot.codegen.fmu_check`:
+``<name>_controller_<i>.fmu`` and checks them with FMPy (:mod:`mascot.deploy.fmu.check`:
 ``fmpy.validate_fmu`` on each, the closed-loop FMU against the compiled simulator); FMPy
 missing is a one-line usage error, a design with ``[[faults]]`` a design error (key
 ``faults``). Returns the summary ``--json`` prints and the exit code: 0, or 1 when a
@@ -35,8 +35,8 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
                 full: bool = False, samples: int = 1000, target: str | None = None,
                 fmu: bool = False) -> tuple[dict, int]:
     """Run ``mascot codegen``; return (summary, exit code). See the module docstring."""
-    from mascot.codegen.generate import generate_project
-    from mascot.codegen.validate import DEFAULT_HORIZON, validate_project
+    from mascot.simulate.compiled.project import generate_project
+    from mascot.deploy.validation import DEFAULT_HORIZON, validate_project
     from mascot.kernel.files import check_writable
     from mascot.design.loader import load_design
 
@@ -46,11 +46,11 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         raise UsageError(f"must be >= 1, found {samples}", option="--samples")
     tgt = None
     if target is not None:
-        from mascot.codegen.targets import get_target
+        from mascot.deploy.targets.boards import get_target
 
         tgt = get_target(target)
     if fmu:
-        from mascot.codegen.fmu import check_platform, fmi_headers
+        from mascot.deploy.fmu.writer import check_platform, fmi_headers
 
         fmi_headers()  # FMPy installed: before any work
         if build:
@@ -58,12 +58,12 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
     check_writable(out, option="-o", folder=True)
     design = load_design(design_path)
     if fmu:
-        from mascot.codegen.fmu import check_fmu_design
+        from mascot.deploy.fmu.writer import check_fmu_design
 
         check_fmu_design(design)
     horizon = None if full else (validation_horizon if validation_horizon is not None else DEFAULT_HORIZON)
     if build:
-        from mascot.codegen.validate import check_validation
+        from mascot.deploy.validation import check_validation
 
         check_validation(design, horizon, option="--full-validation" if full else "--validation-horizon"
                          if validation_horizon is not None else None)
@@ -76,12 +76,12 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
         "controllers": gen.manifest["controllers"], "built": False, "target": None, "fmu": None,
     }
     if tgt is not None:
-        from mascot.codegen.targets import write_target
+        from mascot.deploy.targets.image import write_target
 
         summary["files"] += write_target(gen, tgt)
         summary["target"] = {"target": tgt.name, "machine": tgt.machine, "built": False}
     if fmu:
-        from mascot.codegen.fmu import write_fmus
+        from mascot.deploy.fmu.writer import write_fmus
 
         written = write_fmus(gen, design)
         summary["files"] += written.pop("files")
@@ -94,13 +94,13 @@ def run_codegen(design_path, out: Path, *, build: bool, force: bool, real: str =
     ok = summary["example"]["ok"] and summary["controller"]["max"] <= (
         summary["controller"]["tolerance"] or float("inf")) and summary["simulation"]["passed"]
     if tgt is not None:
-        from mascot.codegen.target_run import run_target
+        from mascot.deploy.targets.qemu_run import run_target
 
         summary["target"] = {**run_target(gen, tgt), "built": True}
         ok = ok and summary["target"]["passed"]
     if fmu:
-        from mascot.codegen.fmu import build_fmus
-        from mascot.codegen.fmu_check import check_fmus
+        from mascot.deploy.fmu.writer import build_fmus
+        from mascot.deploy.fmu.check import check_fmus
 
         summary["fmu"] = build_fmus(Path(out), summary["fmu"], force=force)
         summary["files"] += [e["file"] for e in summary["fmu"]["fmus"]]

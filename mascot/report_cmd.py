@@ -49,7 +49,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         Run the simulation (and generated-code) sections.
     backend : str
         Simulation backend, one of :data:`mascot.simulate.backends.BACKEND_CHOICES`
-        (``"auto"``: :func:`mascot.simulate_cmd.pick_backend`). The backend used is the
+        (``"auto"``: :func:`mascot.simulate.backends.resolve_backend`). The backend used is the
         returned data's ``"simulation_backend"``.
     progress : callable(label, t, t_final), optional
         Called as the simulations advance (besides ``screen``).
@@ -76,9 +76,9 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     from mascot.reports.sweep_section import read_results, sweep_section
     from mascot.kernel.files import check_replaceable, check_writable
     from mascot.reports.simulation_section import simulation_section
-    from mascot.simulate.backends import check_backend
+    from mascot.simulate.backends import check_backend, resolve_backend, run_work
 
-    from .simulate_cmd import Screen, pick_backend, sanitise
+    from .simulate_cmd import Screen, sanitise
 
     from mascot.simulate.agent_selection import parse_agents
 
@@ -87,13 +87,13 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     if fmu:
         if not simulate:
             raise UsageError("needs the generated-code section, which --no-simulate leaves out", option="--fmu")
-        from mascot.codegen.fmu import check_fmu_design, check_platform, fmi_headers
+        from mascot.deploy.fmu.writer import check_fmu_design, check_platform, fmi_headers
 
         fmi_headers()  # FMPy installed, the platform and the design fit: before anything runs
         check_platform()
         check_fmu_design(design)
     T, h = design.simulation.t_final, design.simulation.step
-    used, reason = pick_backend(design, backend, "rk4", T, h)
+    used, reason = resolve_backend(design, backend, "rk4", work=run_work(design, T, h))
     check_backend(design, used, "rk4")
     if simulate:
         from mascot.reports.simulation_section import check_runs
@@ -161,7 +161,7 @@ def _variants(design) -> list[str]:
 
 def _build_simulators(design, screen) -> None:
     """Compile (or find in the cache) the C simulator of every run of the simulation section, each a phase."""
-    from mascot.codegen.build import cached_build
+    from mascot.simulate.compiled.build_cache import cached_build
 
     for variant in _variants(design):
         for obs in (True, False):

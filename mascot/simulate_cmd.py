@@ -29,7 +29,7 @@ from mascot.kernel.errors import DesignError, UsageError
 from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
-__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "Screen", "pick_backend"]
+__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "Screen"]
 
 #: A phase shorter than this (s) leaves no line on the screen once it is done.
 SHOW_AFTER = 1.0
@@ -47,25 +47,6 @@ def sanitise(name: str) -> str:
 def default_out_dir(design_name: str, variant: str) -> Path:
     """``<design>-simulation/<variant>`` in the current folder, both sanitised: one folder per design."""
     return Path(f"{sanitise(design_name)}-simulation") / sanitise(variant)
-
-
-def pick_backend(design, backend: str, method: str, t_final: float, step: float) -> tuple[str, str]:
-    """The backend to run (``"auto"`` resolved) and why; see :func:`mascot.simulate.backends.resolve_backend`.
-
-    The compiler is looked for when ``backend`` is ``"auto"`` or ``"c"``; ``"c"`` without
-    one is refused here, before any work (:class:`UsageError` naming ``--backend``).
-    """
-    from mascot.simulate.backends import resolve_backend
-
-    compiler = False
-    if backend in ("auto", "c"):
-        from mascot.codegen.build import have_compiler
-
-        compiler = have_compiler()
-        if backend == "c" and not compiler:
-            raise UsageError("the c backend compiles a simulator, and no C compiler (cc, gcc, clang or $CC) and make "
-                             "were found on PATH; use --backend python or auto", option="--backend")
-    return resolve_backend(design, backend, method, compiler=compiler, work=t_final / step * design.state_size)
 
 
 class Screen:
@@ -198,10 +179,10 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
                  agents: str | None = None, output_step: float | None = None) -> tuple[dict, int]:
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
 
-    ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.codegen.csim`; methods
+    ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.simulate.compiled.backend`; methods
     rk4, rk45 and rodas5p; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``);
     ``"auto"`` (default) runs it when a C compiler is found and the run is long enough
-    (:func:`pick_backend`), else ``"python"``; the summary says which (``backend``,
+    (:func:`mascot.simulate.backends.resolve_backend`), else ``"python"``; the summary says which (``backend``,
     ``backend_reason``). Metrics, claims and the audit use every sample; the trajectory
     files hold the signals in float32 unless ``full_trajectory`` (float64, exactly as run).
     ``agents`` (``--agents``: "3,17" or "all") picks the agents the figures draw
@@ -213,7 +194,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     """
     from mascot.kernel.files import check_output_folder, check_writable
     from mascot.design.loader import load_design
-    from mascot.simulate.backends import check_backend, simulate_design
+    from mascot.simulate.backends import check_backend, resolve_backend, run_work, simulate_design
     from mascot.simulate.metrics import claims_audit, compute_metrics
     from mascot.symbolic.closed_loop import build_closed_loop
 
@@ -222,7 +203,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     design = load_design(design_path)
     requested = parse_agents(agents, len(design.agents))
     T, h = _times(design, t_final, step)
-    used, reason = pick_backend(design, backend, method, T, h)
+    used, reason = resolve_backend(design, backend, method, work=run_work(design, T, h))
     check_backend(design, used, method)
     dt = _output_step(T, h, output_step)
     _check_runs(design, T, h, dt, used=used, observer=observer, audit=lyapunov and not design.faults,
@@ -256,7 +237,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
                     with screen.phase(f"building the closed loop ({which} observer)"):
                         loop = build_closed_loop(design, variant, observer=obs, network=network)
                     if used == "c":
-                        from mascot.codegen.build import cached_build
+                        from mascot.simulate.compiled.build_cache import cached_build
 
                         with screen.phase(f"compiling the C simulator ({which} observer)"):
                             c_options["project"] = cached_build(design, variant=variant, observer=obs,
@@ -419,8 +400,8 @@ def _start_ahead(design, variant, network: bool, configs, T: float, h: float, dt
     ``ahead[observer]`` = (loop, project, started run) for the runs started here: the
     second one; the first is started by the caller as usual. Handles are closed by the caller.
     """
-    from mascot.codegen.build import cached_build
-    from mascot.codegen.csim import start_c
+    from mascot.simulate.backends import start_compiled
+    from mascot.simulate.compiled.build_cache import cached_build
     from mascot.symbolic.closed_loop import build_closed_loop
 
     built = []
@@ -433,7 +414,7 @@ def _start_ahead(design, variant, network: bool, configs, T: float, h: float, dt
         built.append((obs, loop, project))
     first, (obs, loop, project) = built[0], built[1]
     states = _keeps_states(T, h, dt, first[1].size, full_trajectory)  # the second run is never the audited one
-    ahead[obs] = (loop, project, start_c(design, T, h, project=project, output_step=dt,
+    ahead[obs] = (loop, project, start_compiled(design, T, h, project=project, output_step=dt,
                                          method=method, states=states))
     ahead[first[0]] = (first[1], first[2], None)
 

@@ -49,12 +49,13 @@ def report_section(design) -> dict:
     """The report's "Generated code" section: ``{"text": ...}`` with both validation figures.
 
     Builds (cached) the design's generated code with its own variant and the observer,
-    validates it on the default horizon (shorter for large loops: :func:`~mascot.codegen.validate.report_horizon`,
+    validates it on the default horizon (shorter for large loops: :func:`~mascot.deploy.validation.report_horizon`,
     the text gives the horizon compared); without a C compiler the text says so.
     """
-    from mascot.codegen.build import cached_build, have_compiler
-    from mascot.codegen.spec import network_spec
-    from mascot.codegen.validate import DEFAULT_HORIZON, report_horizon, validate_controllers, validate_simulation
+    from mascot.simulate.compiled.build_cache import cached_build
+    from mascot.codegen.toolchain import have_compiler
+    from mascot.codegen.project_spec import network_spec
+    from mascot.deploy.validation import DEFAULT_HORIZON, report_horizon, validate_controllers, validate_simulation
     from mascot.simulate.trajectory import json_safe
 
     if not have_compiler():

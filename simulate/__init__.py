@@ -1,11 +1,13 @@
 """Simulation of the closed loop: integration, trajectories, faults, metrics, the Lyapunov audit.
 
-- :mod:`.backends`: the one dispatch of a run to its backend (python, c, through faults).
+- :mod:`.backends`: the one dispatch of a run to its backend (python, c, through faults),
+  the backends' names and methods and the ``"auto"`` rule.
 - :mod:`.simulation`: the CasADi backend (fixed-step RK4, CVODES, BDF), chunked, with checks.
+- :mod:`.compiled`: the compiled closed-loop simulator (the generated project, its build
+  cache, ``mascot_sim``: RK4, Dormand-Prince, Rodas5P with a sparse LU), the c backend.
 - :mod:`.integrators`: fixed-step RK4 as CasADi Functions (mapaccum chunks).
 - :mod:`.sampling`: the output sampling rule.
 - :mod:`.run_size`: what a run keeps, estimated before it starts (the run limits).
-- :mod:`.methods`: the integration methods of each backend.
 - :mod:`.trajectory`: the result of a run and its ``.npz`` file.
 - :mod:`.fault_run`: a design with ``[[faults]]`` run phase by phase.
 - :mod:`.metrics`: final-window tracking and consensus errors, the simulation claims.
@@ -19,9 +21,10 @@
 from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
-    "BACKENDS": ".backends", "PYTHON_METHODS": ".methods", "C_METHODS": ".methods", "Run": ".backends",
-    "register_backend": ".backends", "check_backend": ".backends", "simulate_design": ".backends",
-    "simulate": ".simulation", "METHODS": ".simulation",
+    "BACKENDS": ".backends", "BACKEND_CHOICES": ".backends", "METHODS": ".backends", "Run": ".backends",
+    "check_backend": ".backends", "resolve_backend": ".backends", "simulate_design": ".backends",
+    "start_compiled": ".backends", "run_compiled_batch": ".backends",
+    "simulate": ".simulation", "TOLERANCES": ".simulation",
     "SimulationResult": ".trajectory", "save_npz": ".trajectory", "load_npz": ".trajectory",
     "DEFAULT_OUTPUT_STEP": ".trajectory", "json_safe": ".trajectory", "FORMAT": ".trajectory",
     "VERSION": ".trajectory",

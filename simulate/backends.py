@@ -1,32 +1,38 @@
 """The one dispatch of a closed-loop simulation to its backend: python, c, or through faults.
 
 Every command that simulates a design (``mascot simulate``, ``mascot report``, the cases
-of ``mascot sweep``) calls :func:`simulate_design`:
+of ``mascot sweep``) and the library (:func:`simulate_design`, ``mascot.simulate_design``)
+go through this module; it is the one home of the backend names (:data:`BACKENDS`),
+their methods (:data:`METHODS`, each backend's own list) and the ``"auto"`` rule
+(:func:`resolve_backend`):
 
 * ``"python"``: the CasADi closed loop integrated by :func:`.simulation.simulate`
   (RK4, CVODES or BDF);
-* ``"c"``: the generated, compiled simulator (RK4 or Dormand-Prince). It lives in
-  :mod:`mascot.codegen.csim`, a layer above this one, so this module never imports it:
-  a backend is a plug-in, found in the ``mascot.backends`` entry-point group of the
-  installed distributions (pyproject.toml declares ``c = "mascot.codegen.csim:simulate_c"``)
-  or registered at run time with :func:`register_backend`;
+* ``"c"``: the generated, compiled simulator (:mod:`.compiled`: RK4, Dormand-Prince or
+  Rodas5P), imported directly;
 * a design with ``[[faults]]`` runs phase by phase (:mod:`.fault_run`), on the python
   backend only (:func:`check_backend` refuses ``"c"`` for it).
+
+Many compiled runs of one build (a sweep's cases) run in one process through
+:func:`run_compiled_batch`; a compiled run can be started ahead (:func:`start_compiled`)
+and finished by :func:`simulate_design` (``started=``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from mascot.kernel.errors import DesignError, UsageError
+from mascot.kernel.errors import UsageError
 
-from .methods import C_METHODS, PYTHON_METHODS
+from .compiled.backend import METHODS as C_METHODS
+from .simulation import METHODS as PYTHON_METHODS
 from .trajectory import SimulationResult
 
-__all__ = ["BACKENDS", "BACKEND_CHOICES", "PYTHON_METHODS", "C_METHODS", "Run", "register_backend", "check_backend",
-           "resolve_backend", "simulate_design"]
+__all__ = ["BACKENDS", "BACKEND_CHOICES", "METHODS", "AUTO_MIN_WORK", "Run", "check_backend", "resolve_backend",
+           "run_work", "simulate_design", "start_compiled", "run_compiled_batch"]
 
 #: The simulation backends: CasADi in Python, or the generated C simulator.
 BACKENDS = ("python", "c")
@@ -34,44 +40,24 @@ BACKENDS = ("python", "c")
 #: What a command line accepts: a backend, or ``"auto"`` (:func:`resolve_backend`).
 BACKEND_CHOICES = (*BACKENDS, "auto")
 
+#: The integration methods of each backend (defined by the backend itself).
+METHODS = {"python": PYTHON_METHODS, "c": C_METHODS}
+
 #: Steps × states below which ``"auto"`` stays on python: 4e6 is about 1 s of the CasADi
 #: RK4 (0.24 µs per state and step for the paper example here); the paper example's
 #: 20 s run is 2.9e7.
 AUTO_MIN_WORK = 4e6
 
-#: The entry-point group where backends are found.
-ENTRY_POINTS = "mascot.backends"
-
-_REGISTERED: dict[str, Callable[..., SimulationResult]] = {}
-
-
-def register_backend(name: str, runner: Callable[..., SimulationResult]) -> None:
-    """Register ``runner(design, t_final, step, *, variant, observer, network, output_step, progress, loop,
-    method)`` as the backend ``name`` (used by :mod:`mascot.codegen` for ``"c"``)."""
-    if name not in BACKENDS:
-        raise UsageError(f"unknown backend {name!r}, expected one of {', '.join(BACKENDS)}", option="backend")
-    _REGISTERED[name] = runner
-
-
-def _runner(name: str) -> Callable[..., SimulationResult]:
-    """The registered runner of backend ``name``, else the one its entry point names."""
-    if name not in _REGISTERED:
-        from importlib.metadata import entry_points
-
-        found = [ep for ep in entry_points(group=ENTRY_POINTS) if ep.name == name]
-        if not found:
-            raise DesignError(f"the {name} backend is not installed (no {ENTRY_POINTS!r} entry point {name!r}; "
-                              "reinstall mascot)")
-        _REGISTERED[name] = found[0].load()
-    return _REGISTERED[name]
-
 
 @dataclass(frozen=True)
 class Run:
-    """One simulation: its result and, for a design with faults, the phases it ran through."""
+    """One simulation: its result, the backend that ran it (and why, for ``"auto"``), and for a design with
+    faults the phases it ran through."""
 
     result: SimulationResult
     phases: list[tuple[float, float]] | None = None
+    backend: str = "python"
+    reason: str = ""
 
 
 def check_backend(design, backend: str, method: str, option: str = "--backend") -> None:
@@ -84,7 +70,7 @@ def check_backend(design, backend: str, method: str, option: str = "--backend") 
     """
     if backend not in BACKENDS:
         raise UsageError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}", option=option)
-    methods = C_METHODS if backend == "c" else PYTHON_METHODS
+    methods = METHODS[backend]
     if method not in methods:
         raise UsageError(f"unknown method {method!r} for the {backend} backend, expected one of "
                          f"{', '.join(methods)}", option="--method")
@@ -92,27 +78,34 @@ def check_backend(design, backend: str, method: str, option: str = "--backend") 
         raise UsageError("the design schedules [[faults]], which only the python backend simulates", option=option)
 
 
-def resolve_backend(design, backend: str, method: str, *, compiler: bool,
-                    work: float | None = None) -> tuple[str, str]:
+def run_work(design, t_final: float, step: float, runs: int = 1) -> float:
+    """The work ``"auto"`` weighs: integration steps × closed-loop states, times ``runs`` runs of one build."""
+    return float(t_final) / float(step) * design.state_size * max(1, int(runs))
+
+
+def resolve_backend(design, backend: str, method: str, *, work: float | None = None, compiler: bool | None = None,
+                    option: str = "--backend") -> tuple[str, str]:
     """The backend ``"auto"`` stands for, and why; any other backend is returned as it is.
 
     ``"auto"`` is ``"c"`` (the compiled simulator) when a C compiler is found, the
-    design schedules no ``[[faults]]``, ``method`` is one of :data:`C_METHODS` and the
-    run is long enough to repay a first build (``work`` = steps × states of at least
-    :data:`AUTO_MIN_WORK`, about 1 s of the CasADi RK4 here; a cold build takes
-    2-5 s, a cached one nothing); otherwise ``"python"``. This layer cannot look for a compiler itself (the C backend
-    lives in :mod:`mascot.codegen`, a layer above): the caller passes ``compiler``
-    (e.g. :func:`mascot.codegen.build.have_compiler`).
+    design schedules no ``[[faults]]``, ``method`` is one of the c backend's methods and
+    the runs are long enough to repay a first build (``work`` = steps × states of all the
+    runs one build serves, :func:`run_work`, of at least :data:`AUTO_MIN_WORK`, about
+    1 s of the CasADi RK4 here; a cold build takes 2-5 s, a cached one nothing);
+    otherwise ``"python"``. ``"c"`` without a compiler is refused here, before any work.
 
     Parameters
     ----------
     design : Design
     backend : {"python", "c", "auto"}
     method : str
-    compiler : bool
-        A C compiler and make were found.
     work : float, optional
-        Integration steps times closed-loop states (None: long enough).
+        Steps × states of the runs (None: long enough).
+    compiler : bool, optional
+        Whether a C compiler and make are on PATH; None: look
+        (:func:`mascot.codegen.toolchain.have_compiler`, only for ``"auto"`` and ``"c"``).
+    option : str
+        The option or key named by an error.
 
     Returns
     -------
@@ -122,7 +115,7 @@ def resolve_backend(design, backend: str, method: str, *, compiler: bool,
     Raises
     ------
     UsageError
-        An unknown backend (option ``--backend``).
+        An unknown backend, or ``"c"`` and no C compiler.
 
     Examples
     --------
@@ -133,8 +126,14 @@ def resolve_backend(design, backend: str, method: str, *, compiler: bool,
     ('python', 'auto: method bdf runs on the python backend only')
     """
     if backend not in BACKEND_CHOICES:
-        raise UsageError(f"unknown backend {backend!r}, expected one of {', '.join(BACKEND_CHOICES)}",
-                         option="--backend")
+        raise UsageError(f"unknown backend {backend!r}, expected one of {', '.join(BACKEND_CHOICES)}", option=option)
+    if compiler is None and backend in ("auto", "c"):
+        from mascot.codegen.toolchain import have_compiler
+
+        compiler = have_compiler()
+    if backend == "c" and not compiler:
+        raise UsageError("the c backend compiles a simulator, and no C compiler (cc, gcc, clang or $CC) and make "
+                         "were found on PATH; use --backend python or auto", option=option)
     if backend != "auto":
         return backend, ""
     if design.faults:
@@ -143,16 +142,19 @@ def resolve_backend(design, backend: str, method: str, *, compiler: bool,
         return "python", f"auto: method {method} runs on the python backend only"
     if not compiler:
         return "python", "auto: no C compiler (cc, gcc, clang or $CC) and make found"
-    if work is not None and work < AUTO_MIN_WORK:
+    if work is not None and work < AUTO_MIN_WORK and method in PYTHON_METHODS:
         return "python", "auto: a short run (the CasADi backend is done before a C build would be)"
     return "c", "auto: a C compiler was found"
 
 
-def simulate_design(design, *, variant: str | None, observer: bool, network: bool, t_final: float, step: float,
-                    output_step: float, backend: str = "python", method: str = "rk4",
-                    progress: Callable[[float], None] | None = None, loop: Any = None, partial: bool = False,
-                    **c_options: Any) -> Run:
+def simulate_design(design, *, variant: str | None = None, observer: bool = True, network: bool = True,
+                    t_final: float | None = None, step: float | None = None, output_step: float | None = None,
+                    backend: str = "auto", method: str = "rk4", progress: Callable[[float], None] | None = None,
+                    loop: Any = None, partial: bool = False, **c_options: Any) -> Run:
     """Simulate ``design``'s closed loop on ``backend``; see the module docstring.
+
+    The library's equivalent of ``mascot simulate`` without its files: by default the
+    design's own horizon, step and sample spacing, on the backend ``"auto"`` chooses.
 
     Parameters
     ----------
@@ -161,11 +163,13 @@ def simulate_design(design, *, variant: str | None, observer: bool, network: boo
         Controller variant (None: each agent's own).
     observer, network : bool
         With the HODO, with the RBF networks.
-    t_final, step, output_step : float
-        Horizon, integration step (the grid for adaptive methods) and sample spacing, s.
-    backend : {"python", "c"}
+    t_final, step, output_step : float, optional
+        Horizon, integration step (the grid for adaptive methods) and sample spacing, s
+        (default: the design's ``[simulation]`` and :func:`.sampling.output_step_for`).
+    backend : {"auto", "python", "c"}
+        ``"auto"``: :func:`resolve_backend` for this run.
     method : str
-        One of :data:`PYTHON_METHODS` or :data:`C_METHODS`.
+        One of the backend's :data:`METHODS`.
     progress : callable(t), optional
         Called as the simulation advances.
     loop : ClosedLoop, optional
@@ -176,7 +180,8 @@ def simulate_design(design, *, variant: str | None, observer: bool, network: boo
         run raises :class:`KeyboardInterrupt` instead, so that no caller can mistake a
         truncated run for a finished one (a report, a sweep case).
     **c_options
-        Passed to the C backend (``project``: a built simulator's folder).
+        Passed to the c backend (:func:`.compiled.backend.simulate_c`: ``project``, a
+        built simulator's folder; ``started``, a run of :func:`start_compiled`; ``states``).
 
     Returns
     -------
@@ -186,16 +191,31 @@ def simulate_design(design, *, variant: str | None, observer: bool, network: boo
     ------
     KeyboardInterrupt
         The run was interrupted and ``partial`` is False.
+    UsageError
+        An unknown backend or method, or ``"c"`` for a design with faults or without a compiler.
     DesignError
         The run's steps, arithmetic or recorded samples exceed the limits (:mod:`.run_size`).
+
+    Examples
+    --------
+    >>> import mascot
+    >>> d = mascot.load_design()
+    >>> run = mascot.simulate_design(d, t_final=0.01, backend="python")
+    >>> run.backend, len(run.result.t)
+    ('python', 11)
     """
     from .run_size import check_runs
+    from .sampling import output_step_for
 
+    T = design.simulation.t_final if t_final is None else t_final
+    h = design.simulation.step if step is None else step
+    dt = output_step_for(T, h) if output_step is None else output_step
+    used, reason = resolve_backend(design, backend, method, work=run_work(design, T, h), option="backend")
     # a last guard for library callers; commands check their own runs up front, naming their options
-    check_runs(design, t_final, step, output_step, [backend != "c" or bool(c_options.get("states", True))])
-    run = _dispatch(design, variant=variant, observer=observer, network=network, t_final=t_final, step=step,
-                    output_step=output_step, backend=backend, method=method, progress=progress, loop=loop,
-                    **c_options)
+    check_runs(design, T, h, dt, [used != "c" or bool(c_options.get("states", True))])
+    run = _dispatch(design, variant=variant, observer=observer, network=network, t_final=T, step=h,
+                    output_step=dt, backend=used, method=method, progress=progress, loop=loop, **c_options)
+    run = Run(run.result, run.phases, used, reason)
     if run.result.interrupted and not partial:
         raise KeyboardInterrupt
     return run
@@ -205,9 +225,10 @@ def _dispatch(design, *, variant, observer, network, t_final, step, output_step,
               **c_options) -> Run:
     check_backend(design, backend, method)
     if backend == "c":
-        runner = _runner("c")
-        return Run(runner(design, t_final, step, variant=variant, observer=observer, network=network,
-                          output_step=output_step, progress=progress, loop=loop, method=method, **c_options))
+        from .compiled.backend import simulate_c
+
+        return Run(simulate_c(design, t_final, step, variant=variant, observer=observer, network=network,
+                              output_step=output_step, progress=progress, loop=loop, method=method, **c_options))
     if design.faults:
         from .fault_run import simulate_with_faults
 
@@ -222,3 +243,61 @@ def _dispatch(design, *, variant, observer, network, t_final, step, output_step,
 
         loop = build_closed_loop(design, variant, observer=observer, network=network)
     return Run(simulate(loop, t_final, step, method=method, output_step=output_step, progress=progress))
+
+
+def start_compiled(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
+                   method: str = "rk4", states: bool = True):
+    """Start a compiled run now (it runs in its own process while the caller works); pass the handle to
+    :func:`simulate_design` as ``started=`` (with ``backend="c"`` and the same options) to finish it.
+
+    The caller must ``close()`` a handle it does not finish (``try``/``finally``).
+    """
+    from .compiled.backend import start_c
+
+    check_backend(design, "c", method)
+    return start_c(design, t_final, step, project=project, output_step=output_step, method=method, states=states)
+
+
+def run_compiled_batch(project: Path, inputs: list[Path], folder: Path, *, t_final: float, step: float,
+                       method: str = "rk4", signals: tuple[str, ...],
+                       shape: tuple[int, int]) -> tuple[list, int]:
+    """Run a built simulator once per runtime inputs file, all in one ``mascot_sim --batch`` process.
+
+    The runs take the sampling rule (:func:`.sampling.output_step_for`) and the method's
+    tolerances (:func:`.compiled.backend.adaptive_options`) of :func:`simulate_design`; each
+    records ``signals`` (names of :data:`.compiled.raw_trajectory.SIGNALS`).
+
+    Parameters
+    ----------
+    project : path
+        A built project folder (its ``mascot_sim``).
+    inputs : list of path
+        Runtime inputs files (:func:`.compiled.runtime_inputs.write_inputs`), one per run.
+    folder : path
+        Where the runs' files and the run list are written.
+    t_final, step : float
+    method : str
+        One of the c backend's :data:`METHODS`.
+    signals : tuple of str
+    shape : (int, int)
+        (N, m), to read y, y^d or z¹.
+
+    Returns
+    -------
+    (list of (RawRun or None, int), int)
+        Per run, in order, its raw run and exit code (:func:`.compiled.simulator_process.run_batch`),
+        and the number of samples after t = 0 of a complete run.
+    """
+    from .compiled.backend import adaptive_options
+    from .compiled.simulator_process import BatchRun, run_batch
+    from .sampling import output_step_for, sample_grid
+
+    if method not in C_METHODS:
+        raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(C_METHODS)}",
+                         option="--method")
+    _, every, samples = sample_grid(t_final, step, output_step_for(t_final, step))
+    tol = adaptive_options(method)
+    folder = Path(folder)
+    runs = [BatchRun(folder / f"signals{k}.bin", step, every, samples, path, signals=tuple(signals), **tol)
+            for k, path in enumerate(inputs)]
+    return run_batch(Path(project) / "mascot_sim", runs, folder / "runs.txt", shape), samples

@@ -28,14 +28,16 @@ import casadi as ca
 import numpy as np
 
 from mascot.kernel.errors import UsageError
-from .methods import PYTHON_METHODS
-from .sampling import sample_grid as _grid
+from .sampling import sample_grid
 from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz
 
-__all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP"]
+__all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP", "agent_of",
+           "bad_sample_message", "finish_result", "TOLERANCES"]
 
-METHODS = PYTHON_METHODS
-_TOL = {"rtol": 1e-8, "atol": 1e-10}
+#: The CasADi backend's methods: fixed-step RK4, CVODES (CasADi's SUNDIALS), scipy's BDF.
+METHODS = ("rk4", "cvodes", "bdf")
+#: The adaptive methods' default tolerances (cvodes and bdf here; the compiled simulator's rk45 and rodas5p too).
+TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
 
 
 @dataclass
@@ -64,7 +66,8 @@ def bad_sample_message(comp: int, value: float, t: float, state_limit: float) ->
     return f"w[{comp}] = {value:.6g} at t = {t:.6g} s (state_limit {state_limit:g})"
 
 
-def _agent_of(loop, comp: int) -> int | None:
+def agent_of(loop, comp: int) -> int | None:
+    """The agent (from 1) whose block of the closed-loop state holds component ``comp``; None if none does."""
     for i, lay in enumerate(loop.layout, start=1):
         for s in (lay.x, *lay.eta.values(), *lay.W.values(), *lay.alpha_bar.values()):
             if comp in range(*s.indices(loop.size)):
@@ -102,7 +105,7 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
     """
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r}, expected one of {', '.join(METHODS)}", option="method")
-    output_step, every, samples = _grid(t_final, step, output_step)
+    output_step, every, samples = sample_grid(t_final, step, output_step)
     per_chunk = max(1, int(chunk_steps) // every)
     start = time.perf_counter()
     w0 = np.asarray(loop.w0, dtype=float).reshape(1, -1)
@@ -114,7 +117,7 @@ def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_s
         run.interrupted = True
     W = np.concatenate([w0, *run.blocks], axis=0)
     diverged, diverged_at, message = run.failed_at is not None, run.failed_at, run.message
-    agent = None if run.failed_comp is None else _agent_of(loop, run.failed_comp)
+    agent = None if run.failed_comp is None else agent_of(loop, run.failed_comp)
     return finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
                          diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
                          steps=run.steps, start=start, interrupted=run.interrupted)
@@ -132,7 +135,7 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
     bad = _first_bad(W, state_limit)
     if bad is not None:
         k, comp = bad
-        diverged, diverged_at, agent = True, k * output_step, _agent_of(loop, comp)
+        diverged, diverged_at, agent = True, k * output_step, agent_of(loop, comp)
         message = bad_sample_message(comp, W[k, comp], diverged_at, state_limit)
         W = W[:k]
     t = np.arange(W.shape[0]) * output_step
@@ -190,7 +193,7 @@ def _run_cvodes(run, loop, w, step, output_step, every, samples, per_chunk, prog
 
     t, x, p = ca.MX.sym("t"), ca.MX.sym("w", loop.size), ca.MX.sym("t0")
     dae = {"t": t, "x": x, "p": p, "ode": loop.rhs(t + p, x)}
-    opts = {"reltol": _TOL["rtol"], "abstol": _TOL["atol"], "max_num_steps": 100000,
+    opts = {"reltol": TOLERANCES["rtol"], "abstol": TOLERANCES["atol"], "max_num_steps": 100000,
             "show_eval_warnings": False, "disable_internal_warnings": True}
     integrators: dict[int, object] = {}
 
@@ -228,7 +231,7 @@ def _run_bdf(run, loop, w, step, output_step, every, samples, per_chunk, progres
     t, x = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
     jac = ca.Function("mascot_rhs_jac", [t, x], [ca.jacobian(loop.rhs(t, x), x)])
     solver = BDF(lambda tt, ww: np.asarray(loop.rhs(tt, ww)).ravel(), 0.0, w, samples * output_step,
-                 jac=lambda tt, ww: np.asarray(jac(tt, ww)), **_TOL)
+                 jac=lambda tt, ww: np.asarray(jac(tt, ww)), **TOLERANCES)
     j, next_report = 1, per_chunk
     while j <= samples:
         msg = solver.step()

@@ -1,7 +1,7 @@
 """One compiled simulator per structure of a sweep, built once and shipped to the workers.
 
 A case's design differs from the sweep's base only in its varied keys. The keys that
-the compiled simulator reads at run time (:mod:`mascot.codegen.inputs`: initial
+the compiled simulator reads at run time (:mod:`mascot.simulate.compiled.runtime_inputs`: initial
 states and plant-only parameters such as disturbance phases) do not change what is
 compiled, so every case is served by the simulator of its *build design*: the base
 with only the other (structural) varied keys applied (:func:`runtime_key` tells
@@ -10,7 +10,7 @@ per case). A Monte Carlo over disturbance phases and initial attitudes therefore
 compiles one simulator; a grid over a gain and a phase compiles one per gain value.
 
 :func:`prepare_simulator` builds one (through the build cache,
-:func:`mascot.codegen.build.cached_build`) and returns its executable as bytes in a
+:func:`mascot.simulate.compiled.build_cache.cached_build`) and returns its executable as bytes in a
 :class:`SimBuild`, which dask hands to every case of that build, on whatever worker,
 local or remote; :meth:`SimBuild.folder` writes it to a worker-local folder the first
 time (or uses the cache's copy when it is the same machine's). Given the cases' runtime
@@ -45,7 +45,7 @@ class SimBuild:
 
     def folder(self) -> Path:
         """A folder holding this ``mascot_sim`` on this machine (written on first use)."""
-        from mascot.codegen.build import cache_root
+        from mascot.simulate.compiled.build_cache import cache_root
 
         cached = cache_root() / self.name / "mascot_sim"
         if cached.is_file() and _sha256(cached) == self.sha256:
@@ -75,7 +75,7 @@ def prepare_simulator(build_text: str, variant: str | None, runtime_keys: tuple[
     Raises whatever the loader or the build raises (a case that needs it records it).
     Holds :data:`~mascot.symbolic.threads.casadi_lock` (it runs as a dask task).
     """
-    from mascot.codegen.build import cached_build
+    from mascot.simulate.compiled.build_cache import cached_build
     from mascot.design.loader import loads_design
     from mascot.symbolic.threads import casadi_lock
 

@@ -47,14 +47,34 @@ __all__ = ["run_case", "run_cases", "run_sweep", "failed_row"]
 
 
 def _backend(run: dict) -> str:
-    from mascot.codegen.build import have_compiler
-    from mascot.simulate.methods import C_METHODS
+    """The backend of the sweep's runs: ``[run] backend`` as :func:`_choose_backend` resolved it."""
+    return run["backend"]
 
-    if run["backend"] != "auto":
-        return run["backend"]
-    if run.get("method", "rk4") not in C_METHODS:
-        return "python"
-    return "c" if have_compiler() else "python"
+
+def _choose_backend(run: dict, todo: list[Case]) -> dict:
+    """``run`` with ``"auto"`` resolved once for the sweep by the dispatcher's rule
+    (:func:`mascot.simulate.backends.resolve_backend`), the work being every case to run on
+    the first case's build design; ``backend_reason`` says why."""
+    if run["what"] != "simulate" or not todo:
+        return run
+    from mascot.design.loader import loads_design
+    from mascot.simulate.backends import resolve_backend, run_work
+
+    design = None
+    for case in todo:  # the first case whose build design loads; the others record their own errors
+        try:
+            design = loads_design(case.build, source="sweep build design")
+            break
+        except Exception:  # noqa: BLE001 - a case's failure is data, recorded in its row
+            continue
+    if design is None:
+        return {**run, "backend": "python" if run["backend"] == "auto" else run["backend"],
+                "backend_reason": "auto: no case's design loads" if run["backend"] == "auto" else ""}
+    T = run["t_final"] if run["t_final"] is not None else design.simulation.t_final
+    h = run["step"] if run["step"] is not None else design.simulation.step
+    used, reason = resolve_backend(design, run["backend"], run.get("method", "rk4"),
+                                   work=run_work(design, T, h, runs=len(todo)), option="run.backend")
+    return {**run, "backend": used, "backend_reason": reason}
 
 
 def run_case(case: Case, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
@@ -121,33 +141,28 @@ def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[
 
     import numpy as np
 
-    from mascot.codegen.csim import BatchRun, adaptive_options, run_batch
-    from mascot.codegen.inputs import write_inputs
+    from mascot.simulate.backends import run_compiled_batch
+    from mascot.simulate.compiled.runtime_inputs import write_inputs
     from mascot.simulate.metrics import final_errors, percent_of_amplitude
-    from mascot.simulate.sampling import output_step_for, sample_grid
 
     start = time.perf_counter()
     plan = build.plan
     T = run["t_final"] if run["t_final"] is not None else plan.t_final
     h = run["step"] if run["step"] is not None else plan.step
-    method = run.get("method", "rk4")
-    _, every, samples = sample_grid(T, h, output_step_for(T, h))
-    tol = adaptive_options(method)
     N, m = plan.shape
     rows: dict[int, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory(prefix="mascot-cases-") as tmp:
-        runs, which = [], []
+        inputs, which = [], []
         for c in cases:
-            inputs = plan.inputs(c.values) if set(c.runtime_keys) == set(c.values) == set(plan.keys) else None
-            if inputs is None:
+            values = plan.inputs(c.values) if set(c.runtime_keys) == set(c.values) == set(plan.keys) else None
+            if values is None:
                 continue
-            k = len(runs)
-            path = write_inputs(Path(tmp) / f"inputs{k}.bin", inputs)
-            runs.append(BatchRun(Path(tmp) / f"signals{k}.bin", h, every, samples, path, signals=FAST_SIGNALS, **tol))
+            inputs.append(write_inputs(Path(tmp) / f"inputs{len(inputs)}.bin", values))
             which.append(c)
-        if not runs:
+        if not inputs:
             return rows
-        results = run_batch(build.folder() / "mascot_sim", runs, Path(tmp) / "runs.txt", plan.shape)
+        results, samples = run_compiled_batch(build.folder(), inputs, Path(tmp), t_final=T, step=h,
+                                              method=run.get("method", "rk4"), signals=FAST_SIGNALS, shape=plan.shape)
         for c, (raw, code) in zip(which, results):
             if raw is None or code != 0 or raw.status != 0 or raw.t.size != samples + 1:
                 continue
@@ -156,7 +171,7 @@ def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[
             rows[c.index] = {**empty_row(c), **plan.check, "backend": "c", "diverged": False,  # as Metrics' maxima
                              "tracking_error_percent": float(np.max(percent_of_amplitude(track, A))),
                              "consensus_error_percent": float(np.max(percent_of_amplitude(cons, A)))}
-    share = (time.perf_counter() - start) / len(runs)
+    share = (time.perf_counter() - start) / len(inputs)
     for row in rows.values():
         row["wall_time"] = share
     return rows
@@ -186,9 +201,9 @@ def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any
 
 def _check_method(run: dict) -> None:
     """Refuse, before any case runs, a C-only method that ``backend = "auto"`` would give to python."""
-    from mascot.simulate.methods import PYTHON_METHODS
+    from mascot.simulate.backends import METHODS
 
-    if run["what"] == "simulate" and _backend(run) == "python" and run.get("method", "rk4") not in PYTHON_METHODS:
+    if run["what"] == "simulate" and _backend(run) == "python" and run.get("method", "rk4") not in METHODS["python"]:
         raise DesignError(f"{run['method']} runs on the c backend only, and no C compiler (cc, gcc, clang or $CC) and "
                           "make were found", key="run.method")
 
@@ -296,10 +311,10 @@ def run_sweep(sweep_path: str | Path, output: str | Path | None = None, *, sched
     if cases is None:
         base, _ = base_document(spec, sweep_path)
         cases = expand(spec, sweep_path, base)
-    run = spec.run.model_dump()
-    _check_method(run)
     done = read_journal(journal)
     todo = [c for c in cases if c.hash not in done]
+    run = _choose_backend(spec.run.model_dump(), todo)
+    _check_method(run)
     total, finished = len(cases), len(cases) - len(todo)
     skipped = finished
     if progress:

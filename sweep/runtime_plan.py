@@ -10,7 +10,7 @@ values. Two facts make such a case cheap:
    (:func:`mascot.symbolic.plant.plant_parameters`) and the initial states only the
    simulation. So the check's columns are computed once per build design.
 2. The compiled simulator's runtime inputs (x(0) and the plants' parameter table,
-   :func:`mascot.codegen.inputs.runtime_inputs`) copy those values into fixed slots.
+   :func:`mascot.simulate.compiled.runtime_inputs.runtime_inputs`) copy those values into fixed slots.
    :func:`plan_runtime` finds the slots by loading the build design twice more, with
    distinct probe values at every runtime key, and records where each value lands; every
    other slot must keep the build design's value, and both probe designs must give the
@@ -58,7 +58,7 @@ class RuntimePlan:
     x0, p : ndarray
         The build design's initial states and plant parameter table.
     names : tuple of tuple of str
-        The parameter names per agent (:class:`mascot.codegen.inputs.RuntimeInputs`).
+        The parameter names per agent (:class:`mascot.simulate.compiled.runtime_inputs.RuntimeInputs`).
     x0_dest, x0_src, p_dest, p_src : ndarray of int
         ``x0[x0_dest] = values[x0_src]`` (and the same for p), ``values`` the keys' values
         concatenated.
@@ -97,7 +97,7 @@ class RuntimePlan:
         RuntimeInputs or None
             None when a value is not plain (module docstring): the case takes the full path.
         """
-        from mascot.codegen.inputs import RuntimeInputs
+        from mascot.simulate.compiled.runtime_inputs import RuntimeInputs
 
         flat: list[float] = []
         for key, n in zip(self.keys, self.lengths):
@@ -176,7 +176,7 @@ def plan_runtime(build_text: str, keys: Sequence[str]) -> RuntimePlan | None:
     """
     import tomli_w
 
-    from mascot.codegen.inputs import runtime_inputs
+    from mascot.simulate.compiled.runtime_inputs import runtime_inputs
     from mascot.kernel.errors import DesignError
     from mascot.design.loader import loads_design
     from mascot.verify.check import check_design

@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, mo
 from mascot.kernel.errors import DesignError
 from mascot.kernel.files import read_regular_file
 from mascot.design.schema import format_key
-from mascot.simulate.methods import C_METHODS, PYTHON_METHODS
+from mascot.simulate.backends import BACKEND_CHOICES, METHODS
 
 __all__ = ["SweepSpec", "VarySpec", "RunSpec", "GridRange", "UniformRange", "NormalRange", "load_sweep",
            "loads_sweep", "MAX_CASES", "MODES", "WHATS", "BACKENDS"]
@@ -30,7 +30,8 @@ __all__ = ["SweepSpec", "VarySpec", "RunSpec", "GridRange", "UniformRange", "Nor
 MAX_CASES = 100_000
 MODES = ("grid", "monte-carlo")
 WHATS = ("check", "simulate")
-BACKENDS = ("auto", "c", "python")
+#: What ``[run] backend`` accepts: the dispatcher's choices (:data:`mascot.simulate.backends.BACKEND_CHOICES`).
+BACKENDS = BACKEND_CHOICES
 _MAX_BYTES = 5_000_000
 
 
@@ -149,8 +150,23 @@ class RunSpec(_Model):
     t_final: float | None = None
     step: float | None = None
     variant: str | None = None
-    backend: Literal["auto", "c", "python"] = "auto"
-    method: Literal["rk4", "rk45", "rodas5p", "cvodes", "bdf"] = "rk4"
+    backend: str = "auto"
+    method: str = "rk4"
+
+    @field_validator("backend")
+    @classmethod
+    def _backend(cls, v: str) -> str:
+        if v not in BACKEND_CHOICES:
+            raise ValueError(f"expected one of {', '.join(BACKEND_CHOICES)}, found {v!r}")
+        return v
+
+    @field_validator("method")
+    @classmethod
+    def _method(cls, v: str) -> str:
+        known = sorted({m for ms in METHODS.values() for m in ms})
+        if v not in known:
+            raise ValueError(f"expected one of {', '.join(known)}, found {v!r}")
+        return v
 
     @model_validator(mode="after")
     def _ok(self) -> "RunSpec":
@@ -199,8 +215,8 @@ def _check_semantics(spec: SweepSpec) -> None:
     if spec.seed < 0:
         raise DesignError(f"must be >= 0, found {spec.seed}", key="seed")
     method, backend = spec.run.method, spec.run.backend
-    if backend == "c" and method not in C_METHODS or backend == "python" and method not in PYTHON_METHODS:
-        allowed = C_METHODS if backend == "c" else PYTHON_METHODS
+    if backend in METHODS and method not in METHODS[backend]:
+        allowed = METHODS[backend]
         raise DesignError(f"{method} is not a method of the {backend} backend ({', '.join(allowed)})",
                           key="run.method")
 

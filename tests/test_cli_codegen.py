@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from mascot.cli import main
-from mascot.codegen.build import have_compiler
-from mascot.codegen.validate import deviation
+from mascot.codegen.toolchain import have_compiler
+from mascot.deploy.validation import deviation
 from mascot.simulate.trajectory import load_npz
 
 from _cache import session_cache

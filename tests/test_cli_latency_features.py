@@ -48,7 +48,7 @@ def cache(tmp_path_factory):
 
 
 def _compiler() -> bool:
-    from mascot.codegen.build import have_compiler
+    from mascot.codegen.toolchain import have_compiler
 
     return have_compiler()
 
@@ -72,23 +72,29 @@ def test_auto_resolves_to_c_only_with_a_compiler_a_c_method_no_faults_and_a_long
     faulty = _Design()
     faulty.faults = ("a fault",)
     assert resolve_backend(faulty, "auto", "rk4", compiler=True)[0] == "python"
-    assert resolve_backend(d, "c", "rk4", compiler=False) == ("c", "")  # an explicit choice is kept as it is
+    assert resolve_backend(d, "c", "rk4", compiler=True) == ("c", "")  # an explicit choice is kept as it is
+    assert resolve_backend(d, "auto", "rk45", compiler=True, work=AUTO_MIN_WORK / 2)[0] == "c"  # c's method
+    with pytest.raises(UsageError, match="no C compiler") as exc:  # c without a compiler: refused before any work
+        resolve_backend(d, "c", "rk4", compiler=False)
+    assert exc.value.option == "--backend"
     with pytest.raises(UsageError) as exc:
         resolve_backend(d, "fortran", "rk4", compiler=True)
     assert exc.value.option == "--backend"
 
 
-def test_pick_backend_looks_for_the_compiler(monkeypatch) -> None:
-    import mascot.codegen.build as build
+def test_resolve_backend_looks_for_the_compiler(monkeypatch) -> None:
+    import mascot.codegen.toolchain as toolchain
     from mascot.design.loader import load_design
-    from mascot.simulate_cmd import pick_backend
+    from mascot.simulate.backends import resolve_backend, run_work
 
     design = load_design(None)  # the paper example: 20 s at 1e-4 s, 144 states: 2.9e7 state-steps
-    monkeypatch.setattr(build, "have_compiler", lambda: False)
-    assert pick_backend(design, "auto", "rk4", 20.0, 1e-4)[0] == "python"
-    monkeypatch.setattr(build, "have_compiler", lambda: True)
-    assert pick_backend(design, "auto", "rk4", 20.0, 1e-4)[0] == "c"
-    assert pick_backend(design, "auto", "rk4", 0.05, 1e-4)[0] == "python"  # 500 steps: no build for that
+    monkeypatch.setattr(toolchain, "have_compiler", lambda: False)
+    assert resolve_backend(design, "auto", "rk4", work=run_work(design, 20.0, 1e-4))[0] == "python"
+    monkeypatch.setattr(toolchain, "have_compiler", lambda: True)
+    assert resolve_backend(design, "auto", "rk4", work=run_work(design, 20.0, 1e-4))[0] == "c"
+    # 500 steps: no build for that; the same 500 steps in 100 runs of one build (a sweep): worth one
+    assert resolve_backend(design, "auto", "rk4", work=run_work(design, 0.05, 1e-4))[0] == "python"
+    assert resolve_backend(design, "auto", "rk4", work=run_work(design, 0.05, 1e-4, runs=100))[0] == "c"
 
 
 def test_simulate_says_which_backend_ran_and_stores_float32_unless_asked(capsys, tmp_path) -> None:
@@ -131,7 +137,7 @@ def test_the_c_backend_is_named_in_the_output(cache, capsys, tmp_path) -> None:
 def test_report_interrupted_in_a_compiled_simulation_exits_130_and_writes_nothing(cache, capsys, tmp_path,
                                                                                 monkeypatch) -> None:
     """The C path of test_interrupts.py's report test: a SIGINT while the compiled simulator runs."""
-    import mascot.codegen.csim as csim
+    import mascot.simulate.compiled.backend as csim
 
     def sigint(*args, **kwargs):
         signal.raise_signal(signal.SIGINT)

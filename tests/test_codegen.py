@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from mascot.codegen import naming
-from mascot.codegen.build import have_compiler, make
-from mascot.codegen.generate import generate_project
-from mascot.codegen.validate import CONTROLLER_TOL, _Lib, validate_controllers
+from mascot.codegen.toolchain import have_compiler, make
+from mascot.simulate.compiled.project import generate_project
+from mascot.deploy.validation import CONTROLLER_TOL, _Lib, validate_controllers
 from mascot.kernel.errors import DesignError, UsageError
 from mascot.design.loader import default_design_text, load_design, loads_design
 

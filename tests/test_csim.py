@@ -1,4 +1,4 @@
-"""Tests of the compiled closed-loop simulator (mascot.codegen.csim, .build, .validate).
+"""Tests of the compiled closed-loop simulator (mascot.simulate.compiled.backend, .build, .validate).
 
 Reference: the CasADi RK4 backend (mascot.simulate.simulation.simulate) on the same step and
 grid. Builds go to one cache folder per test session (MASCOT_CACHE), so each design
@@ -17,11 +17,13 @@ import numpy as np
 import pytest
 
 from mascot.codegen import naming
-from mascot.codegen.build import build_hash, cache_root, cached_build, have_compiler
-from mascot.codegen.csim import read_raw, simulate_c
-from mascot.codegen.generate import project_hash
-from mascot.codegen.inputs import runtime_inputs, write_inputs
-from mascot.codegen.validate import SIMULATION_TOL, deviation, validate_simulation
+from mascot.simulate.compiled.build_cache import build_hash, cache_root, cached_build
+from mascot.codegen.toolchain import have_compiler
+from mascot.simulate.compiled.raw_trajectory import read_raw
+from mascot.simulate.compiled.backend import simulate_c
+from mascot.simulate.compiled.project import project_hash
+from mascot.simulate.compiled.runtime_inputs import runtime_inputs, write_inputs
+from mascot.deploy.validation import SIMULATION_TOL, deviation, validate_simulation
 from mascot.design.loader import load_design
 from mascot.simulate.simulation import simulate
 from mascot.symbolic.closed_loop import build_closed_loop
@@ -128,7 +130,7 @@ def test_rk45_follows_scipy_error_control(paper, tmp_path) -> None:
     import casadi as ca
     from scipy.integrate import solve_ivp
 
-    from mascot.codegen.csim import run_simulator
+    from mascot.simulate.compiled.simulator_process import run_simulator
 
     loop = build_closed_loop(paper)
     T, dt, rtol, atol = 0.2, 1e-3, 1e-6, 1e-8

@@ -10,8 +10,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from mascot.codegen.build import compiler
-from mascot.codegen.generate import generate_project
+from mascot.codegen.toolchain import compiler
+from mascot.simulate.compiled.project import generate_project
 from mascot.design.loader import load_design
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wdouble-promotion", "-Wconversion", "-Werror"]
@@ -101,7 +101,7 @@ int main(void) {{
 
 
 def _missing():
-    from mascot.codegen.targets import missing_tools
+    from mascot.deploy.targets.boards import missing_tools
 
     return missing_tools()
 
@@ -111,8 +111,9 @@ def _missing():
                            "apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)")
 @pytest.mark.parametrize("target,real", [("cortex-m4f", "float"), ("cortex-m3", "double")])
 def test_target_image_in_qemu_equals_the_host_build(paper, tmp_path, target, real) -> None:
-    from mascot.codegen.target_run import TARGET_TOL, run_target
-    from mascot.codegen.targets import TARGETS, write_target
+    from mascot.deploy.targets.qemu_run import TARGET_TOL, run_target
+    from mascot.deploy.targets.boards import TARGETS
+    from mascot.deploy.targets.image import write_target
 
     gen = generate_project(paper, tmp_path / "p", real=real)
     write_target(gen, TARGETS[target])

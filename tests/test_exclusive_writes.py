@@ -95,7 +95,7 @@ def test_the_design_writer_does_not_replace_a_file_that_appeared(tmp_path, monke
 
 
 def test_codegen_does_not_replace_a_file_that_appeared_in_its_new_folder(tmp_path, monkeypatch):
-    import mascot.codegen.generate as generate
+    import mascot.simulate.compiled.project as generate
     from mascot.design.loader import load_design
 
     out = tmp_path / "gen"

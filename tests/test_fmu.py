@@ -1,16 +1,16 @@
-"""Tests of the FMI 2.0 co-simulation FMUs (mascot.codegen.fmu, .fmu_spec, .fmu_xml, .fmu_check).
+"""Tests of the FMI 2.0 co-simulation FMUs (mascot.deploy.fmu.writer, .fmu_spec, .fmu_xml, .fmu_check).
 
 The client is FMPy (PyPI ``fmpy``, in the ``[test]`` extra), used as an importer would:
 ``fmpy.validate_fmu`` (schema, names, variables, model structure), ``fmpy.simulate_fmu``
 and its low-level ``fmpy.fmi2.FMU2Slave``. References never come from the FMUs:
 
-* the closed-loop FMU against the compiled simulator (:func:`mascot.codegen.csim.simulate_c`,
+* the closed-loop FMU against the compiled simulator (:func:`mascot.simulate.compiled.backend.simulate_c`,
   what ``mascot simulate --backend c`` runs) and the CasADi RK4 backend
   (:func:`mascot.simulate.simulation.simulate`), same design, step and grid;
 * the controller FMUs, driven in a loop with this file's own plant integration (RK4 of
   the CasADi plant Functions (1) with u held over the communication step), against the
   same sampled-data loop with the CasADi controller Functions (the law and the discrete
-  update of :mod:`mascot.codegen.update`) in place of the FMUs; and, as an order-of-
+  update of :mod:`mascot.codegen.discrete_update`) in place of the FMUs; and, as an order-of-
   accuracy check, against the continuous closed loop of the compiled simulator, which a
   sample-and-hold loop approaches at first order in the communication step.
 
@@ -36,8 +36,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mascot.codegen.build import have_compiler, make
-from mascot.codegen.validate import SIMULATION_TOL, deviation
+from mascot.codegen.toolchain import have_compiler, make
+from mascot.deploy.validation import SIMULATION_TOL, deviation
 
 from _cache import session_cache
 
@@ -68,7 +68,7 @@ class Built:
     """A design, its generated project folder (with mascot_sim built) and its FMU archives by kind/agent."""
 
     def __init__(self, design, out: Path, fmus: list[dict], unpacked: Path, summary: dict | None = None):
-        from mascot.codegen.spec import network_spec
+        from mascot.codegen.project_spec import network_spec
 
         self.design, self.out, self.summary = design, out, summary
         self.spec = network_spec(design)
@@ -107,8 +107,8 @@ def paper(tmp_path_factory) -> Built:
 @pytest.fixture(scope="module")
 def chain3(tmp_path_factory) -> Built:
     """chain3_expressions through the library: generate, write, build and zip the FMUs; make mascot_sim."""
-    from mascot.codegen.fmu import build_fmus, write_fmus
-    from mascot.codegen.generate import generate_project
+    from mascot.deploy.fmu.writer import build_fmus, write_fmus
+    from mascot.simulate.compiled.project import generate_project
     from mascot.design.loader import load_design
 
     d = load_design(CHAIN3)
@@ -188,7 +188,7 @@ def test_model_descriptions_cite_the_paper_and_carry_units(paper, chain3) -> Non
 
 
 def test_zip_is_deterministic_and_guid_follows_the_code(paper, tmp_path) -> None:
-    from mascot.codegen.fmu import zip_fmu
+    from mascot.deploy.fmu.writer import zip_fmu
 
     e = paper.entries[1]
     a = zip_fmu(Path(e["folder"]), tmp_path / "a.fmu").read_bytes()
@@ -196,7 +196,7 @@ def test_zip_is_deterministic_and_guid_follows_the_code(paper, tmp_path) -> None
     assert a == b == Path(e["path"]).read_bytes()
     from types import SimpleNamespace
 
-    from mascot.codegen.fmu_spec import closed_loop_fmu
+    from mascot.deploy.fmu.interface import closed_loop_fmu
 
     same = closed_loop_fmu(SimpleNamespace(manifest={"hash": paper.summary["hash"]}, spec=paper.spec), paper.design)
     other = closed_loop_fmu(SimpleNamespace(manifest={"hash": "0" * 64}, spec=paper.spec), paper.design)
@@ -204,7 +204,7 @@ def test_zip_is_deterministic_and_guid_follows_the_code(paper, tmp_path) -> None
 
 
 def test_model_description_writer_refuses_inconsistent_variables() -> None:
-    from mascot.codegen.fmu_xml import Variable, model_description
+    from mascot.deploy.fmu.model_description import Variable, model_description
 
     def md(variables):
         return model_description(model_name="m", identifier="m", guid="{g}", description="", generation_tool="t",
@@ -224,7 +224,7 @@ def test_model_description_writer_refuses_inconsistent_variables() -> None:
 
 def test_fmu_sources_compile_warning_free(paper, tmp_path) -> None:
     """The FMUs' own C (not CasADi's, checked elsewhere) under the strict warning set, as a source FMU importer."""
-    from mascot.codegen.build import compiler
+    from mascot.codegen.toolchain import compiler
 
     for e in paper.entries[:2]:
         src = Path(e["folder"]) / "sources"
@@ -240,7 +240,7 @@ def test_fmpy_builds_the_source_fmu_to_the_same_results(paper, tmp_path) -> None
     """The archive's sources/ are complete: FMPy's own build (CMake, its compiler flags) gives the same run."""
     from fmpy.build import build_platform_binary
 
-    from mascot.codegen.fmu_check import closed_loop_names
+    from mascot.deploy.fmu.check import closed_loop_names
 
     src = tmp_path / "source-only"
     with zipfile.ZipFile(paper.files["closed_loop"]) as zf:
@@ -270,8 +270,8 @@ def _fmu_signals(path: Path, names: list[str], T: float, dt: float, **start) -> 
 @pytest.mark.parametrize("which, T", [("paper", 0.5), ("chain3", 0.02)])
 @pytest.mark.parametrize("method", ["rk4", "rk45"])
 def test_closed_loop_fmu_reproduces_simulate_backend_c(request, which, T, method) -> None:
-    from mascot.codegen.csim import simulate_c
-    from mascot.codegen.fmu_check import closed_loop_names, stack_signals
+    from mascot.simulate.compiled.backend import simulate_c
+    from mascot.deploy.fmu.check import closed_loop_names, stack_signals
     from mascot.simulate.sampling import output_step_for
 
     b = request.getfixturevalue(which)
@@ -288,7 +288,7 @@ def test_closed_loop_fmu_reproduces_simulate_backend_c(request, which, T, method
 
 
 def test_closed_loop_fmu_reproduces_the_casadi_backend(paper) -> None:
-    from mascot.codegen.fmu_check import closed_loop_names, stack_signals
+    from mascot.deploy.fmu.check import closed_loop_names, stack_signals
     from mascot.simulate.simulation import simulate
 
     T, h = 0.2, paper.design.simulation.step
@@ -300,8 +300,8 @@ def test_closed_loop_fmu_reproduces_the_casadi_backend(paper) -> None:
 
 def test_closed_loop_parameters_are_the_runtime_inputs(paper, tmp_path) -> None:
     """x0 and step set through FMPy's start values equal a design with that initial state, at that step."""
-    from mascot.codegen.csim import simulate_c
-    from mascot.codegen.fmu_check import closed_loop_names, stack_signals
+    from mascot.simulate.compiled.backend import simulate_c
+    from mascot.deploy.fmu.check import closed_loop_names, stack_signals
     from mascot.design.loader import load_design
 
     text = paper.design.text.replace("initial_state = [5, 5, 5, 0, 0, 0]", "initial_state = [4, 5, 5, 0, 0, 0.5]")
@@ -320,7 +320,7 @@ def test_closed_loop_parameters_are_the_runtime_inputs(paper, tmp_path) -> None:
 
 def test_closed_loop_divergence_is_an_error_at_the_simulators_sample(chain3) -> None:
     """chain3 leaves state_limit = 1e6 near 0.03 s: doStep returns fmi2Error there, with a message; no crash."""
-    from mascot.codegen.csim import simulate_c
+    from mascot.simulate.compiled.backend import simulate_c
 
     ref = simulate_c(chain3.design, 0.1, 1e-4, output_step=1e-3, project=chain3.out, loop=chain3.spec.loop)
     assert ref.diverged
@@ -357,7 +357,7 @@ def test_closed_loop_divergence_is_an_error_at_the_simulators_sample(chain3) -> 
 
 def _plant_step(b: Built, H: float) -> ca.Function:
     """One RK4 step of size H of every plant (1), u held: (t, X, U) -> X+ (CasADi plant Functions, design's p)."""
-    from mascot.codegen.inputs import runtime_inputs
+    from mascot.simulate.compiled.runtime_inputs import runtime_inputs
     from mascot.symbolic.plant import plant_function
 
     d, sp = b.design, b.spec
@@ -392,7 +392,7 @@ def _measurements(b: Built, X: np.ndarray, t: float, leader) -> list[np.ndarray]
 
 def _fmu_loop(b: Built, T: float, H: float) -> tuple[np.ndarray, np.ndarray]:
     """The controller FMUs (FMPy's FMU2Slave) in a Jacobi loop with the plants: states X_k and controls U_k."""
-    from mascot.codegen.inputs import runtime_inputs
+    from mascot.simulate.compiled.runtime_inputs import runtime_inputs
     from mascot.symbolic.closed_loop import leader_function
 
     sp, leader, plant = b.spec, leader_function(b.design), _plant_step(b, H)
@@ -428,8 +428,8 @@ def _fmu_loop(b: Built, T: float, H: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _casadi_loop(b: Built, T: float, H: float) -> tuple[np.ndarray, np.ndarray]:
     """The same loop with the CasADi controller Functions: u, xi+ = step(x, xn, yd, xi, H); xi(0) = init."""
-    from mascot.codegen.inputs import runtime_inputs
-    from mascot.codegen.update import update_expressions
+    from mascot.simulate.compiled.runtime_inputs import runtime_inputs
+    from mascot.codegen.discrete_update import update_expressions
     from mascot.symbolic.closed_loop import leader_function
 
     sp, leader, plant = b.spec, leader_function(b.design), _plant_step(b, H)
@@ -469,7 +469,7 @@ def test_controller_fmus_in_a_loop_reproduce_the_casadi_controllers(request, whi
 
 def test_controller_fmu_loop_approaches_the_continuous_closed_loop(paper) -> None:
     """The sampled-data loop differs from `mascot simulate --backend c` by O(H): halving H halves the deviation."""
-    from mascot.codegen.csim import simulate_c
+    from mascot.simulate.compiled.backend import simulate_c
 
     T, h = 0.1, paper.design.simulation.step
     sp = paper.spec

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-LAYERS = ["kernel", "design", "symbolic", "verify", "simulate", "codegen", "sweep", "reports", "mascot"]
+LAYERS = ["kernel", "design", "symbolic", "verify", "codegen", "simulate", "deploy", "sweep", "reports", "mascot"]
 
 
 def _module_name(path: Path) -> str:

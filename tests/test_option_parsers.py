@@ -49,7 +49,7 @@ def _interrupt(*args, **kwargs):
 #: The first expensive step of each command, replaced by a Ctrl-C (module docstring); attributes that a
 #: rewrite removes are simply added, so the list can only make the test faster, never wrong.
 HEAVY = [("mascot.simulate_cmd", "_FigureProcess"), ("mascot.symbolic.closed_loop", "build_closed_loop"),
-         ("mascot.report_cmd", "_SynthesisProcess"), ("mascot.codegen.generate", "generate_project"),
+         ("mascot.report_cmd", "_SynthesisProcess"), ("mascot.simulate.compiled.project", "generate_project"),
          ("mascot.sweep.run", "_run_dask"), ("mascot.sweep.run", "_run_serial"),
          ("mascot.simulate.refute", "refute"), ("mascot.verify.synth.constants", "synth_constants"),
          ("mascot.verify.synth.gains", "synth_gains"), ("casadi", "nlpsol"), ("cvxpy", "Problem.solve")]

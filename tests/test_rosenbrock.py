@@ -1,4 +1,5 @@
-"""Tests of the compiled Rosenbrock method (templates/mascot_ros.h, mascot.codegen.jacobian).
+"""Tests of the compiled Rosenbrock method (simulate/compiled/templates/rosenbrock_*.h and sparse_lu.h, joined
+into mascot_ros.h; mascot.simulate.compiled.jacobian_blocks).
 
 References, each independent of the code under test: the compiled fixed-step RK4 at a fine
 step (another algorithm, validated against the CasADi backend in tests/test_csim.py); the
@@ -13,15 +14,18 @@ from __future__ import annotations
 import json
 import struct
 import subprocess
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mascot.codegen.build import cached_build, compiler, have_compiler
-from mascot.codegen.csim import ROSENBROCK, run_simulator, simulate_c
-from mascot.codegen.inputs import runtime_inputs, write_inputs
+from mascot.codegen.generated_files import template_text
+from mascot.simulate.compiled.build_cache import cached_build
+from mascot.simulate.compiled.project import SIMULATOR_TEMPLATES
+from mascot.codegen.toolchain import compiler, have_compiler
+from mascot.simulate.compiled.simulator_process import ROSENBROCK, run_simulator
+from mascot.simulate.compiled.backend import simulate_c
+from mascot.simulate.compiled.runtime_inputs import runtime_inputs, write_inputs
 from mascot.design.loader import load_design
 from mascot.symbolic.closed_loop import build_closed_loop
 
@@ -151,8 +155,8 @@ static casadi_real mascot_net_p[1] = {0};
 @pytest.fixture(scope="module")
 def prothero_robinson(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("pr")
-    for name in ("mascot_sim.c", "mascot_dopri.h", "mascot_ros.h"):
-        (d / name).write_text(resources.files("mascot.codegen").joinpath("templates", name).read_text())
+    for name, parts in SIMULATOR_TEMPLATES.items():  # the project's files, from the package's templates
+        (d / name).write_text(template_text("mascot.simulate.compiled", parts))
     (d / "mascot_network.h").write_text(_NETWORK.replace("%LAMBDA%", repr(_LAMBDA)))
     (d / "mascot_inputs.h").write_text(_INPUTS)
     subprocess.run([*compiler().split(), "-O2", "-std=c99", "-ffp-contract=off", "mascot_sim.c", "-lm", "-o",

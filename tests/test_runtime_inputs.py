@@ -1,4 +1,4 @@
-"""Runtime inputs of the compiled simulator (mascot.codegen.inputs, .build's structure cache).
+"""Runtime inputs of the compiled simulator (mascot.simulate.compiled.runtime_inputs, .build's structure cache).
 
 Designs that differ only in initial states and plant-only parameters (here the
 disturbance phases of examples/jin2023_uav_phases.toml) must generate the same
@@ -19,10 +19,12 @@ import pytest
 import tomli_w
 import tomllib
 
-from mascot.codegen.build import cache_root, cached_build, have_compiler
-from mascot.codegen.csim import simulate_c
-from mascot.codegen.generate import RUNTIME_FILES, code_text, generate_project
-from mascot.codegen.inputs import read_inputs, runtime_inputs, write_inputs
+from mascot.simulate.compiled.build_cache import cache_root, cached_build
+from mascot.codegen.toolchain import have_compiler
+from mascot.simulate.compiled.backend import simulate_c
+from mascot.simulate.compiled.project import RUNTIME_FILES, generate_project
+from mascot.codegen.generated_files import code_text
+from mascot.simulate.compiled.runtime_inputs import read_inputs, runtime_inputs, write_inputs
 from mascot.kernel.errors import SolverError
 from mascot.design.loader import load_design, loads_design
 from mascot.simulate.simulation import simulate

@@ -166,7 +166,7 @@ def test_report_refuses_an_output_that_is_a_link_even_with_force(tmp_path):
 @needs_links
 @pytest.mark.parametrize("name", ["Makefile", "mascot_model.c", "mascot_codegen.json", "libmascot.a"])
 def test_codegen_refuses_a_link_inside_the_output_folder(tmp_path, name):
-    from mascot.codegen.generate import generate_project
+    from mascot.simulate.compiled.project import generate_project
     from mascot.design.loader import load_design
 
     victim = _victim(tmp_path)
@@ -240,8 +240,9 @@ def test_codegen_build_refuses_a_link_planted_deep_in_the_output_folder(tmp_path
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     """A generated project of the feasible design, with its target folder and FMU folders (no build)."""
-    from mascot.codegen.generate import generate_project
-    from mascot.codegen.targets import get_target, write_target
+    from mascot.simulate.compiled.project import generate_project
+    from mascot.deploy.targets.boards import get_target
+    from mascot.deploy.targets.image import write_target
     from mascot.design.loader import load_design
 
     root = tmp_path_factory.mktemp("planted")
@@ -250,7 +251,7 @@ def generated(tmp_path_factory):
     write_target(gen, get_target("cortex-m4f"))
     fmu = None
     if importlib.util.find_spec("fmpy") is not None:
-        from mascot.codegen.fmu import write_fmus
+        from mascot.deploy.fmu.writer import write_fmus
 
         fmu = write_fmus(gen, design)
     return design, gen, fmu
@@ -269,18 +270,18 @@ def test_a_link_planted_after_generation_is_refused_right_before_make(tmp_path, 
     try:
         with pytest.raises(UsageError) as info:
             if planted == "build/lib":
-                from mascot.codegen.validate import validate_project
+                from mascot.deploy.validation import validate_project
 
                 validate_project(design, out, gen, 0.01, 4, None, True, True)
             elif planted == "target/build":
-                from mascot.codegen.target_run import run_target
-                from mascot.codegen.targets import get_target
+                from mascot.deploy.targets.qemu_run import run_target
+                from mascot.deploy.targets.boards import get_target
 
                 run_target(gen, get_target("cortex-m4f"))
             else:
                 if fmu is None:
                     pytest.skip("needs FMPy")
-                from mascot.codegen.fmu import build_fmus
+                from mascot.deploy.fmu.writer import build_fmus
 
                 build_fmus(out, fmu)
         assert info.value.option == "-o" and f"{out / planted} is a symbolic link" in str(info.value)

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mascot.codegen.build import cached_build, have_compiler
-from mascot.codegen.csim import simulate_c
+from mascot.simulate.compiled.build_cache import cached_build
+from mascot.codegen.toolchain import have_compiler
+from mascot.simulate.compiled.backend import simulate_c
 from mascot.design.loader import load_design
 from mascot.symbolic.closed_loop import build_closed_loop
 

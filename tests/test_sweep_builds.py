@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.codegen.build import have_compiler
+from mascot.codegen.toolchain import have_compiler
 from mascot.sweep import expand, loads_sweep, parse_key, run_sweep
 from mascot.sweep.builds import SimBuild, prepare_simulator, runtime_key
 from mascot.sweep.cases import _plant_only
@@ -135,7 +135,7 @@ def test_a_shipped_simulator_runs_without_the_cache(tmp_path, monkeypatch):
     folder = build.folder()
     assert folder.is_relative_to(tmp_path / "tmp") and os.access(folder / "mascot_sim", os.X_OK)
     assert build.folder() == folder  # written once
-    from mascot.codegen.csim import simulate_c
+    from mascot.simulate.compiled.backend import simulate_c
     from mascot.design.loader import load_design
 
     res = simulate_c(load_design(PHASES), 0.05, 1e-4, variant="tracking", project=folder)

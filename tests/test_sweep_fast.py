@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.codegen.build import cached_build, have_compiler
-from mascot.codegen.csim import SIGNALS, BatchRun, read_raw, run_batch, run_simulator
-from mascot.codegen.inputs import runtime_inputs, write_inputs
+from mascot.simulate.compiled.build_cache import cached_build
+from mascot.codegen.toolchain import have_compiler
+from mascot.simulate.compiled.raw_trajectory import SIGNALS, read_raw
+from mascot.simulate.compiled.simulator_process import BatchRun, run_batch, run_simulator
+from mascot.simulate.compiled.runtime_inputs import runtime_inputs, write_inputs
 from mascot.kernel.errors import DesignError
 from mascot.design.loader import load_design, loads_design
 from mascot.sweep import expand, loads_sweep
@@ -265,7 +267,7 @@ def test_the_method_must_be_one_of_the_backend() -> None:
 
 
 def test_a_c_only_method_without_a_compiler_is_refused_before_any_case(tmp_path, monkeypatch) -> None:
-    import mascot.codegen.build as build_mod
+    import mascot.codegen.toolchain as build_mod
     from mascot.sweep import run_sweep
 
     monkeypatch.setattr(build_mod, "have_compiler", lambda: False)

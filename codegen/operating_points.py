@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import ControllerSpec, CodegenSpec
+from .project_spec import ControllerSpec, CodegenSpec
 
 __all__ = ["operating_point", "random_inputs"]
 

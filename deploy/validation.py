@@ -2,7 +2,7 @@
 
 Controller (:func:`validate_controllers`): every distinct controller's compiled
 ``_eval`` (u, ξ̇), ``_xi0`` (ξ(0)) and ``_update`` (u, ξ⁺ at the design's step) are
-called through ctypes on ``samples`` random inputs (:func:`.samples.random_inputs`) and
+called through ctypes on ``samples`` random inputs (:func:`mascot.codegen.operating_points.random_inputs`) and
 compared with the CasADi Functions they were generated from. The figure is
 max over inputs k and output components c of |C − CasADi| / max(1, max_k |CasADi_c|):
 the largest difference relative to each component's scale. Double builds must stay
@@ -31,9 +31,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .samples import random_inputs
-from .spec import CodegenSpec
-from .update import update_expressions
+from mascot.codegen.operating_points import random_inputs
+from mascot.codegen.project_spec import CodegenSpec
+from mascot.codegen.discrete_update import update_expressions
 
 __all__ = ["validate_project", "CONTROLLER_TOL", "FLOAT_CONTROLLER_TOL", "SIMULATION_TOL", "DEFAULT_HORIZON", "validate_controllers", "validate_simulation", "check_validation",
            "deviation"]
@@ -182,7 +182,7 @@ def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step
     from mascot.simulate.sampling import output_step_for
     from mascot.simulate.simulation import simulate
     from mascot.symbolic.closed_loop import build_closed_loop
-    from .csim import simulate_c
+    from mascot.simulate.compiled.backend import simulate_c
 
     h = float(step if step is not None else design.simulation.step)
     full = design.simulation.t_final
@@ -217,7 +217,7 @@ def validate_project(design, project: Path, gen, horizon: float | None, samples:
 
     from mascot.kernel.files import refuse_links_below
 
-    from .build import make
+    from mascot.codegen.toolchain import make
 
     refuse_links_below(project, option="-o")  # again right before make: nothing it writes goes through a link
     make(project, ("all", "shared"))

@@ -3,9 +3,9 @@
 Read-only (``static const``) data only: sizes, the neighbour lists in compressed sparse
 row form (agent i's neighbours are ``mascot_net_col[mascot_net_row_ptr[i] ..
 mascot_net_row_ptr[i+1]-1]``, 0-based, increasing), per agent its controller, init and
-plant Functions and its kind's Jacobian block with that block's sparsity (:mod:`.jacobian`,
+plant Functions and its kind's Jacobian block with that block's sparsity (:mod:`.jacobian_blocks`,
 for the Rosenbrock method), its offsets in w and in the runtime parameter table (the initial
-states and parameter values are runtime inputs: ``mascot_inputs.h``, :mod:`.inputs`),
+states and parameter values are runtime inputs: ``mascot_inputs.h``, :mod:`.runtime_inputs`),
 the design's default horizon and step, and work sizes as the maximum of the generated
 ``SZ_*`` macros. The
 simulator's cost per right-hand side is one controller and one plant call per agent
@@ -14,25 +14,13 @@ plus one copy of y_j per edge.
 
 from __future__ import annotations
 
-from . import naming
-from .functions import WorkSize
-from .jacobian import jacobian_kinds
-from .spec import CodegenSpec
+from mascot.codegen import naming
+from mascot.codegen.c_literals import c_double, c_table
+from mascot.codegen.functions import WorkSize
+from mascot.codegen.project_spec import CodegenSpec
+from .jacobian_blocks import jacobian_kinds
 
-__all__ = ["network_header", "c_double", "c_table"]
-
-
-def c_double(v: float) -> str:
-    """``v`` as a C double literal that round-trips (``repr``; ``1.0``, not ``1``)."""
-    r = repr(float(v))
-    return r if ("." in r or "e" in r or "inf" in r or "nan" in r) else r + ".0"
-
-
-def c_table(values, per_line: int = 8) -> str:
-    """C initialiser text ``{...}`` of ``values`` (strings), ``per_line`` a line; ``{0}`` when empty."""
-    vals = list(values) or ["0"]
-    rows = [", ".join(vals[k:k + per_line]) for k in range(0, len(vals), per_line)]
-    return "{\n  " + ",\n  ".join(rows) + "\n}"
+__all__ = ["network_header"]
 
 
 def _max(names: list[str], kind: str) -> str:
@@ -94,7 +82,7 @@ def network_header(spec: CodegenSpec, sizes: dict[str, WorkSize], step: float, t
 typedef int (*mascot_net_fn)(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 typedef const casadi_int* (*mascot_net_sparsity_fn)(casadi_int i);
 typedef struct {{
-  mascot_net_fn ctrl, init, plant, jac; /* jac: (t, x, xi, xn, yd, ydot, p) -> (J, ft), mascot.codegen.jacobian */
+  mascot_net_fn ctrl, init, plant, jac; /* jac: (t, x, xi, xn, yd, ydot, p) -> (J, ft), mascot.simulate.compiled.jacobian_blocks */
   mascot_net_fn z1;                     /* (x, xn[, yd]) -> (z1): the consensus error (16) */
   mascot_net_sparsity_fn jac_sparsity;  /* its output sparsities (CasADi compressed column) */
   int pinned, x_off, xi_off, nxi, p_off; /* p_off: the plant's parameters in mascot_net_p */

@@ -7,10 +7,10 @@ Two figures, both from FMPy (PyPI ``fmpy``, the ``[fmu]`` extra):
    values, units and the model structure. Passed when no archive has a problem.
 2. ``fmpy.simulate_fmu`` on the closed-loop FMU (its default method rk4 at the design's
    step, output every :func:`~mascot.simulate.sampling.output_step_for` seconds) against
-   the compiled simulator run by :func:`.csim.simulate_c` (what ``mascot simulate
+   the compiled simulator run by :func:`mascot.simulate.compiled.backend.simulate_c` (what ``mascot simulate
    --backend c`` runs) on the same step and grid: y, u and z^1 compared with
-   :func:`.validate.deviation` (per component, relative to its largest magnitude).
-   Tolerance :data:`FMU_TOL`, the simulation tolerance of :mod:`.validate`.
+   :func:`mascot.deploy.validation.deviation` (per component, relative to its largest magnitude).
+   Tolerance :data:`FMU_TOL`, the simulation tolerance of :mod:`mascot.deploy.validation`.
 
 The controller FMUs are validated by (1); driving them in a loop with a plant is the
 test suite's job (``tests/test_fmu.py``: against the same sampled-data loop computed with
@@ -25,10 +25,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .validate import SIMULATION_TOL, deviation
+from mascot.deploy.validation import SIMULATION_TOL, deviation
 
 if TYPE_CHECKING:
-    from .generate import Generated
+    from mascot.simulate.compiled.project import Generated
 
 __all__ = ["FMU_TOL", "check_fmus", "closed_loop_names", "stack_signals"]
 
@@ -55,7 +55,7 @@ def check_fmus(design, fmu: dict, project: Path, horizon: float | None, gen: Gen
     ----------
     design : Design
     fmu : dict
-        :func:`.fmu.build_fmus`'s result.
+        :func:`.writer.build_fmus`'s result.
     project : Path
         The built project (its ``mascot_sim``, the reference).
     horizon : float or None
@@ -77,8 +77,8 @@ def check_fmus(design, fmu: dict, project: Path, horizon: float | None, gen: Gen
     """
     from mascot.kernel.errors import UsageError
     from mascot.simulate.sampling import output_step_for
-    from .csim import simulate_c
-    from .fmu import INSTALL_HINT
+    from mascot.simulate.compiled.backend import simulate_c
+    from .writer import INSTALL_HINT
 
     try:
         import fmpy

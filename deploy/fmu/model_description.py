@@ -8,7 +8,7 @@
 reference, causality, variability, initial, start value, unit and description; the
 structure's indices (1-based positions in ``ModelVariables``) and the outputs'
 dependencies are derived here from the variables' names, so the XML and the C value
-references (:mod:`.fmu_spec`) come from one list.
+references (:mod:`.interface`) come from one list.
 
 The text is deterministic: attribute order as written, reals as ``repr`` (shortest
 round-trip), no date (``generationDateAndTime`` is optional and left out, so the same

@@ -2,7 +2,7 @@
 
 ``mascot codegen DESIGN --fmu -o DIR`` (:func:`write_fmus`) writes, beside the C project,
 one folder per FMU under ``DIR/fmu/<modelIdentifier>/`` in the layout of an unpacked FMU:
-``modelDescription.xml`` (:mod:`.fmu_xml`, variables from :mod:`.fmu_spec`) and
+``modelDescription.xml`` (:mod:`.model_description`, variables from :mod:`.interface`) and
 ``sources/`` (everything the binary is compiled from: the FMU's C file of ``templates/``,
 ``fmu_common.h``, ``fmu_config.h``, copies of the generated project's files it needs, a
 wrapper per CasADi file, and the FMI 2.0 headers ``fmi2Functions.h``,
@@ -29,19 +29,19 @@ import platform
 import shutil
 import sys
 import zipfile
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mascot.kernel.errors import DesignError, UsageError
 from mascot.kernel.files import refuse_links_below, write_file
-from . import naming
-from .fmu_spec import FmuSpec, closed_loop_fmu, controller_fmu, unit_wrapper
-from .fmu_xml import model_description
+from mascot.codegen import naming
+from mascot.codegen.generated_files import template_text
+from .interface import FmuSpec, closed_loop_fmu, controller_fmu, unit_wrapper
+from .model_description import model_description
 
 if TYPE_CHECKING:
     from mascot.design.model import Design
-    from .generate import Generated
+    from mascot.simulate.compiled.project import Generated
 
 __all__ = ["FMU_DIR", "PLATFORM", "FMI_HEADERS", "MAX_CONTROLLER_FMUS", "INSTALL_HINT", "FMU_CFLAGS", "fmi_headers",
            "check_fmu_design", "check_platform", "fmu_specs", "write_fmus", "build_fmus", "zip_fmu"]
@@ -110,8 +110,7 @@ def fmu_specs(gen: Generated, design: Design) -> tuple[list[FmuSpec], str | None
 
 
 def _template(name: str) -> str:
-    text = resources.files("mascot.codegen").joinpath("templates", name).read_text(encoding="utf-8")
-    return text.replace("@@GENERATOR@@", naming.GENERATOR_VERSION)
+    return template_text("mascot.deploy.fmu", name, {"GENERATOR": naming.GENERATOR_VERSION})
 
 
 def _folder(path: Path) -> Path:
@@ -156,7 +155,7 @@ def write_fmus(gen: Generated, design: Design) -> dict:
     Parameters
     ----------
     gen : Generated
-        The project just generated from ``design`` (:func:`.generate.generate_project`).
+        The project just generated from ``design`` (:func:`mascot.simulate.compiled.project.generate_project`).
     design : Design
 
     Returns
@@ -206,7 +205,7 @@ def write_fmus(gen: Generated, design: Design) -> dict:
 
 
 def _tool() -> str:
-    from .generate import versions_line
+    from mascot.codegen.generated_files import versions_line
 
     return versions_line()
 
@@ -230,7 +229,7 @@ def build_fmus(project: Path, fmu: dict, *, force: bool = True) -> dict:
     BuildError
         make or the compiler failed.
     """
-    from .build import make
+    from mascot.codegen.toolchain import make
 
     refuse_links_below(Path(project), option="-o")  # right before make: no FMU's binaries/ is a link
     check_platform()

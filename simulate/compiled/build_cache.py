@@ -1,20 +1,19 @@
-"""Compiling a generated project, and the build cache.
+"""The build cache of compiled projects: one built project per structure.
 
-:func:`make` runs the project's Makefile (GNU make and the system C compiler, ``$CC`` or
-``cc``). :func:`cached_build` keeps one built project per *structure* under the cache
+:func:`cached_build` keeps one built project per *structure* under the cache
 folder :func:`cache_root`: ``$MASCOT_CACHE`` if set, else ``$XDG_CACHE_HOME/mascot`` or
 ``~/.cache/mascot``. Two keys, both with the compiler, flags and generator version
 (:func:`build_hash`):
 
-- the design key (:func:`.generate.project_hash`: design text, variant, switches, real
+- the design key (:func:`.project.project_hash`: design text, variant, switches, real
   type): ``by-design/<key>`` names the built folder, so a design seen before costs
   one file read;
-- the structure key (:func:`.generate.structure_hash`, the generated sources without
-  the runtime inputs of :mod:`.inputs`): the folder ``c-<key>`` itself. A new design
+- the structure key (:func:`.project.structure_hash`, the generated sources without
+  the runtime inputs of :mod:`.runtime_inputs`): the folder ``c-<key>`` itself. A new design
   is generated (about 0.4 s for the paper example) to learn it; designs that differ
   only in initial states and plant-only parameters share the folder and are never
   compiled twice. Their own values reach the simulator at run time (``-i``,
-  :func:`.csim.simulate_c`); the folder's ``mascot_inputs.h`` holds those of the
+  :func:`.backend.simulate_c`); the folder's ``mascot_inputs.h`` holds those of the
   first design that built it.
 
 A build is made in a temporary folder beside its final place and renamed into it when
@@ -26,18 +25,13 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
-from mascot.kernel.errors import BuildError
-from . import naming
+from mascot.codegen import naming
+from mascot.codegen.toolchain import CFLAGS, compiler, make
 
-__all__ = ["BuildError", "CFLAGS", "cache_root", "compiler", "have_compiler", "run_tool", "make", "build_hash",
-           "cached_build"]
-
-#: Flags of cached builds (never -ffast-math; the Makefile adds -std=c99 -fPIC -ffp-contract=off).
-CFLAGS = "-O2"
+__all__ = ["cache_root", "build_hash", "cached_build"]
 
 
 def cache_root() -> Path:
@@ -47,50 +41,6 @@ def cache_root() -> Path:
         return Path(env).expanduser()
     xdg = os.environ.get("XDG_CACHE_HOME")
     return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "mascot"
-
-
-def compiler() -> str | None:
-    """The C compiler to use: ``$CC`` if it is on PATH, else ``cc`` or ``gcc``; None if none is."""
-    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if cand and shutil.which(cand.split()[0]):
-            return cand
-    return None
-
-
-def have_compiler() -> bool:
-    """A C compiler and make are on PATH."""
-    return compiler() is not None and shutil.which("make") is not None
-
-
-def run_tool(cmd: list[str], cwd: Path | None, timeout: float, what: str) -> subprocess.CompletedProcess:
-    """Run the external program ``cmd`` (never through a shell); raise :class:`BuildError` naming ``what``.
-
-    A failure says the program, its exit code, the folder (absolute) and the last line of
-    its output (stderr, else stdout), the line that usually says why.
-    """
-    where = Path(cwd).resolve() if cwd is not None else Path.cwd()
-    try:
-        p = subprocess.run(cmd, cwd=where, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired as exc:
-        raise BuildError(f"{what} timed out after {timeout:.0f} s in {where}") from exc
-    except OSError as exc:  # the program is missing or cannot run
-        raise BuildError(f"{what} could not be started in {where}: {exc.strerror or exc}") from exc
-    if p.returncode != 0:
-        lines = (p.stderr or "").strip().splitlines() or (p.stdout or "").strip().splitlines()
-        raise BuildError(f"{what} failed (exit {p.returncode}) in {where}: {lines[-1] if lines else 'no output'}")
-    return p
-
-
-def make(project: Path, targets: tuple[str, ...] = ("all",), cflags: str | None = None, jobs: int = 2,
-         timeout: float = 600.0) -> str:
-    """Run ``make`` in ``project`` (any folder, relative or absolute); return its output. Raises BuildError on failure."""
-    cc = compiler()
-    if cc is None or shutil.which("make") is None:
-        raise BuildError("no C compiler (cc, gcc, clang or $CC) or no make on PATH")
-    cmd = ["make", f"-j{max(1, jobs)}", f"CC={cc}", *targets]
-    if cflags is not None:
-        cmd.append(f"CFLAGS={cflags}")
-    return run_tool(cmd, project, timeout, f"make {' '.join(targets)}").stdout
 
 
 def build_hash(source_hash: str, cflags: str) -> str:
@@ -121,7 +71,7 @@ def cached_build(design, *, variant: str | None = None, observer: bool = True, n
     ----------
     design : Design
     variant, observer, network, real
-        As :func:`.generate.generate_project`.
+        As :func:`.project.generate_project`.
     targets : tuple of str
         Make targets the folder must have built.
     cflags : str
@@ -132,9 +82,9 @@ def cached_build(design, *, variant: str | None = None, observer: bool = True, n
     Path
         A complete build whose structure is ``design``'s (see the module docstring: its
         default runtime inputs may be another design's; pass ``design``'s with
-        :func:`.inputs.write_inputs` and ``mascot_sim -i``).
+        :func:`.runtime_inputs.write_inputs` and ``mascot_sim -i``).
     """
-    from .generate import generate_project, project_hash
+    from .project import generate_project, project_hash
 
     root = cache_root()
     index = root / "by-design" / build_hash(project_hash(design, variant, observer, network, real), cflags)[:24]

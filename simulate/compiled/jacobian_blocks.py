@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import casadi as ca
 
-from . import naming
-from .spec import CodegenSpec
+from mascot.codegen import naming
+from mascot.codegen.project_spec import CodegenSpec
 
 __all__ = ["jacobian_kinds", "jacobian_expressions", "leader_dot_expressions", "register_jacobians", "JAC_INPUTS",
            "JAC_OUTPUTS"]

@@ -4,7 +4,7 @@ The compiled simulator (``mascot_sim``) takes two things from the design at run 
 instead of compiling them in: every agent's initial state x_i(0) and the values of
 its plant-only parameters (:func:`mascot.symbolic.plant.plant_parameters`: the
 parameters only Δf and d use, e.g. disturbance phases). Designs that differ only in
-those share one build (:func:`mascot.codegen.build.cached_build`), which is what lets
+those share one build (:func:`mascot.simulate.compiled.build_cache.cached_build`), which is what lets
 a Monte Carlo sweep compile once.
 
 ``mascot_inputs.h`` (:func:`inputs_header`) holds the generating design's values as
@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import naming
-from .network_c import c_double, c_table
-from .spec import CodegenSpec
+from mascot.codegen import naming
+from mascot.codegen.c_literals import c_double, c_table
+from mascot.codegen.project_spec import CodegenSpec
 
 __all__ = ["RuntimeInputs", "runtime_inputs", "write_inputs", "read_inputs", "inputs_header"]
 

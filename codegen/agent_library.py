@@ -8,7 +8,7 @@ layout, u, the internal-state derivatives), the work sizes (from the generated
 - ``<ctrl>_eval(x, xn, yd, xi, u, dxi, iw, w)``: the control law and ξ̇;
 - ``<ctrl>_xi0(x, xn, yd, xi0, iw, w)``: the documented initial internal state;
 - ``<ctrl>_update(x, xn, yd, xi, h, u, iw, w)``: u at the start of the step and ξ
-  advanced in place by one step of :mod:`.update`.
+  advanced in place by one step of :mod:`.discrete_update`.
 
 ``yd`` is ignored (may be NULL) by controllers of agents that are not pinned. The
 wrappers keep their argument pointer arrays on the stack, allocate nothing, write no
@@ -22,8 +22,8 @@ from mascot.design.values import agent_ranges
 
 from .ctext import PRECISION_BLOCK
 from .functions import WorkSize
-from .spec import ControllerSpec, CodegenSpec
-from .update import METHOD, RK4_STABILITY
+from .project_spec import ControllerSpec, CodegenSpec
+from .discrete_update import METHOD, RK4_STABILITY
 
 __all__ = ["agent_header", "agent_source", "PAPER", "table_name"]
 

@@ -1,7 +1,14 @@
-"""The test program of a target image: a fixed input sequence, the C that replays it, the CasADi reference.
+"""The test image of a target: the ``target/`` folder, a fixed input sequence, the C that replays it, the
+CasADi reference.
+
+:func:`write_target` adds the folder ``target/`` to a generated project: the
+freestanding test image (``templates/startup.c`` with the vector table, ``templates/mps2.ld``,
+newlib with semihosting for output), its test program and data (below) and a
+``Makefile`` (``templates/Makefile.in``) that also builds the same test program for the
+host (``test_host``).
 
 For every distinct controller c the sequence is ``steps`` measurements (x, xn, yd) drawn
-once on the host (:func:`.samples.random_inputs`, seed 17: centre +/- max(1, |centre|)
+once on the host (:func:`mascot.codegen.operating_points.random_inputs`, seed 17: centre +/- max(1, |centre|)
 around its first agent's t = 0 point), rounded to the build's ``casadi_real`` and written
 into ``test_data.h`` as exact literals. ``test_main.c`` computes ξ(0) with ``_xi0`` from
 the first measurement, then calls ``_update`` (the discrete update of docs/codegen.md,
@@ -11,7 +18,7 @@ target prints exactly what it computed). The same file is compiled for the host
 (``test_host``, the reference of the same precision) and, with ``-DMASCOT_TARGET``,
 for the target, where it also measures the stack high-water mark of one ``_update``
 (the stack below the caller painted with a pattern) and the SysTick ticks of all
-updates (instructions under ``qemu -icount shift=0``, :mod:`.target_run`).
+updates (instructions under ``qemu -icount shift=0``, :mod:`.qemu_run`).
 
 :func:`casadi_reference` replays the same sequence through the double CasADi step
 Function: the figure "max error vs CasADi".
@@ -19,15 +26,24 @@ Function: the figure "max error vs CasADi".
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
-from .example import literal
-from .samples import random_inputs
-from .spec import CodegenSpec
-from .update import update_expressions
+from mascot.codegen import naming
+from mascot.codegen.discrete_update import update_expressions
+from mascot.codegen.example import literal
+from mascot.codegen.generated_files import template_text
+from mascot.codegen.operating_points import random_inputs
+from mascot.codegen.project_spec import CodegenSpec
+from mascot.kernel.errors import UsageError
+from .boards import TARGET_DIR, Target
 
-__all__ = ["STEPS", "SEED", "input_sequence", "test_data_header", "test_main_source", "casadi_reference"]
+__all__ = ["STEPS", "SEED", "input_sequence", "test_data_header", "test_main_source", "casadi_reference",
+           "write_target"]
+
+_PACKAGE = "mascot.deploy.targets"
 
 STEPS = 100
 SEED = 17
@@ -67,7 +83,7 @@ def test_data_header(spec: CodegenSpec, real: str, step: float, steps: int = STE
 
 
 _PRELUDE = r"""/* test_main.c: replays test_data.h through every distinct controller's _update and prints the
- * results as bit patterns (see mascot.codegen.target_image). Host and target build of the same file. */
+ * results as bit patterns (see mascot.deploy.targets.image). Host and target build of the same file. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -201,3 +217,30 @@ def casadi_reference(spec: CodegenSpec, real: str, step: float, steps: int = STE
             xis.append(xi)
         out[cs.index] = {"xi0": xi0, "u": np.array(us), "xi": np.array(xis)}
     return out
+
+
+def write_target(gen, target: Target, steps: int = STEPS) -> list[str]:
+    """Write ``target/`` into the generated project ``gen`` (:class:`mascot.simulate.compiled.project.Generated`); return its files.
+
+    The files are relative to the project folder (``target/Makefile``, ...).
+    """
+    from mascot.kernel.files import write_file
+
+    folder = Path(gen.out_dir) / TARGET_DIR
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        raise UsageError(f"{folder} exists and is not a folder", option="-o")
+    folder.mkdir(exist_ok=True)
+    spec = gen.spec
+    ctrl_src = " ".join(f"{naming.ctrl_file(cs.index)}.c" for cs in spec.controllers)
+    subs = {"GENERATOR": naming.GENERATOR_VERSION, "TARGET": target.name, "MACHINE": target.machine,
+            "CPU_FLAGS": target.cpu_flags, "CTRL_SRC": ctrl_src}
+    texts = {
+        "Makefile": template_text(_PACKAGE, "Makefile.in", subs),
+        "mps2.ld": template_text(_PACKAGE, "mps2.ld", subs),
+        "startup.c": template_text(_PACKAGE, "startup.c", subs),
+        "test_main.c": test_main_source(spec),
+        "test_data.h": test_data_header(spec, gen.real, gen.manifest["step"], steps),
+    }
+    for name, text in texts.items():
+        write_file(folder / name, text, option="-o", replace=gen.force)
+    return [f"{TARGET_DIR}/{name}" for name in texts]

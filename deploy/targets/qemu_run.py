@@ -1,6 +1,6 @@
 """Building and running a target test image, and what ``--build --target`` reports.
 
-:func:`run_target` runs ``make`` in the project's ``target/`` folder (:mod:`.targets`),
+:func:`run_target` runs ``make`` in the project's ``target/`` folder (:mod:`.image`),
 runs ``test_host`` (the host build of the test program, the same precision) and the
 image in ``qemu-system-arm -machine <board> -icount shift=0`` with semihosting, and
 compares. Figures, per distinct controller:
@@ -8,7 +8,7 @@ compares. Figures, per distinct controller:
 - ``target_vs_host``: max over steps and components of |target - host| / max(1, max |host|)
   over ξ(0), u and ξ⁺ of every step, and whether every value is bit-identical;
 - ``vs_casadi``: the same figure for the target against the double CasADi step
-  Function on the same (rounded) sequence (:func:`.target_image.casadi_reference`);
+  Function on the same (rounded) sequence (:func:`.image.casadi_reference`);
 - ``flash`` / ``ram``: ``arm-none-eabi-size`` of the controller's object
   ``mascot_ctrl<c>.o`` (text; data + bss: 0, the generated code writes no global), and
   the caller-owned memory of one agent: ξ, the work arrays (``SZ_W`` reals, ``SZ_IW``
@@ -40,9 +40,9 @@ import numpy as np
 
 from mascot.kernel.errors import BuildError
 from mascot.kernel.files import refuse_links_below
-from .build import run_tool as _run
-from .target_image import casadi_reference
-from .targets import TARGET_DIR, Target, missing_tools
+from mascot.codegen.toolchain import run_tool as _run
+from .image import casadi_reference
+from .boards import TARGET_DIR, Target, missing_tools
 
 __all__ = ["TARGET_TOL", "run_target", "parse_output", "CALIBRATION_INSNS"]
 

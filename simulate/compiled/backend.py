@@ -1,0 +1,197 @@
+"""The compiled closed-loop simulator as a simulation backend (``mascot simulate --backend c``).
+
+:func:`simulate_c` builds (or takes from the cache, :func:`.build_cache.cached_build`) the
+generated ``mascot_sim`` of the design's structure, runs it on the design's runtime
+inputs (initial states and plant-only parameters, :mod:`.runtime_inputs`, ``-i``) with the
+step, output spacing and number of samples of the Python RK4 backend, reads the raw
+trajectory it writes (:func:`.raw_trajectory.read_raw`; layout in ``templates/simulator.c`` and
+``docs/codegen.md``: per sample t, w and the controls u, which the simulator computes
+with the generated controllers) and converts it into the same
+:class:`~mascot.simulate.trajectory.SimulationResult` as :func:`mascot.simulate.simulation.simulate`:
+the samples are cut before the first non-finite or over-limit one with the same
+rules, and y, y^d, z^1 are evaluated from w with the closed loop's ``outputs``
+Function, so metrics, figures and ``trajectory.npz`` are produced by the same code for
+both backends.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from mascot.kernel.errors import DesignError, UsageError
+from ..sampling import sample_grid
+from ..simulation import TOLERANCES, agent_of, bad_sample_message, finish_result
+from ..trajectory import SimulationResult
+from .raw_trajectory import DEFAULT_SIGNALS, RawRun
+from .simulator_process import ROSENBROCK, SimulatorProcess, run_simulator, simulator_command
+
+__all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "SIGNALS_ONLY", "StartedRun",
+           "start_c", "simulate_c"]
+
+#: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
+#: adaptive Dormand-Prince 5(4) (templates/dormand_prince.h: scipy RK45's error control) and
+#: the adaptive Rosenbrock method Rodas5P (templates/rosenbrock_*.h, sparse_lu.h: the sparse closed-loop
+#: Jacobian, the same error control; chosen by measurement, docs/codegen.md).
+METHODS = ("rk4", "rk45", "rodas5p")
+#: The adaptive methods (they take ``rtol`` and ``atol``; ``step`` only sets the output grid).
+ADAPTIVE = ("rk45", "rodas5p")
+
+
+def adaptive_options(method: str, rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> dict:
+    """The keyword arguments of :func:`run_simulator` for ``method``: rtol, atol and method when it is adaptive, else none."""
+    return {"rtol": rtol, "atol": atol, "method": method} if method in ADAPTIVE else {}
+
+
+#: The record of a run without its states (``simulate_c(states=False)``): what metrics and figures read.
+SIGNALS_ONLY = ("u", "y", "yd", "z1")
+
+
+def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step: float, state_limit: float,
+                    method: str, step: float, start: float) -> SimulationResult:
+    """The :class:`SimulationResult` of a run recorded with :data:`SIGNALS_ONLY` (w with no columns).
+
+    A run stopped at a bad sample (status 1) ends before it, and its message names the
+    component and value the simulator reported, as :func:`~mascot.simulate.simulation.finish_result`
+    words them from w.
+    """
+    N, m = len(design.agents), design.system.dim
+    K = raw.t.size
+    diverged, diverged_at, agent, message = False, None, None, ""
+    if raw.status == 1 and K > 0:
+        K -= 1
+        diverged, diverged_at = True, K * output_step
+        if raw.bad is not None:
+            comp, value = raw.bad
+            agent = agent_of(loop, comp)
+            message = bad_sample_message(comp, value, diverged_at, state_limit)
+    elif raw.status == 3:
+        diverged, diverged_at = True, K * output_step
+        message = "mascot_sim: evaluation error"
+    res = SimulationResult(t=np.arange(K) * output_step, w=np.zeros((K, 0)), y=raw.y[:K].reshape(K, N, m),
+                           yd=raw.yd[:K], z1=raw.z1[:K].reshape(K, N, m), u=raw.u[:K].reshape(K, N, design.system.inputs),
+                           diverged=diverged, diverged_at=diverged_at, diverged_agent=agent, method=method,
+                           step=float(step if method == "rk4" else output_step), steps=raw.steps,
+                           wall_time=time.perf_counter() - start, interrupted=interrupted, output_step=output_step,
+                           message=message)
+    return replace(res, evaluations=raw.evals, counts=dict(raw.counts))
+
+
+class StartedRun:
+    """A compiled run started ahead (:func:`start_c`): its temporary folder and process."""
+
+    def __init__(self, design, t_final: float, step: float, *, project: Path, output_step: float | None,
+                 method: str, state_limit: float, rtol: float, atol: float, states: bool = True) -> None:
+        from .runtime_inputs import runtime_inputs, write_inputs
+
+        self.output_step, self.every, self.samples = sample_grid(t_final, step, output_step)
+        self.key = (t_final, step, output_step, method, state_limit, bool(states))
+        self.project = Path(project)
+        self.start = time.perf_counter()
+        self._tmp = tempfile.TemporaryDirectory(prefix="mascot-csim-")
+        tmp = Path(self._tmp.name)
+        inputs = write_inputs(tmp / "inputs.bin", runtime_inputs(design))
+        tol = adaptive_options(method, rtol, atol)
+        signals = DEFAULT_SIGNALS if states else SIGNALS_ONLY
+        cmd = simulator_command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
+                       max(1, 5000 // self.every), tol.get("rtol"), tol.get("atol"), inputs, method, signals)
+        shape = (len(design.agents), design.system.dim)
+        self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape)
+
+    def wait(self, progress: Callable[[float], None] | None) -> tuple[RawRun, bool]:
+        try:
+            return self.process.wait(progress)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the process (if it still runs) and remove the temporary folder."""
+        self.process.terminate()
+        self._tmp.cleanup()
+
+
+def start_c(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
+            method: str = "rk4", state_limit: float = 1e6, rtol: float = TOLERANCES["rtol"],
+            atol: float = TOLERANCES["atol"], states: bool = True) -> StartedRun:
+    """Start the compiled run of :func:`simulate_c` now; pass the handle as its ``started`` to finish it.
+
+    The caller must :meth:`StartedRun.close` a handle it does not finish (``try``/``finally``).
+    """
+    if method not in METHODS:
+        raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
+                         option="--method")
+    return StartedRun(design, t_final, step, project=project, output_step=output_step, method=method,
+                      state_limit=state_limit, rtol=rtol, atol=atol, states=states)
+
+
+def simulate_c(design, t_final: float, step: float, *, variant: str | None = None, observer: bool = True,
+               network: bool = True, output_step: float | None = None, progress: Callable[[float], None] | None = None,
+               state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
+               rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"],
+               started: StartedRun | None = None, states: bool = True) -> SimulationResult:
+    """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
+
+    ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend), ``"rk45"``
+    (adaptive Dormand-Prince) or ``"rodas5p"`` (adaptive Rosenbrock with the sparse
+    closed-loop Jacobian), the adaptive ones with ``rtol``, ``atol`` (``step`` then only
+    sets the grid).
+    ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
+    ``project`` (optional): a built project folder of the same options and structure
+    (default: the cache's); it runs on ``design``'s own initial states and plant-only
+    parameters, whatever defaults the project was generated with.
+    ``started`` (optional): the same run started ahead by :func:`start_c` (then only waited for).
+    ``states`` False: the simulator writes only u, y, y^d and z¹ (:data:`SIGNALS_ONLY`), the
+    result's w has no columns, and a run that stops at a bad sample is cut there with the
+    component and value the simulator reports (the rule of the full-state path).
+    """
+    from mascot.symbolic.closed_loop import build_closed_loop
+    from .build_cache import cached_build
+    from .runtime_inputs import runtime_inputs, write_inputs
+
+    if method not in METHODS:
+        raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}", option="--method")
+    if started is not None:
+        if started.key != (t_final, step, output_step, method, state_limit, bool(states)) or \
+                (project is not None and Path(project) != started.project):
+            started.close()
+            raise ValueError("simulate_c: the started run has other options than this call")
+        if loop is None:
+            loop = build_closed_loop(design, variant, observer=observer, network=network)
+        output_step, start = started.output_step, started.start
+        raw, interrupted = started.wait(progress)
+    else:
+        output_step, every, samples = sample_grid(t_final, step, output_step)
+        start = time.perf_counter()
+        if project is None:
+            project = cached_build(design, variant=variant, observer=observer, network=network)
+        if loop is None:
+            loop = build_closed_loop(design, variant, observer=observer, network=network)
+        with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
+            tol = adaptive_options(method, rtol, atol)
+            inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
+            raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
+                                             state_limit, progress, max(1, 5000 // every), inputs=inputs,
+                                             signals=None if states else SIGNALS_ONLY,
+                                             shape=(len(design.agents), design.system.dim), **tol)
+    if not states:
+        return _signals_result(design, loop, raw, interrupted, output_step=output_step, state_limit=state_limit,
+                               method=method, step=step, start=start)
+    W = raw.w
+    if W.shape[1] != loop.size:
+        raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")
+    nu = len(loop.layout) * design.system.inputs
+    if raw.u is not None and raw.u.shape[1] != nu:
+        raise DesignError(f"the simulator writes {raw.u.shape[1]} controls per sample, the closed loop has {nu}")
+    diverged, diverged_at, agent, message = False, None, None, ""
+    if raw.status == 3:
+        diverged, diverged_at = True, W.shape[0] * output_step
+        message = "mascot_sim: evaluation error"
+    res = finish_result(loop, W, output_step=output_step, state_limit=state_limit, diverged=diverged,
+                        diverged_at=diverged_at, agent=agent, message=message, method=method, step=step,
+                        steps=raw.steps, start=start, interrupted=interrupted, U=raw.u)
+    return replace(res, evaluations=raw.evals, counts=dict(raw.counts))

@@ -1,0 +1,50 @@
+#ifndef MASCOT_SIM_LIBRARY
+static mascot_ros_counts mascot_ros_last; /* the counts of the last run (reported on exit) */
+static long mascot_ros_lu_nnz = 0, mascot_ros_j_nnz = 0;
+
+/* the whole run: samples s = 1..samples at s * dt; returns the status of mascot_sim.c (3 also when out of memory) */
+static int mascot_ros_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double dt, long samples, double rtol,
+                          double atol, double limit, long progress, const mascot_ros_coef* co, mascot_sim_work* k) {
+  static mascot_ros_work d;
+  static casadi_real out[NW];
+  static mascot_ros_sys S;
+  mascot_ros_counts* n = &mascot_ros_last;
+  double t = 0, h, done, t_end = (double)samples * dt;
+  long s = 1, j;
+  int status = 0;
+  if (mascot_ros_setup(&S)) {
+    fprintf(stderr, "mascot_sim: out of memory for the sparse Jacobian\n");
+    mascot_ros_free(&S);
+    return 3;
+  }
+  mascot_ros_j_nnz = S.nnz;
+  mascot_ros_lu_nnz = S.fnnz;
+  if (mascot_sim_rhs(0, w, d.f0, k)) status = 3;
+  n->evals = 1;
+  if (!status && mascot_dp_select_step(0, w, d.f0, rtol, atol, co->q, &h, k, d.ynew, d.y, d.tmp)) status = 3;
+  if (!status) n->evals++;
+  if (!status) hd->step = h;
+  while (!status && s <= samples) {
+    if (mascot_ros_step(t, t_end, w, rtol, atol, co, &h, &done, &S, k, &d, n) ||
+        mascot_sim_rhs(t + done, d.ynew, d.f1, k)) { status = 3; break; }
+    n->evals++;
+    hd->steps++;
+    if (s <= samples && (double)s * dt < t + done) mascot_ros_coefficients(co, &d);
+    for (; s <= samples && (double)s * dt <= (t + done) * (1 + 1e-12); ++s) {
+      double ts = (double)s * dt;
+      if (ts >= t + done) for (j = 0; j < NW; ++j) out[j] = d.ynew[j];
+      else mascot_ros_dense(w, (ts - t) / done, co, &d, out);
+      if ((status = mascot_sim_record(f, ts, out, k))) break;
+      hd->samples++;
+      if (mascot_sim_bad(out, limit)) { status = 1; break; }
+      if (progress > 0 && s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }
+    }
+    if (status) break;
+    for (j = 0; j < NW; ++j) { w[j] = d.ynew[j]; d.f0[j] = d.f1[j]; }
+    t += done;
+    if (mascot_sim_stop) status = 2;
+  }
+  mascot_ros_free(&S);
+  return status;
+}
+#endif /* MASCOT_SIM_LIBRARY */
