@@ -150,7 +150,7 @@ CasADi run costs about 17 µs per agent-step, over 0.138 s instead of 170 s of r
 def report_horizon(design, work: float = VALIDATION_WORK) -> float:
     """The comparison horizon for a report: :data:`DEFAULT_HORIZON`, shortened to ``work``
     steps × states of the CasADi run (a multiple of the output step, at least one)."""
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
 
     h, T = float(design.simulation.step), min(DEFAULT_HORIZON, float(design.simulation.t_final))
     steps = max(1, int(work // max(1, design.state_size)))
@@ -167,7 +167,7 @@ def check_validation(design, horizon: float | None = DEFAULT_HORIZON, step: floa
     ``horizon`` None: the design's whole horizon. The refusal names ``option`` when given.
     """
     from mascot.simulate.run_size import check_runs
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
 
     h = float(step if step is not None else design.simulation.step)
     T = design.simulation.t_final if horizon is None else min(float(horizon), design.simulation.t_final)
@@ -179,7 +179,7 @@ def validate_simulation(design, *, horizon: float | None = DEFAULT_HORIZON, step
                         variant: str | None = None, observer: bool = True, network: bool = True,
                         project: Path | None = None) -> dict:
     """Run both backends on the same grid and compare (see the module docstring)."""
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
     from mascot.simulate.simulation import simulate
     from mascot.symbolic.closed_loop import build_closed_loop
     from mascot.simulate.compiled.backend import simulate_c

@@ -3,12 +3,15 @@
 The errors, safe files, limits and lazy exports every layer uses are in :mod:`mascot.kernel`.
 
 - :mod:`.schema`: the file's structure as pydantic models (unknown keys are errors).
-- :mod:`.loader`: a file or text -> a resolved :class:`~.model.Design`, every value checked
-  against the dimensions (:func:`load_design`, :func:`loads_design`).
-- :mod:`.model`: the resolved design as frozen dataclasses, per agent.
+- :mod:`.loader`: a file or text -> a resolved :class:`~.resolved.Design`
+  (:func:`load_design`, :func:`loads_design`).
+- :mod:`.resolver`: the resolution, every value checked against the dimensions; the
+  per-agent ``[observer]``, ``[network]``, ``[analysis]`` in :mod:`.sections`.
+- :mod:`.size_limits`: what a design may ask for (agents, order, dimensions, rules, states).
+- :mod:`.resolved`: the resolved design as frozen dataclasses, per agent.
 - :mod:`.values`: gains, numbers and per-subsystem tables, validated with key paths.
 - :mod:`.expressions`: the whitelisting parser of design-file expressions into CasADi SX.
-- :mod:`.models`: the agent models (1): F_i^q, G_i^q, built in or from expressions.
+- :mod:`.agent_models`: the agent models (1): F_i^q, G_i^q, built in or from expressions.
 - :mod:`.graphs`: adjacency from a matrix, an edge list or a generator; pinning.
 - :mod:`.graph_structure`: the graph structure Lemma 4 needs (symmetric, pinned components).
 - :mod:`.faults`: the ``[[faults]]`` schedule and the topologies it produces.
@@ -20,9 +23,9 @@ The errors, safe files, limits and lazy exports every layer uses are in :mod:`ma
 from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
-    "VARIANTS": ".model", "SystemSpec": ".model", "GraphSpec": ".model", "ObserverSpec": ".model",
-    "NetworkSpec": ".model", "AnalysisSpec": ".model", "AgentSpec": ".model", "SimulationSpec": ".model",
-    "Design": ".model",
+    "VARIANTS": ".resolved", "SystemSpec": ".resolved", "GraphSpec": ".resolved", "ObserverSpec": ".resolved",
+    "NetworkSpec": ".resolved", "AnalysisSpec": ".resolved", "AgentSpec": ".resolved", "SimulationSpec": ".resolved",
+    "Design": ".resolved",
     "load_design": ".loader", "loads_design": ".loader", "DEFAULT_DESIGN": ".loader", "MAX_FILE_BYTES": ".loader",
     "MAX_AGENTS": ".loader", "MAX_ORDER": ".loader", "MAX_DIM": ".loader", "MAX_OBSERVER_ORDER": ".loader",
     "MAX_RULES": ".loader", "MAX_STATE": ".loader", "MAX_STEPS": ".loader", "default_design_text": ".loader",
@@ -32,8 +35,8 @@ _EXPORTS = {
     "MAX_NODES": ".expressions", "MAX_DEPTH": ".expressions", "MAX_LITERAL": ".expressions",
     "MAX_EXPONENT": ".expressions", "check_name": ".expressions", "names_in": ".expressions",
     "parse_expression": ".expressions", "parse_vector": ".expressions", "parse_matrix": ".expressions",
-    "AgentModelSX": ".models", "BuiltinModel": ".models", "BUILTIN_MODELS": ".models", "build_model": ".models",
-    "model_expressions": ".models", "state_symbols": ".models", "expression_names": ".models",
+    "AgentModelSX": ".agent_models", "BuiltinModel": ".agent_models", "BUILTIN_MODELS": ".agent_models", "build_model": ".agent_models",
+    "model_expressions": ".agent_models", "state_symbols": ".agent_models", "expression_names": ".agent_models",
     "build_adjacency": ".graphs", "build_pinning": ".graphs", "GRAPH_KINDS": ".graphs",
     "graph_structure": ".graph_structure", "components": ".graph_structure", "validate_graph": ".graph_structure",
     "Fault": ".faults", "FAULT_KINDS": ".faults", "parse_faults": ".faults", "TopologyPhase": ".faults",

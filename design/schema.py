@@ -42,7 +42,7 @@ __all__ = [
     "format_key",
 ]
 
-from .model import VARIANTS
+from .resolved import VARIANTS
 
 #: A finite number (TOML integers are accepted where floats are expected).
 Number = Annotated[float, Field(allow_inf_nan=False)]

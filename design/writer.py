@@ -1,7 +1,7 @@
 """Writing designs: a loaded design's TOML document, edited per agent, back to TOML text.
 
 mascot never regenerates a design from its resolved form: it parses the text the
-:class:`~mascot.design.model.Design` was loaded from (``Design.text``, checked against its
+:class:`~mascot.design.resolved.Design` was loaded from (``Design.text``, checked against its
 SHA-256) with ``tomlkit``, applies :class:`Edit` objects to that document and writes it
 back with ``tomlkit``. Everything the edits do not change stays byte for byte, comments
 included. A changed value keeps its trailing comment, prefixed with what it was
@@ -37,7 +37,7 @@ import tomlkit
 from tomlkit.container import Container, OutOfOrderTableProxy
 from tomlkit.items import InlineTable, Item
 
-from .model import Design
+from .resolved import Design
 from mascot.kernel.errors import DesignError, UsageError
 from mascot.kernel.files import check_replaceable, write_file
 

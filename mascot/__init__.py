@@ -20,7 +20,7 @@ from mascot.kernel.lazy_exports import lazy_exports
 from mascot.kernel.version import __version__
 
 _EXPORTS = {
-    "Design": "mascot.design.model", "load_design": "mascot.design.loader", "loads_design": "mascot.design.loader",
+    "Design": "mascot.design.resolved", "load_design": "mascot.design.loader", "loads_design": "mascot.design.loader",
     "MascotError": "mascot.kernel.errors", "DesignError": "mascot.kernel.errors", "UsageError": "mascot.kernel.errors",
     "SolverError": "mascot.kernel.errors", "BuildError": "mascot.kernel.errors",
     "check_design": "mascot.verify.check", "CheckReport": "mascot.verify.check",
@@ -33,7 +33,7 @@ _EXPORTS = {
     "linearize": "mascot.simulate.linearize", "linearized_poles": "mascot.simulate.linearize",
     "compute_metrics": "mascot.simulate.metrics",
     "generate_project": "mascot.simulate.compiled.project", "run_sweep": "mascot.sweep.run",
-    "build_report": "mascot.reports.build",
+    "build_report": "mascot.reports.pdf",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -7,7 +7,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
 from mascot.design.claims import KNOWN_CLAIMS
 

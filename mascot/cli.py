@@ -94,7 +94,7 @@ def check(design: DesignArg = None, json_out: JsonOpt = False,
     from mascot.design.loader import load_design
     from mascot.verify.check import check_design
 
-    from .simulate_cmd import Screen
+    from .screen import Screen
 
     d = load_design(design)
     screen = Screen()
@@ -158,7 +158,8 @@ def simulate(
     Exit 0, 1 when a run diverged, 2 on bad input, 130 after Ctrl-C
     (the samples before it are written).
     """
-    from .simulate_cmd import print_simulate, run_simulate
+    from .simulate_cmd import run_simulate
+    from .simulate_view import print_simulate
 
     summary, code = run_simulate(design, variant=variant, observer=not no_observer, network=not no_network,
                                  t_final=t_final, step=step, method=method, out=out, force=force,
@@ -194,7 +195,7 @@ def report(
     (including a --sweep file that is missing or not a results file).
     """
     from .report_cmd import run_report
-    from .simulate_cmd import Screen
+    from .screen import Screen
 
     screen = Screen(quiet)  # its first line appears at the first phase, so a bad design prints only its error
     try:
@@ -260,7 +261,7 @@ def synth(
     Exit 0 found, 1 certified impossible for the given gains (or no gains within the
     caps), 2 bad input, 3 solver failure. See docs/synth.md.
     """
-    from .simulate_cmd import Screen
+    from .screen import Screen
     from .synth_cmd import print_synth, run_synth
 
     screen = Screen()  # every phase a line on stderr (on a terminal), with --json too

@@ -8,8 +8,6 @@ bad input, 3 on a solver failure. The JSON's ``status`` says the same in words.
 
 from __future__ import annotations
 
-import math
-
 from mascot.kernel.errors import UsageError
 from mascot.design.values import as_option_number
 
@@ -26,7 +24,7 @@ def run_refute(design_path, *, rate: str = "both", box: float = 1e6, starts: int
     """Run ``mascot refute``; return (summary, exit code).
 
     ``region_test``: the self-test of the region certificate's enclosures instead
-    (:func:`mascot.simulate.refute.refute_region`).
+    (:func:`mascot.simulate.refute_region.refute_region`).
     """
     from mascot.design.loader import load_design
     from mascot.simulate.refute import refute
@@ -42,7 +40,7 @@ def run_refute(design_path, *, rate: str = "both", box: float = 1e6, starts: int
         raise UsageError(f"must be between 1 and {MAX_SAMPLES}, found {samples}", option="--samples")
     design = load_design(design_path)
     rates = ("printed", "rigorous") if rate == "both" else (rate,)
-    from .simulate_cmd import Screen
+    from .screen import Screen
 
     screen = Screen(quiet)  # on a terminal, with or without --json: every phase a line on stderr
     try:
@@ -58,7 +56,7 @@ def run_refute(design_path, *, rate: str = "both", box: float = 1e6, starts: int
 
 
 def _region_test(design, starts: int, samples: int, seed: int, screen) -> tuple[dict, int]:
-    from mascot.simulate.refute import refute_region
+    from mascot.simulate.refute_region import refute_region
     from mascot.symbolic.error_coordinates import NotTriangular
     from mascot.verify.check import check_design
 

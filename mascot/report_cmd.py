@@ -30,11 +30,11 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     Independent work runs concurrently where that is safe: the synthesis section in a
     second process (``spawn``; CasADi is not thread-safe, processes are) while this one
     checks the design, simulates, audits and draws; the generated-code section and the
-    sections' figures stay here. With ``screen`` (:class:`mascot.simulate_cmd.Screen`)
+    sections' figures stay here. With ``screen`` (:class:`mascot.screen.Screen`)
     every phase shows a line: compiling the simulators, each simulation, the audit and
     figures after the runs of a variant, the synthesis, the generated code, the sweeps.
     (The typesetting and the graph figure run inside
-    :func:`mascot.reports.build.build_report`, which takes no status hook; they take
+    :func:`mascot.reports.pdf.build_report`, which takes no status hook; they take
     well under a second here.)
 
     Parameters
@@ -72,13 +72,14 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         On bad input (``--sweep`` for a results file that is missing or not one).
     """
     from mascot.design.loader import load_design
-    from mascot.reports.build import build_report, report_timestamp
+    from mascot.reports.pdf import build_report, report_timestamp
     from mascot.reports.sweep_section import read_results, sweep_section
     from mascot.kernel.files import check_replaceable, check_writable
     from mascot.reports.simulation_section import simulation_section
     from mascot.simulate.backends import check_backend, resolve_backend, run_work
 
-    from .simulate_cmd import Screen, sanitise
+    from .screen import Screen
+    from .simulate_cmd import sanitise
 
     from mascot.simulate.agent_selection import parse_agents
 

@@ -9,7 +9,7 @@ writes ``trajectory.npz`` (``trajectory_no_observer.npz``; float32 signals unles
 audits V̇ ≤ −κV + M (77) along the run with the observer (``lyapunov.png``, key ``lyapunov``
 of the summary) while a second process draws the figures, and returns the summary that
 ``--json`` prints and its exit code (0, 1 when a run diverged, 130 when interrupted).
-Every phase shows a line on a terminal (:class:`Screen`); ``quiet`` shows none.
+Every phase shows a line on a terminal (:class:`mascot.screen.Screen`); ``quiet`` shows none.
 Claims are decided only on the configuration they describe: with ``network=False``
 none is.
 """
@@ -29,10 +29,10 @@ from mascot.kernel.errors import DesignError, UsageError
 from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
-__all__ = ["run_simulate", "print_simulate", "sanitise", "default_out_dir", "Screen"]
+from .figure_process import FigureProcess, draw_figures, light
+from .screen import Screen
 
-#: A phase shorter than this (s) leaves no line on the screen once it is done.
-SHOW_AFTER = 1.0
+__all__ = ["run_simulate", "sanitise", "default_out_dir"]
 
 _BANDS = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
           "network_only_error_percent": "network_only"}
@@ -47,92 +47,6 @@ def sanitise(name: str) -> str:
 def default_out_dir(design_name: str, variant: str) -> Path:
     """``<design>-simulation/<variant>`` in the current folder, both sanitised: one folder per design."""
     return Path(f"{sanitise(design_name)}-simulation") / sanitise(variant)
-
-
-class Screen:
-    """The progress lines of one command on stderr (one rich display; nothing at all when ``quiet``).
-
-    Every phase gets a line with its name and elapsed time while it runs (a bar for a
-    simulation, a spinner otherwise); a phase that took less than :data:`SHOW_AFTER`
-    seconds is removed when it ends, longer ones stay, so the screen keeps where the
-    time went and is never silent for more than a moment. Like rich's own live displays,
-    it draws only on a terminal (``TTY_COMPATIBLE=1`` forces it): stderr piped to a file
-    or captured stays clean, errors aside.
-    """
-
-    def __init__(self, quiet: bool = False, console=None) -> None:
-        self.quiet = quiet
-        self._console = console
-        self._bar = None
-        self._start: dict[int, float] = {}
-
-    def _progress(self):
-        if self._bar is None and not self.quiet:
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
-            console = self._console or Console(stderr=True)
-            if not console.is_terminal:
-                self.quiet = True
-                return None
-            self._bar = Progress(SpinnerColumn(finished_text="✓"), TextColumn("{task.description}"), BarColumn(),
-                                 TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=console,
-                                 transient=False)
-            self._bar.start()
-        return self._bar
-
-    def start(self, label: str, total: float | None = None) -> int | None:
-        """Show a running phase (with ``total``: a bar of simulated time up to it); return its handle."""
-        bar = None if self.quiet else self._progress()
-        if bar is None:
-            return None
-        import time
-
-        task = bar.add_task(label, total=total, info="")
-        self._start[task] = time.perf_counter()
-        return task
-
-    def advance(self, task: int | None, t: float) -> None:
-        """Move a simulation's bar to the simulated time ``t``, s."""
-        if task is not None:
-            self._bar.update(task, completed=t, info=f"t = {t:.3f} s")
-
-    def done(self, task: int | None) -> None:
-        """End a phase: its line stays when it took :data:`SHOW_AFTER` s or more, else it goes."""
-        if task is None:
-            return
-        import time
-
-        bar = self._bar
-        if time.perf_counter() - self._start.pop(task, 0.0) < SHOW_AFTER:
-            bar.remove_task(task)
-        else:
-            total = bar.tasks[[t.id for t in bar.tasks].index(task)].total
-            bar.update(task, total=total or 1.0, completed=total or 1.0)
-            bar.stop_task(task)
-
-    @contextlib.contextmanager
-    def phase(self, label: str):
-        """A phase as a block: ``with screen.phase("Lyapunov audit"): ...``."""
-        task = self.start(label)
-        try:
-            yield
-        finally:
-            self.done(task)
-
-    def step(self, label: str) -> None:
-        """End the phase :meth:`step` started last, if any, and start ``label`` (for a callback that says
-        what it is doing now, e.g. ``mascot refute``'s search)."""
-        self.done(getattr(self, "_step", None))
-        self._step = self.start(label)
-
-    def close(self) -> None:
-        """Stop the display (the lines kept stay on the screen)."""
-        self.done(getattr(self, "_step", None))
-        self._step = None
-        if self._bar is not None:
-            self._bar.stop()
-            self._bar = None
 
 
 def _times(design, t_final: float | None, step: float | None) -> tuple[float, float]:
@@ -188,7 +102,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     ``agents`` (``--agents``: "3,17" or "all") picks the agents the figures draw
     (:mod:`mascot.simulate.agent_selection`; default all up to five, else pinned, worst, best).
     ``output_step`` (``--output-step``) spaces the samples (default
-    :func:`~mascot.simulate.sampling.output_step_for`, about 1e-3 s; a multiple of the step).
+    :func:`~mascot.simulate.output_grid.output_step_for`, about 1e-3 s; a multiple of the step).
     Before any run, what the runs would keep is estimated (:func:`mascot.simulate.run_size.check_runs`):
     every state only for the run the trajectory stores or the audit evaluates.
     """
@@ -216,7 +130,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     check_writable(out, option="--out", folder=True)  # before the runs, not after them
     configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer else [])
     # the figures are drawn in a second process while this one audits; it starts up during the runs
-    figures = _FigureProcess() if lyapunov and not design.faults else None
+    figures = FigureProcess() if lyapunov and not design.faults else None
     runs = []
     phases: dict[bool, list[tuple[float, float]]] = {}
     stopped = ""  # the phase a Ctrl-C stopped, when one did
@@ -337,7 +251,7 @@ the figure process starting meanwhile takes the second core and nothing was gain
 
 def _output_step(T: float, h: float, output_step: float | None) -> float:
     """The sample spacing of the runs: ``--output-step`` (validated, a multiple of the step) or the rule."""
-    from mascot.simulate.sampling import output_step_for, sample_grid
+    from mascot.simulate.output_grid import output_step_for, sample_grid
 
     if output_step is None:
         return output_step_for(T, h)
@@ -379,7 +293,7 @@ def _check_runs(design, T: float, h: float, dt: float, *, used: str, observer: b
 
 def _planned_samples(T: float, h: float, dt: float) -> int:
     """The samples of a run over T at step h, spaced dt, that is not stopped early (t = 0 included)."""
-    from mascot.simulate.sampling import sample_grid
+    from mascot.simulate.output_grid import sample_grid
 
     return sample_grid(T, h, dt)[2] + 1
 
@@ -445,91 +359,13 @@ def _deferred_interrupt():
         raise KeyboardInterrupt
 
 
-def _light(res):
-    """``res`` without its state w (the figures draw y, y^d, z¹, u only): cheap to send to another process."""
-    from dataclasses import replace
-
-    import numpy as np
-
-    return replace(res, w=np.zeros((res.t.size, 0)))
-
-
-def draw_figures(out: Path, res, comparison, title: str, model: str | None, bands: dict,
-                 window: tuple[float, float], agents: list | None = None, metrics=None) -> list[str]:
-    """Figs. 3-15 of a run into ``out`` (:func:`mascot.reports.figures.write_figures`); run in a second process.
-
-    Module level so that a ``spawn`` process can import it; returns the files' names.
-    """
-    from mascot.reports.figures import write_figures
-
-    paths = write_figures(out, res, title=title, comparison=comparison, model=model, bands=bands, window=window,
-                          agents=agents, metrics=metrics)
-    return [p.name for p in paths]
-
-
-def _figures_child(conn) -> None:
-    """The second process of :class:`_FigureProcess`: import, wait for the arguments, draw, send
-    ``(True, names)`` or ``(False, exception)``."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what a Ctrl-C stops, and ends this process
-    import mascot.reports.figures  # noqa: F401 - imported while the parent simulates
-
-    from .background import send_outcome
-
-    try:
-        args = conn.recv()
-    except EOFError:  # the parent needs no figures after all
-        conn.close()
-        return
-    send_outcome(conn, lambda: draw_figures(*args))
-
-
-class _FigureProcess:
-    """A ``spawn`` process, started now, that imports matplotlib and then runs :func:`draw_figures`.
-
-    :meth:`submit` sends the arguments, :meth:`result` waits, :meth:`stop` ends it. It is
-    started before the simulations so that its start-up (~0.7 s here) is not on the
-    critical path.
-    """
-
-    def __init__(self) -> None:
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, theirs = ctx.Pipe(duplex=True)
-        self._proc = ctx.Process(target=_figures_child, args=(theirs,), name="mascot-figures", daemon=True)
-        self._proc.start()
-        theirs.close()
-
-    def submit(self, *args) -> None:
-        """Send :func:`draw_figures`' arguments."""
-        self._conn.send(args)
-
-    def result(self) -> list[str]:
-        """The files' names; the child's exception is raised here."""
-        try:
-            ok, value = self._conn.recv()
-        except EOFError:
-            raise RuntimeError(f"the figure process ended with exit code {self._proc.exitcode}") from None
-        self._proc.join()
-        if not ok:
-            raise value
-        return value
-
-    def stop(self) -> None:
-        """End the child if it still runs (it is ours: by its handle), and close the pipe."""
-        if self._proc.is_alive():
-            self._proc.terminate()
-        self._proc.join()
-        self._conn.close()
-
-
 def _write(out: Path, design, runs, claims, summary: dict, backend: str = "python", *,
-           figures: _FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32",
+           figures: FigureProcess | None = None, screen: Screen | None = None, precision: str = "float32",
            force: bool = False) -> str:
     """Write the trajectories and ``metrics.json``, audit, draw the figures; return what a Ctrl-C stopped, or "".
 
     The trajectories and ``metrics.json`` are written with Ctrl-C held until they are
-    complete. With ``figures`` (a started :class:`_FigureProcess`), the Lyapunov audit
+    complete. With ``figures`` (a started :class:`FigureProcess`), the Lyapunov audit
     (CasADi, this process) runs while the figures (matplotlib) are drawn in that second
     process (``spawn``: nothing of this process's CasADi state is shared), so the two
     take the time of the longer one on two cores; without it there is no audit and the
@@ -562,7 +398,7 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
                         "variant": loop.variant, "observer": bool(loop.observer), "network": bool(loop.network),
                         "layout": _layout_json(loop), "backend": backend}
                 keep = summary.get("trajectory_states", "stored") == "stored"
-                save_npz(res if keep else _light(res), out / fname, {**meta, "states_stored": keep}, option="--out",
+                save_npz(res if keep else light(res), out / fname, {**meta, "states_stored": keep}, option="--out",
                          precision=precision, replace=force)
             write_summary()
     except KeyboardInterrupt:  # held until the files above were complete
@@ -575,7 +411,7 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     from mascot.simulate.lyapunov_audit import thin_for_audit
 
     thinned = thin_for_audit(runs[0][1].t, runs[0][1].w) if figures is not None else None
-    runs[:] = [(lp, _light(r), m, f) for lp, r, m, f in runs]
+    runs[:] = [(lp, light(r), m, f) for lp, r, m, f in runs]
     loop, res, metrics, _ = runs[0]
     A = metrics.amplitude
     bands = {_BANDS[c.name]: c.claimed / 100.0 * A for c in claims}
@@ -623,76 +459,3 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     return stopped
 
 
-def _fmt(x, digits: int = 4) -> str:
-    return "—" if x is None else f"{x:.{digits}g}".replace("-", "−")
-
-
-def print_simulate(summary: dict, console=None) -> None:
-    """Print the summary of ``mascot simulate`` as rich tables."""
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
-
-    con = console or Console()
-    for run in [summary, summary.get("comparison")]:
-        if run is None:
-            continue
-        flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
-        backend = f" on the {summary.get('backend') or 'python'} backend"
-        con.print(f"[bold]{escape(run['design'])}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
-                  f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
-        if run["diverged"]:
-            agent = f", agent {run['diverged_agent']}" if run["diverged_agent"] else ""
-            con.print(f"[red]diverged at t = {_fmt(run['diverged_at'], 6)} s{agent}[/red]: {run['message']}")
-        if run["interrupted"]:
-            con.print("[yellow]interrupted: the files hold the samples before Ctrl-C[/yellow]")
-        m = run["metrics"]
-        t = Table(title=f"final window t ∈ [{_fmt(m['window'][0])}, {_fmt(m['window'][1])}] s, "
-                        f"leader amplitude A = {_fmt(m['amplitude'])}")
-        for col in ("agent", "|y − y^d| max", "% of A", "|z¹| max", "% of A", "peak |u| (whole run)"):
-            t.add_column(col, justify="right")
-        for i, row in enumerate(zip(m["tracking_error_final"], m["tracking_error_final_percent"],
-                                    m["consensus_error_final"], m["consensus_error_final_percent"],
-                                    m["peak_input"]), start=1):
-            t.add_row(str(i), *(_fmt(v) for v in row))
-        con.print(t)
-    lyap = summary.get("lyapunov")
-    if lyap and lyap.get("verdict"):
-        con.print(f"Theorem 1 verdict of the laws simulated (variant {summary['variant']}, observer "
-                  f"{'on' if summary['observer'] else 'off'}, networks {'on' if summary['network'] else 'off'}; "
-                  f"mascot check of the design as run): {lyap['verdict']}")
-        reg = lyap.get("region")
-        met = summary.get("metrics") or {}
-        if reg and met.get("tracking_error_final") and not summary.get("diverged"):
-            bound, sim = max(reg["tracking_bound"]), max(met["tracking_error_final"])
-            con.print(f"Certified ultimate tracking bound {_fmt(bound)} (every agent, from V ≤ {_fmt(reg['p_final'])}); "
-                      f"simulated final {_fmt(sim)}: the bound is {_fmt(bound / sim, 3)} times the simulated error"
-                      if sim > 0 else f"Certified ultimate tracking bound {_fmt(bound)}")
-    if lyap:
-        for c in lyap["checks"]:
-            state = "holds" if c["holds"] else f"violated on {100 * c['fraction_violated']:.3g} % of samples"
-            con.print(f"Lyapunov audit, {c['kappa_kind']} κ = {_fmt(c['kappa'])}: V̇ ≤ −κV + M "
-                      f"(M = {_fmt(c['M_used'])}{'' if c['M_known'] else ', unknown'}) {state}; "
-                      f"M required {_fmt(c['M_required'])}")
-        for note in lyap.get("notes", ()):
-            con.print(f"  note: {escape(note)}")
-    if summary["claims"]:
-        t = Table(title="claims (bounds: computed ≤ claimed)")
-        for col in ("claim", "claimed %", "computed %", ""):
-            t.add_column(col, justify="right")
-        for c in summary["claims"]:
-            t.add_row(c["name"], _fmt(c["claimed"]), _fmt(c["computed"]),
-                      "[green]agrees[/green]" if c["agrees"] else "[red]DISAGREES[/red]")
-        con.print(t)
-    if summary.get("stopped"):
-        con.print(f"[yellow]interrupted ({escape(summary['stopped'])}): {escape(summary['out'])} holds what was "
-                  "computed before Ctrl-C[/yellow]")
-    if summary.get("backend_reason"):
-        con.print(f"backend {summary['backend']} ({escape(summary['backend_reason'])})")
-    where = Path(summary["out"])
-    precision = summary.get("trajectory_precision")
-    con.print(f"wrote {escape(str(where))}" + ("" if where.is_absolute() else f" ({escape(str(where.resolve()))})")
-              + (": trajectories in float32, --full-trajectory keeps float64" if precision == "float32" else ""),
-              soft_wrap=True)  # one line, whatever the width: the path stays whole
-    if summary.get("trajectory_states", "stored") != "stored":
-        con.print(f"closed-loop states {escape(summary['trajectory_states'])}", soft_wrap=True)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.design.writer import diff, dumps, write_text
 from mascot.kernel.errors import SolverError, UsageError
 

@@ -1,11 +1,11 @@
 """PDF stability reports.
 
-- :mod:`.build`: runs what a report needs and compiles it with Typst (no partial PDF).
+- :mod:`.pdf`: runs what a report needs and compiles it with Typst (no partial PDF).
 - :mod:`.context`: the report's data as JSON for the template.
 - :mod:`.mathfmt`: numbers, matrices and design expressions as Typst math.
 - :mod:`.simulation_section`: the simulation section (runs, metrics, claims, Lyapunov audit).
-- :mod:`.figures`: the simulation figures (the paper's Figs. 3-15) of `mascot simulate`.
-- :mod:`.report_figures`: the report's condensed figures (small multiples, decimated).
+- :mod:`.paper_figures`: the simulation figures (the paper's Figs. 3-15) of `mascot simulate`.
+- :mod:`.small_multiples`: the report's condensed figures (small multiples, decimated).
 - :mod:`.graph_figure`, :mod:`.lyapunov_figure`: the graph and the Lyapunov audit drawn.
 - :mod:`.synthesis_section`: the synthesis section (constants, certificate, gains).
 - :mod:`.codegen_section`: the generated-code section (validation figures).
@@ -16,8 +16,8 @@
 from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
-    "build_report": ".build", "report_date": ".build", "report_timestamp": ".build",
-    "report_figures": ".report_figures", "envelope": ".report_figures", "symlog_ticks": ".report_figures",
+    "build_report": ".pdf", "report_date": ".pdf", "report_timestamp": ".pdf",
+    "report_figures": ".small_multiples", "envelope": ".small_multiples", "symlog_ticks": ".small_multiples",
     "prose": ".mathfmt", "num_column": ".mathfmt", "plain": ".mathfmt",
     "simulation_section": ".simulation_section",
     "codegen_text": ".codegen_section", "report_section": ".codegen_section",
@@ -26,7 +26,7 @@ _EXPORTS = {
     "sweep_section": ".sweep_section", "REQUIRED_COLUMNS": ".sweep_section", "WORST_ROWS": ".sweep_section",
     "report_context": ".context", "versions": ".context", "assumptions_from_text": ".context",
     "TOOL_CHOICES": ".context",
-    "write_figures": ".figures", "MODEL_LABELS": ".figures", "DPI": ".figures",
+    "write_figures": ".paper_figures", "MODEL_LABELS": ".paper_figures", "DPI": ".paper_figures",
     "draw_graph": ".graph_figure",
     "draw_lyapunov": ".lyapunov_figure",
     "num": ".mathfmt", "num_math": ".mathfmt", "matrix": ".mathfmt", "expression": ".mathfmt",

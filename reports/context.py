@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.model import Design
-from mascot.design.models import model_expressions
+from mascot.design.resolved import Design
+from mascot.design.agent_models import model_expressions
 from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
 from mascot.design.claims import KNOWN_CLAIMS
 from .mathfmt import expression, matrix, num, num_math, prose

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.values import figure_text
-from .report_figures import PAGE_WIDTH, envelope, symlog_ticks
+from .small_multiples import PAGE_WIDTH, envelope, symlog_ticks
 
 __all__ = ["draw_lyapunov"]
 
@@ -19,8 +19,8 @@ _LABELS = {"V_consensus": r"$\frac{1}{2}X^T\mathcal{L}(\tilde L)X$", "V_z": r"$\
 def draw_lyapunov(audit, path: Path, title: str) -> Path:
     """Two panels: V and its components (log scale); V̇ and −κV + M per κ (symlog), violations shaded.
 
-    Curves are decimated with :func:`.report_figures.envelope`; the symlog axis is labelled
-    by :func:`.report_figures.symlog_ticks` (labels never overlap).
+    Curves are decimated with :func:`.small_multiples.envelope`; the symlog axis is labelled
+    by :func:`.small_multiples.symlog_ticks` (labels never overlap).
     """
     import matplotlib
 

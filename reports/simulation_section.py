@@ -40,7 +40,7 @@ def check_runs(design, backend: str) -> None:
     or three results at a time).
     """
     from mascot.simulate.run_size import check_runs as check
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
 
     T, h = design.simulation.t_final, design.simulation.step
     check(design, T, h, output_step_for(T, h), [states for *_, states in planned_runs(design, backend)],
@@ -63,10 +63,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     from mascot.simulate.backends import simulate_design
     from mascot.simulate.fault_run import phase_metrics
     from mascot.simulate.metrics import claims_audit, compute_metrics
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
     from mascot.symbolic.closed_loop import build_closed_loop
 
-    from .report_figures import MODEL_LABELS, report_figures
+    from .small_multiples import MODEL_LABELS, report_figures
 
     T, h = design.simulation.t_final, design.simulation.step
     plan = planned_runs(design, backend)

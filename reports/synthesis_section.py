@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.verify.check import agent_list
 from .mathfmt import num
 

@@ -165,7 +165,7 @@ def simulate_design(design, *, variant: str | None = None, observer: bool = True
         With the HODO, with the RBF networks.
     t_final, step, output_step : float, optional
         Horizon, integration step (the grid for adaptive methods) and sample spacing, s
-        (default: the design's ``[simulation]`` and :func:`.sampling.output_step_for`).
+        (default: the design's ``[simulation]`` and :func:`.output_grid.output_step_for`).
     backend : {"auto", "python", "c"}
         ``"auto"``: :func:`resolve_backend` for this run.
     method : str
@@ -205,7 +205,7 @@ def simulate_design(design, *, variant: str | None = None, observer: bool = True
     ('python', 11)
     """
     from .run_size import check_runs
-    from .sampling import output_step_for
+    from .output_grid import output_step_for
 
     T = design.simulation.t_final if t_final is None else t_final
     h = design.simulation.step if step is None else step
@@ -263,7 +263,7 @@ def run_compiled_batch(project: Path, inputs: list[Path], folder: Path, *, t_fin
                        shape: tuple[int, int]) -> tuple[list, int]:
     """Run a built simulator once per runtime inputs file, all in one ``mascot_sim --batch`` process.
 
-    The runs take the sampling rule (:func:`.sampling.output_step_for`) and the method's
+    The runs take the sampling rule (:func:`.output_grid.output_step_for`) and the method's
     tolerances (:func:`.compiled.backend.adaptive_options`) of :func:`simulate_design`; each
     records ``signals`` (names of :data:`.compiled.raw_trajectory.SIGNALS`).
 
@@ -290,7 +290,7 @@ def run_compiled_batch(project: Path, inputs: list[Path], folder: Path, *, t_fin
     """
     from .compiled.backend import adaptive_options
     from .compiled.simulator_process import BatchRun, run_batch
-    from .sampling import output_step_for, sample_grid
+    from .output_grid import output_step_for, sample_grid
 
     if method not in C_METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(C_METHODS)}",

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from mascot.design.model import Design, GraphSpec
+from mascot.design.resolved import Design, GraphSpec
 from mascot.design.faults import topology_at
 from .metrics import compute_metrics
 from .simulation import simulate

@@ -36,9 +36,9 @@ import casadi as ca
 import numpy as np
 
 from mascot.kernel.errors import SolverError, UsageError
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 
-from .control_systems import SystemFunctions, scaled_design, system_functions
+from .system_functions import SystemFunctions, scaled_design, system_functions
 
 if TYPE_CHECKING:  # python-control is imported when a system is made (about 1 s)
     import control

@@ -267,7 +267,7 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
     """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
 
     ``report``: the :class:`~mascot.verify.check.CheckReport` of the design as ``loop`` runs it
-    (:meth:`~mascot.design.model.Design.as_run`: its variant and switches) when the caller has
+    (:meth:`~mascot.design.resolved.Design.as_run`: its variant and switches) when the caller has
     it already (default: :func:`~mascot.verify.check.check_design` of that; for the paper example a
     second check in one process takes about 10 ms, its cost is the first import of python-control).
     Runs longer than :data:`AUDIT_WORK` are audited on every k-th sample (:func:`audit_stride`)

@@ -16,7 +16,7 @@ values they bound there,
 B_i^q = −α̇_i^q the derivative of the virtual control the DSC filter (19) sees (66)-(67)
 (α = ᾱ + Υᾱ̇, since ε = ᾱ − α = −Υᾱ̇), D^{q(r)} the r-th total derivative of the
 compounded disturbance, W* the least-squares weights of (6), c = λ_max(Γ⁻¹) for the
-rigorous rate and 1 for the printed κ (:func:`mascot.verify.theorem1.ultimate_bounds`).
+rigorous rate and 1 for the printed κ (:func:`mascot.verify.m_constant.ultimate_bounds`).
 Any bound a design could give is at least these values, so a state with g > 0 breaks
 (77) for every admissible choice of B̄, β, ‖W*‖.
 
@@ -40,50 +40,18 @@ F. Jin, L. Chen, W. Sun, Y. Wang, IEEE Access 11 (2023) 104393-104404, eqs. (6),
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-__all__ = ["RateRefutation", "Refutation", "refute", "gap_function", "confirm_run", "EnclosureTest", "RegionTest",
-           "refute_region"]
+from .ipopt_search import Interrupts, finite, ipopt_starts
+
+__all__ = ["RateRefutation", "Refutation", "refute", "gap_function", "confirm_run"]
 
 #: g above this (relative to 1 + |V̇| + κV + M at the state) counts as a counterexample.
 REL_TOL = 1e-9
-
-
-class _Interrupts:
-    """Ctrl-C during IPOPT, kept: CasADi turns the KeyboardInterrupt raised in its iteration
-    callback into a warning and a finished (stopped) solve, so the interrupt would be lost and the
-    search would go on. Inside this block a SIGINT still stops the solve (the handler raises, as
-    Python's does) and is remembered; :meth:`check` raises it after the solver returns.
-    """
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        self.hit, self._previous = False, None
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
-        return self
-
-    def _handler(self, signum, frame):
-        self.hit = True
-        raise KeyboardInterrupt
-
-    def check(self) -> None:
-        if self.hit:
-            raise KeyboardInterrupt
-
-    def __exit__(self, *exc):
-        import signal
-
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-        return False
 
 
 @dataclass(frozen=True)
@@ -135,15 +103,10 @@ class RateRefutation:
 
     def to_json(self) -> dict:
         """The documented JSON object of ``mascot refute --json`` for this rate (strict JSON: null, never NaN)."""
-        return {"status": self.status, "refuted": self.refuted, "g": _finite(self.g), "t": _finite(self.t),
-                "state": [_finite(v) for v in self.state], "errors": {k: _finite(v) for k, v in self.errors.items()},
-                "V": _finite(self.V), "Vdot": _finite(self.Vdot), "M": _finite(self.M), "kappa": _finite(self.kappa),
+        return {"status": self.status, "refuted": self.refuted, "g": finite(self.g), "t": finite(self.t),
+                "state": [finite(v) for v in self.state], "errors": {k: finite(v) for k, v in self.errors.items()},
+                "V": finite(self.V), "Vdot": finite(self.Vdot), "M": finite(self.M), "kappa": finite(self.kappa),
                 "trajectory_confirms": self.trajectory_confirms, "note": self.note}
-
-
-def _finite(x) -> float | None:
-    """A number for strict JSON: None for NaN, ±inf and None."""
-    return None if x is None or not np.isfinite(float(x)) else float(x)
 
 
 @dataclass(frozen=True)
@@ -174,7 +137,7 @@ class Refutation:
         return "not refuted"
 
     def to_json(self) -> dict:
-        return {"design": self.design, "box": _finite(self.region), "starts": self.starts, "samples": self.samples,
+        return {"design": self.design, "box": finite(self.region), "starts": self.starts, "samples": self.samples,
                 "seed": self.seed, "status": self.status, "refuted": self.refuted,
                 "trajectory_note": self.trajectory_note,
                 "rates": {k: v.to_json() for k, v in self.rates.items()}}
@@ -183,13 +146,13 @@ class Refutation:
 def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Function:
     """``g(t, w) -> (g, V, Vdot, M)`` of the module docstring, as one CasADi Function (MX).
 
-    M is theorem1's one definition (:func:`mascot.verify.theorem1.m_contributions`) with
+    M is theorem1's one definition (:func:`mascot.verify.m_constant.m_contributions`) with
     each bound replaced by its signal's value at (t, w) (:mod:`.bounded_signals`), in the
-    smooth form :func:`~mascot.verify.theorem1.evaluate_M_squared`. ``design`` is the
+    smooth form :func:`~mascot.verify.m_constant.evaluate_M_squared`. ``design`` is the
     design as run (its variant and switches those of ``loop``).
     """
     from mascot.verify.proof_gaps import perturbations
-    from mascot.verify.theorem1 import evaluate_M_squared, m_contributions
+    from mascot.verify.m_constant import evaluate_M_squared, m_contributions
 
     from .bounded_signals import bounded_signals
 
@@ -352,25 +315,6 @@ def confirm_run(design, loop, gap: ca.Function, kappa: float, t0: float, w0: np.
     return (False, *shown)
 
 
-def _ipopt_starts(solver, gap, picks, cand_t, cand_w, lbx, ubx, interrupts: _Interrupts, say) -> list:
-    """IPOPT from each pick; (g, t, w) of every start that evaluates. A Ctrl-C ends the search (KeyboardInterrupt)."""
-    found = []
-    for n, k in enumerate(picks, 1):
-        say(n)
-        x0 = np.r_[cand_t[k], cand_w[k]]
-        try:
-            sol = solver(x0=x0, lbx=lbx, ubx=ubx)
-        except RuntimeError:  # a start that fails to evaluate: keep the others
-            interrupts.check()
-            continue
-        interrupts.check()  # CasADi ends a solve on Ctrl-C and returns: the interrupt is ours to raise
-        xs = np.asarray(sol["x"]).ravel()
-        gv = float(gap(xs[0], xs[1:])[0])
-        if np.isfinite(gv):
-            found.append((gv, float(xs[0]), xs[1:].copy()))
-    return found
-
-
 def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: float = 1e6, starts: int = 9,
            samples: int = 512, seed: int = 0, max_iter: int = 150,
            progress: Callable[[str], None] | None = None) -> Refutation:
@@ -453,8 +397,8 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
             "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-8})
         lbx = np.r_[0.0, -region * np.ones(loop.size)]
         ubx = np.r_[T, region * np.ones(loop.size)]
-        with _Interrupts() as interrupts:
-            found = _ipopt_starts(solver, gap, picks[:starts], cand_t, cand_w, lbx, ubx, interrupts,
+        with Interrupts() as interrupts:
+            found = ipopt_starts(solver, gap, picks[:starts], cand_t, cand_w, lbx, ubx, interrupts,
                                   lambda n: say(f"{rate} κ = {kappa:.6g}: IPOPT start {n}/{min(starts, len(picks))}"))
         for gv, tx, wx in found:
             if gv > best[0]:
@@ -473,110 +417,3 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
         out.rates[rate] = RateRefutation(rate, float(kappa), refuted, g, tb, wb, _errors(design, loop, lyap, tb, wb),
                                          V, Vd, M, confirms, note, curve)
     return out
-
-
-@dataclass(frozen=True)
-class EnclosureTest:
-    """The search for one signal inside Ω_p: the largest |s| found against the enclosure s̄(p)."""
-
-    kind: str
-    agent: int
-    subsystem: int
-    bound: float
-    found: float
-    t: float
-    exceeded: bool
-
-    def to_json(self) -> dict:
-        return {"kind": self.kind, "agent": self.agent, "subsystem": self.subsystem, "bound": _finite(self.bound),
-                "found": _finite(self.found), "ratio": _finite(self.found / self.bound) if self.bound else None,
-                "t": _finite(self.t), "exceeded": self.exceeded}
-
-
-@dataclass(frozen=True)
-class RegionTest:
-    """``mascot refute --region``: a search inside Ω_p for states where a signal exceeds its enclosure."""
-
-    level: float
-    level_kind: str
-    tests: tuple[EnclosureTest, ...]
-    samples: int
-    starts: int
-
-    @property
-    def refuted(self) -> bool:
-        """Some signal exceeds its computed supremum: the enclosure (hence the certificate) is wrong."""
-        return any(t.exceeded for t in self.tests)
-
-    def to_json(self) -> dict:
-        return {"level": _finite(self.level), "level_kind": self.level_kind, "refuted": self.refuted,
-                "samples": self.samples, "starts": self.starts, "signals": [t.to_json() for t in self.tests]}
-
-
-def refute_region(design, report, *, samples: int = 2000, starts: int = 3, seed: int = 0, horizon: float = 1e3,
-                  max_iter: int = 100, progress: Callable[[str], None] | None = None) -> RegionTest:
-    """Search Ω_p = {V ≤ p} for states where a bounded signal exceeds s̄(p) (a self-test of the enclosures).
-
-    p is the certified level p₀ of ``report`` (``check_design(design)``), or, without a
-    certified region, V₀ (V at the initial states). For each signal: ``samples`` states of
-    Ω_p (half on its boundary, t uniform in [0, ``horizon``]), then IPOPT from the best
-    ``starts`` of them on max |s(t, Ψ(t, ξ))|² subject to ½ξᵀ𝐖ξ ≤ p (exact gradients). A
-    value above s̄(p) (relative 10⁻⁹) refutes the enclosure. Signals that are constants (W*)
-    are exact and not searched.
-    """
-    from mascot.verify.region import _V0, region_model
-
-    say = progress or (lambda s: None)
-    model = region_model(design, report)
-    ec = model.coordinates
-    if report.region is not None and report.region.certified:
-        level, kind = float(report.region.p0), "p0"
-    else:
-        level, kind = float(_V0(model.lyap, model.loop)), "V0"
-    say(f"region test: the suprema at p = {level:.4g}")
-    sup = model.suprema([level])[:, 0]
-    rng = np.random.default_rng(seed)
-    n = ec.size
-    L = np.linalg.cholesky((ec.weight + ec.weight.T) / 2)
-    u = rng.standard_normal((samples, n))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    r = np.where(np.arange(samples) % 2 == 0, 1.0, rng.uniform(0, 1, samples) ** (1 / n))
-    xi = np.sqrt(2 * level) * r[:, None] * np.linalg.solve(L.T, u.T).T
-    ts = rng.uniform(0, horizon, samples)
-    zeta = ca.SX.sym("zeta", n)
-    Linv_T = np.linalg.inv(L.T)  # ξ = L⁻ᵀζ with |ζ|² ≤ 2p ⟺ ½ξᵀ𝐖ξ ≤ p
-    out = []
-    for j, c in enumerate(model.compiled):
-        if c.value is None:  # a constant: exact
-            out.append(EnclosureTest(c.kind, c.agent, c.subsystem, float(sup[j]), float(c.constant), 0.0, False))
-            continue
-        say(f"region test: {c.kind} of agent {c.agent}, q = {c.subsystem}")
-        vals = np.asarray(c.value.map(samples)(ts[None, :], xi.T), dtype=float)
-        norms = np.sqrt(np.sum(vals ** 2, axis=0))
-        norms = np.where(np.isfinite(norms), norms, -np.inf)
-        order = np.argsort(-norms)
-        best = (float(norms[order[0]]), float(ts[order[0]]))
-        expr = c.value(ec.t, ca.mtimes(ca.DM(Linv_T), zeta))
-        nlp = {"x": ca.vertcat(ec.t, zeta), "f": -ca.sumsqr(expr), "g": ca.sumsqr(zeta)}
-        solver = ca.nlpsol("mascot_region_test", "ipopt", nlp, {
-            "ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": int(max_iter), "ipopt.sb": "yes",
-            "ipopt.tol": 1e-10})
-        for k in order[:starts]:
-            x0 = np.r_[ts[k], L.T @ xi[k]]
-            with _Interrupts() as interrupts:
-                try:
-                    sol = solver(x0=x0, lbx=np.r_[0.0, -np.inf * np.ones(n)],
-                                 ubx=np.r_[horizon, np.inf * np.ones(n)], lbg=0.0, ubg=2 * level)
-                except RuntimeError:
-                    interrupts.check()
-                    continue
-                interrupts.check()
-            x = np.asarray(sol["x"], dtype=float).ravel()
-            if float(np.sum(x[1:] ** 2)) > 2 * level:  # outside Ω_p (solver tolerance): not a counterexample
-                x[1:] *= math.sqrt(2 * level / float(np.sum(x[1:] ** 2)))
-            v = float(np.sqrt(np.sum(np.asarray(c.value(x[0], Linv_T @ x[1:]), dtype=float) ** 2)))
-            if np.isfinite(v) and v > best[0]:
-                best = (v, float(x[0]))
-        out.append(EnclosureTest(c.kind, c.agent, c.subsystem, float(sup[j]), best[0], best[1],
-                                 bool(best[0] > float(sup[j]) * (1 + 1e-9))))
-    return RegionTest(level, kind, tuple(out), int(samples), int(starts))

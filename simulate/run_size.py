@@ -16,7 +16,7 @@ import math
 from mascot.kernel.errors import DesignError, UsageError
 from mascot.kernel.limits import MAX_TRAJECTORY_BYTES, check_run_size
 
-from .sampling import output_step_for, sample_grid
+from .output_grid import output_step_for, sample_grid
 
 __all__ = ["signal_values", "recorded_values", "check_runs", "fits", "largest_fit"]
 
@@ -49,7 +49,7 @@ def check_runs(design, t_final: float, step: float, output_step: float | None, s
     t_final, step : float
         Horizon and integration step of every run, s.
     output_step : float, optional
-        Sample spacing, s (None: :func:`~.sampling.output_step_for`).
+        Sample spacing, s (None: :func:`~.output_grid.output_step_for`).
     states : sequence of bool
         Per run held at once: whether it records the closed-loop state w at every sample.
     key, option : str

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from mascot.kernel.errors import UsageError
-from .sampling import sample_grid
+from .output_grid import sample_grid
 from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz
 
 __all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP", "agent_of",

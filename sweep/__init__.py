@@ -1,6 +1,6 @@
 """Parameter sweeps and Monte Carlo campaigns over a design (``mascot sweep``; docs/sweep.md).
 
-- :mod:`.spec`: the sweep file format.
+- :mod:`.sweep_file`: the sweep file format.
 - :mod:`.keys`: design key paths (``agents[2].initial_state[1]``).
 - :mod:`.cases`: the cases of a sweep, each a design text with its hash.
 - :mod:`.builds`: one compiled simulator per structure, shipped to the workers.
@@ -15,9 +15,9 @@
 from mascot.kernel.lazy_exports import lazy_exports
 
 _EXPORTS = {
-    "SweepSpec": ".spec", "VarySpec": ".spec", "RunSpec": ".spec", "GridRange": ".spec", "UniformRange": ".spec",
-    "NormalRange": ".spec", "load_sweep": ".spec", "loads_sweep": ".spec", "MAX_CASES": ".spec", "MODES": ".spec",
-    "WHATS": ".spec", "BACKENDS": ".spec",
+    "SweepSpec": ".sweep_file", "VarySpec": ".sweep_file", "RunSpec": ".sweep_file", "GridRange": ".sweep_file", "UniformRange": ".sweep_file",
+    "NormalRange": ".sweep_file", "load_sweep": ".sweep_file", "loads_sweep": ".sweep_file", "MAX_CASES": ".sweep_file", "MODES": ".sweep_file",
+    "WHATS": ".sweep_file", "BACKENDS": ".sweep_file",
     "Case": ".cases", "parse_key": ".keys", "set_key": ".keys", "expand": ".cases", "vary_values": ".cases",
     "case_hash": ".cases", "base_document": ".cases",
     "SimBuild": ".builds", "prepare_simulator": ".builds", "runtime_key": ".builds",

@@ -28,7 +28,7 @@ import numpy as np
 
 from mascot.kernel.errors import DesignError
 from .keys import parse_key, set_key
-from .spec import MAX_CASES, SweepSpec, VarySpec
+from .sweep_file import MAX_CASES, SweepSpec, VarySpec
 
 #: Memory for the design texts of a sweep's cases (each case carries its design's TOML text).
 MAX_CASE_BYTES = 512 * 1024 ** 2

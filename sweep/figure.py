@@ -9,7 +9,7 @@ from pathlib import Path
 from mascot.design.values import figure_text
 
 from .cases import Case
-from .spec import SweepSpec
+from .sweep_file import SweepSpec
 
 __all__ = ["summary_figure"]
 

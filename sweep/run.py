@@ -40,7 +40,7 @@ from .figure import preload as preload_figure, summary_figure
 from .journal import journal_path, open_journal, read_journal
 from .results import OUTPUT_SUFFIXES, is_failed, results_table, write_results
 from .rows import check_fields, empty_row, error_text, failed_row
-from .spec import SweepSpec, load_sweep
+from .sweep_file import SweepSpec, load_sweep
 
 __all__ = ["run_case", "run_cases", "run_sweep", "failed_row"]
 
@@ -180,7 +180,7 @@ def _fast_rows(cases: list[Case], run: dict, build: SimBuild) -> dict[int, dict[
 def _simulate(design, run: dict, build: SimBuild | None = None) -> dict[str, Any]:
     from mascot.simulate.backends import simulate_design
     from mascot.simulate.metrics import compute_metrics
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
 
     T = run["t_final"] if run["t_final"] is not None else design.simulation.t_final
     h = run["step"] if run["step"] is not None else design.simulation.step

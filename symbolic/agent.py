@@ -27,12 +27,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from mascot.design.model import AgentSpec, Design
+from mascot.design.resolved import AgentSpec, Design
 
 from . import laws
 from .consensus import consensus_error, leader_term, surface
 from .hodo import hodo_estimates, hodo_eta_dot
-from mascot.design.models import AgentModelSX, build_model
+from mascot.design.agent_models import AgentModelSX, build_model
 from .plant import plant_parameters
 from .rbf import network_input, rbf_basis
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 
 from .agent import controller_function
 from .consensus import consensus_error
@@ -161,7 +161,7 @@ def build_closed_loop(design: Design, variant: str | None = None, *, observer: b
 
     Parameters
     ----------
-    design : mascot.design.model.Design
+    design : mascot.design.resolved.Design
     variant : {"as-printed", "tracking"}, optional
         The controller variant for every agent. ``None`` uses each agent's
         ``controller.variant`` from the design; ``ClosedLoop.variant`` is then that

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 
 from .agent import controller_function
 from .closed_loop import ClosedLoop, leader_function

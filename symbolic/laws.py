@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mascot.kernel.errors import DesignError
-from mascot.design.model import VARIANTS
+from mascot.design.resolved import VARIANTS
 
 from .rbf import gamma_inv_blocks, odot_m, phi_odot
 

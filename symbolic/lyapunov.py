@@ -51,13 +51,13 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mascot.design.model import AgentSpec, Design
+from mascot.design.resolved import AgentSpec, Design
 from mascot.kernel.errors import DesignError
 
 from .closed_loop import ClosedLoop
 from mascot.design.expressions import parse_vector
 from .hodo import observer_matrix
-from mascot.design.models import build_model, expression_names
+from mascot.design.agent_models import build_model, expression_names
 from .rbf import odot_m, rbf_basis
 
 __all__ = ["TERM_NAMES", "WeightFit", "LyapunovFunctions", "fit_optimal_weights", "lyapunov_terms",

@@ -5,7 +5,7 @@
     \\dot x^q = F^q + G^q x^{q+1} + \\Delta f^q + d^q \\ (q < n), \\qquad
     \\dot x^n = F^n + G^n u + \\Delta f^n + d^n
 
-F^q, G^q come from :func:`mascot.design.models.build_model` with the agent's parameters;
+F^q, G^q come from :func:`mascot.design.agent_models.build_model` with the agent's parameters;
 :math:`\\Delta f^q` and :math:`d^q` are the agent's expressions (absent: 0), parsed with
 :func:`mascot.design.expressions.parse_vector` (scalars t and the agent's parameters,
 vectors x1..xq). The controller never sees Δf or d.
@@ -37,10 +37,10 @@ import hashlib
 
 import casadi as ca
 
-from mascot.design.model import AgentSpec, Design
+from mascot.design.resolved import AgentSpec, Design
 
 from mascot.design.expressions import names_in, parse_vector
-from mascot.design.models import AgentModelSX, build_model, expression_names, model_expressions
+from mascot.design.agent_models import AgentModelSX, build_model, expression_names, model_expressions
 
 __all__ = ["plant_function", "plant_parameters", "disturbance_function"]
 

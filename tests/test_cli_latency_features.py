@@ -177,7 +177,7 @@ def test_the_audit_evaluator_equals_the_mx_functions_of_v_and_vdot() -> None:
 def test_screen_keeps_long_phases_drops_short_ones_and_is_silent_when_quiet_or_not_a_terminal(monkeypatch) -> None:
     from rich.console import Console
 
-    import mascot.simulate_cmd as cmd
+    import mascot.screen as cmd
 
     buf = io.StringIO()
     screen = cmd.Screen(console=Console(file=buf, force_terminal=True, width=120, color_system=None))
@@ -257,7 +257,7 @@ def test_choices_are_listed_and_equal_the_library_lists(helps) -> None:
     from typing import get_args
 
     from mascot import cli
-    from mascot.design.model import VARIANTS
+    from mascot.design.resolved import VARIANTS
     from mascot.refute_cmd import RATES
     from mascot.simulate.backends import BACKEND_CHOICES, C_METHODS, PYTHON_METHODS
 

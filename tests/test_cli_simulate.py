@@ -15,7 +15,7 @@ import pytest
 
 from _handmade import blowup_loop, tracking_loop
 from mascot.cli import main
-from mascot.simulate.sampling import output_step_for
+from mascot.simulate.output_grid import output_step_for
 from mascot.simulate_cmd import default_out_dir, sanitise
 
 

@@ -29,7 +29,8 @@ import pytest
 from mascot.kernel.errors import UsageError
 from mascot.design.loader import default_design_text, load_design, loads_design
 from mascot.simulate.backends import simulate_design
-from mascot.simulate.control_systems import gain_parameters, initial_state, system_functions, to_control
+from mascot.simulate.system_functions import gain_parameters, system_functions
+from mascot.simulate.control_systems import initial_state, to_control
 from mascot.symbolic.closed_loop import build_closed_loop
 from mascot.symbolic.plant import disturbance_function
 

@@ -62,7 +62,7 @@ def test_write_file_without_replace_never_replaces_a_file(tmp_path, monkeypatch,
 
 
 def test_report_does_not_replace_a_pdf_that_appeared_while_it_worked(tmp_path, monkeypatch):
-    import mascot.reports.build as build
+    import mascot.reports.pdf as build
     from mascot.design.loader import load_design
 
     design = load_design(FEASIBLE)

@@ -272,7 +272,7 @@ def _fmu_signals(path: Path, names: list[str], T: float, dt: float, **start) -> 
 def test_closed_loop_fmu_reproduces_simulate_backend_c(request, which, T, method) -> None:
     from mascot.simulate.compiled.backend import simulate_c
     from mascot.deploy.fmu.check import closed_loop_names, stack_signals
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
 
     b = request.getfixturevalue(which)
     h = b.design.simulation.step

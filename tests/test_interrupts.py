@@ -136,7 +136,7 @@ def test_simulate_interrupted_in_the_run_keeps_the_partial_run(sigint_in_chunk, 
 
 
 def test_simulate_interrupted_in_the_audit_or_the_figures_keeps_the_runs(monkeypatch, capsys, tmp_path):
-    import mascot.reports.figures as figures
+    import mascot.reports.paper_figures as figures
     import mascot.simulate.lyapunov_audit as audit
 
     monkeypatch.setattr(audit, "run_audit", _sigint)

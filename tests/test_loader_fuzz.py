@@ -57,10 +57,10 @@ def test_mutated_documents_raise_only_design_errors(mutations):
         model = validate_document(doc)
     except DesignError:
         return
-    from mascot.design.loader import _Resolver  # the resolution step on the validated model
+    from mascot.design.resolver import Resolver  # the resolution step on the validated model
 
     try:
-        _Resolver(model, "<fuzz>", "").design()
+        Resolver(model, "<fuzz>", "").design()
     except DesignError:
         pass
 

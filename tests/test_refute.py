@@ -246,7 +246,7 @@ def test_a_ctrl_c_inside_ipopt_is_not_lost():
     import os
     import signal
 
-    from mascot.simulate.refute import _Interrupts, _ipopt_starts
+    from mascot.simulate.ipopt_search import Interrupts as _Interrupts, ipopt_starts as _ipopt_starts
 
     calls = []
 

@@ -94,7 +94,7 @@ def test_report_is_deterministic(tmp_path, monkeypatch):
 def test_a_malformed_source_date_epoch_is_refused_not_ignored(monkeypatch):
     """The reproducible-builds rule: a malformed SOURCE_DATE_EPOCH fails (exit 2), it is not replaced by now."""
     from mascot.kernel.errors import UsageError
-    from mascot.reports.build import MAX_EPOCH, report_date, report_timestamp
+    from mascot.reports.pdf import MAX_EPOCH, report_date, report_timestamp
 
     for bad in ("²", "１７", "1e9", "-5", "12 34", str(MAX_EPOCH + 1), "9" * 5000):
         monkeypatch.setenv("SOURCE_DATE_EPOCH", bad)

@@ -15,11 +15,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mascot.design.model import AgentSpec, AnalysisSpec, NetworkSpec, ObserverSpec
+from mascot.design.resolved import AgentSpec, AnalysisSpec, NetworkSpec, ObserverSpec
 from mascot.kernel.errors import DesignError
-from mascot.verify.theorem1 import (
-    Bounds, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds,
-)
+from mascot.verify.m_constant import Bounds, ultimate_bounds
+from mascot.verify.theorem1 import Term, c1_condition, kappa, printed_terms, rigorous_terms
 
 
 def _s(x: float) -> np.ndarray:

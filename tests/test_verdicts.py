@@ -180,7 +180,7 @@ def test_an_unobserved_disturbance_enters_the_rate_and_M():
     assert [t.value for t in a.terms_rigorous if t.term == "consensus"] == pytest.approx(
         [t.value for t in b.terms_rigorous if t.term == "consensus"])
     # M (theorem1's one definition; Table 1's gains give no positive rate, so check reports none) by hand
-    from mascot.verify.theorem1 import design_bound, evaluate_M, m_contributions
+    from mascot.verify.m_constant import design_bound, evaluate_M, m_contributions
 
     bounds = "\n[analysis.bounds]\nfilter = 1.0\ndisturbance = 1.0\nweight = 1.0\nleader_rate = 0.5\n"
 

@@ -1,6 +1,6 @@
 """`mascot check`: does a design satisfy Theorem 1 as printed, and how much follows?
 
-Runs, for a resolved :class:`~mascot.design.model.Design`:
+Runs, for a resolved :class:`~mascot.design.resolved.Design`:
 
 1. Lemma 4 on the graph (:mod:`.lemma4`);
 2. for every agent and observer subsystem, K_i^q of (14) derived from the HODO
@@ -19,13 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
 from .proof_gaps import perturbations, unbounded_terms
-from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms, ultimate_bounds
+from .m_constant import ultimate_bounds
+from .theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms
 
 __all__ = ["ObserverEntry", "CheckReport", "check_design", "group_terms", "agent_list", "VERDICTS"]
 

@@ -2,7 +2,7 @@ r"""Where the laws a design runs leave terms in V̇ that (72)-(77) do not print,
 
 :mod:`.theorem1` derives the rigorous rate from V of (68) and the bounds (72)-(76). The
 laws a design runs differ from that derivation in places; each difference leaves a term
-in V̇, and each is either bounded (a :class:`~.theorem1.Perturbation`, Young's inequality
+in V̇, and each is either bounded (a :class:`~.m_constant.Perturbation`, Young's inequality
 into half a coefficient and into M, :mod:`.theorem1` item 6) or left unbounded (then
 nothing is certified):
 
@@ -35,10 +35,10 @@ import math
 import casadi as ca
 
 from mascot.design.expressions import parse_vector
-from mascot.design.model import AgentSpec, Design
-from mascot.design.models import expression_names
+from mascot.design.resolved import AgentSpec, Design
+from mascot.design.agent_models import expression_names
 
-from .theorem1 import Perturbation
+from .m_constant import Perturbation
 
 __all__ = ["leader_is_zero", "leader_rate_is_zero", "unbounded_terms", "leader_coupled_agents",
            "unobserved_subsystems", "perturbations", "variant_of"]

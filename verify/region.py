@@ -44,13 +44,13 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 
 from .enclosure import Box, EnclosureError, enclose, mean_value_bound, norm_bound
-from .theorem1 import evaluate_M, m_contributions
+from .m_constant import evaluate_M, m_contributions
 
-__all__ = ["T_MAX", "SignalBound", "Level", "RegionCertificate", "RegionModel", "region_model", "region_certificate",
-           "LEVELS"]
+__all__ = ["initial_level", "T_MAX", "SignalBound", "Level", "RegionCertificate", "RegionModel", "region_model",
+           "region_certificate", "LEVELS"]
 
 #: The certificate's horizon, s: time is enclosed over [0, T_MAX].
 T_MAX = 1e15
@@ -338,7 +338,7 @@ def region_certificate(design: Design, report, *, progress: Callable[[str], None
         return refuse(f"the laws cannot be written in the coordinates of V ({exc})")
     comp = list(model.compiled)
     say("region: V at the initial states")
-    V0 = _V0(model.lyap, model.loop)
+    V0 = initial_level(model.lyap, model.loop)
     levels: list[Level] = []
     # 2. upward from V₀
     grid_up = V0 * 10.0 ** (np.arange(UP_DECADES * LEVELS + 1) / LEVELS) if V0 > 0 else np.array([1e-12])
@@ -423,8 +423,8 @@ def _fastest(model: RegionModel, up: np.ndarray) -> str:
             f"{top[1].formula}")
 
 
-def _V0(lyap, loop) -> float:
-    """An upper bound of V(0, w(0)) (the design's initial states), by interval arithmetic at that point."""
+def initial_level(lyap, loop) -> float:
+    """V₀: an upper bound of V(0, w(0)) (the design's initial states), by interval arithmetic at that point."""
     V = lyap.terms.expand() if not lyap.terms.is_a("SXFunction") else lyap.terms
     out = enclose(V, [Box.point([0.0]), Box.point(loop.w0)])
     return float(out[5].hi[0, 0])

@@ -83,18 +83,18 @@ Control of High-Order MIMO Nonlinear Multi-Agent Systems", IEEE Access 11 (2023)
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
-from mascot.design.model import AgentSpec
+from mascot.design.resolved import AgentSpec
 from mascot.kernel.errors import DesignError
+from .agent_constants import filter_weight, g_bound, lmax, lmin, network_constants, observer_S, positive
 
-__all__ = ["Term", "Condition", "Bounds", "Perturbation", "Contribution", "c1_condition", "printed_terms",
-           "rigorous_terms", "young_rho", "m_contributions", "evaluate_M", "evaluate_M_squared", "design_bound", "kappa",
-           "ultimate_bounds", "filter_coupling", "leader_coupling_rho"]
+__all__ = ["Term", "Condition", "c1_condition", "printed_terms", "rigorous_terms", "young_rho", "kappa",
+           "filter_coupling", "leader_coupling_rho"]
 
 
 @dataclass(frozen=True)
@@ -121,155 +121,6 @@ class Condition:
     holds: bool
 
 
-@dataclass(frozen=True)
-class Perturbation:
-    """A signal in the derivative of z_i^q that V̇ keeps and Young's inequality bounds (module notes, item 6).
-
-    ``kind`` is ``"leader"``, ``"leader_rate"`` or ``"unobserved"``; the bound it needs is
-    ``scale`` times the bound of that signal (√λ̄¹ h_i for ``"leader"``, else 1).
-    """
-
-    kind: str
-    agent: int
-    subsystem: int
-    scale: float
-    formula: str
-
-
-@dataclass(frozen=True)
-class Contribution:
-    """One term of M of (77): ``coefficient`` × (Σ scale × bound of each signal)².
-
-    ``signals`` are (kind, subsystem, scale) of the agent's bounded signals:
-    ``"filter"`` B̄^q (75), ``"disturbance"`` β^{qr} (76), ``"weight"`` ‖W^{q*}‖ (74),
-    and the perturbations of item 6.
-    """
-
-    agent: int
-    subsystem: int
-    kind: str
-    coefficient: float
-    signals: tuple[tuple[str, int, float], ...]
-    formula: str
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """M of (77) and the ultimate radii of (79)-(82) for a given kappa.
-
-    Attributes
-    ----------
-    M, kappa : float
-    X_radius, X_radius_printed : float
-        sqrt(2M/(λ_min(L(L̃)) κ)); the printed (79) with λ_max(L(L̃)).
-    z_radius, W_radius : float
-        sqrt(2M/κ) (80), (81).
-    D_radius, D_radius_printed : dict of (int, int) to float
-        (agent, q) -> sqrt(M/(λ_min(P_i^q) κ)); the printed (82) with λ_max(P_i^q).
-    rigorous : bool
-        Whether M uses the corrected network part of item 4 of the module notes.
-    """
-
-    M: float
-    kappa: float
-    X_radius: float
-    X_radius_printed: float
-    z_radius: float
-    W_radius: float
-    D_radius: dict[tuple[int, int], float]
-    D_radius_printed: dict[tuple[int, int], float]
-    rigorous: bool
-
-
-def _lmin(M: np.ndarray, last: bool = False) -> float:
-    """Smallest (``last``: largest) eigenvalue of the symmetric part, the quadratic form's."""
-    M = np.atleast_2d(np.asarray(M, dtype=float))
-    return float(np.linalg.eigvalsh((M + M.T) / 2)[-1 if last else 0])
-
-
-def _lmax(M: np.ndarray) -> float:
-    return _lmin(M, last=True)
-
-
-def _positive(value: float, key: str) -> float:
-    if not (math.isfinite(value) and value > 0):
-        raise DesignError(f"expected a finite positive number, found {value!r}", key=key)
-    return float(value)
-
-
-def _constant(table: Mapping[int, float], q: int, name: str, agent: AgentSpec) -> float:
-    """A per-subsystem constant, or a DesignError naming it."""
-    value = table.get(q)
-    if value is None or not math.isfinite(value) or value <= 0:
-        raise DesignError(f"expected a finite positive value, found {value!r}",
-                          key=f"agents[{agent.index}].{name}[{q}]")
-    return float(value)
-
-
-def _g_bound(agent: AgentSpec, q: int) -> float:
-    """lambda-bar_i^q of Assumption 3, which must be known where used."""
-    value = agent.g_bounds[q - 1] if q <= len(agent.g_bounds) else math.nan
-    if not math.isfinite(value):
-        raise DesignError("λ̄ (a bound on λ_max(G G^T)) is needed here but unknown",
-                          key=f"agents[{agent.index}].g_bounds[{q}]")
-    return float(value)
-
-
-def _K(gains: Sequence[np.ndarray]) -> np.ndarray:
-    """K_i^q of (14): first block column −k^{qℓ}, identity blocks above the diagonal."""
-    r, m = len(gains), np.atleast_2d(gains[0]).shape[0]
-    K = np.kron(np.eye(r, k=1), np.eye(m))
-    for ell, k in enumerate(gains):
-        K[ell * m:(ell + 1) * m, :m] = -np.atleast_2d(k)  # (14)
-    return K
-
-
-def _check_P(agent: AgentSpec, q: int, P: np.ndarray | None) -> np.ndarray:
-    """P_i^q: present, (m r) x (m r), symmetric positive definite, solving (15)."""
-    key = f"agents[{agent.index}].P[{q}]"
-    Q = agent.analysis.Q.get(q)
-    if Q is None:
-        raise DesignError("observer subsystem without Q", key=f"agents[{agent.index}].analysis.Q[{q}]")
-    K = _K(agent.observer.gains[q])
-    if P is None:
-        raise DesignError("no P given for this observer subsystem", key=key)
-    P = np.atleast_2d(np.asarray(P, dtype=float))
-    if P.shape != K.shape:
-        raise DesignError(f"expected shape {K.shape}, found {P.shape}", key=key)
-    scale = 2 * np.linalg.norm(K) * np.linalg.norm(P) + np.linalg.norm(Q)
-    if np.linalg.norm(P - P.T) > 1e-9 * np.linalg.norm(P) or _lmin(P) <= 0:
-        raise DesignError("expected a symmetric positive definite matrix", key=key)
-    if np.linalg.norm(K.T @ P + P @ K + Q) > 1e-6 * scale:  # (15)
-        raise DesignError("does not solve K^T P + P K = −Q (15)", key=key)
-    return P
-
-
-def _observer_S(agent: AgentSpec, q: int, P: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, str]:
-    """S = Q − I/2 − c PᵀP of (76)-(77), with P and the formula of c."""
-    i = agent.index
-    P = _check_P(agent, q, P)
-    c, cf = 1 / _constant(agent.analysis.a, q, "analysis.a", agent), f"1/a_{i}^{q}"
-    if agent.network is not None and q in agent.network.subsystems:  # W̃ coupling of (14), (76)
-        c += 1 / _constant(agent.analysis.b, q, "analysis.b", agent)
-        cf = f"(1/a_{i}^{q} + 1/b_{i}^{q})"
-    S = agent.analysis.Q[q] - np.eye(P.shape[0]) / 2 - c * P.T @ P  # (76), (77)
-    return S, P, f"Q_{i}^{q} − I/2 − {cf} P_{i}^{q}ᵀP_{i}^{q}"
-
-
-def _network(agent: AgentSpec, q: int) -> tuple[float, float, np.ndarray, float]:
-    """lambda, pi, Gamma^{-1} and the b-sum of (76) for network subsystem q."""
-    net = agent.network
-    lam = _constant(net.leakage, q, "network.leakage", agent)
-    pi = _constant(agent.analysis.pi, q, "analysis.pi", agent)
-    Gi = np.linalg.inv(np.atleast_2d(net.learning_gain[q]))
-    coupling = 0.0
-    if agent.observer is not None and q in agent.observer.subsystems:
-        b = _constant(agent.analysis.b, q, "analysis.b", agent)
-        coupling = b * sum(net.rules * _lmax(Gi.T @ k.T @ k @ Gi)  # (76)
-                           for k in map(np.atleast_2d, agent.observer.gains[q]))
-    return lam, pi, Gi, coupling
-
-
 def _backstepping(agent: AgentSpec, factor: float) -> list[Term]:
     """virtual, final and filter entries of (77), multiplied by ``factor``."""
     i, n = agent.index, len(agent.C)
@@ -277,12 +128,12 @@ def _backstepping(agent: AgentSpec, factor: float) -> list[Term]:
         raise DesignError(f"expected {n - 1} filter constants, found {len(agent.Upsilon)}",
                           key=f"agents[{i}].Upsilon")
     w = (lambda f: f) if factor == 1 else (lambda f: f"2[{f}]")
-    out = [Term("virtual", i, q, factor * (_lmin(agent.C[q - 1]) - (_g_bound(agent, q) + 1) / 2),
+    out = [Term("virtual", i, q, factor * (lmin(agent.C[q - 1]) - (g_bound(agent, q) + 1) / 2),
                 w(f"λ_min(C_{i}^{q}) − (λ̄_{i}^{q} + 1)/2")) for q in range(2, n)]  # (73)
     if n >= 2:
-        out.append(Term("final", i, n, factor * (_lmin(agent.C[n - 1]) - 0.5),
+        out.append(Term("final", i, n, factor * (lmin(agent.C[n - 1]) - 0.5),
                         w(f"λ_min(C_{i}^{n}) − 1/2")))  # (73)
-    out += [Term("filter", i, q, factor * (_lmin(np.linalg.inv(np.atleast_2d(agent.Upsilon[q - 1]))) - 1),
+    out += [Term("filter", i, q, factor * (lmin(np.linalg.inv(np.atleast_2d(agent.Upsilon[q - 1]))) - 1),
                  w(f"λ_min((Υ_{i}^{q})^-1) − 1")) for q in range(1, n)]  # (72), (73), (75)
     return out
 
@@ -296,28 +147,23 @@ def _coefficients(agent: AgentSpec) -> list[tuple[str, int, float, str]]:
     that cross term; the final step (63) has the feed-forward and keeps its coefficient).
     """
     i = agent.index
-    c = _lmin(agent.C[0]) - (_g_bound(agent, 1) + 1) / 2  # (72)
+    c = lmin(agent.C[0]) - (g_bound(agent, 1) + 1) / 2  # (72)
     printed = _backstepping(agent, 1.0)
     coef = {(t.term, t.subsystem): t.value for t in printed}
     form = {(t.term, t.subsystem): t.formula for t in printed}
     for q in range(1, len(agent.C)):  # (75) with εᵀB ≤ (ρ_B/2)|ε|² + |B|²/(2ρ_B): ½ + ρ_B/2 in place of 1
-        rho = _filter_weight(agent, q)
+        rho = filter_weight(agent, q)
         if rho != 1.0:
             coef[("filter", q)] += 0.5 - rho / 2
             form[("filter", q)] = f"λ_min((Υ_{i}^{q})^-1) − 1/2 − ρ_B/2 (ρ_B = {rho:g})"
     for q in range(2, len(agent.C)):
-        sigma = _lmax(np.linalg.inv(np.atleast_2d(agent.Upsilon[q - 2])))
+        sigma = lmax(np.linalg.inv(np.atleast_2d(agent.Upsilon[q - 2])))
         v, f, _ = filter_coupling(coef[("virtual", q)], coef[("filter", q - 1)], sigma)
         coef[("virtual", q)], coef[("filter", q - 1)] = v, f
         form[("virtual", q)] += f" − ρ_{i}^{q}/2"
         form[("filter", q - 1)] += f" − λ_max((Υ_{i}^{q-1})^-1)²/(2ρ_{i}^{q})"
     return [("consensus", 1, c, f"λ_min(C_{i}^1) − (λ̄_{i}^1 + 1)/2")] + [
         (t.term, t.subsystem, coef[(t.term, t.subsystem)], form[(t.term, t.subsystem)]) for t in printed]
-
-
-def _filter_weight(agent: AgentSpec, q: int) -> float:
-    """ρ_B of the filter coupling of subsystem q (docs/check.md §4e; 1 when not given: the paper's (75))."""
-    return float(agent.analysis.filter_weight.get(q, 1.0))
 
 
 def young_rho(agent: AgentSpec, q: int) -> float:
@@ -339,8 +185,8 @@ def c1_condition(agent: AgentSpec, lambda_max_delta: float) -> Condition:
 
     It holds iff the ``consensus`` rate of :func:`rigorous_terms` is at least k_i.
     """
-    lhs = _lmin(agent.C[0])
-    rhs = agent.k / 2 * _positive(lambda_max_delta, "lambda_max_delta") + (_g_bound(agent, 1) + 1) / 2
+    lhs = lmin(agent.C[0])
+    rhs = agent.k / 2 * positive(lambda_max_delta, "lambda_max_delta") + (g_bound(agent, 1) + 1) / 2
     return Condition("C1", agent.index, lhs, rhs, bool(lhs >= rhs))
 
 
@@ -362,10 +208,10 @@ def printed_terms(agent: AgentSpec, P: Mapping[int, np.ndarray]) -> list[Term]:
     i = agent.index
     terms = [Term("k", i, None, float(agent.k), f"k_{i}")] + _backstepping(agent, 1.0)
     for q in agent.observer.subsystems if agent.observer else ():
-        S, _, f = _observer_S(agent, q, P.get(q))
-        terms.append(Term("observer", i, q, _lmin(S), f"λ_min({f})"))  # (77)
+        S, _, f = observer_S(agent, q, P.get(q))
+        terms.append(Term("observer", i, q, lmin(S), f"λ_min({f})"))  # (77)
     for q in agent.network.subsystems if agent.network else ():
-        lam, pi, _, coupling = _network(agent, q)
+        lam, pi, _, coupling = network_constants(agent, q)
         terms.append(Term("network", i, q, lam * (1 - 1 / (2 * pi)) - coupling,  # (74), (77)
                           f"λ_{i}^{q}(1 − 1/(2π_{i}^{q})) − b_{i}^{q} Σ_ℓ ι λ_max(Γ^-1 kᵀk Γ^-1)"))
     return terms
@@ -404,7 +250,7 @@ def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_del
     2[λ(λ_min(Γ^-1) − λ_max(Γ^-1)/(2π)) − b Σ_ℓ ι λ_max(Γ^-1 kᵀk Γ^-1)]. See the module notes.
     Parameters as :func:`printed_terms`, plus λ_max(Δ) > 0 of (28) and ``perturbed``.
     """
-    i, delta = agent.index, _positive(lambda_max_delta, "lambda_max_delta")
+    i, delta = agent.index, positive(lambda_max_delta, "lambda_max_delta")
     terms = []
     for term, q, v, f in _coefficients(agent):
         young = q in perturbed and term in ("consensus", "virtual", "final") and v > 0
@@ -415,107 +261,16 @@ def rigorous_terms(agent: AgentSpec, P: Mapping[int, np.ndarray], lambda_max_del
         else:
             terms.append(Term(term, i, q, 2 * value, f"2[{f}]"))
     for q in agent.observer.subsystems if agent.observer else ():
-        S, Pq, f = _observer_S(agent, q, P.get(q))
+        S, Pq, f = observer_S(agent, q, P.get(q))
         mu = float(scipy.linalg.eigh((S + S.T) / 2, Pq, eigvals_only=True)[0])  # S − μP ⪰ 0
         terms.append(Term("observer", i, q, mu, f"λ_min(P^-1/2 S P^-1/2), S = {f}"))
     for q in agent.network.subsystems if agent.network else ():
-        lam, pi, Gi, coupling = _network(agent, q)
-        leak = lam * (_lmin(Gi) - _lmax(Gi) / (2 * pi))  # (37), (46), (55), (64)
+        lam, pi, Gi, coupling = network_constants(agent, q)
+        leak = lam * (lmin(Gi) - lmax(Gi) / (2 * pi))  # (37), (46), (55), (64)
         terms.append(Term("network", i, q, 2 * (leak - coupling),
                           f"2[λ_{i}^{q}(λ_min(Γ^-1) − λ_max(Γ^-1)/(2π_{i}^{q})) − "
                           f"b_{i}^{q} Σ_ℓ ι λ_max(Γ^-1 kᵀk Γ^-1)]"))
     return terms
-
-
-def m_contributions(agent: AgentSpec, *, rigorous: bool,
-                    perturbations: Sequence[Perturbation] = ()) -> list[Contribution]:
-    """The terms of M of (77) for one agent (:class:`Contribution`), the one definition of M.
-
-    Printed (``rigorous`` False): ½B̄^q² (75), a^q β^{qr2} (76), (λπ/2)‖W^{q*}‖² (74), as (77)
-    prints them. Rigorous: B̄^q²/(2ρ_B) (ρ_B the agent's ``filter_weight``), the network part
-    times λ_max((Γ^q)^-1) (item 4), and one term (Σ scale s̄)²/(2ρ_q) per perturbed q (item 6;
-    none where ρ_q = v ≤ 0: then no rate).
-    """
-    i, an = agent.index, agent.analysis
-    weights = {q: _filter_weight(agent, q) if rigorous else 1.0 for q in range(1, len(agent.C))}
-    out = [Contribution(i, q, "filter", 1 / (2 * weights[q]), (("filter", q, 1.0),),  # (75), §4e
-                        f"½(B̄_{i}^{q})²" if weights[q] == 1.0 else f"(B̄_{i}^{q})²/(2ρ_B)")
-           for q in range(1, len(agent.C))]
-    for q in agent.observer.subsystems if agent.observer else ():
-        out.append(Contribution(i, q, "disturbance", _constant(an.a, q, "analysis.a", agent),  # (76)
-                                (("disturbance", q, 1.0),), f"a_{i}^{q}(β_{i}^{q})²"))
-    for q in agent.network.subsystems if agent.network else ():
-        lam, pi, Gi, _ = _network(agent, q)
-        c = _lmax(Gi) if rigorous else 1.0
-        out.append(Contribution(i, q, "weight", lam * pi / 2 * c, (("weight", q, 1.0),),  # (74), item 4
-                                f"(λ_{i}^{q}π_{i}^{q}/2){' λ_max(Γ^-1)' if rigorous else ''}‖W_{i}^{q}*‖²"))
-    if rigorous:
-        by_q: dict[int, list[Perturbation]] = {}
-        for p in perturbations:
-            by_q.setdefault(p.subsystem, []).append(p)
-        for q, ps in sorted(by_q.items()):
-            rho = young_rho(agent, q)
-            if rho > 0:  # item 6
-                out.append(Contribution(i, q, "perturbation", 1 / (2 * rho),
-                                        tuple((p.kind, q, p.scale) for p in ps),
-                                        f"({' + '.join(p.formula for p in ps)})²/(2ρ_{i}^{q})"))
-    return out
-
-
-def evaluate_M(contributions: Sequence[Contribution], bound: Callable[[int, str, int], object]):
-    """M = Σ coefficient × (Σ scale × bound)² with ``bound(agent, kind, q)`` the bound of each signal.
-
-    ``bound`` returns a number (then M is a float, or None when a bound is None) or a
-    CasADi expression (``mascot refute``: the value of the signal's norm at a state).
-    """
-    M = 0.0
-    for c in contributions:
-        inner = 0.0
-        for kind, q, scale in c.signals:
-            b = bound(c.agent, kind, q)
-            if b is None:
-                return None
-            inner = inner + scale * b
-        M = M + c.coefficient * inner * inner
-    return M
-
-
-def evaluate_M_squared(contributions: Sequence[Contribution], norm2: Callable[[int, str, int], object]):
-    """M from the squares of the signals' norms (``norm2(agent, kind, q)``), smooth where they vanish.
-
-    A term of one signal is exact: coefficient × scale² × norm². A term of K signals uses
-    (Σ_k a_k)² ≤ K Σ_k a_k², an upper bound of :func:`evaluate_M` (so a state where
-    V̇ + κV exceeds this M exceeds the exact one too). For ``mascot refute``, whose
-    gradient-based search needs M differentiable at zero signals.
-    """
-    M = 0.0
-    for c in contributions:
-        parts = [scale * scale * norm2(c.agent, kind, q) for kind, q, scale in c.signals]
-        total = parts[0]
-        for extra in parts[1:]:
-            total = total + extra
-        M = M + c.coefficient * len(parts) * total
-    return M
-
-
-_BOUND_ATTR = {"filter": "filter_bound", "disturbance": "disturbance_bound", "weight": "weight_bound",
-               "unobserved": "unobserved_bound"}
-
-
-def design_bound(agents: Sequence[AgentSpec]) -> Callable[[int, str, int], float | None]:
-    """``bound(agent, kind, q)`` from the agents' ``[analysis.bounds]`` (None where not given)."""
-    by = {a.index: a for a in agents}
-
-    def bound(agent: int, kind: str, q: int) -> float | None:
-        an = by[agent].analysis
-        if kind == "leader":
-            return an.leader_bound
-        if kind == "leader_rate":
-            return an.leader_rate_bound
-        value = getattr(an, _BOUND_ATTR[kind]).get(q)
-        return None if value is None else float(value)
-
-    return bound
 
 
 def kappa(terms: Sequence[Term]) -> tuple[float, Term]:
@@ -527,61 +282,3 @@ def kappa(terms: Sequence[Term]) -> tuple[float, Term]:
         if t.value < best.value:
             best = t
     return float(best.value), best
-
-
-def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.ndarray],
-                    kappa: float, lambda_min_L: float, lambda_max_L: float, *,
-                    rigorous: bool = False, perturbations: Mapping[int, Sequence[Perturbation]] | None = None,
-                    bound: Callable[[int, str, int], float | None] | None = None) -> Bounds | None:
-    r"""M of (77) and the radii (79)-(82).
-
-    .. math::
-
-        M = \sum_i\Big[\sum_{q<n}\tfrac12\bar B_i^{q2} + \sum_{obs\ q} a_i^q(\beta_i^{qr})^2
-            + \sum_{net\ q}\tfrac{\lambda_i^q\pi_i^q}2 \|W_i^{q*}\|^2\Big]
-
-    (rigorous=True: network part times λ_max((Γ_i^q)^-1) and the perturbations of item 6,
-    :func:`m_contributions`); radii as in :class:`Bounds`.
-
-    Parameters
-    ----------
-    agents : sequence of AgentSpec
-    P : mapping of (int, int) to ndarray
-        (agent, observer q) -> P_i^q solving (15).
-    kappa : float
-    lambda_min_L, lambda_max_L : float
-        Extreme eigenvalues of L(L̃) = (L + H) ⊗ I_m (Lemma 4).
-    rigorous : bool
-        M of the rigorous rate (module notes, items 4 and 6).
-    perturbations : mapping of int to sequence of Perturbation, optional
-        Agent -> the signals of item 6 bounded into M (rigorous only; :mod:`.proof_gaps`).
-    bound : callable(agent, kind, q), optional
-        The bound of each signal (default :func:`design_bound`: the design's ``[analysis.bounds]``).
-
-    Returns
-    -------
-    Bounds or None
-        None when kappa <= 0 (no bound follows from (78)) or a bound M needs is not given.
-    """
-    if not kappa > 0:
-        return None
-    if not _positive(lambda_min_L, "lambda_min_L") <= _positive(lambda_max_L, "lambda_max_L"):
-        raise DesignError("expected λ_min(L(L̃)) <= λ_max(L(L̃))", key="lambda_max_L")
-    perturbations = perturbations or {}
-    contributions = [c for ag in agents
-                     for c in m_contributions(ag, rigorous=rigorous, perturbations=perturbations.get(ag.index, ()))]
-    M = evaluate_M(contributions, bound or design_bound(agents))
-    if M is None:
-        return None
-    M = float(M)
-    D, D_printed = {}, {}
-    for ag in agents:
-        for q in ag.observer.subsystems if ag.observer else ():
-            Pq = _check_P(ag, q, P.get((ag.index, q)))
-            D[(ag.index, q)] = math.sqrt(M / (_lmin(Pq) * kappa))  # (82), corrected
-            D_printed[(ag.index, q)] = math.sqrt(M / (_lmax(Pq) * kappa))  # (82) as printed
-    r = math.sqrt(2 * M / kappa)  # (80), (81)
-    return Bounds(M=M, kappa=float(kappa),
-                  X_radius=math.sqrt(2 * M / (lambda_min_L * kappa)),  # (79), corrected
-                  X_radius_printed=math.sqrt(2 * M / (lambda_max_L * kappa)),  # (79) as printed
-                  z_radius=r, W_radius=r, D_radius=D, D_radius_printed=D_printed, rigorous=rigorous)

@@ -6,7 +6,7 @@ Two figures, both from FMPy (PyPI ``fmpy``, the ``[fmu]`` extra):
    XML schema, variable names, causality/variability/initial combinations, start
    values, units and the model structure. Passed when no archive has a problem.
 2. ``fmpy.simulate_fmu`` on the closed-loop FMU (its default method rk4 at the design's
-   step, output every :func:`~mascot.simulate.sampling.output_step_for` seconds) against
+   step, output every :func:`~mascot.simulate.output_grid.output_step_for` seconds) against
    the compiled simulator run by :func:`mascot.simulate.compiled.backend.simulate_c` (what ``mascot simulate
    --backend c`` runs) on the same step and grid: y, u and z^1 compared with
    :func:`mascot.deploy.validation.deviation` (per component, relative to its largest magnitude).
@@ -76,7 +76,7 @@ def check_fmus(design, fmu: dict, project: Path, horizon: float | None, gen: Gen
         FMPy does not import (``--fmu``).
     """
     from mascot.kernel.errors import UsageError
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
     from mascot.simulate.compiled.backend import simulate_c
     from .writer import INSTALL_HINT
 

@@ -41,7 +41,7 @@ from mascot.codegen.agent_library import PAPER
 from mascot.codegen.c_literals import c_double, c_table
 
 if TYPE_CHECKING:
-    from mascot.design.model import Design
+    from mascot.design.resolved import Design
     from mascot.simulate.compiled.project import Generated
 
 __all__ = ["FmuSpec", "closed_loop_fmu", "controller_fmu", "FMU_VERSION", "MODEL_UNITS", "METHOD_TYPE",
@@ -194,7 +194,7 @@ def closed_loop_fmu(gen: Generated, design: Design) -> FmuSpec:
     -------
     FmuSpec
     """
-    from mascot.simulate.sampling import output_step_for
+    from mascot.simulate.output_grid import output_step_for
     from mascot.simulate.simulation import TOLERANCES
     from mascot.simulate.compiled.runtime_inputs import runtime_inputs
 

@@ -40,7 +40,7 @@ from .interface import FmuSpec, closed_loop_fmu, controller_fmu, unit_wrapper
 from .model_description import model_description
 
 if TYPE_CHECKING:
-    from mascot.design.model import Design
+    from mascot.design.resolved import Design
     from mascot.simulate.compiled.project import Generated
 
 __all__ = ["FMU_DIR", "PLATFORM", "FMI_HEADERS", "MAX_CONTROLLER_FMUS", "INSTALL_HINT", "FMU_CFLAGS", "fmi_headers",

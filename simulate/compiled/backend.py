@@ -25,11 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from mascot.kernel.errors import DesignError, UsageError
-from ..sampling import sample_grid
+from mascot.simulate.output_grid import sample_grid
 from ..simulation import TOLERANCES, agent_of, bad_sample_message, finish_result
 from ..trajectory import SimulationResult
 from .raw_trajectory import DEFAULT_SIGNALS, RawRun
-from .simulator_process import ROSENBROCK, SimulatorProcess, run_simulator, simulator_command
+from .simulator_process import SimulatorProcess, run_simulator, simulator_command
 
 __all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "SIGNALS_ONLY", "StartedRun",
            "start_c", "simulate_c"]

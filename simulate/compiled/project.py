@@ -36,7 +36,7 @@ from mascot.codegen.functions import REALS, FunctionRegistry, WorkSize
 from mascot.codegen.generated_files import check_out_dir, code_text, template_text, versions_line, write_files
 from mascot.codegen.project_spec import CodegenSpec, network_spec
 from mascot.kernel.errors import UsageError
-from ..sampling import output_step_for
+from mascot.simulate.output_grid import output_step_for
 from .jacobian_blocks import register_jacobians
 from .network_header import network_header
 from .runtime_inputs import inputs_header

@@ -1,7 +1,7 @@
 """Synthesis (``mascot synth``): the proof's constants and the smallest gain changes.
 
 - :mod:`.blocks`: one observer/network block of the proof and its level (an LMI per block).
-- :mod:`.design`: from a design to its distinct blocks, and the constants back into it.
+- :mod:`.design_blocks`: from a design to its distinct blocks, and the constants back into it.
 - :mod:`.constants`: Q, a, b, π maximising κ (or minimising the ultimate bound).
 - :mod:`.certificate`: the checkable certificate that no constants exist.
 - :mod:`.poles`: observer poles -> the gains and the matrix K of (14).

@@ -3,7 +3,7 @@ r"""One agent's observer/network subsystem as a block of Theorem 1, and its scal
 A block is subsystem q of agent i with an observer (K of (14)), a network (λ, Γ), or both
 (then coupled through b and s = Σ_ℓ ι λ_max(Γ⁻¹k^{qℓT}k^{qℓ}Γ⁻¹) of (76)). Its terms of κ
 depend only on its own P, a, b, π, so the problem decomposes per block and each distinct
-block (:meth:`Block.key`: its numbers) is solved once; :mod:`.design` extracts blocks from a design.
+block (:meth:`Block.key`: its numbers) is solved once; :mod:`.design_blocks` extracts blocks from a design.
 
 At a level ℓ (the value every term of the block must reach) the block is feasible iff
 

@@ -24,18 +24,18 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.optimize
 
-from mascot.design.model import AgentSpec, Design
+from mascot.design.resolved import AgentSpec, Design
 from mascot.kernel.errors import DesignError, SolverError
 
 from mascot.verify.lmi import LMI_TOL
 from mascot.verify.observer_lyapunov import SPD_RTOL
 from .blocks import Block, BlockSolver, Choice
-from .design import (GraphSpectrum, agent_signature, apply_constants, blocks_of, bounds_given,
-                           graph_spectrum)
+from .design_blocks import (GraphSpectrum, agent_signature, apply_constants, blocks_of, bounds_given,
+                            graph_spectrum)
 from .certificate import Certificate, certify
 from mascot.verify.proof_gaps import perturbations
-from mascot.verify.theorem1 import (Condition, Term, c1_condition, design_bound, evaluate_M, kappa, m_contributions,
-                                    printed_terms, rigorous_terms, ultimate_bounds)
+from mascot.verify.theorem1 import Condition, Term, c1_condition, kappa, printed_terms, rigorous_terms
+from mascot.verify.m_constant import design_bound, evaluate_M, m_contributions, ultimate_bounds
 
 __all__ = ["A_MAX", "PI_MAX", "BlockConstants", "ConstantsResult", "GraphSpectrum", "graph_spectrum",
            "synth_constants", "apply_constants"]
@@ -192,7 +192,7 @@ def _qs(perturbed: dict, agent: AgentSpec) -> set[int]:
 
 
 def _fixed_M(design: Design, perturbed: dict, rigorous: bool) -> float | None:
-    """The filter and perturbation parts of M (theorem1.m_contributions), None when a bound is not given."""
+    """The filter and perturbation parts of M (m_constant.m_contributions), None when a bound is not given."""
     parts = [c for ag in design.agents for c in m_contributions(_bare(ag), rigorous=rigorous,
                                                                 perturbations=perturbed.get(ag.index, ()))]
     M = evaluate_M(parts, design_bound(design.agents))

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.design.writer import Edit, per_q, toml_gain
 
 from .poles import coefficients
@@ -35,7 +35,7 @@ def _changed(old, new) -> bool:
 
 def build_edits(design: Design, fixed, plans, searches, target: float, rigorous: bool = False):
     """Per-agent new values -> (list of GainChange, list of Edit); ``rigorous`` words the reasons for that rate."""
-    from .design import blocks_of
+    from .design_blocks import blocks_of
 
     vals: dict[tuple[str, str], dict[int, object]] = {}
     dirty: set[tuple[str, str]] = set()

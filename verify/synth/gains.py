@@ -24,14 +24,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.design.writer import Edit
 from mascot.kernel.errors import UsageError
 
 from .blocks import Block, BlockSolver
 from .edits import GainChange, build_edits
 from .poles import coefficients, observer_block
-from .design import blocks_of, graph_spectrum
+from .design_blocks import blocks_of, graph_spectrum
 from .constants import A_MAX, PI_MAX
 from .certificate import Certificate
 from .gain_certificate import fixed_caps_certificate, gain_caps_certificate

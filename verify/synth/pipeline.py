@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.design.writer import Edit, apply_edits, per_q, source_document, toml_gain
 
 __all__ = ["Synthesis", "synthesize", "constant_edits", "region_edits"]

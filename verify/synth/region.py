@@ -30,8 +30,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from mascot.design.model import Design
-from mascot.verify.theorem1 import evaluate_M
+from mascot.design.resolved import Design
+from mascot.verify.m_constant import evaluate_M
 
 __all__ = ["RegionSynthesis", "best_filter_weight", "synth_region", "UPSILON_STEPS"]
 
@@ -100,7 +100,7 @@ def synth_region(design: Design, *, gains: bool = False, progress: Callable[[str
     output of ``synth_constants(..., rigorous=True)``. ``check`` is
     :func:`mascot.verify.check.check_design` (passed in: this module sits below it).
     """
-    from mascot.verify.region import LEVELS, UP_DECADES, _V0, region_model
+    from mascot.verify.region import LEVELS, UP_DECADES, initial_level, region_model
 
     say = progress or (lambda s: None)
     scales = [10.0 ** -k for k in range(UPSILON_STEPS + 1)] if gains else [1.0]
@@ -118,7 +118,7 @@ def synth_region(design: Design, *, gains: bool = False, progress: Callable[[str
             continue
         say(f"region synthesis: suprema on the levels above V₀ (Υ × {scale:g})")
         model = region_model(trial, report)
-        V0 = _V0(model.lyap, model.loop)
+        V0 = initial_level(model.lyap, model.loop)
         grid = V0 * 10.0 ** (np.arange(UP_DECADES * LEVELS + 1) / LEVELS)
         sup = model.suprema(grid)
         index = {s: j for j, s in enumerate(model.signals)}

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from mascot.design.model import AgentSpec, Design
+from mascot.design.resolved import AgentSpec, Design
 from mascot.kernel.errors import DesignError
 from mascot.symbolic.hodo import observer_matrix
 

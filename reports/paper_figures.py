@@ -21,7 +21,7 @@ them up to five). The paper's Figs. 8-15 are one figure per agent with linear ax
 which the two curves overlap; here they are one row per agent, the whole run on a log
 axis, where the observer's effect shows. (Fig. 7 of the paper has no caption in the
 extracted text and is not reproduced.) Curves are decimated to a min/max envelope per
-pixel column (:func:`.report_figures.envelope`). Error figures can carry the claimed
+pixel column (:func:`.small_multiples.envelope`). Error figures can carry the claimed
 bound ± (claim % x A) as dotted lines over the final window. Rendering is
 deterministic: Agg canvas, fixed sizes and 150 dpi, no software/date metadata, a fixed
 ``svg.hashsalt``; the same run gives the same bytes.
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.values import figure_text
-from .report_figures import MODEL_LABELS, envelope
+from .small_multiples import MODEL_LABELS, envelope
 
 __all__ = ["write_figures", "MODEL_LABELS", "DPI"]
 

@@ -19,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from mascot.design.model import Design
+from mascot.design.resolved import Design
 from mascot.kernel.errors import UsageError
 from mascot.kernel.files import atomic_file, check_replaceable
 from mascot.design.values import describe

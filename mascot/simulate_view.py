@@ -1,0 +1,82 @@
+"""Rich rendering of the ``mascot simulate`` summary (see :func:`mascot.simulate_cmd.run_simulate`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["print_simulate"]
+
+
+def _fmt(x, digits: int = 4) -> str:
+    return "—" if x is None else f"{x:.{digits}g}".replace("-", "−")
+
+
+def print_simulate(summary: dict, console=None) -> None:
+    """Print the summary of ``mascot simulate`` as rich tables."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    con = console or Console()
+    for run in [summary, summary.get("comparison")]:
+        if run is None:
+            continue
+        flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
+        backend = f" on the {summary.get('backend') or 'python'} backend"
+        con.print(f"[bold]{escape(run['design'])}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
+                  f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
+        if run["diverged"]:
+            agent = f", agent {run['diverged_agent']}" if run["diverged_agent"] else ""
+            con.print(f"[red]diverged at t = {_fmt(run['diverged_at'], 6)} s{agent}[/red]: {run['message']}")
+        if run["interrupted"]:
+            con.print("[yellow]interrupted: the files hold the samples before Ctrl-C[/yellow]")
+        m = run["metrics"]
+        t = Table(title=f"final window t ∈ [{_fmt(m['window'][0])}, {_fmt(m['window'][1])}] s, "
+                        f"leader amplitude A = {_fmt(m['amplitude'])}")
+        for col in ("agent", "|y − y^d| max", "% of A", "|z¹| max", "% of A", "peak |u| (whole run)"):
+            t.add_column(col, justify="right")
+        for i, row in enumerate(zip(m["tracking_error_final"], m["tracking_error_final_percent"],
+                                    m["consensus_error_final"], m["consensus_error_final_percent"],
+                                    m["peak_input"]), start=1):
+            t.add_row(str(i), *(_fmt(v) for v in row))
+        con.print(t)
+    lyap = summary.get("lyapunov")
+    if lyap and lyap.get("verdict"):
+        con.print(f"Theorem 1 verdict of the laws simulated (variant {summary['variant']}, observer "
+                  f"{'on' if summary['observer'] else 'off'}, networks {'on' if summary['network'] else 'off'}; "
+                  f"mascot check of the design as run): {lyap['verdict']}")
+        reg = lyap.get("region")
+        met = summary.get("metrics") or {}
+        if reg and met.get("tracking_error_final") and not summary.get("diverged"):
+            bound, sim = max(reg["tracking_bound"]), max(met["tracking_error_final"])
+            con.print(f"Certified ultimate tracking bound {_fmt(bound)} (every agent, from V ≤ {_fmt(reg['p_final'])}); "
+                      f"simulated final {_fmt(sim)}: the bound is {_fmt(bound / sim, 3)} times the simulated error"
+                      if sim > 0 else f"Certified ultimate tracking bound {_fmt(bound)}")
+    if lyap:
+        for c in lyap["checks"]:
+            state = "holds" if c["holds"] else f"violated on {100 * c['fraction_violated']:.3g} % of samples"
+            con.print(f"Lyapunov audit, {c['kappa_kind']} κ = {_fmt(c['kappa'])}: V̇ ≤ −κV + M "
+                      f"(M = {_fmt(c['M_used'])}{'' if c['M_known'] else ', unknown'}) {state}; "
+                      f"M required {_fmt(c['M_required'])}")
+        for note in lyap.get("notes", ()):
+            con.print(f"  note: {escape(note)}")
+    if summary["claims"]:
+        t = Table(title="claims (bounds: computed ≤ claimed)")
+        for col in ("claim", "claimed %", "computed %", ""):
+            t.add_column(col, justify="right")
+        for c in summary["claims"]:
+            t.add_row(c["name"], _fmt(c["claimed"]), _fmt(c["computed"]),
+                      "[green]agrees[/green]" if c["agrees"] else "[red]DISAGREES[/red]")
+        con.print(t)
+    if summary.get("stopped"):
+        con.print(f"[yellow]interrupted ({escape(summary['stopped'])}): {escape(summary['out'])} holds what was "
+                  "computed before Ctrl-C[/yellow]")
+    if summary.get("backend_reason"):
+        con.print(f"backend {summary['backend']} ({escape(summary['backend_reason'])})")
+    where = Path(summary["out"])
+    precision = summary.get("trajectory_precision")
+    con.print(f"wrote {escape(str(where))}" + ("" if where.is_absolute() else f" ({escape(str(where.resolve()))})")
+              + (": trajectories in float32, --full-trajectory keeps float64" if precision == "float32" else ""),
+              soft_wrap=True)  # one line, whatever the width: the path stays whole
+    if summary.get("trajectory_states", "stored") != "stored":
+        con.print(f"closed-loop states {escape(summary['trajectory_states'])}", soft_wrap=True)
