@@ -14,7 +14,7 @@
    2 s), with --ring1000 also on examples/uav_ring1000.toml shortened to 0.1 s, with
    --stiff also on the paper example with a 100x faster DSC filter (tau = 1e-4 s, 2 s):
    every compiled method (``mascot_sim``: RK4 at the design's step and coarser,
-   Dormand-Prince ``rk45`` and each Rosenbrock tableau of templates/mascot_ros.h over a
+   Dormand-Prince ``rk45`` and each Rosenbrock tableau of simulate/compiled/templates/rosenbrock_*.h (mascot_ros.h) over a
    tolerance sweep, best of 3), and every peer on the same closed loop: scipy
    ``solve_ivp`` RK45, LSODA, BDF and Radau (the CasADi RHS called from Python, the exact
    CasADi Jacobian, sparse for the 36,000-state ring where scipy takes one), CasADi's own

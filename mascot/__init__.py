@@ -4,8 +4,8 @@ This package is the command line (:mod:`mascot.cli`: one ``*_cmd`` module per co
 its view beside it) and the face of the library: the names below are re-exported from
 the layers, each a package of its own, imports pointing only down this order:
 
-    mascot.design <- mascot.symbolic <- mascot.verify <- mascot.simulate
-        <- mascot.codegen <- mascot.sweep <- mascot.reports <- mascot (the CLI)
+    mascot.kernel <- mascot.design <- mascot.symbolic <- mascot.verify <- mascot.codegen
+        <- mascot.simulate <- mascot.deploy <- mascot.sweep <- mascot.reports <- mascot (the CLI)
 
 Examples
 --------

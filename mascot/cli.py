@@ -34,7 +34,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-#: The choices the help lists (tests/test_cli_latency_features.py checks them against the library's).
+#: The choices the help lists (tests/cli/test_latency.py checks them against the library's).
 Variant = Literal["as-printed", "tracking"]
 Backend = Literal["python", "c", "auto"]
 Method = Literal["rk4", "rk45", "rodas5p", "cvodes", "bdf"]

@@ -1,7 +1,7 @@
 """The source tree is the import tree: every import points down the layer order, no circles.
 
-Layers, bottom to top (DEVELOPERS.md; pyproject's package-dir):
-design <- symbolic <- verify <- simulate <- codegen <- sweep <- reports <- mascot (the CLI).
+Layers, bottom to top (README, "Layout"; pyproject's package-dir):
+kernel <- design <- symbolic <- verify <- codegen <- simulate <- deploy <- sweep <- reports <- mascot (the CLI).
 Every import of every module is parsed (module level and inside functions, relative
 ones resolved), so a lazy import cannot hide an upward arrow. Within a layer,
 modules may import each other but not in a circle.
@@ -117,6 +117,7 @@ def test_every_import_points_down_and_there_is_no_circle():
     assert not bad, "imports against the layer order:\n" + "\n".join(bad)
 
 
+@pytest.mark.slow
 def test_a_planted_upward_import_and_a_planted_circle_are_caught():
     """The checker can fail: a function-level import of the CLI from symbolic/, and a two-module circle."""
     files = _sources()
@@ -134,11 +135,35 @@ def test_a_planted_upward_import_and_a_planted_circle_are_caught():
                for b in bad), bad
 
 
+def private_imports(files: dict[str, tuple[Path, str]]) -> list[str]:
+    """``from M import _name`` of another module's private name (one leading underscore), as printable lines."""
+    bad = []
+    for module, (path, text) in files.items():
+        for line, target, names in imports_of(text, module, path.name == "__init__.py"):
+            for name in names:
+                if name.startswith("_") and not name.startswith("__"):
+                    bad.append(f"{path.relative_to(ROOT)}:{line}: imports {target}.{name}, a private name")
+    return bad
+
+
+def test_no_module_imports_a_private_name_of_another():
+    bad = private_imports(_sources())
+    assert not bad, "private names used across modules:\n" + "\n".join(bad)
+
+
+def test_a_planted_private_import_is_caught():
+    files = _sources()
+    path, text = files["mascot.simulate.refute"]
+    files["mascot.simulate.refute"] = (path, text + "\n\ndef _planted():\n    from mascot.verify.region import _leader_bound\n")
+    assert any("refute.py" in b and "_leader_bound" in b for b in private_imports(files))
+
+
 def test_top_level_source_folders_are_exactly_the_layers():
     found = {p.name for p in ROOT.iterdir() if p.is_dir() and (p / "__init__.py").is_file()}
     assert found == set(LAYERS)
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("statement", ["import mascot.symbolic.laws", "import mascot.cli"])
 def test_light_imports_load_no_pydantic_and_no_loader(statement):
     """Measured like ``python -X importtime``: the modules loaded by one import, in a fresh interpreter."""

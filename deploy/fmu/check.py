@@ -13,7 +13,7 @@ Two figures, both from FMPy (PyPI ``fmpy``, the ``[fmu]`` extra):
    Tolerance :data:`FMU_TOL`, the simulation tolerance of :mod:`mascot.deploy.validation`.
 
 The controller FMUs are validated by (1); driving them in a loop with a plant is the
-test suite's job (``tests/test_fmu.py``: against the same sampled-data loop computed with
+test suite's job (``tests/deploy/test_fmu.py``: against the same sampled-data loop computed with
 the CasADi Functions).
 """
 

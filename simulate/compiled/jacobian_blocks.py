@@ -1,6 +1,6 @@
 """The closed loop's Jacobian for the compiled Rosenbrock method, generated per agent kind.
 
-The linearly implicit method of ``templates/mascot_ros.h`` needs, once per step, the
+The linearly implicit method of ``simulate/compiled/templates/rosenbrock_*.h (mascot_ros.h)`` needs, once per step, the
 Jacobian J = ∂f/∂w of the whole closed-loop right-hand side w' = f(t, w) and its time
 derivative f_t = ∂f/∂t (the method's γ_i h f_t terms: the leader y^d(t) and the
 disturbances d(t) make f non-autonomous). Row block i of f is agent i's own

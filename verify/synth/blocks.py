@@ -98,7 +98,7 @@ class BlockSolver:
         cap = self.capacity(blk.K, 0.0)
         return max(cap.phi, 0.0) / (0.5 + level), cap.R  # (77): φ*/c − 1/2 ≥ ℓ
 
-    def _net(self, blk: Block) -> tuple[float, float, float]:
+    def net_terms(self, blk: Block) -> tuple[float, float, float]:
         """λe₁, λe₂ and ν per unit level of the network term."""
         if self.rigorous:
             return blk.lam * blk.g_min, blk.lam * blk.g_max, 0.5  # (37), (46), (55), (64)
@@ -107,7 +107,7 @@ class BlockSolver:
     def _b_range(self, blk: Block, level: float, cm: float) -> tuple[float, float] | None:
         if not cm > 1 / self.a_max:
             return None
-        le1, le2, nu = self._net(blk)
+        le1, le2, nu = self.net_terms(blk)
         b_lo = 1 / (cm - 1 / self.a_max)
         b_hi = (le1 - le2 / (2 * self.pi_max) - nu * level) / blk.s if blk.s > 0 else math.inf
         return (b_lo, b_hi) if b_lo <= b_hi else None
@@ -115,7 +115,7 @@ class BlockSolver:
     # -- feasibility and the best level -----------------------------------------------
     def feasible(self, blk: Block, level: float) -> bool:
         if blk.kind == "network":
-            le1, le2, nu = self._net(blk)
+            le1, le2, nu = self.net_terms(blk)
             return le1 - nu * level >= le2 / (2 * self.pi_max)
         cm, _ = self.c_max(blk, level)
         if blk.kind == "observer":
@@ -124,7 +124,7 @@ class BlockSolver:
 
     def max_level(self, blk: Block) -> float:
         """The largest level the block reaches within the caps (bisection)."""
-        le1, le2, nu = self._net(blk) if blk.lam is not None else (math.inf, 0.0, 1.0)
+        le1, le2, nu = self.net_terms(blk) if blk.lam is not None else (math.inf, 0.0, 1.0)
         net_top = (le1 - le2 / (2 * self.pi_max)) / nu
         if blk.kind == "network":
             return net_top
@@ -152,7 +152,7 @@ class BlockSolver:
     # -- constants at a level ----------------------------------------------------------
     def choose(self, blk: Block, level: float, minimise_M: bool) -> Choice | None:
         """Constants reaching ``level``: a = a_max, π = π_max unless ``minimise_M``."""
-        le1, le2, nu = self._net(blk) if blk.lam is not None else (0.0, 0.0, 1.0)
+        le1, le2, nu = self.net_terms(blk) if blk.lam is not None else (0.0, 0.0, 1.0)
         beta2 = (blk.beta or 0.0) ** 2
         omega = le2 * (blk.weight or 0.0) ** 2 / 2  # (74): λπ/2 ‖W*‖² (rigorous: ×λ_max(Γ⁻¹))
         pi_of = (lambda b: le2 / (2 * (le1 - nu * level - b * blk.s))) if blk.lam is not None else None

@@ -98,7 +98,7 @@ def _limiting(blk: Block, agents: list[int], q: int, bs: BlockSolver) -> dict[st
 
 
 def _caps(blk: Block, agents: list[int], q: int, bs: BlockSolver) -> dict[str, Any]:
-    le1, le2, _ = bs._net(blk) if blk.lam is not None else (None, None, None)
+    le1, le2, _ = bs.net_terms(blk) if blk.lam is not None else (None, None, None)
     item: dict[str, Any] = {"agents": agents, "subsystem": q, "kind": blk.kind, "a_max": bs.a_max,
                             "pi_max": bs.pi_max, "level": bs.max_level(blk)}
     if blk.K is not None:

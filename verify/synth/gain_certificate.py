@@ -98,7 +98,7 @@ def _observer_item(search, level: float, best_level: float, best_poles) -> dict[
     # the fastest slowest pole among the candidates: the design's own K and every placement within the caps
     p_top = max(caps.pole_max, -blk.abscissa())
     phi_all = max(p_top - mu, 0.0) ** 2
-    s_low = min(blk.s, search._s(np.full(len(search.c0), caps.pole_min))) if blk.kind == "both" else 0.0
+    s_low = min(blk.s, search.coupling(np.full(len(search.c0), caps.pole_min))) if blk.kind == "both" else 0.0
     c_all = 1 / bs.a_max + (s_low / beta if blk.kind == "both" else 0.0)  # s grows with every pole
     item: dict[str, Any] = {"kind": blk.kind, "level_needed": level, "level_at_caps": best_level,
                             "a_max": bs.a_max, "pi_max": bs.pi_max, "leakage_max": caps.leakage_max,
@@ -115,7 +115,7 @@ def _observer_item(search, level: float, best_level: float, best_poles) -> dict[
         return item
     poles = best_poles
     K = blk.K if poles is None else observer_block(coefficients(poles))
-    b_max = beta / search._s(poles) if blk.kind == "both" else None
+    b_max = beta / search.coupling(poles) if blk.kind == "both" else None
     c_need = 1 / bs.a_max + (1 / b_max if b_max else 0.0)
     where = "the design's poles" if poles is None else "poles " + ", ".join(_g(p) for p in poles)
     item.update(argument="best placement", poles=None if poles is None else [float(p) for p in poles],
@@ -154,7 +154,7 @@ def _closest_placement(search, level: float):
         if float(np.linalg.eigvals(K).real.max()) + mu >= 0:
             ratio = -1.0  # K + μI not Hurwitz: no P ≻ 0 at all
         else:
-            c = 1 / bs.a_max + (search._s(p) / beta if beta and beta > 0 else 0.0)
+            c = 1 / bs.a_max + (search.coupling(p) / beta if beta and beta > 0 else 0.0)
             need = c / 2 if bs.rigorous else c * (0.5 + level)
             ratio = bs.capacity(K, level).phi / need
         if ratio > best:

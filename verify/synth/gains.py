@@ -38,6 +38,10 @@ from .gain_certificate import fixed_caps_certificate, gain_caps_certificate
 
 __all__ = ["GainCaps", "GainChange", "GainsResult", "synth_gains", "coefficients"]
 
+#: Width of the last bracket of the bisection for the smallest feasible leakage, in log λ relative to the
+#: bracket's start (λ* to about 1e-12 relative; the answer is the bracket's feasible end).
+BISECTION_TOL = 1e-12
+
 
 @dataclass(frozen=True)
 class GainCaps:
@@ -88,7 +92,8 @@ class _BlockSearch:
             self._phi[key] = self.bs.capacity(K, 0.0).phi
         return self._phi[key]
 
-    def _s(self, poles) -> float:
+    def coupling(self, poles) -> float:
+        """s of (76) for these poles (None: the design's): Σ_ℓ ι λ_max(Γ⁻¹kᵀkΓ⁻¹) with k = c I."""
         if poles is None:
             return self.blk.s
         return self.rules * float(np.sum(coefficients(poles) ** 2)) / self.g_low ** 2  # (76) for k = c I
@@ -103,7 +108,7 @@ class _BlockSearch:
         g_min = None if blk.g_min is None else blk.g_min / sig
         g_max = None if blk.g_max is None else blk.g_max / sig
         return replace(blk, K=K, lam=lam if blk.lam is not None else None, g_min=g_min, g_max=g_max,
-                       s=self._s(poles) / sig ** 2 if blk.kind == "both" else blk.s)
+                       s=self.coupling(poles) / sig ** 2 if blk.kind == "both" else blk.s)
 
     def _continuous_rigorous(self, poles, level: float, free_lam: bool, free_sigma: bool):
         """As :meth:`continuous` for the rigorous rate: exact block feasibility, scan over σ, bisection in λ.
@@ -121,6 +126,8 @@ class _BlockSearch:
         ys = np.linspace(0.0, math.log(self.sigma_cap), 41) if free_sigma and self.sigma_cap > 1 else [0.0]
         best = None
         for y in ys:
+            if best is not None and y * y >= best[0]:
+                break  # cost = x² + y² ≥ y², and y only grows: nothing further can be cheaper
             sig = math.exp(y)
 
             def ok(x: float) -> bool:
@@ -130,7 +137,7 @@ class _BlockSearch:
                 continue
             lo, hi = 0.0, x_cap
             if not ok(0.0):
-                for _ in range(48):
+                while hi - lo > BISECTION_TOL * max(1.0, x_cap):  # λ* to a relative 1e-12, feasible side
                     mid = (lo + hi) / 2
                     lo, hi = (lo, mid) if ok(mid) else (mid, hi)
                 x = hi
@@ -157,7 +164,7 @@ class _BlockSearch:
                 (math.log(need / lam0) ** 2, need, 1.0) if free_lam and need <= self.caps.leakage_max else None)
         if not D > 0:
             return None
-        s0, lam_cap = self._s(poles), self.caps.leakage_max if free_lam else lam0
+        s0, lam_cap = self.coupling(poles), self.caps.leakage_max if free_lam else lam0
         x_cap = math.log(lam_cap / lam0) if lam_cap > lam0 else 0.0
         xs = np.unique(np.r_[0.0, np.linspace(0, x_cap, 400) if free_lam else []])
         net = lam0 * np.exp(xs) * self.e - level
@@ -192,9 +199,9 @@ class _BlockSearch:
                 if not self.bs.rigorous and self.blk.kind == "both" and "leakage" not in sub \
                         and self.blk.lam * self.e <= level:
                     continue  # the network term stays below the level whatever the poles
-                for p in self.grid():
-                    if found and self._pole_cost2(p) >= min(f[0] for f in found):
-                        continue  # cannot beat what is found: no SDP needed
+                for cost_p, p in sorted(((self._pole_cost2(p), p) for p in self.grid()), key=lambda c: c[0]):
+                    if found and cost_p >= min(f[0] for f in found):
+                        break  # cheapest poles first: none further can beat what is found (no SDP needed)
                     out = self.continuous(p, level, "leakage" in sub, "learning_gain" in sub)
                     if out is not None:
                         found.append((out[0], sub, p, out[1], out[2]))
@@ -222,7 +229,7 @@ class _BlockSearch:
         if bs.rigorous:  # a larger Γ weakens the rigorous leakage: try both ends of σ
             return max(bs.max_level(self._scaled(poles, lam, sig)) for sig in (1.0, self.sigma_cap))
         K = blk.K if poles is None else observer_block(coefficients(poles))
-        s = self._s(poles) / self.sigma_cap ** 2 if blk.kind == "both" else 0.0
+        s = self.coupling(poles) / self.sigma_cap ** 2 if blk.kind == "both" else 0.0
         return bs.max_level(replace(blk, K=K, lam=lam, s=s))
 
     def _reaches(self, poles, level, lam, sig) -> bool:
@@ -234,7 +241,7 @@ class _BlockSearch:
         D = self.phi(poles) / (0.5 + level) - 1 / self.bs.a_max
         if blk.kind == "observer":
             return D >= 0
-        return D > 0 and (lam * self.e - level) * D * sig ** 2 >= self._s(poles)
+        return D > 0 and (lam * self.e - level) * D * sig ** 2 >= self.coupling(poles)
 
 
 def _fixed_changes_rigorous(design: Design, target: float, caps: GainCaps, lmd: float):
