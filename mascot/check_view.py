@@ -11,7 +11,7 @@ from mascot.design.resolved import Design
 from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
 from mascot.design.claims import KNOWN_CLAIMS
 
-__all__ = ["print_check"]
+__all__ = ["print_check", "final_poles", "print_poles"]
 
 
 def _fmt(x: float | None, digits: int = 6) -> str:
@@ -151,3 +151,27 @@ def _binding(term) -> str:
 def _generic(formula: str, agent: int) -> str:
     """Write a per-agent formula with i in place of the agent number."""
     return formula.replace(f"_{agent}^", "_i^").replace(f"_{agent} ", "_i ").replace(f"k_{agent}", "k_i")
+
+
+def final_poles(design: Design, at: float) -> dict:
+    """``mascot check --poles T``: the poles of the nominal closed loop linearised at t = T of its simulation.
+
+    :func:`mascot.simulate.linearize.linearized_poles` (exact Jacobians by CasADi's AD, time
+    frozen), as JSON: the time, the count, the range of real parts, how many lie in the
+    right half-plane, and every pole as [re, im], slowest first.
+    """
+    from mascot.simulate.linearize import linearized_poles
+
+    p = linearized_poles(design, at=at)
+    return {"at": float(at), "count": int(p.size), "real_min": float(p.real.min()), "real_max": float(p.real.max()),
+            "unstable": int((p.real > 0).sum()), "values": [[float(z.real), float(z.imag)] for z in p]}
+
+
+def print_poles(poles: dict, report: CheckReport, console: Console | None = None) -> None:
+    """The poles of :func:`final_poles` in one line, beside the rates of Theorem 1."""
+    con = console or Console()
+    where = (f"{poles['unstable']} in the right half-plane" if poles["unstable"] else "all in the left half-plane")
+    con.print(f"Linearised at t = {_fmt(poles['at'])} s of its simulation (time frozen): {poles['count']} poles, real "
+              f"parts from {_fmt(poles['real_min'], 4)} to {_fmt(poles['real_max'], 4)}, {where}; beside κ as printed "
+              f"{_fmt(report.kappa)} and the rigorous rate {_fmt(report.kappa_rigorous)} (a frozen-time linearisation "
+              "of a time-varying loop proves nothing by itself).")

@@ -10,6 +10,7 @@ Heavy modules are imported inside the commands so ``--help`` stays fast.
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import sys
@@ -83,6 +84,10 @@ AgentsOpt = Annotated[Optional[str], typer.Option(
 def check(design: DesignArg = None, json_out: JsonOpt = False,
           printed: Annotated[bool, typer.Option("--printed", help="Exit 0 when the paper's printed inequality "
                                                 "holds (κ of (77) > 0), even if the sound one does not.")] = False,
+          poles: Annotated[float | None, typer.Option(
+              "--poles", metavar="SECONDS", help="Also simulate the nominal closed loop to this time and print the "
+              "poles of its linearisation there (frozen time, exact Jacobians: mascot.linearize) beside the rates.",
+          )] = None,
           ) -> None:
     """Check Lemma 4, the observer equations (15), Theorem 1 and a region: certified, rate-only, printed-only, not feasible.
 
@@ -97,17 +102,27 @@ def check(design: DesignArg = None, json_out: JsonOpt = False,
     from .screen import Screen
 
     d = load_design(design)
+    if poles is not None and not (poles >= 0 and poles < float("inf")):
+        raise UsageError(f"must be a time >= 0 in seconds, found {poles!r}", option="--poles")
     screen = Screen()
     try:
         report = check_design(d, progress=screen.step)
+        if poles is not None:
+            from .check_view import final_poles
+
+            screen.step(f"linearising at t = {poles:g} s (simulating the nominal closed loop)")
+            linear = final_poles(d, poles)
     finally:
         screen.close()
     if json_out:
-        typer.echo(json.dumps(report.to_json(), indent=2, ensure_ascii=False))
+        typer.echo(json.dumps({**report.to_json(), **({"poles": linear} if poles is not None else {})},
+                              indent=2, ensure_ascii=False))
     else:
-        from .check_view import print_check
+        from .check_view import print_check, print_poles
 
         print_check(report, d)
+        if poles is not None:
+            print_poles(linear, report)
     raise typer.Exit(0 if (report.feasible if printed else report.certified) else 1)
 
 
@@ -377,9 +392,19 @@ def sweep(
 
 
 app.info.cls = _Group  # the group's own --help, too
+def _reflow(doc: str | None) -> str | None:
+    """A docstring as --help prints it: each paragraph one line, wrapped by the terminal, not broken mid-sentence."""
+    if doc is None:
+        return None
+    paragraphs = inspect.cleandoc(doc).split("\n\n")
+    return "\n\n".join(" ".join(line.strip() for line in p.splitlines()) for p in paragraphs)
+
+
 for _info in app.registered_commands:  # every command: flags without "<bool>" in --help
     if _info.cls in (None, TyperCommand):
         _info.cls = _Command
+    if _info.help is None and _info.callback is not None:
+        _info.help = _reflow(_info.callback.__doc__)
 
 
 def _emit(summary: dict, code: int, json_out: bool, view: Callable[[dict], None]) -> NoReturn:

@@ -35,9 +35,15 @@ class Screen:
             if not console.is_terminal:
                 self.quiet = True
                 return None
-            self._bar = Progress(SpinnerColumn(finished_text="✓"), TextColumn("{task.description}"), BarColumn(),
-                                 TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=console,
-                                 transient=False)
+            from rich.table import Column
+
+            # on a narrow terminal the label gives way (ellipsis), never the elapsed time
+            self._bar = Progress(SpinnerColumn(finished_text="✓"),
+                                 TextColumn("{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis", ratio=1)),
+                                 BarColumn(bar_width=20), TextColumn("{task.fields[info]}",
+                                                                     table_column=Column(no_wrap=True, min_width=12)),
+                                 TimeElapsedColumn(table_column=Column(no_wrap=True, min_width=7)),
+                                 console=console, transient=False, expand=True)
             self._bar.start()
         return self._bar
 

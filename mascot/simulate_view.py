@@ -21,7 +21,9 @@ def print_simulate(summary: dict, console=None) -> None:
     for run in [summary, summary.get("comparison")]:
         if run is None:
             continue
-        flags = f"observer {'on' if run['observer'] else 'off'}, network {'on' if run['network'] else 'off'}"
+        flags = ", ".join(
+            (f"{what} {'on' if run[what] else 'off'}" if run.get(f"has_{what}", True) else f"no {what} in the design")
+            for what in ("observer", "network"))
         backend = f" on the {summary.get('backend') or 'python'} backend"
         con.print(f"[bold]{escape(run['design'])}[/bold], variant {run['variant']} ({flags}): {run['method']}{backend}, "
                   f"{run['steps']} steps, t = 0 … {_fmt(run['t_end'], 6)} s, {run['wall_time']} s wall")
@@ -42,8 +44,10 @@ def print_simulate(summary: dict, console=None) -> None:
         con.print(t)
     lyap = summary.get("lyapunov")
     if lyap and lyap.get("verdict"):
-        con.print(f"Theorem 1 verdict of the laws simulated (variant {summary['variant']}, observer "
-                  f"{'on' if summary['observer'] else 'off'}, networks {'on' if summary['network'] else 'off'}; "
+        switches = ", ".join(
+            (f"{what} {'on' if summary[what] else 'off'}" if summary.get(f"has_{what}", True) else f"no {what}")
+            for what in ("observer", "network"))
+        con.print(f"Theorem 1 verdict of the laws simulated (variant {summary['variant']}, {switches}; "
                   f"mascot check of the design as run): {lyap['verdict']}")
         reg = lyap.get("region")
         met = summary.get("metrics") or {}

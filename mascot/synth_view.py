@@ -17,6 +17,13 @@ def _g(x: Any, digits: int = 6) -> str:
     return str(x)
 
 
+def _value(v: Any) -> str:
+    """A gain's value as the design writes it, each number to 6 significant digits (the file keeps all 17)."""
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    return _g(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
 def _agents(ids: list[int]) -> str:
     from mascot.design.values import agent_ranges
 
@@ -48,7 +55,7 @@ def print_summary(s: dict[str, Any]) -> None:
         for col in ("gain", "agents", "old", "new", "why"):
             t.add_column(col, overflow="fold")
         for c in s["gains_changed"]:
-            t.add_row(c["gain"], _agents(c["agents"]), str(c["old"]), str(c["new"]), c["why"])
+            t.add_row(c["gain"], _agents(c["agents"]), _value(c["old"]), _value(c["new"]), c["why"])
         con.print(t)
     if s["constants"]:
         rows: dict[tuple, list[int]] = {}

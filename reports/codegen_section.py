@@ -18,12 +18,14 @@ def codegen_text(ctrl: dict, sim: dict) -> list[str]:
     """The two validation figures as sentences (the command's output and the report's section)."""
     from mascot.design.values import agent_ranges
 
-    per = ", ".join(f"controller {r['controller']} (agents {agent_ranges(r['agents'])}): {_g(r['max'])}"
-                    for r in ctrl["controllers"])
+    def who(agents) -> str:
+        return f"agent{'s' if len(agents) > 1 else ''} {agent_ranges(agents)}"
+
+    per = ", ".join(f"controller {r['controller']} ({who(r['agents'])}): {_g(r['max'])}" for r in ctrl["controllers"])
     if ctrl["real"] == "double":
         verdict = "within" if ctrl["passed"] else "ABOVE"
         first = (f"Compiled controller vs the CasADi Function on {ctrl['samples']} random inputs per controller "
-                 f"(u, dxi, xi0 and one update step): max |C - CasADi| / max(1, |CasADi|) = {_g(ctrl['max'])}, "
+                 f"(`u`, `dxi`, `xi0` and one update step): max |C - CasADi| / max(1, |CasADi|) = {_g(ctrl['max'])}, "
                  f"{verdict} the tolerance {ctrl['tolerance']:g} ({per}).")
     else:
         first = (f"Float build (casadi_real = float) vs the double CasADi Function on {ctrl['samples']} random "
@@ -33,7 +35,7 @@ def codegen_text(ctrl: dict, sim: dict) -> list[str]:
         sim.get("horizon_kind", "default"), "as requested")
     span = (f"the design's full horizon {sim['horizon']:g} s" if sim["is_full"] else
             f"a {sim['horizon']:g} s horizon ({kind}; the design's is "
-            f"{sim['full_horizon']:g} s: mascot codegen --build --full-validation runs it)")
+            f"{sim['full_horizon']:g} s: `mascot codegen --build --full-validation` runs it)")
     div = (f"; the loop diverges at t = {sim['diverged_at']:g} s in both backends"
            + ("" if sim["same_divergence"] else " (NOT at the same sample)")
            + f", so samples up to {sim['compared_until']:g} s are compared") if sim["diverged"] else ""
@@ -68,8 +70,9 @@ def report_section(design) -> dict:
     sim = validate_simulation(design, project=project, horizon=horizon)
     if horizon < min(DEFAULT_HORIZON, design.simulation.t_final):
         sim["horizon_kind"] = "work"
-    head = (f"mascot codegen generates {len(spec.controllers)} distinct controller(s) for the {spec.N} agents "
-            f"(C prefix {spec.prefix}; one discrete update = one RK4 step of the internal states with the "
+    k = len(spec.controllers)
+    head = (f"`mascot codegen` generates {k} distinct controller{'s' if k > 1 else ''} for the {spec.N} agents "
+            f"(C prefix `{spec.prefix}`; one discrete update is one RK4 step of the internal states with the "
             f"measurements held).")
     return json_safe({"text": " ".join([head, *codegen_text(ctrl, sim)]), "controller_max": ctrl["max"],
                       "simulation_max": sim["max_rel_deviation"]})

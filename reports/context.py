@@ -21,7 +21,7 @@ from mascot.design.resolved import Design
 from mascot.design.agent_models import model_expressions
 from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
 from mascot.design.claims import KNOWN_CLAIMS
-from .mathfmt import expression, matrix, num, num_math, prose
+from .mathfmt import expression, matrix, num, num_math, prose, sentence
 
 __all__ = ["report_context", "versions", "assumptions_from_text", "TOOL_CHOICES"]
 
@@ -180,9 +180,18 @@ def _check(report: CheckReport) -> dict[str, Any]:
                                "margin": num(c.lhs - c.rhs), "holds": bool(c.holds)})["agents"].append(c.agent)
     for v in conds.values():
         v["agents"] = _agents(v["agents"])
-    terms = []
+    terms, notes = [], []
     for term, agents, other in group_terms(report.terms, report.terms_rigorous):
+        note = None
+        if other is not None and "Young" in other.formula:
+            if not notes:
+                notes.append({"mark": "a", "text": prose(
+                    "Halved by Young's inequality (docs/check.md §4b, item 6): a signal the proof bounds "
+                    "separately (the leader's derivatives, a disturbance without an observer) enters z^q of "
+                    "these agents, so their rigorous coefficient is v/2 and M gains (Σ s̄)²/(2v).")})
+            note = "a"
         terms.append({
+            "note": note,
             "term": term.term, "agents": _agents(agents), "q": "" if term.subsystem is None else str(term.subsystem),
             "printed": num(term.value), "rigorous": num(other.value if other else None),
             "holds": bool(term.value > 0), "rigorous_holds": bool(other is not None and other.value > 0),
@@ -202,6 +211,9 @@ def _check(report: CheckReport) -> dict[str, Any]:
         "kappa": num(report.kappa), "kappa_rigorous": num(report.kappa_rigorous),
         "binding": None if b is None else {"term": b.term, "agent": b.agent, "q": b.subsystem, "formula": b.formula},
         "reasons": [prose(r) for r in report.reasons],
+        # the reasons the sentence above the list does not already give (the printed κ and its binding term)
+        "other_reasons": [prose(sentence(r)) for r in report.reasons if not r.startswith("κ = ")],
+        "term_notes": notes,
         "unbounded_text": [prose(u) for u in report.unbounded_terms],
         "binding_rigorous": None if report.binding_rigorous is None else {
             "term": report.binding_rigorous.term, "agent": report.binding_rigorous.agent,
@@ -259,35 +271,27 @@ def _claims(claims) -> list[dict[str, Any]]:
 
 
 def verdict(design: Design, report: CheckReport) -> str:
-    """One paragraph: the verdict (certified, rate-only, printed-only, not feasible), and why."""
+    """One paragraph under the verdict box's lines: what the verdict means; no number the lines above give."""
     lem = report.lemma4
     word = {"certified": "CERTIFIED", "rate-only": "RATE-ONLY", "printed-only": "PRINTED-ONLY",
             "not feasible": "NOT FEASIBLE"}[report.verdict]
-    reg = report.region
-    lead = (f"Verdict: {word}. " + {
+    meaning = {
         "certified": "The rate that follows from the Lyapunov function (68) is positive, no term of V̇ is left "
                      "unbounded, and a sublevel set of V that holds the initial states is invariant: the "
-                     "trajectories stay in it and end within its ultimate bound. ",
+                     "trajectories stay in it and end within its ultimate bound.",
         "rate-only": "The rate that follows from the Lyapunov function (68) is positive and no term of V̇ is left "
-                     "unbounded, but no invariant region holding the initial states was established"
-                     + (f" ({reg.reason})" if reg is not None and reg.reason else "") + ": the rate holds where the "
-                     "bounds of M hold, and nothing says the trajectories stay there. ",
-        "printed-only": "The paper's printed inequality holds, the sound one does not. ",
-        "not feasible": ""}[report.verdict])
-    if report.feasible:
-        head = (f"The design “{design.name}” satisfies Theorem 1 as printed: every condition holds and "
-                f"κ = {num(report.kappa)} > 0")
-    else:
-        head = f"The design “{design.name}” does NOT satisfy Theorem 1 as printed"
-        if report.kappa is not None:
-            b = report.binding
-            head += (f": κ = {num(report.kappa)} ≤ 0, bound by the {b.term} term of agent {b.agent}"
-                     + (f" (subsystem {b.subsystem})" if b.subsystem else ""))
-    rig = (f" The rate that actually follows from the Lyapunov function (68) is {num(report.kappa_rigorous)}"
-           + (" (> 0)." if report.feasible_rigorous else " (not > 0)."))
-    lemma = (f" Lemma 4 {'holds' if lem.positive_definite else 'fails'}: the smallest eigenvalue of 𝓛(L̃) is "
-             f"{num(lem.lambda_min)} and λmax(Δ) = {num(lem.lambda_max_delta)}.")
-    return lead + head + "." + lemma + rig
+                     "unbounded, but no invariant region holding the initial states was established (the region "
+                     "line says why): the rate holds where the bounds of M hold, and nothing says the "
+                     "trajectories stay there.",
+        "printed-only": "The paper's printed inequality (77) gives a positive κ, but the rate that follows from the "
+                        "Lyapunov function (68) is not positive: the printed κ is a claim the proof does not carry.",
+        "not feasible": "Neither the printed κ of (77) nor the rate that follows from the Lyapunov function (68) is "
+                        "positive: Theorem 1 proves nothing for these gains.",
+    }[report.verdict]
+    lemma = (f" Lemma 4 holds: 𝓛(L̃) is positive definite (smallest eigenvalue {num(lem.lambda_min)})."
+             if lem.positive_definite else
+             f" Lemma 4 fails: 𝓛(L̃) is not positive definite (smallest eigenvalue {num(lem.lambda_min)}).")
+    return f"Verdict: {word}. {meaning}{lemma}"
 
 
 def _rich_synthesis(syn: dict[str, Any] | None) -> dict[str, Any] | None:
@@ -312,7 +316,11 @@ def _rich_simulation(sim: dict[str, Any] | None) -> dict[str, Any] | None:
         if isinstance(out.get(key), str):
             out[key] = prose(out[key])
     if out.get("lyapunov"):
-        out["lyapunov"] = {**out["lyapunov"], "text": prose(out["lyapunov"]["text"])}
+        out["lyapunov"] = {**out["lyapunov"], "text": prose(out["lyapunov"]["text"]),
+                           "items": [prose(x) for x in out["lyapunov"].get("items", [])]}
+    for key in ("brief", "metrics"):  # a diverged run's cells are sentences
+        if out.get(key):
+            out[key] = {**out[key], "cells": [prose(c) if "diverged" in c else c for c in out[key]["cells"]]}
     out["claims"] = [{**c, "meaning": prose(c["meaning"]) if isinstance(c["meaning"], str) else c["meaning"]}
                      for c in out.get("claims", [])]
     return out
@@ -353,6 +361,6 @@ def report_context(
         "refute": None if refute is None else {**refute, "headline": prose(refute["headline"]),
                                                "lines": [prose(x) for x in refute["lines"]]},
         "figures": figures or {},
-        "assumptions": [prose(a) for a in assumptions_from_text(text)],
+        "assumptions": [prose(sentence(a)) for a in assumptions_from_text(text)],
         "choices": [{"what": prose(w), "choice": prose(c)} for w, c in TOOL_CHOICES],
     }

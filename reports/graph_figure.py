@@ -26,36 +26,37 @@ def draw_graph(adjacency: np.ndarray, pinning: np.ndarray, path: Path, max_label
     N = A.shape[0]
     angle = np.pi / 2 - 2 * np.pi * np.arange(N) / N
     pos = np.c_[np.cos(angle), np.sin(angle)]
-    fig, ax = plt.subplots(figsize=(4.2, 4.2), dpi=150)
+    fig, ax = plt.subplots(figsize=(1.8, 1.8), dpi=300)  # the size it is printed at: labels readable at 100 %
     labels = N <= max_labels
     weights = A[np.triu_indices(N, 1)]
     unit = np.all((weights == 0) | (weights == 1))
     for i in range(N):
         for j in range(i + 1, N):
             if A[i, j] > 0:
-                ax.plot(*pos[[i, j]].T, color="0.35", lw=1.2, zorder=1)
+                ax.plot(*pos[[i, j]].T, color="0.35", lw=0.8, zorder=1)
                 if labels and not unit:
                     mid = pos[[i, j]].mean(axis=0)
-                    ax.text(*mid, f"{A[i, j]:g}", fontsize=7, ha="center", va="center",
+                    ax.text(*mid, f"{A[i, j]:g}", fontsize=5.5, ha="center", va="center",
                             bbox=dict(fc="white", ec="none", pad=0.5))
     leader = np.array([-1.45, 1.45])
     for i in np.flatnonzero(h > 0):
         ax.annotate("", xy=pos[i], xytext=leader,
-                    arrowprops=dict(arrowstyle="->", ls="--", color="tab:red", lw=1.2, shrinkA=9, shrinkB=9))
+                    arrowprops=dict(arrowstyle="->", ls="--", color="tab:red", lw=0.8, shrinkA=6, shrinkB=6))
         if labels:
-            ax.text(*(0.5 * (pos[i] + leader)), f"h={h[i]:g}", fontsize=7, color="tab:red", ha="center",
+            ax.text(*(0.5 * (pos[i] + leader)), f"h = {h[i]:g}", fontsize=5.5, color="tab:red", ha="center",
                     bbox=dict(fc="white", ec="none", pad=0.5))
-    ax.scatter(*pos.T, s=320 if labels else 30, color="tab:blue", zorder=2)
-    ax.scatter(*leader, s=360 if labels else 60, color="tab:red", marker="s", zorder=2)
+    ax.scatter(*pos.T, s=(110 if N <= 12 else 60) if labels else 8, color="tab:blue", zorder=2)
+    ax.scatter(*leader, s=120 if labels else 20, color="tab:red", marker="s", zorder=2)
     if labels:
         for i in range(N):
-            ax.text(*pos[i], str(i + 1), color="white", ha="center", va="center", fontsize=9, zorder=3)
-        ax.text(*leader, "0", color="white", ha="center", va="center", fontsize=9, zorder=3)
+            ax.text(*pos[i], str(i + 1), color="white", ha="center", va="center", fontsize=6.5 if N <= 12 else 4.5,
+                    zorder=3)
+        ax.text(*leader, "0", color="white", ha="center", va="center", fontsize=6.5, zorder=3)
     ax.set_aspect("equal")
     ax.axis("off")
     ax.set_xlim(-1.7, 1.25)
     ax.set_ylim(-1.25, 1.7)
-    fig.tight_layout()
+    fig.subplots_adjust(0, 0, 1, 1)
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
     return path

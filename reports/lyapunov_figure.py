@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from mascot.design.values import figure_text
+from .mathfmt import num
 from .small_multiples import PAGE_WIDTH, envelope, symlog_ticks
 
 __all__ = ["draw_lyapunov"]
@@ -36,14 +37,14 @@ def draw_lyapunov(audit, path: Path, title: str) -> Path:
             ax1.semilogy(*envelope(t, np.where(v > 0, v, np.nan)), lw=0.9, color=f"C{k}",
                          label=_LABELS.get(name, figure_text(name)))
     ax1.set_ylabel("V and its parts")
-    ax1.legend(fontsize=6.5, ncol=3, loc="upper right")
+    ax1.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # outside the data
     ax1.grid(True, alpha=0.3)
     ax1.set_title(figure_text(title), fontsize=9)  # the design name is user text, never mathtext
     ax2.plot(*envelope(t, audit.Vdot), color="k", lw=1.0, label=r"$\dot V$")
     styles = {"printed": ("tab:red", "--"), "rigorous": ("tab:blue", ":")}
     for c in audit.checks:
         color, ls = styles.get(c.label, ("0.5", "-"))
-        ax2.plot(*envelope(t, c.bound), color=color, ls=ls, lw=1.2, label=rf"$-\kappa V + M$, {figure_text(c.label)} κ = {c.kappa:.4g}")
+        ax2.plot(*envelope(t, c.bound), color=color, ls=ls, lw=1.2, label=rf"$-\kappa V + M$, {figure_text(c.label)}" + "\n" + f"κ = {num(c.kappa, 6)}")
         for a, b in c.intervals[:200]:
             ax2.axvspan(a, b if b > a else a + 1e-9, color=color, alpha=0.15, lw=0)
     finite = audit.Vdot[np.isfinite(audit.Vdot)]
@@ -54,8 +55,8 @@ def draw_lyapunov(audit, path: Path, title: str) -> Path:
     symlog_ticks(ax2, shown, linthresh, max_ticks=3)
     ax2.set_ylabel(r"$\dot V$ and the bound")
     ax2.set_xlabel("t (s)")
-    ax2.legend(fontsize=6.5, loc="lower right")
+    ax2.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.13, right=0.76, top=0.93, bottom=0.11, hspace=0.15)
     fig.savefig(path, metadata={"Software": None})
     return path

@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-__all__ = ["num", "num_math", "matrix", "expression", "GREEK", "prose", "plain", "num_column"]
+__all__ = ["num", "num_math", "matrix", "expression", "GREEK", "prose", "plain", "house_style", "sentence", "num_column"]
 
 MINUS = "\u2212"
 
@@ -195,11 +195,50 @@ def _atom_math(atom: str) -> str:
     return out
 
 
+_E_NUMBER = re.compile(r"(?<![\w.])([-−]?)(\d+(?:\.\d+)?)[eE]([+-]?\d+)(?![\w.])")
+_ASCII_MINUS = re.compile(r"(?<![\w)\]}|'’.])-(?=\.?\d)")
+_TIMES = re.compile(r"(?<=\d) x (?=\d)")
+_WORDS = {"kappa": "κ", "pi": "π", "lambda": "λ", "Gamma": "Γ", "rho": "ρ", "Upsilon": "Υ"}
+_WORD = re.compile(r"(?<![\w.\[])(" + "|".join(_WORDS) + r")(?![\w.\]])")
+
+
+def _times_ten(m: re.Match) -> str:
+    sign, mant, exp = m.group(1), m.group(2), int(m.group(3))
+    power = "10" + str(exp).translate(_SUPERSCRIPT)
+    body = power if float(mant) == 1 else f"{mant} × {power}"
+    return (MINUS if sign else "") + body
+
+
+def house_style(text: str) -> str:
+    """Tool-written text in the report's house style (docs/report-style.md).
+
+    e-notation becomes ``m × 10ⁿ``, a hyphen before a number a true minus sign, ``6 x 6``
+    ``6 × 6`` and the Greek names the CLI spells out (``kappa``, ``pi``) their letters.
+
+    >>> house_style("M = 2.234e+08, kappa -1399, tolerance 1e-12, Q = I (6 x 6)")
+    'M = 2.234 × 10⁸, κ −1399, tolerance 10⁻¹², Q = I (6 × 6)'
+    """
+    text = _E_NUMBER.sub(_times_ten, text)
+    text = _ASCII_MINUS.sub(MINUS, text).replace(" - ", f" {MINUS} ")
+    text = _TIMES.sub(" × ", text)
+    return _WORD.sub(lambda m: _WORDS[m.group(1)], text)
+
+
+def sentence(text: str) -> str:
+    """A tool-written fragment as a sentence: a capital first letter and a full stop.
+
+    >>> sentence("terms ≤ 0: observer")
+    'Terms ≤ 0: observer.'
+    """
+    text = text.strip()
+    return text[:1].upper() + text[1:] + ("" if text.endswith((".", "!", "?")) else ".")
+
+
 def plain(text: str) -> str:
-    """Text for the PDF: ASCII relations as symbols, a number and its unit never split."""
+    """Text for the PDF: the house style, ASCII relations as symbols, a number and its unit never split."""
     for a, b in _ASCII:
         text = text.replace(a, b)
-    return _NBSP_UNIT.sub("\u00a0\\1", text)
+    return _NBSP_UNIT.sub("\u00a0\\1", house_style(text))
 
 
 def prose(text: str) -> list[dict[str, str]]:

@@ -12,9 +12,18 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .mathfmt import num, num_column
+from .mathfmt import num, num_column, sentence
 
-__all__ = ["simulation_section", "planned_runs", "check_runs"]
+__all__ = ["simulation_section", "planned_runs", "check_runs", "diverged_text"]
+
+
+def diverged_text(res) -> str:
+    """"diverged at t = … s (agent i, signal[k])" for a run that diverged: what stands where its numbers would."""
+    import re
+
+    found = re.match(r"(?:\w+: )?(agent \d+, [^()]+?) \(w\[", res.message or "")
+    at = "" if res.diverged_at is None else f" at t = {num(res.diverged_at, 3)}\u00a0s"
+    return f"diverged{at}" + (f" ({found.group(1)})" if found else "")
 
 _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
           "tracking_error": "tracking errors yᵢ − yᵈ (Fig. 4)",
@@ -66,7 +75,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     from mascot.simulate.output_grid import output_step_for
     from mascot.symbolic.closed_loop import build_closed_loop
 
-    from .small_multiples import MODEL_LABELS, report_figures
+    from .small_multiples import EARLY_SAMPLES, LOG_START_STEPS, MODEL_LABELS, report_figures
 
     T, h = design.simulation.t_final, design.simulation.step
     plan = planned_runs(design, backend)
@@ -85,8 +94,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     brief: list[str] = ["variant", "observer", "tracking error, % of A (max over agents)",
                         "consensus error, % of A (max over agents)"]
     unit = MODEL_LABELS.get(design.system.model or "", ((), "", ""))[1]
+    dt = output_step_for(T, h)
+    dense = not design.faults and dt > h and T >= EARLY_SAMPLES * dt  # the early transient re-run at every step
     for v_index, variant in enumerate(variants):
-        runs = {}
+        runs, early = {}, {}
         for obs in (True, False):
             loop = build_closed_loop(design, variant, observer=obs, network=True)
             label = f"{variant}, {'with' if obs else 'without'} observer"
@@ -97,6 +108,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                   output_step=output_step_for(T, h), backend=backend, progress=cb, loop=loop,
                                   **states)
             res = run.result
+            if dense and not res.diverged:  # the first EARLY_SAMPLES output steps at every integration step
+                early[obs] = simulate_design(design, variant=variant, observer=obs, network=True,
+                                             t_final=EARLY_SAMPLES * dt, step=h, output_step=h, backend=backend,
+                                             loop=loop, **({"states": False} if backend == "c" else {})).result
             if run.phases is not None and obs:
                 phase_rows += [[variant, f"{num(a)}–{num(b)} s", num(p['metrics']['tracking_error_percent'], 4),
                                 num(p['metrics']['consensus_error_percent'], 4)]
@@ -115,19 +130,29 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             bands[key] = c.claimed / 100.0 * met.amplitude
         shown = select_agents(met.tracking_error_final, met.consensus_error_final, design.graph.pinning, agents)
         drawn = report_figures(sub, res, res0, model=design.system.model, bands=bands, window=met.window,
-                               agents=[a.index for a in shown], metrics=met)
+                               agents=[a.index for a in shown], metrics=met, early=early.get(True))
         N = len(design.agents)
         which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
                                             + f" of {N}; the summary figure covers all.")
+        ended = (f" The run {diverged_text(res)}; the curves end there." if res.diverged else "")
+        logs = ""
+        if True in early:  # small_multiples draws the log-time axes from it up to EARLY_SAMPLES output steps
+            logs = (f" On the log-time axes the first {num(EARLY_SAMPLES * dt, 3)}\u00a0s come from a second run "
+                    f"sampled at every integration step ({num(h, 3)}\u00a0s), from t = "
+                    f"{num(LOG_START_STEPS * h, 3)}\u00a0s.")
+        elif res.t.size >= 100 * LOG_START_STEPS:
+            logs = (f" Log-time axes start at t = {num(LOG_START_STEPS * float(res.t[1] - res.t[0]), 3)}\u00a0s "
+                    f"(sample {LOG_START_STEPS}), where the samples are dense enough to draw.")
         captions = {
-            "overview": f"Variant {variant}: outputs yᵢ and the leader yᵈ (Fig. 3, top) and control inputs uᵢ "
-                        "on a log-time axis (Fig. 6, bottom; their motion is over within about 0.1 s).",
-            "errors": f"Variant {variant}: tracking errors yᵢ − yᵈ (Fig. 4) and consensus errors zᵢ¹ (Fig. 5) per "
-                      "component, the whole run on a log-time axis and the final window zoomed, with the claimed "
-                      "bounds (dotted).",
-            "observer": f"Variant {variant}: the observer's effect (Figs. 8–15), per agent the largest |with − "
-                        "without| over the components of the tracking and the consensus error, log scale (on "
-                        "linear axes the two runs overlap).",
+            "overview": f"Variant {variant}: outputs yᵢ and the leader yᵈ (top; the paper's Fig. 3) and control "
+                        "inputs uᵢ on a log-time axis (bottom; the paper's Fig. 6)."
+                        + logs + ended,
+            "errors": f"Variant {variant}: tracking errors yᵢ − yᵈ (the paper's Fig. 4) and consensus errors zᵢ¹ "
+                      "(its Fig. 5) per component, the whole run on a log-time axis and the final window zoomed, "
+                      "with the claimed bounds as shaded bands." + logs + ended,
+            "observer": f"Variant {variant}: the observer's effect (the paper's Figs. 8–15), per agent the largest "
+                        "|with − without| over the components of the tracking and the consensus error, log scale "
+                        "(on linear axes the two runs overlap)." + ended,
             "agents_summary": f"Variant {variant}, all {N} agents: per sample the percentiles across agents (min–max, "
                               "10–90 %, median) of the largest |component| of yᵢ − yᵈ and zᵢ¹ with the worst agent, "
                               "and histograms of the final-window errors.",
@@ -138,44 +163,57 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                             "caption": captions[p.stem], "variant": variant})
         if drawn["observer"]:
             worst = max(drawn["observer"], key=lambda d: d["tracking"])
+            u_ = f"\u00a0{unit}" if unit else ""
             observer_notes.append(
                 f"Variant {variant}: with and without the observer the outputs differ by at most "
-                f"{num(worst['tracking'], 3)} {unit} (agent {worst['agent']}; largest consensus-error difference "
-                f"{num(max(d['consensus'] for d in drawn['observer']), 3)} {unit}).")
+                f"{num(worst['tracking'], 3)}{u_} (agent {worst['agent']}; the largest consensus-error difference is "
+                f"{num(max(d['consensus'] for d in drawn['observer']), 3)}{u_}).")
         if v_index == 0:
             final = {"variant": variant, "diverged": bool(res.diverged), "amplitude": float(met.amplitude),
                      "tracking": [float(x) for x in met.tracking_error_final],
                      "consensus": [float(x) for x in met.consensus_error_final]}
-        brief += [variant, "on", num(met.tracking_error_percent, 4), num(met.consensus_error_percent, 4),
-                  variant, "off", num(met0.tracking_error_percent, 4), num(met0.consensus_error_percent, 4)]
+        for r_, m_, o_ in ((res, met, "on"), (res0, met0, "off")):
+            brief += [variant, o_] + ([diverged_text(r_)] * 2 if r_.diverged else
+                                      [num(m_.tracking_error_percent, 4), num(m_.consensus_error_percent, 4)])
         for obs, (r, m) in ((True, runs[True]), (False, runs[False])):
+            gone = "diverged" if r.diverged else None  # a diverged run has no final window (the brief table says where)
             for i in (a.index for a in shown):  # the agents drawn, then the worst over all
-                raw_rows.append([variant, "on" if obs else "off", str(i + 1), m.tracking_error_final[i],
-                                 m.tracking_error_final_percent[i], m.consensus_error_final[i],
-                                 m.consensus_error_final_percent[i], m.peak_input[i]])
+                raw_rows.append([variant, "on" if obs else "off", str(i + 1)] + ([gone] * 4 if gone else [
+                    m.tracking_error_final[i], m.tracking_error_final_percent[i], m.consensus_error_final[i],
+                    m.consensus_error_final_percent[i]]) + [m.peak_input[i]])
             if len(shown) < len(design.agents):
-                raw_rows.append([variant, "on" if obs else "off", "max, all", m.tracking_error_final.max(),
-                                 m.tracking_error_final_percent.max(), m.consensus_error_final.max(),
-                                 m.consensus_error_final_percent.max(), m.peak_input.max()])
+                raw_rows.append([variant, "on" if obs else "off", "max, all"] + ([gone] * 4 if gone else [
+                    m.tracking_error_final.max(), m.tracking_error_final_percent.max(),
+                    m.consensus_error_final.max(), m.consensus_error_final_percent.max()]) + [m.peak_input.max()])
         for c in claims:
             claims_out.append({"name": f"{c.name} ({variant})", "meaning": c.meaning, "claimed": num(c.claimed),
-                               "computed": num(c.computed, 4), "agrees": bool(c.agrees), "kind": "bound"})
-        state = "diverged" if res.diverged else f"{num(met.tracking_error_percent, 3)}\u00a0%"
-        summary.append(f"{variant}: final tracking error {state} of the leader's amplitude"
-                       f" (without the observer {num(met0.tracking_error_percent, 3)}\u00a0%)")
-    columns = [num_column([r[k] for r in raw_rows], 4) if k >= 3 else [r[k] for r in raw_rows] for k in range(8)]
+                               "computed": diverged_text(res) if res.diverged else num(c.computed, 4),
+                               "agrees": bool(c.agrees) and not res.diverged, "kind": "bound"})
+
+        def ending(r_, m_) -> str:
+            return diverged_text(r_) if r_.diverged else f"{num(m_.tracking_error_percent, 3)}\u00a0%"
+
+        summary.append(f"{variant}: " + (f"the run {diverged_text(res)}" if res.diverged else
+                                         f"final tracking error {ending(res, met)} of the leader's amplitude")
+                       + f" (without the observer: {ending(res0, met0)})")
+    # one notation per quantity: the two errors share theirs, and so do the two "% of A" columns
+    columns = [[r[k] for r in raw_rows] for k in range(8)]
+    for ks in ((3, 5), (4, 6), (7,)):
+        joint = _column([v for k in ks for v in columns[k]])
+        for n, k in enumerate(ks):
+            columns[k] = joint[n * len(raw_rows):(n + 1) * len(raw_rows)]
     cells = [columns[k][i] for i in range(len(raw_rows)) for k in range(8)]
     A = num(compute_metrics(res).amplitude, 4)
     description = (
         f"Fixed-step RK4 ({'compiled C, generated by mascot codegen' if backend == 'c' else 'CasADi'}), step {num(h)} s, horizon {num(T)} s, samples every "
         f"{num(output_step_for(T, h))} s. Final-window metrics: the largest |component| over the last 25 % of the "
         f"horizon; percent of the leader's amplitude A = {A}. Variants: as-printed uses the laws verbatim "
-        "(z¹ + ϖ in (36), (37), (45)); tracking uses z¹ in their place. 'observer off' sets D̂ = 0."
+        "(z¹ + ϖ in (36), (37), (45)); tracking uses z¹ in their place. “Observer off” sets D̂ = 0."
         + (" The design schedules faults: the runs go through them phase by phase (the table below gives the "
            "final-window metrics of each phase, with the observer); the Lyapunov audit is left out, since (68) and "
            "(77) describe the fault-free loop." if design.faults else ""))
     return {
-        "summary": "Simulation (" + "; ".join(summary) + ").",
+        "summary": "; ".join(summary) + ".",
         "final": final,  # the design's own variant with the observer: what the region certificate bounds
         "description": description,
         "metrics": {"columns": len(rows), "cells": rows + cells},
@@ -188,6 +226,13 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             "columns": 4, "cells": ["variant", "phase", "tracking error, % of A", "consensus error, % of A"]
             + [c for row in phase_rows for c in row]},
     }
+
+
+def _column(values: list) -> list[str]:
+    """One column of the per-agent table: numbers in one notation (:func:`.mathfmt.num_column`), text as it is."""
+    numbers = [v for v in values if not isinstance(v, str)]
+    typeset = iter(num_column(numbers, 4))
+    return [v if isinstance(v, str) else next(typeset) for v in values]
 
 
 def _lyapunov(design, loop, res, work: Path) -> dict[str, Any]:
@@ -208,5 +253,34 @@ def _lyapunov(design, loop, res, work: Path) -> dict[str, Any]:
             f"is violated on {num(100 * c.fraction, 3)} % of the samples (first at t = {num(c.intervals[0][0], 4)} s)")
         parts.append(f"With the {kind} {num(c.kappa)} and M = {num(c.M)}{'' if c.M_known else ' (unknown, so 0)'}, "
                      f"V̇ ≤ −κV + M {held}; the smallest M for which it holds along this run is {num(c.M_required, 4)}.")
-    parts += list(audit.notes)
-    return {"text": " ".join(parts), "file": "lyapunov.png"}
+    items = [sentence(n) for n in audit.notes]
+    poles = _final_poles(design, loop, res, [c.kappa for c in audit.checks])
+    return {"text": " ".join(parts) + (" " + poles if poles else ""), "items": items, "file": "lyapunov.png"}
+
+
+def _final_poles(design, loop, res, kappas: list[float]) -> str | None:
+    """The poles of the closed loop linearised at the run's final state (frozen time), beside the rates.
+
+    The Jacobian comes from CasADi's algorithmic differentiation of the exported closed loop
+    (:func:`mascot.simulate.linearize.jacobians`), whose state is the run's w. None when the
+    run diverged or the loop is larger than :data:`mascot.simulate.linearize.MAX_STATES`.
+    """
+    import numpy as np
+
+    from mascot.simulate.linearize import MAX_STATES, OperatingPoint, jacobians
+    from mascot.simulate.system_functions import system_functions
+
+    if res.diverged or res.w.shape[0] == 0 or loop.size > MAX_STATES:
+        return None
+    fns = system_functions(design, variant=loop.variant, observer=True, network=True)
+    t = float(res.t[-1])
+    x, u = (np.array(v, dtype=float).ravel() for v in fns.point(t, res.w[-1]))
+    A = jacobians(fns, OperatingPoint(t, x, u))[0]
+    re = np.linalg.eigvals(A).real
+    unstable = int(np.sum(re > 0))
+    rates = " and ".join(num(k) for k in kappas)
+    return (f"Linearised at the final state (t = {num(t, 4)}\u00a0s, time frozen; `mascot.linearize`), the closed "
+            f"loop has {re.size} poles with real parts from {num(re.min(), 4)} to {num(re.max(), 4)}"
+            + (f", {unstable} of them in the right half-plane" if unstable else ", all in the left half-plane")
+            + f": the local picture beside the rates {rates} of Theorem 1 (for a time-varying loop it proves "
+              "nothing by itself).")

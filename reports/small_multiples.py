@@ -6,7 +6,7 @@ Per run (a variant with and without the observer) three figures, each one text-w
 file              paper           content
 ================  ==============  ================================================================
 ``overview.png``  Figs. 3 and 6   row 1: y_i and y^d per component; row 2: u_i per input on a
-                                  log-time axis (all of their motion is in the first 0.1 s)
+                                  log-time axis (y on the leader's range)
 ``errors.png``    Figs. 4 and 5   tracking and consensus errors per component: the whole horizon
                                   on a log-time axis and the final window zoomed, with the bands
 ``observer.png``  Figs. 8-15      per agent, |with − without observer| of both errors on a log
@@ -38,7 +38,8 @@ PAGE_WIDTH = 6.7
 _DPI = 200
 _RC = {"font.size": 7, "axes.titlesize": 7, "axes.labelsize": 7, "xtick.labelsize": 6.5, "ytick.labelsize": 6.5,
        "legend.fontsize": 6.5, "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 0.9,
-       "svg.hashsalt": "mascot", "path.simplify": True}
+       "svg.hashsalt": "mascot", "path.simplify": True,
+       "axes.formatter.use_mathtext": True}  # an axis offset reads ×10⁷, not 1e7
 
 
 def symlog_ticks(ax, values: np.ndarray, linthresh: float, max_ticks: int = 3) -> None:
@@ -88,16 +89,52 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+#: A log-time axis starts at this many output steps: its first decade then holds 90 samples,
+#: so the early transient is drawn from data, not as straight segments between a few samples.
+LOG_START_STEPS = 10
+
+
+#: The early transient of a report run is re-run over this many output steps, sampled at every
+#: integration step (``early`` of :func:`report_figures`): the log-time axes draw it from there.
+EARLY_SAMPLES = 100
+
+
+def _log_series(res, early, signal) -> tuple[np.ndarray, np.ndarray]:
+    """(t, values) for a log-time axis: ``early`` (dense) up to its end, ``res`` after; one run without it.
+
+    ``signal(result)`` gives the array to draw, time first. Without ``early`` the axis starts at
+    :func:`_positive_time`; with it at LOG_START_STEPS integration steps.
+    """
+    if early is None or early.t.size < 2:
+        pos = _positive_time(res.t)
+        return res.t[pos], signal(res)[pos]
+    a = (early.t >= LOG_START_STEPS * (early.t[1] - early.t[0]) * (1 - 1e-9))
+    b = res.t > early.t[-1]
+    return np.concatenate([early.t[a], res.t[b]]), np.concatenate([signal(early)[a], signal(res)[b]])
+
+
 def _positive_time(t: np.ndarray) -> np.ndarray:
-    """The samples drawn on a log-time axis: t > 0."""
+    """The samples drawn on a log-time axis: t ≥ LOG_START_STEPS output steps (t > 0 for very short runs)."""
+    if t.size >= 100 * LOG_START_STEPS:  # a long run; a short one (one that diverged early) keeps every sample
+        return t >= LOG_START_STEPS * (t[1] - t[0]) * (1 - 1e-9)
     return t > 0
+
+
+def _band(ax, band: float, top: float) -> None:
+    """The claimed bound ±band as a shaded band with its value written in the panel."""
+    ax.axhspan(-band, band, color="tab:green", alpha=0.18, lw=0, label="claimed bound")
+    for sgn in (1, -1):
+        ax.axhline(sgn * band, color="tab:green", lw=0.6)
+    if band < 0.03 * top:  # too narrow to see: say where it is
+        ax.text(0.99, 0.04, f"claimed ±{band:.3g}".replace("-", "−"), transform=ax.transAxes, ha="right",
+                va="bottom", fontsize=6, color="tab:green")
 
 
 def _agent_styles(shown: list[int]) -> dict[int, dict]:
     return {i: {"color": f"C{k % 10}", "label": f"agent {i + 1}"} for k, i in enumerate(shown)}
 
 
-def _overview(path: Path, res, comp, yu, uu, shown: list[int]) -> Path:
+def _overview(path: Path, res, comp, yu, uu, shown: list[int], early=None) -> Path:
     t, y, yd, u = res.t, res.y, res.yd, res.u
     m, s = y.shape[2], u.shape[2]
     cols = max(m, s)
@@ -111,14 +148,21 @@ def _overview(path: Path, res, comp, yu, uu, shown: list[int]) -> Path:
             ax.plot(*envelope(t, yd[:, j]), color="k", ls="--", lw=1.1, label="leader")
             ax.set_title(f"output {comp[j]}" + (f" ({yu})" if yu else ""))
             ax.set_xlabel("t (s)")
+            lo, hi = float(np.nanmin(yd[:, j])), float(np.nanmax(yd[:, j]))
+            pad = max(0.3 * (hi - lo), 0.1 * max(abs(lo), abs(hi)), 1e-6)
+            data = y[:, shown, j]
+            if not res.diverged and np.isfinite(data).all() and (data.min() < lo - pad or data.max() > hi + pad):
+                ax.set_ylim(lo - pad, hi + pad)  # the leader's range: the agents' transient is in the errors figure
+                ax.text(0.99, 0.97, "initial transient clipped", transform=ax.transAxes, ha="right", va="top",
+                        fontsize=6, color="0.3")
         else:
             ax.set_visible(False)
         ax = axes[1, j]
         if j < s:
-            pos = _positive_time(t)
-            vals = u[pos][:, shown, j]
+            tl, ul = _log_series(res, early, lambda r: r.u)
+            vals = ul[:, shown, j]
             for i in shown:
-                ax.plot(*envelope(t[pos], u[pos, i, j]), **styles[i])
+                ax.plot(*envelope(tl, ul[:, i, j]), **styles[i])
             ax.set_xscale("log")
             finite = vals[np.isfinite(vals)]
             tail = np.abs(u[t >= 0.5 * t[-1]][:, shown, j])
@@ -136,20 +180,21 @@ def _overview(path: Path, res, comp, yu, uu, shown: list[int]) -> Path:
     return _save(fig, path)
 
 
-def _errors(path: Path, res, comp, yu, bands, window, shown: list[int]) -> Path:
+def _errors(path: Path, res, comp, yu, bands, window, shown: list[int], early=None) -> Path:
     t = res.t
     series = [("tracking y − yᵈ", res.y - res.yd[:, None, :], bands.get("tracking")),
               ("consensus z¹", res.z1, bands.get("consensus"))]
+    logs = [_log_series(res, early, lambda r: r.y - r.yd[:, None, :]), _log_series(res, early, lambda r: r.z1)]
     m = res.y.shape[2]
     fig, axes = _figure(4, m, 5.6)
     styles = _agent_styles(shown)
-    pos = _positive_time(t)
     fin = (t >= window[0]) if window is not None else np.ones_like(t, dtype=bool)
     for r, (what, data, band) in enumerate(series):
         for j in range(m):
             ax = axes[2 * r, j]
+            tl, dl = logs[r]
             for i in shown:
-                ax.plot(*envelope(t[pos], data[pos, i, j]), **styles[i])
+                ax.plot(*envelope(tl, dl[:, i, j]), **styles[i])
             ax.set_xscale("log")
             if r == 0:
                 ax.set_title(comp[j] + (f" ({yu})" if yu else ""))
@@ -158,9 +203,9 @@ def _errors(path: Path, res, comp, yu, bands, window, shown: list[int]) -> Path:
                 ax.plot(*envelope(t[fin], data[fin, i, j]), **styles[i])
             top = float(np.nanmax(np.abs(data[fin][:, shown, j]))) if fin.any() else 1.0
             if band is not None and np.isfinite(band):
-                for sgn in (1, -1):
-                    ax.axhline(sgn * band, color="0.25", ls=":", lw=1.0, label="claimed bound" if sgn > 0 else None)
                 top = max(top, band)
+                top = top if np.isfinite(top) and top > 0 else 1.0
+                _band(ax, band, top)
             top = top if np.isfinite(top) and top > 0 else 1.0
             ax.set_ylim(-1.15 * top, 1.15 * top)
     for r, (what, _, _) in enumerate(series):
@@ -202,8 +247,8 @@ def _observer(path: Path, res, res0, agents: list[int]) -> tuple[Path, list[dict
             ax.text(0.5, 0.5, "identical", transform=ax.transAxes, ha="center")
         ax.set_title(f"agent {agents[i] + 1}")
         ax.yaxis.set_minor_formatter(NullFormatter())
-        if finite.size:
-            ax.set_ylim(0.7 * finite.min(), 1.4 * finite.max())
+        if finite.size:  # fitted to the bulk of the data: a few early samples far below do not set the axis
+            ax.set_ylim(0.5 * max(finite.min(), float(np.percentile(finite, 2))), 1.4 * finite.max())
         if i % cols:
             ax.set_yticklabels([])
         ax.set_xlabel("t (s)")
@@ -219,7 +264,7 @@ def _observer(path: Path, res, res0, agents: list[int]) -> tuple[Path, list[dict
 
 def report_figures(out_dir: Path, result, comparison=None, *, model: str | None = None,
                    bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
-                   agents: list[int] | None = None, metrics=None) -> dict[str, object]:
+                   agents: list[int] | None = None, metrics=None, early=None) -> dict[str, object]:
     """Draw the report's figures of one run (see the module docstring) into ``out_dir``.
 
     Parameters
@@ -240,6 +285,9 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
         The agents drawn (0-based; :func:`mascot.simulate.agent_selection.select_agents`); default all.
     metrics : Metrics, optional
         The run's metrics: with fewer ``agents`` than the run has, adds ``agents_summary.png``.
+    early : SimulationResult, optional
+        The same run over its first EARLY_SAMPLES output steps, sampled at every integration
+        step: the log-time axes draw the early transient from it (from LOG_START_STEPS steps).
 
     Returns
     -------
@@ -258,8 +306,8 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     paths: list[Path] = []
     stats: list[dict[str, float]] = []
     with matplotlib.rc_context(_RC):
-        paths.append(_overview(out_dir / "overview.png", result, comp, yu, uu, shown))
-        paths.append(_errors(out_dir / "errors.png", result, comp, yu, bands or {}, window, shown))
+        paths.append(_overview(out_dir / "overview.png", result, comp, yu, uu, shown, early))
+        paths.append(_errors(out_dir / "errors.png", result, comp, yu, bands or {}, window, shown, early))
         if comparison is not None:
             p, stats = _observer(out_dir / "observer.png", result, comparison, shown)
             paths.append(p)

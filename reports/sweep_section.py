@@ -281,7 +281,7 @@ def _range(s: dict[str, float] | None, percentile: bool, unit: str = "") -> str:
 
 def _paragraph(table: SweepTable, s: dict[str, Any]) -> str:
     n = s["cases"]
-    parts = [f"The sweep results {table.path.name} (SHA-256 {table.sha256[:12]}…) hold {n} case(s): "
+    parts = [f"The sweep results {table.path.name} (SHA-256 {table.sha256[:12]}…) hold {_cases(n)}: "
              f"{s['feasible']} feasible as printed, {s['diverged']} diverged, {s['failed']} failed "
              "(an error other than a divergence)."]
     if s["keys"]:
@@ -297,14 +297,14 @@ def _paragraph(table: SweepTable, s: dict[str, Any]) -> str:
         shown = ", ".join(str(c) for c in s["failed_cases"][:5])
         more = len(s["failed_cases"]) - 5
         first = next(r for r in table.rows if is_failed(r))
-        parts.append(f"Failed: case(s) {shown}" + (f" and {more} more" if more > 0 else "")
+        parts.append(f"Failed: case{'s' if len(s['failed_cases']) > 1 else ''} {shown}" + (f" and {more} more" if more > 0 else "")
                      + f" (case {first['case']}: {_cut(first['error'], 120)}).")
     k = s["kappa"]
-    parts.append(f"κ as printed over the {k['count']} case(s) with a κ: {_range(k, False)}." if k
+    parts.append(f"κ as printed over the {_cases(k['count'])} with a κ: {_range(k, False)}." if k
                  else "No case has a κ.")
     metrics = [(label, s[m]) for m, label in _METRICS if s[m] is not None]
     if metrics:
-        parts.append("Final-window " + "; ".join(f"{label} over the {st['count']} case(s) with it: "
+        parts.append("Final-window " + "; ".join(f"{label} over the {_cases(st['count'])} with it: "
                                                  f"{_range(st, True, ' %')}" for label, st in metrics)
                      + " (percent of the leader's amplitude).")
     else:
@@ -322,6 +322,10 @@ def _formatted(s: dict[str, Any]) -> dict[str, Any]:
     for m in ("kappa",) + tuple(m for m, _ in _METRICS):
         out[m] = fmt(s[m])
     return out
+
+
+def _cases(n: int) -> str:
+    return f"{n} case" if n == 1 else f"{n} cases"
 
 
 def sweep_section(table: SweepTable, work: Path, index: int = 1) -> dict[str, Any]:
@@ -363,7 +367,7 @@ def sweep_section(table: SweepTable, work: Path, index: int = 1) -> dict[str, An
         if simulated:
             cells += [num(r["tracking_error_percent"]), num(r["consensus_error_percent"])]  # 6 digits: they rank
         cells.append(_cut(r["error"], 60) or "—")
-    caption = (f"The {len(worst)} case(s) with {how}"
+    caption = (f"The {_cases(len(worst))} with {how}"
                + (f" (the first {_TABLE_KEYS} of {len(table.keys)} varied keys shown)" if len(table.keys) > _TABLE_KEYS
                   else "") + ":")
     return {

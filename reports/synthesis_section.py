@@ -15,9 +15,17 @@ import numpy as np
 
 from mascot.design.resolved import Design
 from mascot.verify.check import agent_list
-from .mathfmt import num
+from .mathfmt import num, sentence
 
-__all__ = ["synthesis_section"]
+__all__ = ["synthesis_section", "CERTIFICATE_NAMES"]
+
+#: The certificates' kinds (:mod:`mascot.verify.synth.certificate`) as a reader names them.
+CERTIFICATE_NAMES = {"limiting_lmi": "the limiting LMI", "gain_caps": "the gain caps", "caps": "the caps on a and π",
+                     "fixed_terms": "terms without a free constant", "not_hurwitz": "a non-Hurwitz observer"}
+
+
+def _kind(cert) -> str:
+    return CERTIFICATE_NAMES.get(cert.kind, cert.kind.replace("_", " "))
 
 
 def synthesis_section(design: Design) -> dict[str, Any]:
@@ -37,10 +45,11 @@ def synthesis_section(design: Design) -> dict[str, Any]:
     cells: list[str] = []
     if r.feasible:
         b = r.binding_rigorous
-        parts.append(f"Constants exist for the design's gains ({r.solver}, {r.distinct_blocks} distinct block(s)): "
+        blocks = f"{r.distinct_blocks} distinct block" + ("s" if r.distinct_blocks != 1 else "")
+        parts.append(f"Constants exist for the design's gains ({r.solver}, {blocks}): "
                      f"with them the rigorous rate is {num(r.kappa_rigorous)} (binding: "
                      f"{b.term if b else '—'}{f', agent {b.agent}' if b else ''}) and κ as printed {num(r.kappa)}.")
-        parts.append(_region_sentence(syn))
+        parts.append(sentence(_region_sentence(syn)))
         cells = ["agent", "q", "a", "b", "π", "λ(P) min … max"]
         for c in r.constants:
             lam = np.linalg.eigvalsh(c.P) if c.P is not None else None
@@ -58,42 +67,58 @@ def synthesis_section(design: Design) -> dict[str, Any]:
                      f"within the caps a ≤ {num(r.a_max)}, π ≤ {num(r.pi_max)}: {num(r.kappa_rigorous)}; solver "
                      f"{r.solver}).")
         if cert is not None:
-            parts.append(f"Certificate ({cert.kind.replace('_', ' ')}): {cert.argument}")
+            parts.append(f"Certificate ({_kind(cert)}): {cert.argument}")
             for it in cert.items:
                 if "binding" in it:
                     who = agent_list(list(it.get("agents", [])))
                     parts.append(f"For agents {who}, subsystem {it.get('subsystem')}: {it['binding']}.")
                 dual = it.get("dual")
                 if dual:
-                    parts.append(f"The limiting LMI's optimal margin is {num(it.get('margin'))} < 0; its dual "
+                    parts.append(f"The limiting LMI's optimal margin (the largest t with its matrix ⪰ tI: a "
+                                 f"measure of infeasibility, not a rate) is {num(it.get('margin'))} < 0; its dual "
                                  f"certificate Z (trace Z₁₁ = 1, λmin(Z) = {num(dual.get('Z_min_eig'), 3)}, λmin(W) = "
                                  f"{num(dual.get('W_min_eig'), 3)}) bounds every admissible margin by "
                                  f"{num(dual.get('robust_bound'))} (the JSON of `mascot synth --rigorous --json` "
                                  "holds Z and the recipe to check it with numpy).")
-        headline = (f"No constants P, a, b, π make the rigorous rate positive for these gains (best "
-                    f"{num(r.kappa_rigorous)})" + (f"; certificate: {cert.kind.replace('_', ' ')}" if cert else "")
-                    + ".")
+        headline = (f"No constants P, a, b, π make the rigorous rate positive for these gains (the best rate within "
+                    f"the caps is {num(r.kappa_rigorous, 4)}" + (f"; certificate: {_kind(cert)}" if cert else "")
+                    + ").")
     fix = synthesize(design, gains=True, rigorous=True)
     if fix.constants is not None and fix.changes:
         parts.append(f"Gains that reach the rigorous rate {num(fix.gains.target)} (`mascot synth --gains --rigorous`: "
                      "the smallest change in the log-ratio norm within the caps):")
         cells = ["agents", "gain", "from", "to", "why"]
-        for c in fix.changes:
-            cells += [agent_list(list(c.agents)), f"`{c.gain}`", str(c.old), str(c.new), c.why]
-        parts.append(_region_sentence(fix))
+        previous = None
+        for c in fix.changes:  # a reason the row above gave is not repeated
+            cells += [agent_list(list(c.agents)), f"`{c.gain}`", _value(c.old), _value(c.new),
+                      "as above" if previous is not None and previous.startswith(c.why) else c.why]
+            previous = c.why
+        parts.append(sentence(_region_sentence(fix)))
         which = "Certified fix" if fix.found else "Proposed fix for the rate"
         headline += (f" {which} (`mascot synth --gains --rigorous`): "
-                     + ", ".join(f"`{c.gain}` {c.old} → {c.new}" for c in fix.changes)
+                     + ", ".join(f"`{c.gain}` {_value(c.old)} → {_value(c.new)}" for c in fix.changes)
                      + f" (agents {agent_list(sorted({a for c in fix.changes for a in c.agents}))}) reaches the "
                        f"rigorous rate {num(fix.gains.target)}; " + _region_sentence(fix, short=True))
     else:
-        why = fix.gains.reason if fix.gains is not None and fix.gains.reason else "—"
-        parts.append(f"No gain change within the caps makes the rigorous rate positive: {why}.")
-        headline += " No gain change within the caps makes the rigorous rate positive."
+        why = fix.gains.reason if fix.gains is not None and fix.gains.reason else None
+        if not why and fix.region is not None and fix.region.reason:
+            why = fix.region.reason
+        goal = "certifies the design" if r.feasible else "makes the rigorous rate positive"
+        parts.append(f"No gain change within the caps {goal}" + (f": {why}." if why else "."))
+        headline += f" No gain change within the caps {goal}."
     out: dict[str, Any] = {"summary": " ".join(parts), "headline": headline}
     if cells:
         out["table"] = {"columns": 5 if cells[0] == "agents" else 6, "cells": cells}
     return out
+
+
+def _value(v) -> str:
+    """A gain's value as the design file writes it, numbers in the house style (4 significant digits)."""
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return num(float(v), 4)
+    return str(v)
 
 
 def _region_sentence(syn, short: bool = False) -> str:

@@ -7,8 +7,10 @@
 #let m(s) = eval(s, mode: "math")
 #let ok(flag) = if flag { text(fill: rgb("#1a7f37"))[pass] } else { text(fill: rgb("#cf222e"), weight: "bold")[FAIL] }
 #let fig(name, caption, width: 100%) = if name in data.figures {
-  figure(image(data.figures.at(name), width: width), caption: caption)
+  [#figure(image(data.figures.at(name), width: width), caption: caption)#label(name)]
 }
+// "Figure 3" for the figures of these names that were drawn (every figure is referenced in the text)
+#let figrefs(names) = names.filter(n => n in data.figures).map(n => ref(label(n))).join(", ", last: " and ")
 // Tool prose: segments of text (t), Typst math (m, from reports/mathfmt.py) and code (c).
 #let rich(x) = if type(x) == str { x } else if type(x) == array { x.map(s => if "m" in s { m(s.m) } else if "c" in s { raw(s.c) } else { s.t }).join() } else { x }
 #let status(s) = if s == "pass" { text(fill: rgb("#1a7f37"))[pass] } else if s == "printed only" { text(fill: rgb("#9a6700"), weight: "bold")[printed only] } else { text(fill: rgb("#cf222e"), weight: "bold")[FAIL] }
@@ -30,6 +32,8 @@
 #show raw: set text(font: "DejaVu Sans Mono", size: 8.5pt)
 #set table(stroke: 0.4pt + gray, inset: 4pt)
 #show table: set text(size: 8.5pt)
+#show table: set par(justify: false)
+#show heading: set block(sticky: true)
 #show table: it => block(breakable: false, it)  // a table is never split from its header
 #show figure: set block(breakable: false)
 #set figure(placement: auto)
@@ -50,7 +54,7 @@
     [*κ as printed* (77)], [#chk.kappa#if chk.binding != none [; binding term: *#chk.binding.term*, agent #chk.binding.agent#if chk.binding.q != none [, $q = #chk.binding.q$]]],
     [*rigorous rate* (68)], [#chk.kappa_rigorous#if chk.binding_rigorous != none [; binding term: *#chk.binding_rigorous.term*, agent #chk.binding_rigorous.agent#if chk.binding_rigorous.q != none [, $q = #chk.binding_rigorous.q$]]],
     [*unbounded terms*], [#if chk.unbounded_text.len() == 0 [none: the proof bounds every term of $dot(V)$] else { chk.unbounded_text.map(rich).join(linebreak()) }],
-    [*region*], [#if reg == none [not computed: the rigorous rate is not positive, so no sublevel set of $V$ is invariant.] else if reg.certified [$Omega_p = {V <= p}$ with $p = #reg.p0$ is invariant and holds the initial states ($V_0 = #reg.V0$); ultimately $V <= #reg.p_final$, so every agent's tracking error $|y_i - y^d| <= #reg.tracking$ (#reg.tracking_percent % of the leader's amplitude)#if simfinal != none and not simfinal.diverged [; simulated final #calc.round(calc.max(..simfinal.tracking), digits: 4), #calc.round(reg.tracking_value / calc.max(..simfinal.tracking), digits: 1) times smaller than the bound].] else [none: #rich(reg.reason).]],
+    [*region*], [#if reg == none [not computed: the rigorous rate is not positive, so no sublevel set of $V$ is invariant.] else if reg.certified [$Omega_p = {V <= p}$ with $p = #reg.p0$ is invariant and holds the initial states ($V_0 = #reg.V0$); ultimately $V <= #reg.p_final$, so every agent's tracking error $|y_i - y^d| <= #reg.tracking$ (#reg.tracking_percent % of the leader's amplitude)#if simfinal != none and not simfinal.diverged [; the simulated final error is #calc.round(calc.max(..simfinal.tracking), digits: 4), and the bound is #calc.round(reg.tracking_value / calc.max(..simfinal.tracking), digits: 1) times it].] else [none: #rich(reg.reason).]],
     [*synthesis*], [#if data.synthesis == none [not run] else if "headline" in data.synthesis { rich(data.synthesis.headline) } else [see the Synthesis section]],
     ..if data.refute != none { ([*refute*], rich(data.refute.headline)) } else { () },
     ..if data.simulation != none { ([*simulation*], rich(data.simulation.summary)) } else { () },
@@ -58,11 +62,12 @@
   #text(9pt)[#rich(meta.verdict)]
 ]
 #v(0.2cm)
-*Every claim of the design, one line each* (details: Theorem 1, Simulation):
-#table(columns: (auto, 1fr, auto, auto, auto), align: (left, left, right, right, center),
-  table.header([*claim*], [*meaning*], [*claimed*], [*computed*], []),
-  ..allclaims.map(c => (raw(c.name), rich(c.meaning), c.claimed, c.computed, agree(c.agrees))).flatten())
-#if allclaims.len() == 0 [The design states no claims.]
+*Every claim of the design, one line each* (details: Theorem 1, Simulation).
+#if allclaims.len() == 0 [The design states no claims (`[claims]`), so none is audited.] else {
+  table(columns: (auto, 1fr, auto, auto, auto), align: (left, left, right, right, center),
+    table.header([*claim*], [*meaning*], [*claimed*], [*computed*], []),
+    ..allclaims.map(c => (raw(c.name), rich(c.meaning), c.claimed, c.computed, agree(c.agrees))).flatten())
+}
 #v(0.2cm)
 #text(9pt)[*Contents.* 1 The system · 2 Lemma 4 · 3 Observers · 4 Theorem 1 · 5 Synthesis · 6 Claims audit ·
   7 Simulation · 8 Generated code · 9 Sweep · 10 Assumptions · Appendix (per-agent metrics, tool choices, versions).]
@@ -109,7 +114,7 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
 
 // ---------------------------------------------------------------- 3. Lemma 4
 = Lemma 4: the graph
-#grid(columns: (1fr, 4.2cm), gutter: 8pt,
+#grid(columns: (1fr, 4.6cm), gutter: 8pt,
   [#if lem.L != none [ $ L = #m(lem.L), quad H = #m(lem.H) $ ] else [ ($L$ and $H$ are not printed for #sys.N agents.) ]],
   if "graph" in data.figures { image(data.figures.graph, width: 100%) })
 #text(8.5pt)[The communication graph (right): followers 1…N (blue), the virtual leader 0 (red), pinning links $h_i$ (dashed).]
@@ -117,7 +122,7 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
 $cal(L)(tilde(L)) = (L + H) times.o I_m$ has the eigenvalues #lem.eigs (each $m$ times);
 it is positive definite: #ok(lem.pd). $lambda_min = #lem.lambda_min$, $lambda_max = #lem.lambda_max$,
 $lambda_max (Delta) = 1 \/ lambda_min = #lem.lmd$ with $Delta = cal(L)(tilde(L))^(-1)$ (28).
-The graph has #lem.components connected component(s), each pinned.
+#if lem.components == 1 [The graph is connected and pinned.] else [The graph has #lem.components connected components, each pinned.]
 
 The identity (20), $1/2 X^T cal(L)(tilde(L)) X = 1/2 (Z + ϖ)^T Delta (Z + ϖ) = 1/2 (Z + ϖ)^T X$, was verified
 *symbolically* (CasADi, $z_i^1$ built from (16) over each agent's neighbours): the difference polynomials
@@ -136,10 +141,11 @@ vanish to #lem.residual. #ok(lem.identity)
   For each agent and observer subsystem, $K_i^q$ is the Jacobian of the observer error dynamics derived
   symbolically from (9)–(12); $P_i^q$ solves $K^T P + P K = -Q$ (scipy), cross-checked by the Kronecker form solved by LU.
   #for o in chk.observers [
-    *Agents #o.agents, subsystem $q = #o.q$:* $K = #m(o.K)$
+    #block(sticky: true)[*Agents #o.agents, subsystem #box[$q = #o.q$]:* the observer matrix]
+    $ K = #m(o.K) $
 
-    eigenvalues #o.eig (Hurwitz: #ok(o.hurwitz)); $lambda(P) in [#o.P_min, #o.P_max]$; residual of (15)
-    #o.residual; scipy vs Kronecker #o.backend.
+    has the eigenvalues #o.eig (Hurwitz: #ok(o.hurwitz)). $lambda(P) in [#o.P_min, #o.P_max]$; the residual of
+    (15) is #o.residual, and scipy and the Kronecker form differ by #o.backend.
   ]
 ]
 
@@ -161,15 +167,19 @@ function (68) (V weighs $z$, $epsilon$, $tilde(W)$ by $1/2$ and $tilde(cal(D))$ 
 )
 #table(columns: (auto, 1fr, auto, auto, auto, auto), align: (left, left, center, right, right, center),
   table.header([*term*], [*formula (printed)*], [*agents, q*], [*printed*], [*rigorous*], [*both > 0*]),
-  ..chk.terms.map(t => (t.term, formula.at(t.term, default: t.term), t.agents + (if t.q != "" { ", " + t.q } else { "" }),
+  ..chk.terms.map(t => (t.term + if t.note != none [#super(t.note)], formula.at(t.term, default: t.term), t.agents + (if t.q != "" { ", " + t.q } else { "" }),
     t.printed, t.rigorous, status(t.status))).flatten())
 In the observer term $c = 1\/a + 1\/b$ where the subsystem also carries a network, else $1\/a$.
+#for n in chk.term_notes [
 
-$kappa = #chk.kappa$ as printed#if chk.binding != none [, bound by the *#chk.binding.term* term of agent #chk.binding.agent#if chk.binding.q != none [ (q = #chk.binding.q)]]; rigorous rate #chk.kappa_rigorous.
-Verdict: *#chk.verdict*. The printed κ is #if chk.feasible [positive] else [*not* positive] and the rigorous
-rate is #if chk.feasible_rigorous [positive.] else [*not* positive.]
-#if chk.reasons.len() > 0 [
-  #list(..chk.reasons.map(rich))
+  #text(8.5pt)[#super(n.mark) #rich(n.text)]
+]
+
+As printed, $kappa = #chk.kappa$#if chk.binding != none [, set by the *#chk.binding.term* term of agent #chk.binding.agent#if chk.binding.q != none [ ($q = #chk.binding.q$)]]. The rigorous rate is #chk.kappa_rigorous#if chk.binding_rigorous != none [, set by the *#chk.binding_rigorous.term* term of agent #chk.binding_rigorous.agent#if chk.binding_rigorous.q != none [ ($q = #chk.binding_rigorous.q$)]].
+The verdict is *#chk.verdict*: the printed κ is #if chk.feasible [positive] else [*not* positive] and the
+rigorous rate is #if chk.feasible_rigorous [positive.] else [*not* positive.]
+#if chk.other_reasons.len() > 0 [
+  #list(..chk.other_reasons.map(rich))
 ]
 #if chk.bounds != none [
   With the design's bounds on the unknown constants, $M = #chk.bounds.M$ and the ultimate bounds (79)–(81) are
@@ -189,6 +199,8 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   state: the smallest $M$ for which the theorem's hypotheses hold there (docs/check.md, Refute). Not refuted is
   no proof: no counterexample was found in the region with these starts.
   #list(..data.refute.lines.map(rich))
+  #let rnames = range(data.refute.figures.len()).map(i => "refute" + str(i))
+  #if rnames.any(n => n in data.figures) [#figrefs(rnames) #if rnames.filter(n => n in data.figures).len() > 1 [show] else [shows] $V$ along the counterexample's run.]
   #for (i, f) in data.refute.figures.enumerate() { fig("refute" + str(i), f.caption, width: 85%) }
 ]
 
@@ -216,10 +228,10 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   Not run for this report (`--no-simulate`).
 ] else [
   #let sim = data.simulation
-  #rich(sim.description) Per agent and run the final-window numbers are in the appendix; the largest over the
+  #rich(sim.description) #if sim.figures.any(f => f.name in data.figures) [#figrefs(sim.figures.map(f => f.name)) draw the runs. ]Per agent and run the final-window numbers are in the appendix; the largest over the
   agents:
   #table(columns: sim.brief.columns, align: (left, left, right, right),
-    table.header(..sim.brief.cells.slice(0, sim.brief.columns).map(strong)), ..sim.brief.cells.slice(sim.brief.columns))
+    table.header(..sim.brief.cells.slice(0, sim.brief.columns).map(strong)), ..sim.brief.cells.slice(sim.brief.columns).map(rich))
   #if "observer_notes" in sim [ #rich(sim.observer_notes) ]
   #if "phases" in sim and sim.phases != none [
     *Per phase of the faults:*
@@ -228,7 +240,8 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   #for f in sim.figures [ #fig(f.name, f.caption) ]
   #if "lyapunov" in sim and sim.lyapunov != none [
     == Lyapunov audit
-    #rich(sim.lyapunov.text)
+    #if "lyapunov" in data.figures [#ref(label("lyapunov")) draws $V$, its parts, and $dot(V)$ against the bound. ]#rich(sim.lyapunov.text)
+    #if sim.lyapunov.items.len() > 0 [ #list(..sim.lyapunov.items.map(rich)) ]
     #fig("lyapunov", [$V(t)$, $dot(V)(t)$ and the bound $-kappa V + M$ along the simulated trajectory.])
   ]
   #place.flush()  // the section's figures before the next section
@@ -254,6 +267,7 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
     #if data.sweeps.len() > 1 { heading(level: 2, sw.title) }
     #sw.summary
 
+    #if sw.figure != none and sw.figure in data.figures [#ref(label(sw.figure)) is the sweep's summary figure.]
     #if sw.figure != none [
       #fig(sw.figure, [The summary figure of #raw(sw.title), written by `mascot sweep` beside the results.], width: 75%)
     ]
@@ -276,12 +290,12 @@ Values the design file marks as assumptions (the paper does not give them):
 #if data.simulation != none [
   == Final-window metrics per agent
   #let sim = data.simulation
-  The largest |component| over the final window (the last 25 % of the horizon), per agent and run; percent of the
-  leader's amplitude $A$; peak $|u|$ over the whole run.
+  #block(sticky: true)[The largest |component| over the final window (the last 25 % of the horizon), per agent and
+  run; percent of the leader's amplitude $A$; peak $|u|$ over the whole run.]
   #show table: it => it
   #table(columns: sim.metrics.columns, align: (left, left, left, right, right, right, right, right),
     table.header(repeat: true, ..sim.metrics.cells.slice(0, sim.metrics.columns).map(strong)),
-    ..sim.metrics.cells.slice(sim.metrics.columns))
+    ..sim.metrics.cells.slice(sim.metrics.columns).map(rich))
 ]
 == Choices mascot makes where the paper is silent or ambiguous
 #table(columns: (auto, 1fr), table.header([*what*], [*choice*]), ..data.choices.map(c => (rich(c.what), rich(c.choice))).flatten())

@@ -151,10 +151,11 @@ def audit_values(t: np.ndarray, V: np.ndarray, Vdot: np.ndarray, kappa: float | 
         if kap is None:
             continue
         if not kap > 0:
-            notes.append(f"{label} κ = {kap:.6g} ≤ 0: (77) then claims no decay")
+            notes.append(f"the {'printed κ' if label == 'printed' else 'rigorous rate'} {kap:.6g} ≤ 0: (77) then "
+                         "claims no decay")
         elif M_k is None:
-            notes.append(f"M of the {label} rate unknown (the design gives no bounds B̄, β, ‖W*‖): its bound is −κV, "
-                         "i.e. M = 0")
+            notes.append(f"M of the {label} rate is unknown (the design gives no bounds B̄, β, ‖W*‖), so the audit "
+                         "takes M = 0: the bound is −κV")
         Mu = 0.0 if M_k is None else float(M_k)
         bound = -kap * V + Mu  # (77)
         with np.errstate(invalid="ignore"):
@@ -300,9 +301,9 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
         need = run_maxima(design, loop, lyap, t, w)
         if need:
             text = ", ".join(f"{k} ≥ {v:.4g} (agent {a})" for k, (v, a) in need.items())
-            notes.append(f"M needs [analysis.bounds]; the smallest bounds this run satisfies are {text}: given as "
-                         "[analysis.bounds] (docs/check.md §5), the audit checks (77) with the M they imply, along "
-                         "this run only")
+            notes.append(f"M needs [analysis.bounds]; the smallest bounds this run satisfies are {text}. Given as "
+                         "[analysis.bounds] (docs/check.md §5), they let the audit check (77) with the M they imply, "
+                         "along this run only")
     if M is not None or M_rigorous is not None:  # M holds only where its bounds do (docs/check.md §5)
         from .bounded_signals import check_bounds_along
 

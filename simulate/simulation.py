@@ -32,7 +32,7 @@ from .output_grid import sample_grid
 from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz
 
 __all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP", "agent_of",
-           "bad_sample_message", "finish_result", "TOLERANCES"]
+           "bad_sample_message", "state_name", "finish_result", "TOLERANCES"]
 
 #: The CasADi backend's methods: fixed-step RK4, CVODES (CasADi's SUNDIALS), scipy's BDF.
 METHODS = ("rk4", "cvodes", "bdf")
@@ -61,9 +61,41 @@ def _first_bad(W: np.ndarray, limit: float) -> tuple[int, int] | None:
     return k, int(nonfinite[0]) if nonfinite.size else int(np.argmax(np.abs(W[k])))
 
 
-def bad_sample_message(comp: int, value: float, t: float, state_limit: float) -> str:
-    """Why a run stopped at its first bad sample (:func:`_first_bad`'s component and its value at time t)."""
-    return f"w[{comp}] = {value:.6g} at t = {t:.6g} s (state_limit {state_limit:g})"
+def state_name(loop, comp: int) -> str:
+    """Component ``comp`` of the closed-loop state w as a reader names it: agent, signal, component.
+
+    Components count from 0, as the report's "x_(q,j) is component j of x^q" does.
+
+    >>> from mascot.design.loader import load_design
+    >>> from mascot.symbolic.closed_loop import build_closed_loop
+    >>> loop = build_closed_loop(load_design())
+    >>> state_name(loop, 0), state_name(loop, 4)
+    ('agent 1, x¹[0]', 'agent 1, x²[1]')
+    """
+    sup = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+    for i, lay in enumerate(loop.layout, start=1):
+        m = (lay.alpha_bar[1].stop - lay.alpha_bar[1].start) if 1 in lay.alpha_bar else \
+            lay.x.stop - lay.x.start
+        if lay.x.start <= comp < lay.x.stop:
+            k = comp - lay.x.start
+            return f"agent {i}, x{str(k // m + 1).translate(sup)}[{k % m}]"
+        for label, blocks in (("observer state η", lay.eta), ("network weights Ŵ", lay.W),
+                              ("filter state ᾱ", lay.alpha_bar)):
+            for q, sl in blocks.items():
+                if sl.start <= comp < sl.stop:
+                    return f"agent {i}, {label}{str(q).translate(sup)}[{comp - sl.start}]"
+        if lay.actuator is not None and lay.actuator.start <= comp < lay.actuator.stop:
+            return f"agent {i}, actuator state[{comp - lay.actuator.start}]"
+    return f"closed-loop state {comp}"
+
+
+def bad_sample_message(comp: int, value: float, t: float, state_limit: float, loop=None) -> str:
+    """Why a run stopped at its first bad sample (:func:`_first_bad`'s component and its value at time t).
+
+    With ``loop`` the component is named (:func:`state_name`: agent, signal, component).
+    """
+    where = f"w[{comp}]" if loop is None else f"{state_name(loop, comp)} (w[{comp}])"
+    return f"{where} = {value:.6g} at t = {t:.6g} s (state_limit {state_limit:g})"
 
 
 def agent_of(loop, comp: int) -> int | None:
@@ -136,7 +168,7 @@ def finish_result(loop, W: np.ndarray, *, output_step: float, state_limit: float
     if bad is not None:
         k, comp = bad
         diverged, diverged_at, agent = True, k * output_step, agent_of(loop, comp)
-        message = bad_sample_message(comp, W[k, comp], diverged_at, state_limit)
+        message = bad_sample_message(comp, W[k, comp], diverged_at, state_limit, loop)
         W = W[:k]
     t = np.arange(W.shape[0]) * output_step
     if U is not None and loop.outputs is not None:
@@ -248,7 +280,7 @@ def _run_bdf(run, loop, w, step, output_step, every, samples, per_chunk, progres
         bad = _first_bad(solver.y.reshape(1, -1), limit)
         if bad is not None:
             run.failed_at, run.failed_comp = j * output_step, bad[1]
-            run.message = f"bdf: w[{bad[1]}] beyond state_limit at t = {solver.t:.6g} s"
+            run.message = f"bdf: {state_name(loop, bad[1])} (w[{bad[1]}]) beyond state_limit at t = {solver.t:.6g} s"
             return
         if progress is not None and j > next_report:
             progress((j - 1) * output_step)

@@ -70,8 +70,8 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
     elif spec.mode == "monte-carlo" and table:
         metrics = [m for m in ("kappa", "tracking_error_percent", "consensus_error_percent")
                    if any(r[m] is not None and math.isfinite(r[m]) for r in table)]
-        same = {m: vals.pop() for m in metrics  # a value every case shares is said, not drawn as one bar
-                if len(vals := {r[m] for r in table if r[m] is not None and math.isfinite(r[m])}) == 1}
+        same = {m: float(np.mean(vals)) for m in metrics  # a value every case shares is said, not drawn as one bar
+                if _shared(vals := [r[m] for r in table if r[m] is not None and math.isfinite(r[m])])}
         if len(same) < len(metrics):  # something varies: draw that; otherwise every metric, as it is
             metrics = [m for m in metrics if m not in same]
         else:
@@ -82,7 +82,7 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
         for ax, m in zip(axes[0], metrics):
             vals = [r[m] for r in table if r[m] is not None and math.isfinite(r[m])]
             ax.hist(vals, bins=min(30, max(5, len(vals) // 5)), color="C0")
-            ax.ticklabel_format(axis="x", style="plain", useOffset=False)
+            ax.xaxis.set_major_formatter(_tick_formatter(vals))
             ax.tick_params(axis="x", labelrotation=30)
             ax.set_xlabel(m)
             ax.set_ylabel("cases")
@@ -98,3 +98,23 @@ def summary_figure(spec: SweepSpec, cases: list[Case], table: list[dict], path: 
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _shared(vals: list[float]) -> bool:
+    """Whether the values are one value to 9 significant digits (a spread of rounding, not of the sweep)."""
+    if not vals:
+        return False
+    lo, hi = min(vals), max(vals)
+    return hi - lo <= 1e-9 * max(abs(lo), abs(hi), 1e-300)
+
+
+def _tick_formatter(vals: list[float]):
+    """Tick labels with the significant digits the spread of ``vals`` needs (3 to 8), never 14."""
+    import numpy as np
+    from matplotlib.ticker import FuncFormatter
+
+    lo, hi = min(vals), max(vals)
+    scale = max(abs(lo), abs(hi), 1e-300)
+    digits = int(np.clip(math.ceil(-math.log10(max(hi - lo, 1e-300) / scale)) + 2, 3, 8))
+    return FuncFormatter(lambda x, _pos: f"{x:.{digits}g}".replace("-", "\u2212"))
+

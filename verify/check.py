@@ -270,7 +270,7 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     kap, bind = kappa(terms) if terms and not undefined else (None, None)
     kap_r, bind_r = kappa(terms_rig) if terms_rig and not undefined and lmd is not None else (None, None)
     if kap is not None and not kap > 0:
-        reasons.append(f"κ = {_g(kap)} ≤ 0, bound by the {bind.term} term of agent {bind.agent}"
+        reasons.append(f"κ = {_g(kap)} ≤ 0, set by the {bind.term} term of agent {bind.agent}"
                        + (f", subsystem {bind.subsystem}" if bind.subsystem else ""))
         worst: dict[str, Term] = {}
         for t in terms:

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import warnings
+
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
@@ -138,7 +140,12 @@ def check_observer(K: ArrayLike, Q: ArrayLike) -> ObserverCheck:
     if not abscissa < 0:
         return ObserverCheck(k, eig, abscissa, False, None, None, None, False, None, None)
 
-    p = scipy.linalg.solve_continuous_lyapunov(k.T, -q)  # (15): K^T P + P K = -Q
+    with warnings.catch_warnings():
+        # K with two eigenvalues summing to nearly 0 (gains near 0): scipy perturbs the coefficients and warns.
+        # The warning says nothing the check does not measure: the residual of (15) and the independent
+        # Kronecker (or python-control) solve below are reported beside P.
+        warnings.filterwarnings("ignore", message=".*eigenvalue pair whose sum is very close", category=RuntimeWarning)
+        p = scipy.linalg.solve_continuous_lyapunov(k.T, -q)  # (15): K^T P + P K = -Q
     p = (p + p.T) / 2
     n = k.shape[0]
     if n <= KRONECKER_MAX:  # (15) as one linear system in vec(P) (column-major vec)

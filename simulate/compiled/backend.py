@@ -69,7 +69,7 @@ def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step
         if raw.bad is not None:
             comp, value = raw.bad
             agent = agent_of(loop, comp)
-            message = bad_sample_message(comp, value, diverged_at, state_limit)
+            message = bad_sample_message(comp, value, diverged_at, state_limit, loop)
     elif raw.status == 3:
         diverged, diverged_at = True, K * output_step
         message = "mascot_sim: evaluation error"

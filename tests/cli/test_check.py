@@ -78,3 +78,27 @@ def test_usage_error_exit_2():
 def test_help_lists_commands():
     p = run("--help")
     assert p.returncode == 0 and "check" in p.stdout
+
+
+@pytest.mark.subprocess
+def test_check_poles_of_a_linear_loop_equal_a_finite_difference_jacobian():
+    """`check --poles T` (issue 31): region_scalar's laws are linear, so the closed loop's Jacobian is the same at
+    every state; the reference is numpy's eigenvalues of a central-difference Jacobian of the loop's right-hand side
+    at its initial state (an independent computation: no simulation, no AD)."""
+    import numpy as np
+
+    from mascot.design.loader import load_design
+    from mascot.symbolic.closed_loop import build_closed_loop
+
+    path = DESIGNS / "region_scalar.toml"
+    p = run("check", str(path), "--json", "--poles", "2")
+    poles = json.loads(p.stdout)["poles"]
+    loop = build_closed_loop(load_design(path))
+    w0, n, h = np.asarray(loop.w0, dtype=float), loop.size, 1e-6
+    J = np.column_stack([(np.array(loop.rhs(0.0, w0 + h * e)).ravel() - np.array(loop.rhs(0.0, w0 - h * e)).ravel())
+                         / (2 * h) for e in np.eye(n)])
+    ref = np.sort(np.linalg.eigvals(J).real)
+    got = np.sort([re for re, _ in poles["values"]])
+    assert poles["at"] == 2.0 and poles["count"] == n == 8 and poles["unstable"] == 0
+    np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-6)
+    assert run("check", str(path), "--poles", "-1").returncode == 2

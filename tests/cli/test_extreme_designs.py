@@ -142,20 +142,19 @@ def test_cli_at_the_limits_checks_without_a_warning_and_lemma4_holds(tmp_path, s
 
 
 @pytest.mark.subprocess
-@pytest.mark.xfail(strict=False, reason="lead: verify/observer_lyapunov.py lets scipy's solve_continuous_lyapunov "
-                                        "warn ('eigenvalue pair whose sum is very close to zero') for K near 0")
 def test_cli_observer_gains_at_the_limit_give_no_warning(tmp_path):
     r = _check(tmp_path, "observer", _edit(PAPER, ("gains = [[100, 100]]", "gains = [[1e-12, 1e-12]]")))
     assert r.returncode in (0, 1) and r.stderr == "", r.stderr
 
 
 @pytest.mark.subprocess
-def test_a_warning_that_still_arises_is_one_line(tmp_path):
-    """Without -W error, what numpy or scipy warns reaches stderr as one line, not Python's source-line block."""
-    p = tmp_path / "observer.toml"
-    p.write_text(_edit(PAPER, ("gains = [[100, 100]]", "gains = [[1e-12, 1e-12]]")), encoding="utf-8")
-    r = subprocess.run([sys.executable, "-m", "mascot", "check", str(p)], capture_output=True, text=True,
-                       timeout=300, stdin=subprocess.DEVNULL)
-    assert r.returncode in (0, 1)
-    for line in r.stderr.splitlines():
-        assert line.startswith("warning: ") and "Warning: " in line and ".py:" in line, r.stderr
+def test_a_warning_that_still_arises_is_one_line():
+    """What numpy or scipy warns reaches stderr as one line, not Python's source-line block (mascot/warning_lines.py).
+
+    No design of this corpus warns any more, so the warning is raised here, in a child running the CLI's hook."""
+    code = ("import warnings, mascot.warning_lines as w; w.install(); import numpy as np; "
+            "np.array([1e308]) * np.array([1e308])")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    lines = r.stderr.splitlines()
+    assert r.returncode == 0 and len(lines) == 1, r.stderr
+    assert lines[0] == "warning: RuntimeWarning: overflow encountered in multiply (<string>:1)", r.stderr

@@ -11,14 +11,13 @@ from __future__ import annotations
 import datetime as dt
 import os
 import re
-import subprocess
-import sys
 import tomllib
 import unicodedata
 from pathlib import Path
 
 import pytest
 
+from _cli import run_mascot
 from _paths import DESIGNS
 
 pypdf = pytest.importorskip("pypdf")
@@ -29,9 +28,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.subprocess]  # the paper's full repo
 MAX_PAGES = 10
 
 
-def run(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mascot", *args], capture_output=True, text=True, timeout=900,
-                          env=env)
+def run(*args: str, env: dict | None = None):
+    return run_mascot(*args, env=env)
 
 
 def pages(path: Path) -> list[str]:
@@ -40,11 +38,8 @@ def pages(path: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def paper(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("paper") / "paper.pdf"
-    p = run("report", "-o", str(out))
-    assert p.returncode == 0, p.stderr
-    return out
+def paper(paper_report) -> Path:
+    return paper_report
 
 
 @pytest.mark.slow
@@ -71,7 +66,7 @@ def test_page_budget_and_verdict_on_page_one(paper):
         assert claim in first, claim
     assert first.count("disagrees") >= 1 and "agrees" in first
     # the fix for the rate the verdict rests on (README: synth --gains --rigorous, leakage λ 2 → 341)
-    assert "synth --gains --rigorous" in first and "2.0 → 341" in first
+    assert "synth --gains --rigorous" in first and "2 → 341" in first
 
 
 def test_no_number_split_from_its_unit(paper):

@@ -40,7 +40,8 @@ def test_paper_report_without_simulation(tmp_path):
     for section in ("The system", "Lemma 4", "Observers", "Theorem 1", "Synthesis", "Claims audit", "Simulation",
                     "Generated code", "Assumptions"):
         assert section in text, section
-    assert "does NOT satisfy Theorem 1" in text
+    flat = " ".join(text.split())
+    assert "Verdict: NOT FEASIBLE. Neither the printed κ of (77) nor the rate" in flat  # the verdict's meaning
     assert f"{check['lemma4']['lambda_max_delta']:.6g}" in text  # 5.78339
     assert "−1399" in text and check["kappa"] == -1399.0
     assert "4.4142" in text and "disagrees" in text  # the paper's λ_max(Δ) claim
@@ -57,9 +58,9 @@ def test_report_beyond_the_paper_with_simulation(tmp_path):
     text = pdf_text(out)
     check = json.loads(run("check", str(DESIGNS / "feasible_scalar.toml"), "--json").stdout)
     text = " ".join(text.split())  # the verdict paragraph is set in a box: a phrase may wrap
-    assert check["feasible"] and "satisfies Theorem 1 as printed" in text
+    assert check["feasible"] and f"Verdict: {check['verdict'].upper()}" in text
     assert f"{check['kappa']:.6g}" in text  # 0.49975
-    assert "Lyapunov audit" in text and "Fig. 3" in text
+    assert "Lyapunov audit" in text and "the paper's Fig. 3" in text
     assert "M = 57" in text  # the design bounds its constants: M of (77), hand-derived in test_check.py
     # condensed (issue 16): Figs. 3 + 6, Figs. 4 + 5, the observer difference (Figs. 8-15), the Lyapunov audit
     assert text.replace("\xa0", " ").count("Figure ") >= 3 + 1 and "Figs. 8–15" in text

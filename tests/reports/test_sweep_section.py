@@ -89,9 +89,9 @@ def test_hand_written_csv_summary(tmp_path):
     assert st["kappa"] == {"count": 4, "min": num(-3.0), "median": num(-0.25), "p95": num(1.775), "max": num(2.0)}
     assert st["tracking_error_percent"]["p95"] == "9.4" and st["consensus_error_percent"]["median"] == "4"
     assert st["keys"][0]["min"] == "−1"  # a real minus sign
-    for text in ("5 case(s)", "2 feasible", "1 diverged", "1 failed", "from −1 to 5;",
+    for text in ("5 cases", "2 feasible", "1 diverged", "1 failed", "from −1 to 5;",
                  "label (3 distinct values)", "min −3, median −0.25, max 2", "95th percentile 9.4 %",
-                 "Failed: case(s) 4 (case 4: DesignError: network.leakage"):
+                 "Failed: case 4 (case 4: DesignError: network.leakage"):
         assert text in sec["summary"], text
     assert "5 distinct values" not in sec["summary"]  # every case its own value: no count
     assert sec["figure"] is None  # no hand.png beside the file

@@ -13,3 +13,12 @@ def run_main(capsys, *args: str) -> tuple[int, str, str]:
         main(list(args))
     out, err = capsys.readouterr()
     return int(exc.value.code or 0), out, err
+
+
+def run_mascot(*args: str, env: dict | None = None, timeout: float = 900):
+    """``python -m mascot <args>`` in a subprocess, as a user runs it: a CompletedProcess with text output."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "mascot", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env)

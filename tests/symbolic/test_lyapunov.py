@@ -219,7 +219,7 @@ def test_audit_on_hand_made_violations() -> None:
     # the rigorous rate is checked against its own M (M_rigorous), never the printed M
     d = audit_values(t, V, Vdot, 2.0, 4.0, 1.0, M_rigorous=None)
     assert d.check("printed").M_known and not d.check("rigorous").M_known and d.check("rigorous").M == 0.0
-    assert any("M of the rigorous rate unknown" in n for n in d.notes)
+    assert any("M of the rigorous rate is unknown" in n for n in d.notes)
     e = audit_values(t, V, Vdot, 2.0, 4.0, None, M_rigorous=3.0)
     assert not e.check("printed").M_known and e.check("rigorous").M == 3.0
     # non-finite samples are violations

@@ -86,8 +86,12 @@ def _limiting(blk: Block, agents: list[int], q: int, bs: BlockSolver) -> dict[st
     scale = (math.sqrt(blk.s / (2 * blk.lam * phi)) if not bs.rigorous else blk.s / (2 * blk.lam * e1 * phi)) \
         if phi > 0 else math.inf
     rule = "2λφ* > s" if not bs.rigorous else "2λ λ_min(Γ⁻¹) φ* > s"
-    words = (f"the observer K_i^{q} (slowest pole {_g(slow)}, distance to instability r_C = √φ* = "
-             f"{_g(math.sqrt(max(phi, 0)))}) cannot dominate the network coupling s = {_g(blk.s)}: Theorem 1 needs "
+    words = (f"the observer K_i^{q} (slowest pole {_g(slow)}; its distance to instability, the smallest "
+             f"complex perturbation of K in the spectral norm that makes it unstable, r_C = min_ω σ_min(K − jωI) "
+             f"= √φ* = {_g(math.sqrt(max(phi, 0)))}"
+             + (", below the distance of its slowest pole to the imaginary axis because K is not normal"
+                if math.sqrt(max(phi, 0)) < -slow * (1 - 1e-9) else "")
+             + f") cannot dominate the network coupling s = {_g(blk.s)}: Theorem 1 needs "
              f"{rule}, i.e. λ > {_g(lam_need)} (λ = {_g(blk.lam)}), or Γ scaled up by more than {_g(scale)}")
     return {"agents": agents, "subsystem": q, "s": blk.s, "lambda": blk.lam, "e1": e1, "c": c, "phi": phi,
             "slowest_pole": slow, "margin": m.t, "P_margin": m.P.tolist(), "solver": m.solver,
