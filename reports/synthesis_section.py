@@ -136,5 +136,6 @@ def _region_sentence(syn, short: bool = False) -> str:
                 + f" the region V ≤ {num(c.p0, 4)} holds the initial states and is invariant; ultimately every "
                   f"agent's tracking error is at most {num(track, 4)}{pct}.")
     if short:
-        return "no invariant region holds the initial states (Synthesis section)."
+        return ("no invariant region holds the initial states with them, so the synthesis found no change within "
+                "the caps that certifies the design (why: Synthesis section).")
     return f"No invariant region holds the initial states: {reg.reason}."

@@ -272,7 +272,7 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
       #fig(sw.figure, [The summary figure of #raw(sw.title), written by `mascot sweep` beside the results.], width: 75%)
     ]
     #if sw.worst != none [
-      #sw.worst.caption
+      #block(sticky: true)[#sw.worst.caption]
       #table(columns: sw.worst.header.len(), table.header(..sw.worst.header.map(strong)), ..sw.worst.cells)
     ]
   ]

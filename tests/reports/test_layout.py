@@ -85,6 +85,7 @@ def test_gains_table_shows_per_subsystem_constants(tmp_path):
     out = tmp_path / "fixed.pdf"
     p = run("report", str(fixed), "-o", str(out), "--no-simulate")
     assert p.returncode == 0, p.stderr
+    assert "--no-simulate" in " ".join(pages(out)).replace("\n", " ")  # the section says why it is missing
     text = "".join(" ".join(pages(out)[1:3]).replace("\u2212", "-").split())  # math extracts without spaces
     table = text.split("constantsoftheproof")[1]
     for q, (a, b, pi) in enumerate(zip(analysis["a"], analysis["b"], analysis["pi"]), 1):

@@ -31,11 +31,10 @@ def pdf_text(path: Path) -> str:
 
 @pytest.mark.subprocess
 @pytest.mark.slow
-def test_paper_report_without_simulation(tmp_path):
-    out = tmp_path / "paper.pdf"
-    p = run("report", "-o", str(out), "--no-simulate")
-    assert p.returncode == 0, p.stderr
-    text = pdf_text(out)
+def test_paper_report_states_the_computed_numbers(paper_report):
+    """The session's paper report (tests/reports/conftest.py) against `mascot check --json`; the --no-simulate
+    path is rendered by tests/reports/test_layout.py's per-subsystem report."""
+    text = pdf_text(paper_report)
     check = json.loads(run("check", "--json").stdout)
     for section in ("The system", "Lemma 4", "Observers", "Theorem 1", "Synthesis", "Claims audit", "Simulation",
                     "Generated code", "Assumptions"):
@@ -46,7 +45,7 @@ def test_paper_report_without_simulation(tmp_path):
     assert "−1399" in text and check["kappa"] == -1399.0
     assert "4.4142" in text and "disagrees" in text  # the paper's λ_max(Δ) claim
     assert "of (19) is not given" in text  # the design's ASSUMPTION comments are listed (Υ typeset as math)
-    assert check["design"] in text and "--no-simulate" in text
+    assert check["design"] in text
 
 
 @pytest.mark.subprocess

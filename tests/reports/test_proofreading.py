@@ -109,6 +109,7 @@ def test_no_heading_at_the_foot_of_a_page(report):
             lines = lines[:-1]  # the page number
         last = lines[-1] if lines else ""
         assert not re.fullmatch(r"(\d+|A)(\.\d+)*\.? [A-Z][^.]{0,60}", last), (k, last)
+        assert not last.endswith(":"), (k, last)  # a sentence that introduces a table stays with it
 
 
 def test_every_figure_is_referred_to(report):
