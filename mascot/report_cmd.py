@@ -223,9 +223,11 @@ def _synthesis_child(conn, design_path) -> None:
 
     def compute():
         from mascot.design.loader import load_design
+        from mascot.kernel.result_cache import cached_result
         from mascot.reports.synthesis_section import synthesis_section
 
-        return synthesis_section(load_design(design_path))
+        design = load_design(design_path)  # the section depends on the design's text and the tool only
+        return cached_result("report-synthesis", design.text_sha256, lambda: synthesis_section(design))
 
     send_outcome(conn, compute)
 

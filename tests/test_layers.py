@@ -20,6 +20,13 @@ ROOT = Path(__file__).resolve().parent.parent
 LAYERS = ["kernel", "design", "symbolic", "verify", "codegen", "simulate", "deploy", "sweep", "reports", "mascot"]
 
 
+def test_the_result_cache_fingerprints_every_layer():
+    """kernel/result_cache.py hashes the sources of the layers it lists: every layer of this order."""
+    from mascot.kernel.result_cache import LAYERS as FINGERPRINTED
+
+    assert list(FINGERPRINTED) == LAYERS
+
+
 def _module_name(path: Path) -> str:
     rel = path.relative_to(ROOT).with_suffix("")
     parts = list(rel.parts)

@@ -29,18 +29,10 @@ import tempfile
 from pathlib import Path
 
 from mascot.codegen import naming
+from mascot.kernel.result_cache import cache_root  # the one cache folder (re-exported here)
 from mascot.codegen.toolchain import CFLAGS, compiler, make
 
 __all__ = ["cache_root", "build_hash", "cached_build"]
-
-
-def cache_root() -> Path:
-    """The cache folder (see the module docstring); not created here."""
-    env = os.environ.get("MASCOT_CACHE")
-    if env:
-        return Path(env).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "mascot"
 
 
 def build_hash(source_hash: str, cflags: str) -> str:
