@@ -186,9 +186,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                     m.tracking_error_final.max(), m.tracking_error_final_percent.max(),
                     m.consensus_error_final.max(), m.consensus_error_final_percent.max()]) + [m.peak_input.max()])
         for c in claims:
+            run_of = res0 if c.name == "network_only_error_percent" else res  # the run the claim is about
             claims_out.append({"name": f"{c.name} ({variant})", "meaning": c.meaning, "claimed": num(c.claimed),
-                               "computed": diverged_text(res) if res.diverged else num(c.computed, 4),
-                               "agrees": bool(c.agrees) and not res.diverged, "kind": "bound"})
+                               "computed": diverged_text(run_of) if run_of.diverged else num(c.computed, 4),
+                               "agrees": bool(c.agrees) and not run_of.diverged, "kind": "bound"})
 
         def ending(r_, m_) -> str:
             return diverged_text(r_) if r_.diverged else f"{num(m_.tracking_error_percent, 3)}\u00a0%"
