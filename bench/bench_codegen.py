@@ -32,6 +32,10 @@
    CasADi RK4 backend at the design's step, the per-evaluation ratio of the compiled RHS to
    scipy's call of the CasADi RHS, and every scipy run against the cheapest compiled run at
    least as accurate (issue 5's figures).
+   η per compiled method (issue 32): RHS evaluations × the time of one evaluation / the run's
+   time, for the default run and the signals-only run ("η sig"); the time of one evaluation is
+   the integration-only RK4 run at the design's step times the RHS share of its operations
+   (4 RHS of the RK4 step's operations), per evaluation: η = 1 is all time in the RHS.
    Runtime on 2 shared cores: the paper case about 3 min, --ring1000 about 8 min more (scipy's
    Radau and BDF on 36,000 states), --stiff about 2 min more.
 """
@@ -380,6 +384,17 @@ def compare(design, T: float, label: str, *, ref_h: float, full_c: bool = True, 
                                          shape=(spec.N, spec.m), **kw)["seconds"]
     rk4 = next(r for r in c_rows if r["method"] == "rk4" and r["h"] == h)
     ns_op = 1e9 * rk4["seconds"] / (round(T / h) * ops["step"])
+    # η, the distance to the arithmetic limit (issue 32): the time of one RHS evaluation is the integration-only
+    # RK4 run at the design's step, its share of the step's operations (4 RHS of ops["step"]) per evaluation;
+    # η = evaluations × that time / the run's time, for the default run and the signals-only run
+    coarse = rk4.get("seconds_coarse") or run_c(exe, T, 0.1, inputs=inputs, repeats=5, h=h)["seconds"]
+    t_eval = coarse * (4 * ops["rhs"] / ops["step"]) / rk4["evals"]
+    for r in c_rows:
+        if per_method.get(r["method"]) is r:
+            r["seconds_per_eval"] = t_eval
+            r["eta"] = r["evals"] * t_eval / r["seconds"]
+            if "seconds_signals" in r:
+                r["eta_signals"] = r["evals"] * t_eval / r["seconds_signals"]
     extra = {}
     if casadi_rk4:  # the figures of issue 5: the CasADi RK4 backend, per evaluation, every scipy run's frontier
         from mascot.simulate.simulation import simulate
@@ -415,14 +430,16 @@ def _print_case(r: dict) -> None:
           + ("" if r["common_accuracy"] == r["target"] else
              f"; no peer reached it, compared at {r['common_accuracy']:.2e}, the best accuracy both reach"))
     print(f"  {'method':26s} {'error':>9s} {'wall s':>9s} {'integr. s':>9s} {'signals s':>9s} {'RHS':>8s} {'Jac':>6s} "
-          f"{'LU':>6s}  ratio to best peer")
+          f"{'LU':>6s} {'η':>5s} {'η sig':>5s}  ratio to best peer")
     bp = r["best_peer"]
     for m, row in sorted(r["per_method"].items(), key=lambda kv: kv[1]["seconds"]):
         ratio = bp["seconds"] / row["seconds"] if bp else float("nan")
         coarse = f"{row['seconds_coarse']:9.3f}" if "seconds_coarse" in row else f"{'':9s}"
         sig = f"{row['seconds_signals']:9.3f}" if "seconds_signals" in row else f"{'':9s}"
+        eta = f"{row['eta']:5.2f}" if "eta" in row else f"{'':5s}"
+        eta_s = f"{row['eta_signals']:5.2f}" if "eta_signals" in row else f"{'':5s}"
         print(f"  {_label(row):26s} {row['error']:9.2e} {row['seconds']:9.3f} {coarse} {sig} {row['evals']:8d} "
-              f"{row.get('jacobians', 0):6d} {row.get('factorizations', 0):6d}  {ratio:8.2f}x")
+              f"{row.get('jacobians', 0):6d} {row.get('factorizations', 0):6d} {eta} {eta_s}  {ratio:8.2f}x")
     missing = sorted({x["method"] for x in r["compiled"] + r["peers"]} - set(r["per_method"]))
     for m in missing:
         rows = [x for x in r["compiled"] + r["peers"] if x["method"] == m]
