@@ -199,7 +199,7 @@ _E_NUMBER = re.compile(r"(?<![\w.])([-−]?)(\d+(?:\.\d+)?)[eE]([+-]?\d+)(?![\w.
 _ASCII_MINUS = re.compile(r"(?<![\w)\]}|'’.])-(?=\.?\d)")
 _TIMES = re.compile(r"(?<=\d) x (?=\d)")
 _WORDS = {"kappa": "κ", "pi": "π", "lambda": "λ", "Gamma": "Γ", "rho": "ρ", "Upsilon": "Υ"}
-_WORD = re.compile(r"(?<![\w.\[])(" + "|".join(_WORDS) + r")(?![\w.\]])")
+_WORD = re.compile(r"(?<![\w.\[-])(" + "|".join(_WORDS) + r")(?![\w.\]-])")  # not in --pi-max, a.pi, [pi]
 
 
 def _times_ten(m: re.Match) -> str:
@@ -217,6 +217,8 @@ def house_style(text: str) -> str:
 
     >>> house_style("M = 2.234e+08, kappa -1399, tolerance 1e-12, Q = I (6 x 6)")
     'M = 2.234 × 10⁸, κ −1399, tolerance 10⁻¹², Q = I (6 × 6)'
+    >>> house_style("raise --pi-max to 1e3 (analysis.pi)")
+    'raise --pi-max to 10³ (analysis.pi)'
     """
     text = _E_NUMBER.sub(_times_ten, text)
     text = _ASCII_MINUS.sub(MINUS, text).replace(" - ", f" {MINUS} ")
