@@ -187,8 +187,9 @@ def _check(report: CheckReport) -> dict[str, Any]:
             if not notes:
                 notes.append({"mark": "a", "text": prose(
                     "Halved by Young's inequality (docs/check.md §4b, item 6): a signal the proof bounds "
-                    "separately (the leader's derivatives, a disturbance without an observer) enters z^q of "
-                    "these agents, so their rigorous coefficient is v/2 and M gains (Σ s̄)²/(2v).")})
+                    "separately enters z^q of these agents (the leader's output through ϖᵀG¹z² for an agent "
+                    "linked to the leader, the leader's rate for the tracking laws, a disturbance without an "
+                    "observer), so their rigorous coefficient is v/2 and M gains (Σ s̄)²/(2v).")})
             note = "a"
         terms.append({
             "note": note,
