@@ -90,7 +90,7 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
   #table(columns: 2, [*parameter*], [*value*], ..sys.parameters.map(p => (raw(p.name), p.value)).flatten())
 ]
 
-*Agents.* Initial states, uncertainties $Delta f_i^q$ and disturbances $d_i^q$:
+#block(sticky: true)[*Agents.* Initial states, uncertainties $Delta f_i^q$ and disturbances $d_i^q$:]
 #table(columns: (auto, auto, 1fr, 1fr),
   [*agent*], [*$x_i (0)$*], [*uncertainty*], [*disturbance*],
   ..sys.agents.map(a => (
@@ -102,7 +102,7 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
 
 #if sys.agents_omitted > 0 [(The table shows the first #sys.agents.len() agents; #sys.agents_omitted more are not printed.)]
 
-*Gains* and the proof's free constants ($Q_i^q$, $a_i^q$, $b_i^q$, $pi_i^q$ per subsystem, as the design gives them):
+#block(sticky: true)[*Gains* and the proof's free constants ($Q_i^q$, $a_i^q$, $b_i^q$, $pi_i^q$ per subsystem, as the design gives them):]
 #table(columns: (auto, auto, auto, auto, auto, 1fr),
   table.header([*agents*], [$k_i$], [$C_i^1, ..., C_i^n$], [$Upsilon_i^q$], [*observer* $k_i^(q ell)$], [*network*]),
   ..data.gains.map(g => (g.agents, g.k, m(g.C), m(g.Upsilon), m(g.observer), m(g.network))).flatten()
@@ -155,8 +155,9 @@ Condition C1 of Section III: $lambda_min (C_i^1) >= k_i/2 lambda_max (Delta) + 1
 #table(columns: 6, table.header([*condition*], [*agents*], [*lhs*], [*rhs*], [*margin*], []),
   ..chk.conditions.map(c => (c.name, c.agents, c.lhs, c.rhs, c.margin, ok(c.holds))).flatten())
 
-The terms of $kappa$ in (77), as printed, and beside each the rate that actually follows from the Lyapunov
-function (68) (V weighs $z$, $epsilon$, $tilde(W)$ by $1/2$ and $tilde(cal(D))$ by $P$; see the notes below):
+#block(sticky: true)[The terms of $kappa$ in (77), as printed, and beside each the rate that actually follows from
+the Lyapunov function (68) (V weighs $z$, $epsilon$, $tilde(W)$ by $1/2$ and $tilde(cal(D))$ by $P$; see the notes
+below):]
 #let formula = (
   "k": $k_i$ + " (rigorous: " + $2[lambda_min (C_i^1) - (overline(lambda)_i^1 + 1)\/2] \/ lambda_max (Delta)$ + ")",
   "virtual": $lambda_min (C_i^q) - (overline(lambda)_i^q + 1)\/2$,
@@ -228,8 +229,8 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
   Not run for this report (`--no-simulate`).
 ] else [
   #let sim = data.simulation
-  #rich(sim.description) #if sim.figures.any(f => f.name in data.figures) [#figrefs(sim.figures.map(f => f.name)) draw the runs. ]Per agent and run the final-window numbers are in the appendix; the largest over the
-  agents:
+  #block(sticky: true)[#rich(sim.description) #if sim.figures.any(f => f.name in data.figures) [#figrefs(sim.figures.map(f => f.name)) draw the runs. ]Per agent and run the final-window numbers are in the appendix; the largest over the
+  agents:]
   #table(columns: sim.brief.columns, align: (left, left, right, right),
     table.header(..sim.brief.cells.slice(0, sim.brief.columns).map(strong)), ..sim.brief.cells.slice(sim.brief.columns).map(rich))
   #if "observer_notes" in sim [ #rich(sim.observer_notes) ]
@@ -280,7 +281,7 @@ generalised eigenvalue of $(S, P)$, $S = Q - I\/2 - c P^T P$, not $lambda_min (S
 
 // ---------------------------------------------------------------- 11. assumptions
 = Assumptions
-Values the design file marks as assumptions (the paper does not give them):
+#block(sticky: true)[Values the design file marks as assumptions (the paper does not give them):]
 #if data.assumptions.len() == 0 [ none. ] else [ #list(..data.assumptions.map(rich)) ]
 
 // ---------------------------------------------------------------- appendix
