@@ -18,8 +18,9 @@ Markers (registered in pyproject.toml):
 * ``slow``: takes more than about 5 s here; ``python -m pytest -m "not slow"`` is the inner loop.
 
 The build cache: every test runs with ``MASCOT_CACHE`` pointing at one folder under
-pytest's base temporary folder (never the user's ``~/.cache/mascot``); what one module
-compiles the next reuses. Tests that need an empty cache make their own
+pytest's base temporary folder (never the user's ``~/.cache/mascot``), shared by the
+pytest-xdist workers of a run (builds land by atomic rename); what one module compiles
+the next reuses. Tests that need an empty cache make their own
 (``_cache.build_cache``).
 """
 
@@ -71,7 +72,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 @pytest.fixture(scope="session", autouse=True)
 def build_cache_root(tmp_path_factory: pytest.TempPathFactory):
     """The session's shared build cache (``MASCOT_CACHE``), the folder it names."""
-    with _build_cache(tmp_path_factory.getbasetemp() / "mascot-cache") as root:
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # the workers of one run share one cache (builds are atomic renames)
+        base = base.parent
+    with _build_cache(base / "mascot-cache") as root:
         yield root
 
 
