@@ -96,9 +96,12 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     unit = MODEL_LABELS.get(design.system.model or "", ((), "", ""))[1]
     dt = output_step_for(T, h)
     dense = not design.faults and dt > h and T >= EARLY_SAMPLES * dt  # the early transient re-run at every step
+    # without an observer in the design there is nothing to switch off: one run per variant, "none" in the tables
+    has_observer = any(a.observer is not None for a in design.agents)
+    switches = (True, False) if has_observer else (True,)
     for v_index, variant in enumerate(variants):
         runs, early = {}, {}
-        for obs in (True, False):
+        for obs in switches:
             loop = build_closed_loop(design, variant, observer=obs, network=True)
             label = f"{variant}, {'with' if obs else 'without'} observer"
             cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
@@ -117,6 +120,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                 num(p['metrics']['consensus_error_percent'], 4)]
                                for p, (a, b) in zip(phase_metrics(res, run.phases), run.phases)]
             runs[obs] = (res, compute_metrics(res))
+        if not has_observer:  # the run is its own "without the observer" (the network-only claim reads it)
+            runs[False] = runs[True]
         (res, met), (res0, met0) = runs[True], runs[False]
         if v_index == 0 and not design.faults:
             lyap = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True), res, work)
@@ -129,7 +134,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                    "network_only_error_percent": "network_only"}[c.name]
             bands[key] = c.claimed / 100.0 * met.amplitude
         shown = select_agents(met.tracking_error_final, met.consensus_error_final, design.graph.pinning, agents)
-        drawn = report_figures(sub, res, res0, model=design.system.model, bands=bands, window=met.window,
+        drawn = report_figures(sub, res, res0 if has_observer else None, model=design.system.model, bands=bands,
+                               window=met.window,
                                agents=[a.index for a in shown], metrics=met, early=early.get(True))
         N = len(design.agents)
         which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
@@ -172,17 +178,19 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             final = {"variant": variant, "diverged": bool(res.diverged), "amplitude": float(met.amplitude),
                      "tracking": [float(x) for x in met.tracking_error_final],
                      "consensus": [float(x) for x in met.consensus_error_final]}
-        for r_, m_, o_ in ((res, met, "on"), (res0, met0, "off")):
+        for r_, m_, o_ in ((res, met, "on"), (res0, met0, "off")) if has_observer else ((res, met, "none"),):
             brief += [variant, o_] + ([diverged_text(r_)] * 2 if r_.diverged else
                                       [num(m_.tracking_error_percent, 4), num(m_.consensus_error_percent, 4)])
-        for obs, (r, m) in ((True, runs[True]), (False, runs[False])):
+        for obs in switches:
+            r, m = runs[obs]
+            state = ("on" if obs else "off") if has_observer else "none"
             gone = "diverged" if r.diverged else None  # a diverged run has no final window (the brief table says where)
             for i in (a.index for a in shown):  # the agents drawn, then the worst over all
-                raw_rows.append([variant, "on" if obs else "off", str(i + 1)] + ([gone] * 4 if gone else [
+                raw_rows.append([variant, state, str(i + 1)] + ([gone] * 4 if gone else [
                     m.tracking_error_final[i], m.tracking_error_final_percent[i], m.consensus_error_final[i],
                     m.consensus_error_final_percent[i]]) + [m.peak_input[i]])
             if len(shown) < len(design.agents):
-                raw_rows.append([variant, "on" if obs else "off", "max, all"] + ([gone] * 4 if gone else [
+                raw_rows.append([variant, state, "max, all"] + ([gone] * 4 if gone else [
                     m.tracking_error_final.max(), m.tracking_error_final_percent.max(),
                     m.consensus_error_final.max(), m.consensus_error_final_percent.max()]) + [m.peak_input.max()])
         for c in claims:
@@ -196,7 +204,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
 
         summary.append(f"{variant}: " + (f"the run {diverged_text(res)}" if res.diverged else
                                          f"final tracking error {ending(res, met)} of the leader's amplitude")
-                       + f" (without the observer: {ending(res0, met0)})")
+                       + (f" (without the observer: {ending(res0, met0)})" if has_observer else ""))
     # one notation per quantity: the two errors share theirs, and so do the two "% of A" columns
     columns = [[r[k] for r in raw_rows] for k in range(8)]
     for ks in ((3, 5), (4, 6), (7,)):
@@ -209,7 +217,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
         f"Fixed-step RK4 ({'compiled C, generated by mascot codegen' if backend == 'c' else 'CasADi'}), step {num(h)} s, horizon {num(T)} s, samples every "
         f"{num(output_step_for(T, h))} s. Final-window metrics: the largest |component| over the last 25 % of the "
         f"horizon; percent of the leader's amplitude A = {A}. Variants: as-printed uses the laws verbatim "
-        "(z¹ + ϖ in (36), (37), (45)); tracking uses z¹ in their place. “Observer off” sets D̂ = 0."
+        "(z¹ + ϖ in (36), (37), (45)); tracking uses z¹ in their place. "
+        + ("“Observer off” sets D̂ = 0." if has_observer else "The design has no observer: one run per variant.")
         + (" The design schedules faults: the runs go through them phase by phase (the table below gives the "
            "final-window metrics of each phase, with the observer); the Lyapunov audit is left out, since (68) and "
            "(77) describe the fault-free loop." if design.faults else ""))
