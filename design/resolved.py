@@ -281,6 +281,16 @@ class Design:
     text: str = ""
 
     @property
+    def has_observer(self) -> bool:
+        """Whether any agent has a disturbance observer (else there is nothing to switch off)."""
+        return any(a.observer is not None for a in self.agents)
+
+    @property
+    def has_network(self) -> bool:
+        """Whether any agent has an RBF network."""
+        return any(a.network is not None for a in self.agents)
+
+    @property
     def state_size(self) -> int:
         """The size of the closed-loop state: :func:`agent_state_size` summed over the agents."""
         return sum(agent_state_size(a, self.system.order, self.system.dim) for a in self.agents)

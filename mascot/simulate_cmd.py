@@ -76,8 +76,8 @@ def _layout_json(loop) -> list[dict]:
 def _run_summary(design, loop, res, metrics, claims, t_final: float) -> dict:
     return json_safe({
         "design": design.name, "variant": loop.variant, "observer": bool(loop.observer),
-        "network": bool(loop.network), "has_observer": any(a.observer is not None for a in design.agents),
-        "has_network": any(a.network is not None for a in design.agents), "method": res.method, "t_final": t_final,
+        "network": bool(loop.network), "has_observer": design.has_observer,
+        "has_network": design.has_network, "method": res.method, "t_final": t_final,
         "t_end": float(res.t[-1]), "step": res.step, "output_step": res.output_step, "steps": res.steps,
         "rhs_evaluations": res.evaluations, **({"solver_counts": res.counts} if res.counts else {}),
         "diverged": res.diverged, "diverged_at": res.diverged_at, "diverged_agent": res.diverged_agent,
@@ -130,9 +130,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     check_output_folder(out, option="--out", force=force)  # not a file, empty unless --force, no link below it
     check_writable(out, option="--out", folder=True)  # before the runs, not after them
     # a run without the observer is a comparison only when the design has one to switch off
-    has_observer = any(a.observer is not None for a in design.agents)
-    configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")] if observer and has_observer
-                                                else [])
+    configs = [(observer, "trajectory.npz")] + ([(False, "trajectory_no_observer.npz")]
+                                                if observer and design.has_observer else [])
     # the figures are drawn in a second process while this one audits; it starts up during the runs
     figures = FigureProcess() if lyapunov and not design.faults else None
     runs = []

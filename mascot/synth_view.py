@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from mascot.reports.mathfmt import value_text
+
 __all__ = ["print_summary"]
 
 
@@ -15,13 +17,6 @@ def _g(x: Any, digits: int = 6) -> str:
     if isinstance(x, (int, float)):
         return f"{x:.{digits}g}".replace("-", "\u2212")
     return str(x)
-
-
-def _value(v: Any) -> str:
-    """A gain's value as the design writes it, each number to 6 significant digits (the file keeps all 17)."""
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    return _g(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
 
 
 def _agents(ids: list[int]) -> str:
@@ -55,7 +50,7 @@ def print_summary(s: dict[str, Any]) -> None:
         for col in ("gain", "agents", "old", "new", "why"):
             t.add_column(col, overflow="fold")
         for c in s["gains_changed"]:
-            t.add_row(c["gain"], _agents(c["agents"]), _value(c["old"]), _value(c["new"]), c["why"])
+            t.add_row(c["gain"], _agents(c["agents"]), value_text(c["old"], _g), value_text(c["new"], _g), c["why"])
         con.print(t)
     if s["constants"]:
         rows: dict[tuple, list[int]] = {}

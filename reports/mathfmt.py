@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-__all__ = ["num", "num_math", "matrix", "expression", "GREEK", "prose", "plain", "house_style", "sentence", "num_column"]
+__all__ = ["num", "num_math", "matrix", "expression", "GREEK", "prose", "plain", "house_style", "sentence", "value_text", "num_column"]
 
 MINUS = "\u2212"
 
@@ -224,6 +224,21 @@ def house_style(text: str) -> str:
     text = _ASCII_MINUS.sub(MINUS, text).replace(" - ", f" {MINUS} ")
     text = _TIMES.sub(" × ", text)
     return _WORD.sub(lambda m: _WORDS[m.group(1)], text)
+
+
+def value_text(v, number=None) -> str:
+    """A value as a design file writes it (nested lists of numbers), each number through ``number``.
+
+    ``number`` defaults to :func:`num` with 4 significant digits (the PDF); the CLI passes its own.
+
+    >>> value_text([[100.0, 100.0]]), value_text(2.0), value_text([[6.78, 11.4921]])
+    ('[[100, 100]]', '2', '[[6.78, 11.49]]')
+    """
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(value_text(x, number) for x in v) + "]"
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return (number or (lambda x: num(float(x), 4)))(v)
+    return str(v)
 
 
 def sentence(text: str) -> str:

@@ -15,7 +15,7 @@ import numpy as np
 
 from mascot.design.resolved import Design
 from mascot.verify.check import agent_list
-from .mathfmt import num, sentence
+from .mathfmt import num, sentence, value_text
 
 __all__ = ["synthesis_section", "CERTIFICATE_NAMES"]
 
@@ -90,13 +90,13 @@ def synthesis_section(design: Design) -> dict[str, Any]:
         cells = ["agents", "gain", "from", "to", "why"]
         previous = None
         for c in fix.changes:  # a reason the row above gave is not repeated
-            cells += [agent_list(list(c.agents)), f"`{c.gain}`", _value(c.old), _value(c.new),
+            cells += [agent_list(list(c.agents)), f"`{c.gain}`", value_text(c.old), value_text(c.new),
                       "as above" if previous is not None and previous.startswith(c.why) else c.why]
             previous = c.why
         parts.append(sentence(_region_sentence(fix)))
         which = "Certified fix" if fix.found else "Proposed fix for the rate"
         headline += (f" {which} (`mascot synth --gains --rigorous`): "
-                     + ", ".join(f"`{c.gain}` {_value(c.old)} → {_value(c.new)}" for c in fix.changes)
+                     + ", ".join(f"`{c.gain}` {value_text(c.old)} → {value_text(c.new)}" for c in fix.changes)
                      + f" (agents {agent_list(sorted({a for c in fix.changes for a in c.agents}))}) reaches the "
                        f"rigorous rate {num(fix.gains.target)}; " + _region_sentence(fix, short=True))
     else:
@@ -110,15 +110,6 @@ def synthesis_section(design: Design) -> dict[str, Any]:
     if cells:
         out["table"] = {"columns": 5 if cells[0] == "agents" else 6, "cells": cells}
     return out
-
-
-def _value(v) -> str:
-    """A gain's value as the design file writes it, numbers in the house style (4 significant digits)."""
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return num(float(v), 4)
-    return str(v)
 
 
 def _region_sentence(syn, short: bool = False) -> str:

@@ -20,6 +20,7 @@ state of a converging loop, far below overflow) or the solver fails (both marked
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from .output_grid import sample_grid
 from .trajectory import DEFAULT_OUTPUT_STEP, SimulationResult, load_npz, save_npz
 
 __all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "DEFAULT_OUTPUT_STEP", "agent_of",
-           "bad_sample_message", "state_name", "finish_result", "TOLERANCES"]
+           "bad_sample_message", "state_name", "diverged_state", "finish_result", "TOLERANCES"]
 
 #: The CasADi backend's methods: fixed-step RK4, CVODES (CasADi's SUNDIALS), scipy's BDF.
 METHODS = ("rk4", "cvodes", "bdf")
@@ -61,6 +62,26 @@ def _first_bad(W: np.ndarray, limit: float) -> tuple[int, int] | None:
     return k, int(nonfinite[0]) if nonfinite.size else int(np.argmax(np.abs(W[k])))
 
 
+_SUPERSCRIPT = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _locate(loop, comp: int) -> tuple[int, str] | None:
+    """(agent from 1, its signal and component) of component ``comp`` of w; None outside every agent's block."""
+    for i, lay in enumerate(loop.layout, start=1):
+        m = (lay.alpha_bar[1].stop - lay.alpha_bar[1].start) if 1 in lay.alpha_bar else lay.x.stop - lay.x.start
+        if lay.x.start <= comp < lay.x.stop:
+            k = comp - lay.x.start
+            return i, f"x{str(k // m + 1).translate(_SUPERSCRIPT)}[{k % m}]"
+        for label, blocks in (("observer state η", lay.eta), ("network weights Ŵ", lay.W),
+                              ("filter state ᾱ", lay.alpha_bar)):
+            for q, sl in blocks.items():
+                if sl.start <= comp < sl.stop:
+                    return i, f"{label}{str(q).translate(_SUPERSCRIPT)}[{comp - sl.start}]"
+        if lay.actuator is not None and lay.actuator.start <= comp < lay.actuator.stop:
+            return i, f"actuator state[{comp - lay.actuator.start}]"
+    return None
+
+
 def state_name(loop, comp: int) -> str:
     """Component ``comp`` of the closed-loop state w as a reader names it: agent, signal, component.
 
@@ -72,21 +93,8 @@ def state_name(loop, comp: int) -> str:
     >>> state_name(loop, 0), state_name(loop, 4)
     ('agent 1, x¹[0]', 'agent 1, x²[1]')
     """
-    sup = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
-    for i, lay in enumerate(loop.layout, start=1):
-        m = (lay.alpha_bar[1].stop - lay.alpha_bar[1].start) if 1 in lay.alpha_bar else \
-            lay.x.stop - lay.x.start
-        if lay.x.start <= comp < lay.x.stop:
-            k = comp - lay.x.start
-            return f"agent {i}, x{str(k // m + 1).translate(sup)}[{k % m}]"
-        for label, blocks in (("observer state η", lay.eta), ("network weights Ŵ", lay.W),
-                              ("filter state ᾱ", lay.alpha_bar)):
-            for q, sl in blocks.items():
-                if sl.start <= comp < sl.stop:
-                    return f"agent {i}, {label}{str(q).translate(sup)}[{comp - sl.start}]"
-        if lay.actuator is not None and lay.actuator.start <= comp < lay.actuator.stop:
-            return f"agent {i}, actuator state[{comp - lay.actuator.start}]"
-    return f"closed-loop state {comp}"
+    found = _locate(loop, comp)
+    return f"closed-loop state {comp}" if found is None else f"agent {found[0]}, {found[1]}"
 
 
 def bad_sample_message(comp: int, value: float, t: float, state_limit: float, loop=None) -> str:
@@ -98,13 +106,22 @@ def bad_sample_message(comp: int, value: float, t: float, state_limit: float, lo
     return f"{where} = {value:.6g} at t = {t:.6g} s (state_limit {state_limit:g})"
 
 
+def diverged_state(message: str) -> str | None:
+    """The named state of a divergence message (:func:`bad_sample_message` with a loop), e.g. ``agent 5, x³[0]``.
+
+    >>> diverged_state("agent 5, x³[0] (w[27]) = 2.1e+06 at t = 0.042 s (state_limit 1e+06)")
+    'agent 5, x³[0]'
+    >>> diverged_state("mascot_sim: evaluation error") is None
+    True
+    """
+    found = re.match(r"(?:\w+: )?(agent \d+, [^()]+?) \(w\[\d+\]\)", message or "")
+    return found.group(1) if found else None
+
+
 def agent_of(loop, comp: int) -> int | None:
     """The agent (from 1) whose block of the closed-loop state holds component ``comp``; None if none does."""
-    for i, lay in enumerate(loop.layout, start=1):
-        for s in (lay.x, *lay.eta.values(), *lay.W.values(), *lay.alpha_bar.values()):
-            if comp in range(*s.indices(loop.size)):
-                return i
-    return None
+    found = _locate(loop, comp)
+    return None if found is None else found[0]
 
 
 def simulate(loop, t_final: float, step: float, *, method: str = "rk4", output_step: float | None = None,
