@@ -20,7 +20,8 @@ kind                          fields                                            
 ``disturbance-step``          ``agents``, ``subsystem`` (q), ``value`` (m numbers) added to d_i^q
 ============================  ===================================================  =====================
 
-Link faults act on existing edges only (a fault cannot create a link). Agents are
+Link faults act on existing edges only (a fault cannot create a link); in a directed
+graph on the links between i and j that exist (one or both directions). Agents are
 counted from 1. A rate limit acts through a first-order actuator state (time constant
 ``mascot.symbolic.closed_loop.ACTUATOR_TAU`` = 1 ms) whose slew is clipped to ±rate; the
 agents it ever acts on carry that state for the whole run. This module validates the entries and derives the piecewise-constant
@@ -172,7 +173,7 @@ def parse_faults(raw: Sequence[dict[str, Any]], *, N: int, n: int, m: int, adjac
         kw: dict[str, Any] = {}
         if kind in ("link-loss", "link-weight"):
             i, j = agents
-            if adjacency[i - 1, j - 1] <= 0:
+            if adjacency[i - 1, j - 1] <= 0 and adjacency[j - 1, i - 1] <= 0:
                 raise DesignError(f"agents {i} and {j} are not linked; link faults act on existing edges",
                                   key=f"{at}.agents")
             if kind == "link-weight":
@@ -220,9 +221,11 @@ def topology_at(t: float, adjacency: np.ndarray, pinning: np.ndarray, faults: Se
         if f.kind == "link-loss":
             i, j = (a - 1 for a in f.agents)
             A[i, j] = A[j, i] = 0.0
-        elif f.kind == "link-weight":
+        elif f.kind == "link-weight":  # the directions that exist (both, in an undirected graph)
             i, j = (a - 1 for a in f.agents)
-            A[i, j] = A[j, i] = f.weight
+            for r, c in ((i, j), (j, i)):
+                if adjacency[r, c] > 0:
+                    A[r, c] = f.weight
         elif f.kind == "leader-loss":
             h[[a - 1 for a in f.agents]] = 0.0
         elif f.kind == "dropout" and f.mode == "vanish":

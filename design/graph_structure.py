@@ -3,8 +3,11 @@
 An undirected graph with a finite, symmetric, non-negative adjacency with zero
 diagonal, N >= 2 finite pinning gains h_i >= 0, and a pinned agent in every connected
 component: then L~ = L + H is positive definite (Lemma 4; :mod:`mascot.verify.lemma4`
-computes its spectrum). Every message names the key (``graph.adjacency``,
-``graph.pinning``) and the entry, agents counted from 1.
+computes its spectrum). A directed graph (``[graph] directed = true``) may be
+non-symmetric (a_ij > 0: agent i receives from j) and needs a spanning tree rooted at
+the leader: every agent is reached from a pinned agent along links j → i. Then L + H is
+a nonsingular M-matrix (:mod:`mascot.verify.digraph`). Every message names the key
+(``graph.adjacency``, ``graph.pinning``) and the entry, agents counted from 1.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from scipy.sparse.csgraph import connected_components
 
 from mascot.kernel.errors import DesignError
 
-__all__ = ["graph_structure", "components", "square_matrix", "validate_graph"]
+__all__ = ["graph_structure", "components", "square_matrix", "validate_graph", "unreachable"]
 
 
 def _entry(name: str, i: int, j: int, n: int) -> str:
@@ -47,8 +50,12 @@ def square_matrix(matrix: ArrayLike, key: str | None, what: str) -> np.ndarray:
     return a
 
 
-def graph_structure(adjacency: ArrayLike, pinning: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Validate everything but leader reachability; return (A, h) as float arrays."""
+def graph_structure(adjacency: ArrayLike, pinning: ArrayLike, *,
+                    directed: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Validate everything but leader reachability; return (A, h) as float arrays.
+
+    ``directed``: a_ij may differ from a_ji (otherwise the first asymmetric pair is an error).
+    """
     adj, pin = "graph.adjacency", "graph.pinning"
     a = square_matrix(adjacency, adj, "the adjacency matrix")
     try:
@@ -66,9 +73,9 @@ def graph_structure(adjacency: ArrayLike, pinning: ArrayLike) -> tuple[np.ndarra
     def e(i: int, j: int) -> str:
         return f"{_entry('a', i, j, n)} = {a[i, j]:g}"
 
-    if (bad := np.argwhere(np.triu(a != a.T))).size:
-        raise DesignError(f"expected a symmetric (undirected) graph; found {e(*bad[0])} but {e(*bad[0][::-1])}",
-                          key=adj)
+    if not directed and (bad := np.argwhere(np.triu(a != a.T))).size:
+        raise DesignError(f"expected a symmetric (undirected) graph; found {e(*bad[0])} but {e(*bad[0][::-1])} "
+                          "(set [graph] directed = true for a directed graph)", key=adj)
     if (bad := np.argwhere(a < 0)).size:
         raise DesignError(f"expected non-negative edge weights; found {e(*bad[0])}", key=adj)
     if (bad := np.flatnonzero(np.diag(a))).size:
@@ -87,8 +94,29 @@ def components(a: np.ndarray) -> tuple[int, np.ndarray]:
     return connected_components(csr_matrix(a > 0), directed=False)
 
 
-def validate_graph(adjacency: ArrayLike, pinning: ArrayLike) -> None:
-    """Check that a graph and its pinning gains fit Lemma 4.
+def unreachable(a: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Agents (0-based, ascending) that no path of links from the leader reaches.
+
+    The leader reaches agent i when h_i > 0; a link j → i exists when a_ij > 0 (agent i
+    receives from j). Breadth-first search over those links from the pinned agents.
+    """
+    n = h.shape[0]
+    seen = h > 0
+    frontier = list(np.flatnonzero(seen))
+    out_links = [np.flatnonzero(a[:, j] > 0) for j in range(n)]  # j → i for a_ij > 0
+    while frontier:
+        nxt = []
+        for j in frontier:
+            for i in out_links[j]:
+                if not seen[i]:
+                    seen[i] = True
+                    nxt.append(i)
+        frontier = nxt
+    return np.flatnonzero(~seen)
+
+
+def validate_graph(adjacency: ArrayLike, pinning: ArrayLike, *, directed: bool = False) -> None:
+    """Check that a graph and its pinning gains fit Lemma 4 (directed: the digraph lemma).
 
     Requires a finite, symmetric, non-negative N x N adjacency matrix with zero diagonal
     (symmetry is checked exactly), N = ``len(pinning)`` >= 2 finite gains
@@ -101,6 +129,9 @@ def validate_graph(adjacency: ArrayLike, pinning: ArrayLike) -> None:
         Adjacency matrix :math:`\\mathcal A`, N x N.
     pinning : array_like
         Pinning gains :math:`h_1, \\dots, h_N` (the diagonal of H).
+    directed : bool
+        a_ij may differ from a_ji; then every agent must be reachable from the leader
+        along links j → i (a_ij > 0), which makes L + H a nonsingular M-matrix.
 
     Raises
     ------
@@ -112,7 +143,18 @@ def validate_graph(adjacency: ArrayLike, pinning: ArrayLike) -> None:
     ----------
     Jin et al. (2023), Lemma 4 and eq. (16).
     """
-    a, h = graph_structure(adjacency, pinning)
+    a, h = graph_structure(adjacency, pinning, directed=directed)
+    if directed:
+        lost = unreachable(a, h)
+        if lost.size:
+            names = ", ".join(str(i + 1) for i in lost)
+            who = f"agents {names} are" if lost.size > 1 else f"agent {names} is"
+            raise DesignError(
+                f"expected a spanning tree rooted at the leader; {who} reached from no pinned agent "
+                "(h_i > 0) along links j → i (a_ij > 0: agent i receives from j)",
+                key="graph.pinning" if not np.any(h > 0) else "graph.adjacency",
+            )
+        return
     count, labels = components(a)
     for c in range(count):
         members = np.flatnonzero(labels == c)

@@ -4,13 +4,18 @@
 
 * ``adjacency = [[...], ...]``: the N x N matrix a_ij;
 * ``edges = [[i, j], [i, j, w], ...]``: undirected edges, agents counted from 1,
-  weight ``w`` (default ``weight``, itself default 1);
+  weight ``w`` (default ``weight``, itself default 1); with ``directed = true`` each entry
+  is one link ``[from, to]``: agent ``to`` receives from agent ``from`` (a_{to,from} = w);
 * ``kind = "ring" | "path" | "star" | "grid" | "random-geometric"`` with its parameters:
   ``neighbours`` (ring: each agent linked to the k nearest on each side, default 1),
   ``center`` (star, default agent 1), ``rows`` and ``cols`` (grid, rows·cols = N,
   4-neighbour), ``radius`` and ``seed`` (random-geometric: N points uniform in the unit
   square from numpy's default generator seeded with ``seed`` (default 0), linked when
   closer than ``radius``), ``weight`` (every edge, default 1).
+
+The generators give symmetric graphs, also with ``directed = true``. ``directed = true``
+lets ``adjacency`` be non-symmetric: a_ij > 0 when agent i receives from agent j (row i
+lists what agent i hears, the in-neighbours its law (16) sums over).
 
 ``pinning`` is a list of N values or a table ``{ agent = h }`` (the rest 0).
 
@@ -79,7 +84,7 @@ def _generated(kind: str, N: int, g: Any) -> np.ndarray:
     return A
 
 
-def _edges(edges: list[list[float]], N: int, weight: float | None) -> np.ndarray:
+def _edges(edges: list[list[float]], N: int, weight: float | None, directed: bool = False) -> np.ndarray:
     A = np.zeros((N, N))
     for k, e in enumerate(edges, start=1):
         key = f"graph.edges[{k}]"
@@ -94,14 +99,22 @@ def _edges(edges: list[list[float]], N: int, weight: float | None) -> np.ndarray
             raise DesignError(f"a self-loop at agent {i}: the graph has no loops (a_ii = 0)", key=key)
         w = as_number(e[2], f"{key}[3]", positive=True) if len(e) == 3 else (
             1.0 if weight is None else as_number(weight, "graph.weight", positive=True))
+        if directed:  # [from, to]: agent j (to) receives from agent i (from)
+            if A[j - 1, i - 1] != 0:
+                raise DesignError(f"the link {i} → {j} is listed twice", key=key)
+            A[j - 1, i - 1] = w
+            continue
         if A[i - 1, j - 1] != 0:
             raise DesignError(f"the edge {i}–{j} is listed twice", key=key)
         A[i - 1, j - 1] = A[j - 1, i - 1] = w
     return A
 
 
-def build_adjacency(g: Any, N: int) -> np.ndarray:
-    """The N x N adjacency of a validated ``[graph]`` model (see the module docstring)."""
+def build_adjacency(g: Any, N: int, *, directed: bool = False) -> np.ndarray:
+    """The N x N adjacency of a validated ``[graph]`` model (see the module docstring).
+
+    ``directed``: ``edges`` entries are links ``[from, to]`` (a_{to,from} = w) instead of edges.
+    """
     given = [name for name in ("adjacency", "edges", "kind") if getattr(g, name) is not None]
     if len(given) != 1:
         raise DesignError("expected exactly one of adjacency, edges, kind" + (f"; found {', '.join(given)}" if given
@@ -119,7 +132,7 @@ def build_adjacency(g: Any, N: int) -> np.ndarray:
         for name in _ALL_PARAMS:
             if getattr(g, name) is not None:
                 raise DesignError("only used with kind = ...", key=f"graph.{name}")
-        return _edges(g.edges, N, g.weight)
+        return _edges(g.edges, N, g.weight, directed)
     return _generated(g.kind, N, g)
 
 

@@ -66,18 +66,29 @@ class SystemSpec:
 
 @dataclass(frozen=True)
 class GraphSpec:
-    """The undirected communication graph and the leader's pinning weights.
+    """The communication graph and the leader's pinning weights.
 
     Attributes
     ----------
     adjacency : ndarray, shape (N, N)
-        a_ij, symmetric, non-negative, zero diagonal.
+        a_ij > 0 when agent i receives from agent j; non-negative, zero diagonal, symmetric
+        unless ``directed``.
     pinning : ndarray, shape (N,)
         h_i >= 0, the weight of agent i's link to the virtual leader.
+    directed : bool
+        ``[graph] directed = true``: a_ij may differ from a_ji, and the leader must reach every
+        agent along the links (a spanning tree rooted at the leader).
     """
 
     adjacency: np.ndarray
     pinning: np.ndarray
+    directed: bool = False
+
+    @property
+    def symmetric(self) -> bool:
+        """a_ij = a_ji exactly (always for an undirected graph)."""
+        A = np.asarray(self.adjacency)
+        return bool(np.array_equal(A, A.T))
 
 
 @dataclass(frozen=True)

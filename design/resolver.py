@@ -262,10 +262,11 @@ class Resolver:
 
     def _graph(self) -> GraphSpec:
         g = self.m_.graph
-        A = build_adjacency(g, self.N)
+        directed = bool(g.directed)
+        A = build_adjacency(g, self.N, directed=directed)
         h = build_pinning(g.pinning, self.N)
-        validate_graph(A, h)
-        return GraphSpec(A, h)
+        validate_graph(A, h, directed=directed)
+        return GraphSpec(A, h, directed)
 
     def _leader(self, system: SystemSpec) -> tuple[str, ...]:
         texts = self._texts(self.m_.leader.output, self.m, "leader.output")

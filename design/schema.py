@@ -66,8 +66,9 @@ class SystemModel(_Section):
 
 
 class GraphModel(_Section):
-    """``[graph]``: undirected adjacency a_ij (a matrix, an edge list or a generator) and pinning h_i."""
+    """``[graph]``: adjacency a_ij (a matrix, an edge list or a generator), pinning h_i, ``directed``."""
 
+    directed: bool | None = None
     adjacency: list[list[Number]] | None = None
     edges: list[list[Number]] | None = None
     kind: Literal["ring", "path", "star", "grid", "random-geometric"] | None = None

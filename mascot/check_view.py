@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 
 from rich.console import Console
 from rich.markup import escape
@@ -33,6 +35,25 @@ def _ok(flag: bool) -> str:
     return "[green]pass[/green]" if flag else "[red]FAIL[/red]"
 
 
+def print_digraph(report: CheckReport, con: Console) -> None:
+    """The digraph lemma (docs/check.md §1b) and the weights of V (§4f)."""
+    dg = report.digraph
+    t = Table(title="Directed graph: L̃ = L + H a nonsingular M-matrix, Q = PL̃ + L̃ᵀP ≻ 0", show_header=True)
+    for col in ("quantity", "value", ""):
+        t.add_column(col)
+    t.add_row("min Re λ(L̃) (eigenvalues)", _fmt(float(dg.eigenvalues.real.min())), _ok(dg.m_matrix))
+    src = "L̃⁻ᵀ1" if dg.closed_form else "given"
+    t.add_row(f"p ({src})", ", ".join(_fmt(float(v), 4) for v in dg.p[:8]) + (" …" if dg.p.size > 8 else ""),
+              _ok(bool(np.all(dg.p > 0))))
+    t.add_row("λ_min(Q) … λ_max(Q)", f"{_fmt(dg.q_min, 4)} … {_fmt(dg.q_max, 4)}", "")
+    t.add_row("Q ≻ 0 (Cholesky)", str(dg.cholesky), _ok(dg.cholesky))
+    t.add_row("weights w_i = p_i L̃_ii", ", ".join(_fmt(float(v), 4) for v in dg.weights[:8])
+              + (" …" if dg.weights.size > 8 else ""), "")
+    if report.digraph_rate is not None:
+        t.add_row("λ_min(𝓜) before the q = 1 signals", _fmt(report.digraph_rate.kappa0), "")
+    con.print(t)
+
+
 def print_check(report: CheckReport, design: Design, console: Console | None = None) -> None:
     """Print the check verdict: Lemma 4, observers, C1, κ terms, claims, reasons."""
     con = console or Console()
@@ -44,15 +65,18 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
         f"s = {design.system.inputs}, model = {design.system.model}"
     )
 
-    t = Table(title="Lemma 4: L(L̃) = (L + H) ⊗ I_m", show_header=True)
-    for col in ("quantity", "value", ""):
-        t.add_column(col)
-    t.add_row("positive definite", str(lem.positive_definite), _ok(lem.positive_definite))
-    t.add_row("λ_min(L(L̃))", _fmt(lem.lambda_min), "")
-    t.add_row("λ_max(L(L̃))", _fmt(lem.lambda_max), "")
-    t.add_row("λ_max(Δ) = 1/λ_min", _fmt(lem.lambda_max_delta), "")
-    t.add_row("identity (20), symbolic", f"residual {_fmt(lem.identity_residual, 3)}", _ok(lem.identity_verified))
-    con.print(t)
+    if lem is not None:
+        t = Table(title="Lemma 4: L(L̃) = (L + H) ⊗ I_m", show_header=True)
+        for col in ("quantity", "value", ""):
+            t.add_column(col)
+        t.add_row("positive definite", str(lem.positive_definite), _ok(lem.positive_definite))
+        t.add_row("λ_min(L(L̃))", _fmt(lem.lambda_min), "")
+        t.add_row("λ_max(L(L̃))", _fmt(lem.lambda_max), "")
+        t.add_row("λ_max(Δ) = 1/λ_min", _fmt(lem.lambda_max_delta), "")
+        t.add_row("identity (20), symbolic", f"residual {_fmt(lem.identity_residual, 3)}", _ok(lem.identity_verified))
+        con.print(t)
+    if report.digraph is not None:
+        print_digraph(report, con)
 
     if report.observers:
         t = Table(title="Observers: K_i^q of (14), Kᵀ P + P K = −Q of (15)")

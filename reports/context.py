@@ -10,6 +10,7 @@ by :mod:`.mathfmt`, never raw design text. Sweep results are summarised by
 from __future__ import annotations
 
 import math
+import re
 
 import importlib.metadata as md
 import platform
@@ -155,6 +156,19 @@ def _gains(design: Design) -> list[dict[str, Any]]:
     return [{"agents": _agents(v), **texts[k]} for k, v in rows.items()]
 
 
+def _digraph(report: CheckReport) -> dict[str, Any]:
+    """The digraph lemma and the weights of V (docs/check.md §1b, §4f) for the report."""
+    dg = report.digraph
+    Lt = dg.L_tilde
+    short = Lt.shape[0] <= MAX_PRINTED
+    return {"holds": bool(dg.holds), "m_matrix": bool(dg.m_matrix), "cholesky": bool(dg.cholesky),
+            "min_re": num(float(dg.eigenvalues.real.min())), "q_min": num(dg.q_min), "q_max": num(dg.q_max),
+            "p": matrix(dg.p.reshape(1, -1), 4) if short else None,
+            "w": matrix(dg.weights.reshape(1, -1), 4) if short else None,
+            "L_tilde": matrix(Lt, 4) if short else None, "closed_form": bool(dg.closed_form),
+            "kappa0": None if report.digraph_rate is None else num(report.digraph_rate.kappa0)}
+
+
 def _check(report: CheckReport) -> dict[str, Any]:
     lem = report.lemma4
     observers: dict[int, dict[str, Any]] = {}
@@ -199,6 +213,19 @@ def _check(report: CheckReport) -> dict[str, Any]:
             "status": ("pass" if term.value > 0 and other is not None and other.value > 0
                        else "printed only" if term.value > 0 else "FAIL"),
         })
+    if report.digraph is not None:  # no printed κ: the entries of the comparison matrix (docs/check.md §4f)
+        rows: dict[tuple, dict[str, Any]] = {}
+        for t in report.terms_rigorous:
+            text = (t.formula.split("; its eigenvector")[0] if t.term == "coupling" else
+                    re.sub(r"L̃_(\d+)\1", "L̃_ii", re.sub(r"_(\d+)\^", "_i^", t.formula)))  # agent i, generic
+            key = (t.term, t.subsystem, f"{t.value:.12g}", text)
+            if key not in rows:
+                rows[key] = {"note": None, "term": t.term, "agents": [], "q": "" if t.subsystem is None
+                             else str(t.subsystem), "printed": "—", "rigorous": num(t.value),
+                             "text": prose(text), "holds": False, "rigorous_holds": bool(t.value > 0),
+                             "status": "pass" if t.value > 0 else "FAIL"}
+            rows[key]["agents"].append(t.agent)
+        terms = [{**r, "agents": _agents(r["agents"])} for r in rows.values()]
     b = report.binding
     bounds = None
     if report.bounds is not None:
@@ -219,7 +246,8 @@ def _check(report: CheckReport) -> dict[str, Any]:
         "binding_rigorous": None if report.binding_rigorous is None else {
             "term": report.binding_rigorous.term, "agent": report.binding_rigorous.agent,
             "q": report.binding_rigorous.subsystem},
-        "lemma4": {
+        "digraph": None if report.digraph is None else _digraph(report),
+        "lemma4": None if lem is None else {
             "pd": bool(lem.positive_definite), "lambda_min": num(lem.lambda_min), "lambda_max": num(lem.lambda_max),
             "lmd": num(lem.lambda_max_delta), "identity": bool(lem.identity_verified),
             "residual": num(lem.identity_residual, 2), "components": int(lem.components),
@@ -289,9 +317,15 @@ def verdict(design: Design, report: CheckReport) -> str:
         "not feasible": "Neither the printed κ of (77) nor the rate that follows from the Lyapunov function (68) is "
                         "positive: Theorem 1 proves nothing for these gains.",
     }[report.verdict]
-    lemma = (f" Lemma 4 holds: 𝓛(L̃) is positive definite (smallest eigenvalue {num(lem.lambda_min)})."
-             if lem.positive_definite else
-             f" Lemma 4 fails: 𝓛(L̃) is not positive definite (smallest eigenvalue {num(lem.lambda_min)}).")
+    if lem is None:  # a directed, non-symmetric graph: the M-matrix lemma (docs/check.md §1b)
+        dg = report.digraph
+        lemma = (f" The graph is directed: L + H is a nonsingular M-matrix and PL̃ + L̃ᵀP is positive definite "
+                 f"(smallest eigenvalue {num(dg.q_min)}), so V weighs the agents by P (§4f)." if dg.holds else
+                 " The graph is directed and L + H is not a nonsingular M-matrix with PL̃ + L̃ᵀP positive definite.")
+    else:
+        lemma = (f" Lemma 4 holds: 𝓛(L̃) is positive definite (smallest eigenvalue {num(lem.lambda_min)})."
+                 if lem.positive_definite else
+                 f" Lemma 4 fails: 𝓛(L̃) is not positive definite (smallest eigenvalue {num(lem.lambda_min)}).")
     return f"Verdict: {word}. {meaning}{lemma}"
 
 

@@ -13,8 +13,10 @@ def draw_graph(adjacency: np.ndarray, pinning: np.ndarray, path: Path, max_label
     """Draw the graph of a design to ``path`` (PNG, deterministic).
 
     Followers sit on a circle, numbered from 1; the virtual leader (node 0) sits outside
-    it, top left, with a dashed arrow to every pinned agent, labelled h_i. Edge labels show
-    a_ij when not all weights are 1. Above ``max_labels`` agents labels are omitted.
+    it, top left, with a dashed arrow to every pinned agent, labelled h_i. A link both agents
+    hear is a line; a one-way link (a_ij > 0, a_ji = 0: agent i receives from j) an arrow
+    j → i. Edge labels show a_ij when not all weights are 1 (a two-way link of two weights:
+    both, ``a_ij/a_ji``). Above ``max_labels`` agents labels are omitted.
     """
     import matplotlib
 
@@ -28,16 +30,23 @@ def draw_graph(adjacency: np.ndarray, pinning: np.ndarray, path: Path, max_label
     pos = np.c_[np.cos(angle), np.sin(angle)]
     fig, ax = plt.subplots(figsize=(1.8, 1.8), dpi=300)  # the size it is printed at: labels readable at 100 %
     labels = N <= max_labels
-    weights = A[np.triu_indices(N, 1)]
-    unit = np.all((weights == 0) | (weights == 1))
+    unit = bool(np.all((A == 0) | (A == 1)))
     for i in range(N):
         for j in range(i + 1, N):
-            if A[i, j] > 0:
+            if A[i, j] <= 0 and A[j, i] <= 0:
+                continue
+            if A[i, j] > 0 and A[j, i] > 0:
                 ax.plot(*pos[[i, j]].T, color="0.35", lw=0.8, zorder=1)
-                if labels and not unit:
-                    mid = pos[[i, j]].mean(axis=0)
-                    ax.text(*mid, f"{A[i, j]:g}", fontsize=5.5, ha="center", va="center",
-                            bbox=dict(fc="white", ec="none", pad=0.5))
+                text = f"{A[i, j]:g}" if A[i, j] == A[j, i] else f"{A[i, j]:g}/{A[j, i]:g}"
+            else:  # one way: the arrow points at the agent that receives
+                to, frm = (i, j) if A[i, j] > 0 else (j, i)
+                ax.annotate("", xy=pos[to], xytext=pos[frm], zorder=1,
+                            arrowprops=dict(arrowstyle="-|>", color="0.35", lw=0.8, shrinkA=5, shrinkB=5,
+                                            mutation_scale=6))
+                text = f"{A[to, frm]:g}"
+            if labels and not unit:
+                mid = pos[[i, j]].mean(axis=0)
+                ax.text(*mid, text, fontsize=5.5, ha="center", va="center", bbox=dict(fc="white", ec="none", pad=0.5))
     leader = np.array([-1.45, 1.45])
     for i in np.flatnonzero(h > 0):
         ax.annotate("", xy=pos[i], xytext=leader,

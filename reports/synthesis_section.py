@@ -39,6 +39,10 @@ def synthesis_section(design: Design) -> dict[str, Any]:
     """
     from mascot.verify.synth.pipeline import synthesize
 
+    if design.graph.directed and not design.graph.symmetric:
+        text = ("Not run: mascot synth does not search constants or gains for a directed graph yet (its searches "
+                "use Lemma 4's symmetric L + H); the check above derives the directed graph's rate (docs/check.md §4f).")
+        return {"summary": text, "headline": "not run for a directed graph (see the Synthesis section)"}
     syn = synthesize(design, rigorous=True)
     r = syn.constants
     parts: list[str] = []

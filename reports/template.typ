@@ -113,6 +113,24 @@ The leader's output is $y^d (t) = #m(sys.leader)$.
 )
 
 // ---------------------------------------------------------------- 3. Lemma 4
+#if lem == none [
+= The directed graph
+#let dg = chk.digraph
+#grid(columns: (1fr, 4.6cm), gutter: 8pt,
+  [#if dg.L_tilde != none [ $ tilde(L) = L + H = #m(dg.L_tilde) $ ] else [ ($tilde(L)$ is not printed for #sys.N agents.) ]],
+  if "graph" in data.figures { image(data.figures.graph, width: 100%) })
+#text(8.5pt)[The communication graph (right): followers 1…N (blue), the virtual leader 0 (red), pinning links $h_i$ (dashed); an arrow $j -> i$ is a link agent $i$ receives and $j$ does not.]
+
+The graph is directed, so Lemma 4 (a symmetric $L + H$) and the printed $kappa$ of (77) do not apply.
+Every agent is reached from the leader, and $tilde(L)$ is a nonsingular M-matrix: the smallest real part of its
+eigenvalues is #dg.min_re #ok(dg.m_matrix). With
+#if dg.closed_form [$p = tilde(L)^(-T) bold(1)$] else [the given $p$]#if dg.p != none [ $= #m(dg.p)$],
+$P = "diag"(p)$, the matrix $Q = P tilde(L) + tilde(L)^T P$ has eigenvalues from #dg.q_min to #dg.q_max and a
+Cholesky factor #ok(dg.cholesky). The Lyapunov function weighs the agents:
+$V = 1/2 sum_i p_i |z_i^1|^2 + sum_i w_i V_i$ with $w_i = p_i tilde(L)_(i i)$#if dg.w != none [ $= #m(dg.w)$]
+(docs/check.md §4f); its rate is the smallest eigenvalue of the comparison matrix of the couplings the
+direction leaves#if dg.kappa0 != none [ (#dg.kappa0 before the leader's signals)].
+] else [
 = Lemma 4: the graph
 #grid(columns: (1fr, 4.6cm), gutter: 8pt,
   [#if lem.L != none [ $ L = #m(lem.L), quad H = #m(lem.H) $ ] else [ ($L$ and $H$ are not printed for #sys.N agents.) ]],
@@ -127,6 +145,7 @@ $lambda_max (Delta) = 1 \/ lambda_min = #lem.lmd$ with $Delta = cal(L)(tilde(L))
 The identity (20), $1/2 X^T cal(L)(tilde(L)) X = 1/2 (Z + ϖ)^T Delta (Z + ϖ) = 1/2 (Z + ϖ)^T X$, was verified
 *symbolically* (CasADi, $z_i^1$ built from (16) over each agent's neighbours): the difference polynomials
 vanish to #lem.residual. #ok(lem.identity)
+]
 
 #if chk.topologies.len() > 1 [
   *Under the design's faults* the graph switches; Lemma 4 for every topology (the first is fault-free).
@@ -151,13 +170,23 @@ vanish to #lem.residual. #ok(lem.identity)
 
 // ---------------------------------------------------------------- 5. Theorem 1
 = Theorem 1: the inequalities and κ
+#if chk.conditions.len() > 0 [
 Condition C1 of Section III: $lambda_min (C_i^1) >= k_i/2 lambda_max (Delta) + 1/2 (overline(lambda)_i^1 + 1)$.
 #table(columns: 6, table.header([*condition*], [*agents*], [*lhs*], [*rhs*], [*margin*], []),
   ..chk.conditions.map(c => (c.name, c.agents, c.lhs, c.rhs, c.margin, ok(c.holds))).flatten())
+] else if lem == none [
+Condition C1 and the printed $kappa$ need $lambda_max (Delta)$ of a symmetric $L + H$: a directed graph has neither.
+]
 
+#if lem == none [
+#block(sticky: true)[The entries of the rate of the weighted Lyapunov function (docs/check.md §4f): on the diagonal of
+the comparison matrix each agent's entries of §4 (the consensus entry scaled by $tilde(L)_(i i)$), and the
+*coupling* entry, its smallest eigenvalue, which is the rate:]
+] else [
 #block(sticky: true)[The terms of $kappa$ in (77), as printed, and beside each the rate that actually follows from
 the Lyapunov function (68) (V weighs $z$, $epsilon$, $tilde(W)$ by $1/2$ and $tilde(cal(D))$ by $P$; see the notes
 below):]
+]
 #let formula = (
   "k": $k_i$ + " (rigorous: " + $2[lambda_min (C_i^1) - (overline(lambda)_i^1 + 1)\/2] \/ lambda_max (Delta)$ + ")",
   "virtual": $lambda_min (C_i^q) - (overline(lambda)_i^q + 1)\/2$,
@@ -167,8 +196,8 @@ below):]
   "network": $lambda_i^q (1 - 1\/(2 pi_i^q)) - b_i^q sum_ell iota lambda_max (Gamma^(-1) k^(q ell T) k^(q ell) Gamma^(-1))$,
 )
 #table(columns: (auto, 1fr, auto, auto, auto, auto), align: (left, left, center, right, right, center),
-  table.header([*term*], [*formula (printed)*], [*agents, q*], [*printed*], [*rigorous*], [*both > 0*]),
-  ..chk.terms.map(t => (t.term + if t.note != none [#super(t.note)], formula.at(t.term, default: t.term), t.agents + (if t.q != "" { ", " + t.q } else { "" }),
+  table.header([*term*], if lem == none [*formula*] else [*formula (printed)*], [*agents, q*], [*printed*], [*rigorous*], [*both > 0*]),
+  ..chk.terms.map(t => (t.term + if t.note != none [#super(t.note)], if "text" in t { rich(t.text) } else { formula.at(t.term, default: t.term) }, t.agents + (if t.q != "" { ", " + t.q } else { "" }),
     t.printed, t.rigorous, status(t.status))).flatten())
 In the observer term $c = 1\/a + 1\/b$ where the subsystem also carries a network, else $1\/a$.
 #for n in chk.term_notes [

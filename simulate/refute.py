@@ -143,16 +143,17 @@ class Refutation:
                 "rates": {k: v.to_json() for k, v in self.rates.items()}}
 
 
-def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Function:
+def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool, digraph=None) -> ca.Function:
     """``g(t, w) -> (g, V, Vdot, M)`` of the module docstring, as one CasADi Function (MX).
 
     M is theorem1's one definition (:func:`mascot.verify.m_constant.m_contributions`) with
     each bound replaced by its signal's value at (t, w) (:mod:`.bounded_signals`), in the
     smooth form :func:`~mascot.verify.m_constant.evaluate_M_squared`. ``design`` is the
-    design as run (its variant and switches those of ``loop``).
+    design as run (its variant and switches those of ``loop``); ``digraph`` the
+    :class:`~mascot.verify.digraph.DigraphRate` of a directed design's weighted V (``CheckReport.digraph_rate``).
     """
     from mascot.verify.proof_gaps import perturbations
-    from mascot.verify.m_constant import evaluate_M_squared, m_contributions
+    from mascot.verify.m_constant import design_contributions, evaluate_M_squared
 
     from .bounded_signals import bounded_signals
 
@@ -163,8 +164,8 @@ def gap_function(design, loop, lyap, kappa: float, *, rigorous: bool) -> ca.Func
     active_obs = {(i, q) for i, q in lyap.blocks}
     active_net = {(f.agent, f.subsystem) for f in lyap.fits}
     per = perturbations(design) if rigorous else {}
-    parts = [c for agent in design.agents
-             for c in m_contributions(agent, rigorous=rigorous, perturbations=per.get(agent.index, ()))
+    parts = [c for c in design_contributions(design.agents, rigorous=rigorous, perturbations=per,
+                                             digraph=digraph if rigorous else None)
              if (c.kind != "disturbance" or (c.agent, c.subsystem) in active_obs)
              and (c.kind != "weight" or (c.agent, c.subsystem) in active_net)]
     M = evaluate_M_squared(parts, lambda i, kind, q: norm2[(i, kind, q)])
@@ -372,7 +373,7 @@ def refute(design, *, rates: tuple[str, ...] = ("printed", "rigorous"), region: 
                                              "κ is not positive: (77) claims no decay, nothing to refute")
             continue
         say(f"{rate} κ = {kappa:.6g}: sampling")
-        gap = gap_function(design, loop, lyap, float(kappa), rigorous=rate == "rigorous")
+        gap = gap_function(design, loop, lyap, float(kappa), rigorous=rate == "rigorous", digraph=report.digraph_rate)
         ts = rng.uniform(0.0, T, samples)
         ws = rng.uniform(-region, region, (samples, loop.size))
         bt, bw = _block_starts(design, loop, traj, region, rng)

@@ -47,6 +47,7 @@ from mascot.design.resolved import Design
 from .agent import controller_function
 from .closed_loop import ClosedLoop, leader_function
 from .lyapunov import LyapunovFunctions, true_disturbance
+from .lyapunov_weights import lyapunov_weights
 
 __all__ = ["NotTriangular", "ErrorCoordinates", "error_coordinates", "weight_matrix", "coordinate_names"]
 
@@ -225,21 +226,21 @@ def coordinate_names(design: Design, loop: ClosedLoop) -> tuple[str, ...]:
 
 def weight_matrix(design: Design, loop: ClosedLoop, lyap: LyapunovFunctions) -> np.ndarray:
     """𝐖 of V = ½ξᵀ𝐖ξ (module notes), (size, size)."""
-    A = np.asarray(design.graph.adjacency, dtype=float)
-    Lt = np.diag(A.sum(axis=1)) - A + np.diag(np.asarray(design.graph.pinning, dtype=float))
+    weights = lyapunov_weights(design)  # the paper's (68), or a digraph's weighting (docs/check.md §4f)
+    R, wt = weights.consensus, weights.agent
     m, n = design.system.dim, design.system.order
     Wm = np.zeros((loop.size, loop.size))
     for i, lay in enumerate(loop.layout):
         a = design.agents[i].index
         for j, other in enumerate(loop.layout):
             for c in range(m):
-                Wm[lay.x.start + c, other.x.start + c] = Lt[i, j]  # (68): ½Eᵀ𝓛(L̃)E
+                Wm[lay.x.start + c, other.x.start + c] = R[i, j]  # (68): ½Eᵀ𝓛(L̃)E (digraph: ½EᵀL̃ᵀPL̃E)
         for k in range(lay.x.start + m, lay.x.start + n * m):
-            Wm[k, k] = 1.0  # ½|z^q|²
+            Wm[k, k] = wt[i]  # ½|z^q|²
         for table in (lay.alpha_bar, lay.W):
             for sl in table.values():
                 for k in range(sl.start, sl.stop):
-                    Wm[k, k] = 1.0  # ½|ε^q|², ½|W̃^q|²
+                    Wm[k, k] = wt[i]  # ½|ε^q|², ½|W̃^q|²
         for q, sl in lay.eta.items():
-            Wm[sl, sl] = 2 * np.asarray(lyap.P[(a, q)], dtype=float)  # D̃ᵀPD̃ = ½D̃ᵀ(2P)D̃
+            Wm[sl, sl] = 2 * wt[i] * np.asarray(lyap.P[(a, q)], dtype=float)  # D̃ᵀPD̃ = ½D̃ᵀ(2P)D̃
     return Wm

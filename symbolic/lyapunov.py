@@ -11,6 +11,8 @@ r"""The Lyapunov function V of (68) along the closed loop, component by componen
       + \underbrace{\sum_{net\ q}\tfrac12|\tilde W_i^q|^2}_{V_W}
       + \underbrace{\sum_{obs\ q}\tilde{\mathcal D}_i^{qT}P_i^q\tilde{\mathcal D}_i^q}_{V_D}\Big)
 
+- A digraph weighs the parts: ½Z¹ᵀ(P ⊗ I)Z¹ + Σ_i w_i(…) (:mod:`.lyapunov_weights`,
+  docs/check.md §4f); the undirected V below has P-free weights 𝐑 = L + H, w_i = 1.
 - :math:`X^1` is every :math:`x_i^1` stacked and :math:`\mathcal L(\tilde L) = (L + H)\otimes I_m`,
   exactly as (68) prints for the laws as printed: X¹ itself, not :math:`X^1 - 1\otimes y^d`.
   This part measures the distance of X¹ from **0**, not from the leader (by (20) it is
@@ -57,6 +59,7 @@ from mascot.kernel.errors import DesignError
 from .closed_loop import ClosedLoop
 from mascot.design.expressions import parse_vector
 from .hodo import observer_matrix
+from .lyapunov_weights import lyapunov_weights
 from mascot.design.agent_models import build_model, expression_names
 from .rbf import odot_m, rbf_basis
 
@@ -240,12 +243,11 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
                          f"(each with n m = {n * m} plant states)")
     t, w = ca.MX.sym("t"), ca.MX.sym("w", loop.size)
     dw = loop.rhs(t, w)
-    A = np.asarray(design.graph.adjacency, dtype=float)
-    L_tilde = np.diag(A.sum(axis=1)) - A + np.diag(np.asarray(design.graph.pinning, dtype=float))
+    weights = lyapunov_weights(design)  # (68); a digraph's diagonal weighting (docs/check.md §4f)
     X = ca.vertcat(*[w[lay.x.start:lay.x.start + m] for lay in loop.layout])
     if loop.variant == "tracking":  # docs/check.md §4c: the tracking error E = X¹ − 1⊗y^d
         X = X - ca.repmat(loop.signals(t, w)[1], N, 1)
-    V_cons = 0.5 * ca.bilin(ca.DM(np.kron(L_tilde, np.eye(m))), X, X)  # (68), (20)
+    V_cons = 0.5 * ca.bilin(ca.DM(np.kron(weights.consensus, np.eye(m))), X, X)  # (68), (20)
     V_z = V_eps = V_W = V_D = ca.MX(0)
     xi = [None] * loop.size  # the error coordinates, slot by slot (error_coordinates' layout)
 
@@ -259,16 +261,16 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
     # agents of equal models share their W* fit and D Function (a ring of 1000 copies: one of each)
     fit_cache: dict[tuple, WeightFit] = {}
     D_cache: dict[tuple, ca.Function] = {}
-    for agent, lay in zip(design.agents, loop.layout):
+    for agent, lay, wt in zip(design.agents, loop.layout, weights.agent):
         i = agent.index
         x = [w[lay.x.start + j * m:lay.x.start + (j + 1) * m] for j in range(n)]
         for q in range(2, n + 1):
-            V_z += 0.5 * ca.sumsqr(x[q - 1] - w[lay.alpha_bar[q - 1]])  # (17), (18)
+            V_z += wt * 0.5 * ca.sumsqr(x[q - 1] - w[lay.alpha_bar[q - 1]])  # (17), (18)
             put(slice(lay.x.start + (q - 1) * m, lay.x.start + q * m), x[q - 1] - w[lay.alpha_bar[q - 1]])
         for q in range(1, n):
             eps = -ca.mtimes(ca.DM(np.atleast_2d(agent.Upsilon[q - 1])), dw[lay.alpha_bar[q]])  # (19), (65)
             put(lay.alpha_bar[q], eps)
-            V_eps += 0.5 * ca.sumsqr(eps)
+            V_eps += wt * 0.5 * ca.sumsqr(eps)
         W_star = {}
         for q in lay.W:
             key = _fit_key(agent, q)
@@ -277,7 +279,7 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
             fit = dataclasses.replace(fit_cache[key], agent=i)
             fits.append(fit)
             W_star[q] = fit.W
-            V_W += 0.5 * ca.sumsqr(ca.DM(fit.W) - w[lay.W[q]])  # W̃ = W* − Ŵ
+            V_W += wt * 0.5 * ca.sumsqr(ca.DM(fit.W) - w[lay.W[q]])  # W̃ = W* − Ŵ
             put(lay.W[q], ca.DM(fit.W) - w[lay.W[q]])
         if not lay.eta:
             continue
@@ -300,7 +302,7 @@ def lyapunov_terms(design: Design, loop: ClosedLoop, *, P: Mapping[tuple[int, in
             if Pq.shape != (m * len(gains),) * 2:
                 raise ValueError(f"lyapunov_terms: P[{(i, q)}] must be {m * len(gains)} square; found {Pq.shape}")
             P_used[(i, q)] = Pq
-            V_D += ca.bilin(ca.DM(Pq), Dt, Dt)  # (68)
+            V_D += wt * ca.bilin(ca.DM(Pq), Dt, Dt)  # (68)
             D_all.append(ca.vertcat(*stack))
             Dt_all.append(Dt)
             blocks.append((i, q))

@@ -22,6 +22,7 @@ import numpy as np
 from mascot.design.resolved import Design
 from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
+from .digraph import DigraphLemma, DigraphRate, check_digraph, digraph_rate
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
 from .proof_gaps import perturbations, unbounded_terms
@@ -75,7 +76,8 @@ class CheckReport:
     kappa_rigorous: float | None
     binding: Term | None
     binding_rigorous: Term | None
-    lemma4: Lemma4Result
+    lemma4: Lemma4Result | None
+    """Lemma 4 of an undirected (symmetric) graph; None for a digraph (see ``digraph``)."""
     conditions: list[Condition]
     terms: list[Term]
     terms_rigorous: list[Term]
@@ -88,6 +90,10 @@ class CheckReport:
     unbounded_terms: list[str] = field(default_factory=list)
     region: Any = None
     """The :class:`~.region.RegionCertificate` (None when not computed: ``check_design(region=False)``)."""
+    digraph: DigraphLemma | None = None
+    """The M-matrix lemma of a directed, non-symmetric graph (:mod:`.digraph`); None otherwise."""
+    digraph_rate: DigraphRate | None = None
+    """The rate of the digraph's weighted V (its comparison matrix, weights and q = 1 terms of M)."""
 
     @property
     def rate_sound(self) -> bool:
@@ -112,6 +118,15 @@ class CheckReport:
     def to_json(self) -> dict[str, Any]:
         """The documented ``mascot check --json`` object."""
         lem = self.lemma4
+        lemma = None if lem is None else {
+            "positive_definite": bool(lem.positive_definite),
+            "lambda_min": _num(lem.lambda_min),
+            "lambda_max": _num(lem.lambda_max),
+            "lambda_max_delta": _num(lem.lambda_max_delta),
+            "identity_verified": bool(lem.identity_verified),
+            "identity_residual": _num(lem.identity_residual),
+            "components": int(lem.components),
+        }
         return {
             "design": self.design,
             "source": self.source,
@@ -124,14 +139,11 @@ class CheckReport:
             "binding": _term(self.binding),
             "binding_rigorous": _term(self.binding_rigorous),
             "reasons": list(self.reasons),
-            "lemma4": {
-                "positive_definite": bool(lem.positive_definite),
-                "lambda_min": _num(lem.lambda_min),
-                "lambda_max": _num(lem.lambda_max),
-                "lambda_max_delta": _num(lem.lambda_max_delta),
-                "identity_verified": bool(lem.identity_verified),
-                "identity_residual": _num(lem.identity_residual),
-                "components": int(lem.components),
+            "lemma4": lemma,
+            "digraph": None if self.digraph is None else {
+                **self.digraph.to_json(),
+                "weights": [_num(v) for v in self.digraph.weights],
+                "kappa_before_signals": None if self.digraph_rate is None else _num(self.digraph_rate.kappa0),
             },
             "conditions": [
                 {"name": c.name, "agent": c.agent, "lhs": _num(c.lhs), "rhs": _num(c.rhs), "holds": bool(c.holds)}
@@ -217,13 +229,24 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     CheckReport
     """
     m = design.system.dim
-    lem = check_lemma4(design.graph.adjacency, design.graph.pinning, m)
-    lmd = lem.lambda_max_delta
     reasons: list[str] = []
-    if not lem.positive_definite:
-        reasons.append("L(L̃) = (L + H) ⊗ I_m is not positive definite (Lemma 4 fails)")
-    if lem.positive_definite and not lem.identity_verified:
-        reasons.append(f"identity (20) not verified (residual {_g(lem.identity_residual, 3)})")
+    directed = design.graph.directed and not design.graph.symmetric
+    dl = None
+    if directed:  # the M-matrix lemma replaces Lemma 4 (docs/check.md §1b); (77) is not defined
+        dl = check_digraph(design.graph.adjacency, design.graph.pinning)
+        lem = None
+        lmd = None
+        if not dl.holds:
+            reasons.append("L + H is not a nonsingular M-matrix with Q = PL̃ + L̃ᵀP ≻ 0 (the digraph lemma fails)")
+        reasons.append("the graph is directed: Theorem 1 as printed (Lemma 4, λ_max(Δ) of a symmetric L + H) "
+                       "defines no κ; the rigorous rate is that of the weighted V (§4f)")
+    else:
+        lem = check_lemma4(design.graph.adjacency, design.graph.pinning, m)
+        lmd = lem.lambda_max_delta
+        if not lem.positive_definite:
+            reasons.append("L(L̃) = (L + H) ⊗ I_m is not positive definite (Lemma 4 fails)")
+        if lem.positive_definite and not lem.identity_verified:
+            reasons.append(f"identity (20) not verified (residual {_g(lem.identity_residual, 3)})")
 
     cache: dict[tuple, tuple[np.ndarray, ObserverCheck]] = {}
     observers: list[ObserverEntry] = []
@@ -254,7 +277,7 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
                     reasons.append(f"K_{agent.index}^{q} {why} (max Re λ = {_g(chk.max_real_eig)})")
         if lmd is not None:
             conditions.append(c1_condition(agent, lmd))
-        if len(P) == (len(agent.observer.subsystems) if agent.observer else 0):
+        if len(P) == (len(agent.observer.subsystems) if agent.observer else 0) and not directed:
             terms.extend(printed_terms(agent, P))
             if lmd is not None:
                 terms_rig.extend(rigorous_terms(agent, P, lmd,
@@ -267,8 +290,12 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
         who = f"agent {agents[0]}" if len(agents) == 1 else f"agents {agent_list(agents)}"
         reasons.append(f"{name} fails for {who}: {lhs} < {rhs}")
 
+    rate = None
+    if directed and dl.holds and not undefined:
+        rate = digraph_rate(design, P_all, perturbed)
+        terms_rig = list(rate.terms)
     kap, bind = kappa(terms) if terms and not undefined else (None, None)
-    kap_r, bind_r = kappa(terms_rig) if terms_rig and not undefined and lmd is not None else (None, None)
+    kap_r, bind_r = kappa(terms_rig) if terms_rig and not undefined and (lmd is not None or rate) else (None, None)
     if kap is not None and not kap > 0:
         reasons.append(f"κ = {_g(kap)} ≤ 0, set by the {bind.term} term of agent {bind.agent}"
                        + (f", subsystem {bind.subsystem}" if bind.subsystem else ""))
@@ -278,14 +305,18 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
                 worst[t.term] = t
         if len(worst) > 1:
             reasons.append("terms ≤ 0: " + ", ".join(f"{t.term} ({_g(t.value)}, agent {t.agent})" for t in worst.values()))
-    base_ok = lem.positive_definite and lem.identity_verified and not undefined
+    base_ok = (dl.holds if directed else lem.positive_definite and lem.identity_verified) and not undefined
     # C1 gates the printed κ only: it is what replaces the consensus rate by k there; the rigorous
     # rate has the consensus rate itself in its minimum (theorem1 item 3), so C1 adds nothing to it
     feasible = bool(base_ok and all(c.holds for c in conditions) and kap is not None and kap > 0)
     feasible_rig = bool(base_ok and kap_r is not None and kap_r > 0)
 
     bounds = bounds_rig = None
-    if lem.positive_definite and not undefined:
+    if directed and rate is not None and kap_r is not None and kap_r > 0:
+        ev = np.linalg.eigvalsh(rate.weights.consensus)  # the E part of V: ½EᵀL̃ᵀPL̃E
+        bounds_rig = ultimate_bounds(design.agents, P_all, kap_r, float(ev[0]), float(ev[-1]), rigorous=True,
+                                     perturbations=perturbed, digraph=rate)
+    elif not directed and lem.positive_definite and not undefined:
         if kap is not None and kap > 0:
             bounds = ultimate_bounds(design.agents, P_all, kap, lem.lambda_min, lem.lambda_max, rigorous=False)
         if kap_r is not None and kap_r > 0:
@@ -296,7 +327,7 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     gaps = unbounded_terms(design)
     if gaps and feasible_rig:
         reasons += [f"not certified: {g}" for g in gaps]
-    topologies = _topologies(design, lem)
+    topologies = _topologies(design, lem, dl)
     for t in topologies[1:]:
         if not t["positive_definite"]:
             end = "the end" if t["end"] is None else f"t = {_g(t['end'])} s"
@@ -322,6 +353,8 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
         reasons=reasons,
         topologies=topologies,
         unbounded_terms=gaps,
+        digraph=dl,
+        digraph_rate=rate,
     )
     if region and report.rate_sound:
         from dataclasses import replace
@@ -335,31 +368,40 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     return report
 
 
-def _topologies(design: Design, nominal: Lemma4Result) -> list[dict[str, Any]]:
-    """Lemma 4 for every graph the design's faults produce, the fault-free one first.
+def _topologies(design: Design, nominal: Lemma4Result | None, digraph: DigraphLemma | None) -> list[dict[str, Any]]:
+    """Lemma 4 (a digraph: the M-matrix lemma) for every graph the design's faults produce, the fault-free one first.
 
     ``feasible`` describes the fault-free graph only: Theorem 1 assumes a fixed graph.
+    For a digraph ``positive_definite`` says the digraph lemma holds and ``lambda_min`` is λ_min(Q).
     """
     from mascot.design.faults import topology_phases
 
     horizon = max([design.simulation.t_final, *(f.start for f in design.faults)])
     out = []
-    cache: dict[bytes, Lemma4Result] = {nominal.L_tilde.tobytes(): nominal}
+
+    def row(lem) -> tuple[bool, float | None, float | None]:
+        if isinstance(lem, DigraphLemma):
+            return lem.holds, lem.q_min, None
+        return lem.positive_definite, lem.lambda_min, lem.lambda_max_delta
+
+    first = nominal if nominal is not None else digraph
+    cache: dict[bytes, Any] = {first.L_tilde.tobytes(): first}
     for phase in topology_phases(design.graph.adjacency, design.graph.pinning, design.faults, horizon):
         A, h = phase.adjacency, phase.pinning
         key = (np.diag(A.sum(axis=1)) - A + np.diag(h)).tobytes()
         if key not in cache:
-            cache[key] = check_lemma4(A, h, design.system.dim)
-        lem = cache[key]
+            cache[key] = (check_digraph(A, h) if digraph is not None
+                          else check_lemma4(A, h, design.system.dim))
+        pd, lam, lmd = row(cache[key])
         end = None if phase.end >= horizon and any(f.end == float("inf") for f in design.faults) else phase.end
-        out.append({"start": phase.start, "end": end, "positive_definite": bool(lem.positive_definite),
-                    "lambda_min": _num(lem.lambda_min), "lambda_max_delta": _num(lem.lambda_max_delta)})
+        out.append({"start": phase.start, "end": end, "positive_definite": bool(pd),
+                    "lambda_min": _num(lam), "lambda_max_delta": _num(lmd)})
     return out
 
 
-def _claims(design: Design, lem: Lemma4Result, conditions: list[Condition], kap: float | None) -> list[Claim]:
+def _claims(design: Design, lem: Lemma4Result | None, conditions: list[Condition], kap: float | None) -> list[Claim]:
     computed: dict[str, Any] = {
-        "lambda_max_delta": lem.lambda_max_delta,
+        "lambda_max_delta": None if lem is None else lem.lambda_max_delta,
         "C1_holds": bool(conditions) and all(c.holds for c in conditions),
         "kappa_positive": kap is not None and kap > 0,
     }

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -22,8 +22,8 @@ from mascot.kernel.errors import DesignError
 from .agent_constants import check_P, constant, filter_weight, lmax, lmin, network_constants, positive
 from .theorem1 import young_rho
 
-__all__ = ["Perturbation", "Contribution", "Bounds", "m_contributions", "evaluate_M", "evaluate_M_squared",
-           "design_bound", "ultimate_bounds"]
+__all__ = ["Perturbation", "Contribution", "Bounds", "m_contributions", "design_contributions", "evaluate_M",
+           "evaluate_M_squared", "design_bound", "ultimate_bounds"]
 
 
 @dataclass(frozen=True)
@@ -121,6 +121,24 @@ def m_contributions(agent: AgentSpec, *, rigorous: bool,
     return out
 
 
+def design_contributions(agents: Sequence[AgentSpec], *, rigorous: bool,
+                         perturbations: Mapping[int, Sequence[Perturbation]] | None = None,
+                         digraph=None) -> list[Contribution]:
+    """Every agent's :func:`m_contributions`; for a digraph's weighted V (``digraph``, a
+    :class:`~.digraph.DigraphRate`) agent i's terms times w_i, its q = 1 signals replaced by
+    the digraph's own (docs/check.md §4f)."""
+    perturbations = perturbations or {}
+    if digraph is None:
+        return [c for ag in agents
+                for c in m_contributions(ag, rigorous=rigorous, perturbations=perturbations.get(ag.index, ()))]
+    out = []
+    for ag, w in zip(agents, digraph.weights.agent):
+        own = [x for x in perturbations.get(ag.index, ()) if x.subsystem != 1]
+        out += [replace(c, coefficient=c.coefficient * float(w))
+                for c in m_contributions(ag, rigorous=rigorous, perturbations=own)]
+    return out + list(digraph.q1_contributions)
+
+
 def evaluate_M(contributions: Sequence[Contribution], bound: Callable[[int, str, int], object]):
     """M = Σ coefficient × (Σ scale × bound)² with ``bound(agent, kind, q)`` the bound of each signal.
 
@@ -180,7 +198,7 @@ def design_bound(agents: Sequence[AgentSpec]) -> Callable[[int, str, int], float
 def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.ndarray],
                     kappa: float, lambda_min_L: float, lambda_max_L: float, *,
                     rigorous: bool = False, perturbations: Mapping[int, Sequence[Perturbation]] | None = None,
-                    bound: Callable[[int, str, int], float | None] | None = None) -> Bounds | None:
+                    bound: Callable[[int, str, int], float | None] | None = None, digraph=None) -> Bounds | None:
     r"""M of (77) and the radii (79)-(82).
 
     .. math::
@@ -205,6 +223,9 @@ def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.
         Agent -> the signals of item 6 bounded into M (rigorous only; :mod:`.proof_gaps`).
     bound : callable(agent, kind, q), optional
         The bound of each signal (default :func:`design_bound`: the design's ``[analysis.bounds]``).
+    digraph : DigraphRate, optional
+        The weighted V of a digraph (:mod:`.digraph`): M by :func:`design_contributions`, the
+        radii with the weights (``lambda_min_L`` is then λ_min(L̃ᵀPL̃), the E part of V).
 
     Returns
     -------
@@ -215,20 +236,19 @@ def ultimate_bounds(agents: Sequence[AgentSpec], P: Mapping[tuple[int, int], np.
         return None
     if not positive(lambda_min_L, "lambda_min_L") <= positive(lambda_max_L, "lambda_max_L"):
         raise DesignError("expected λ_min(L(L̃)) <= λ_max(L(L̃))", key="lambda_max_L")
-    perturbations = perturbations or {}
-    contributions = [c for ag in agents
-                     for c in m_contributions(ag, rigorous=rigorous, perturbations=perturbations.get(ag.index, ()))]
+    contributions = design_contributions(agents, rigorous=rigorous, perturbations=perturbations, digraph=digraph)
     M = evaluate_M(contributions, bound or design_bound(agents))
     if M is None:
         return None
     M = float(M)
     D, D_printed = {}, {}
-    for ag in agents:
+    wts = [1.0] * len(agents) if digraph is None else [float(x) for x in digraph.weights.agent]
+    for ag, wt in zip(agents, wts):
         for q in ag.observer.subsystems if ag.observer else ():
             Pq = check_P(ag, q, P.get((ag.index, q)))
-            D[(ag.index, q)] = math.sqrt(M / (lmin(Pq) * kappa))  # (82), corrected
-            D_printed[(ag.index, q)] = math.sqrt(M / (lmax(Pq) * kappa))  # (82) as printed
-    r = math.sqrt(2 * M / kappa)  # (80), (81)
+            D[(ag.index, q)] = math.sqrt(M / (wt * lmin(Pq) * kappa))  # (82), corrected
+            D_printed[(ag.index, q)] = math.sqrt(M / (wt * lmax(Pq) * kappa))  # (82) as printed
+    r = math.sqrt(2 * M / (kappa * min(wts)))  # (80), (81)
     return Bounds(M=M, kappa=float(kappa),
                   X_radius=math.sqrt(2 * M / (lambda_min_L * kappa)),  # (79), corrected
                   X_radius_printed=math.sqrt(2 * M / (lambda_max_L * kappa)),  # (79) as printed

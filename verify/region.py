@@ -47,7 +47,8 @@ import numpy as np
 from mascot.design.resolved import Design
 
 from .enclosure import Box, EnclosureError, enclose, mean_value_bound, norm_bound
-from .m_constant import evaluate_M, m_contributions
+from .m_constant import design_contributions, evaluate_M
+from mascot.symbolic.lyapunov_weights import augmented_laplacian, lyapunov_weights
 
 __all__ = ["initial_level", "T_MAX", "SignalBound", "Level", "RegionCertificate", "RegionModel", "region_model",
            "region_certificate", "LEVELS"]
@@ -291,8 +292,8 @@ def region_model(design: Design, report) -> RegionModel:
     radii = np.sqrt(np.maximum(np.diag(Winv), 0.0)) * (1 + 1e-12)  # |ξ_k| ≤ √(2p (𝐖⁻¹)_kk) on Ω_p
     active = {(i, q) for i, q in lyap.blocks}
     nets = {(f.agent, f.subsystem) for f in lyap.fits}
-    contribs = tuple(c for a in design.agents
-                     for c in m_contributions(a, rigorous=True, perturbations=per.get(a.index, ()))
+    contribs = tuple(c for c in design_contributions(design.agents, rigorous=True, perturbations=per,
+                                                     digraph=report.digraph_rate)
                      if (c.kind != "disturbance" or (c.agent, c.subsystem) in active)
                      and (c.kind != "weight" or (c.agent, c.subsystem) in nets))
     return RegionModel(ec, loop, lyap, tuple(comp), radii, Winv, contribs, float(report.kappa_rigorous))
@@ -386,13 +387,15 @@ def region_certificate(design: Design, report, *, progress: Callable[[str], None
         levels.append(Level(p, M, True, name))
     p_final = p
     bounds_final = _bounds(comp, final_column)
-    A = np.asarray(design.graph.adjacency, dtype=float)
-    Lt = np.diag(A.sum(axis=1)) - A + np.diag(np.asarray(design.graph.pinning, dtype=float))
-    inv_diag = np.diag(np.linalg.inv(Lt))
+    # V ≥ ½Eᵀ(𝐑 ⊗ I)E (𝐑 = L̃, or L̃ᵀPL̃ for a digraph) and Z¹ = (L̃ ⊗ I)E: |E_i|² ≤ 2V[𝐑⁻¹]_ii and
+    # |z_i¹|² ≤ 2V[L̃𝐑⁻¹L̃ᵀ]_ii (Cauchy–Schwarz in the 𝐑 inner product)
+    Lt = augmented_laplacian(design.graph.adjacency, design.graph.pinning)
+    Rinv = np.linalg.inv(lyapunov_weights(design).consensus)
     Ybar = 0.0 if tracking else _leader_bound(design)
-    track = tuple(float(math.sqrt(2 * p_final * max(v, 0.0)) * (1 + 1e-12) + Ybar) for v in inv_diag)
+    track = tuple(float(math.sqrt(2 * p_final * max(v, 0.0)) * (1 + 1e-12) + Ybar) for v in np.diag(Rinv))
     h = np.asarray(design.graph.pinning, dtype=float)
-    cons = tuple(float(math.sqrt(2 * p_final * Lt[i, i]) * (1 + 1e-12) + (0.0 if tracking else h[i] * Ybar))
+    zdiag = np.diag(Lt @ Rinv @ Lt.T)
+    cons = tuple(float(math.sqrt(2 * p_final * max(zdiag[i], 0.0)) * (1 + 1e-12) + (0.0 if tracking else h[i] * Ybar))
                  for i in range(len(design.agents)))
     return RegionCertificate(True, "", float(kap), V0, p0, p_final, tuple(levels), bounds0, bounds_final, track,
                              cons, _amplitude(design), time.perf_counter() - start, tracking)

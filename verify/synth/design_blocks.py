@@ -36,7 +36,15 @@ class GraphSpectrum:
 
 
 def graph_spectrum(design: Design) -> GraphSpectrum:
-    """The spectrum Theorem 1 needs, by numpy/ARPACK (`mascot check` also verifies identity (20))."""
+    """The spectrum Theorem 1 needs, by numpy/ARPACK (`mascot check` also verifies identity (20)).
+
+    A directed, non-symmetric graph has none: synth's searches are built on Lemma 4's
+    symmetric L + H and are refused for it (``mascot check`` derives the digraph's rate, §4f).
+    """
+    if design.graph.directed and not design.graph.symmetric:
+        raise DesignError("mascot synth does not search gains for a directed, non-symmetric graph yet: its "
+                          "searches use Lemma 4's symmetric L + H (mascot check derives the digraph's rate, "
+                          "docs/check.md §4f)", key="graph.directed")
     Lt = laplacian(design.graph.adjacency) + np.diag(design.graph.pinning)  # (21)
     lam = None
     if Lt.shape[0] > 200:  # sparse extreme eigenvalues (shift-invert at 0 for the smallest)
