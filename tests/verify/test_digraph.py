@@ -101,7 +101,11 @@ def test_the_chain_rate_by_hand():
 
 def test_the_weighted_V_decays_at_the_rate():
     """Along the loop's own derivative (CasADi), V = ½Σ p_i |z_i¹|² (p from the graph by hand) and
-    V̇ + κV ≤ 0 at 2000 random states of the first-order chain (M = 0: no signal enters it)."""
+    V̇ + κV ≤ 0 at 2000 random states of the first-order chain (M = 0: no signal enters it). The samples are
+    sharp: the smallest −V̇/V they see is within 2 % of the exact decay rate of this V, C λ_min(Q, P) (for
+    n = 1, V̇ = −C z¹ᵀPL̃z¹ = −(C/2) z¹ᵀQz¹; scipy's generalised eigenvalues), so a κ above it would fail here."""
+    import scipy.linalg
+
     from mascot.symbolic.closed_loop import build_closed_loop
     from mascot.symbolic.lyapunov import lyapunov_terms
 
@@ -119,6 +123,10 @@ def test_the_weighted_V_decays_at_the_rate():
         assert V == pytest.approx(0.5 * (3 * z[0] ** 2 + 2 * z[1] ** 2 + z[2] ** 2), rel=1e-12)
         worst = max(worst, (float(lyap.Vdot(0.0, w)) + kappa * V) / max(V, 1e-12))
     assert worst <= 1e-9
+    Q = np.array([[6, -2, 0], [-2, 4, -1], [0, -1, 2]], dtype=float)
+    exact = 10.0 * scipy.linalg.eigh(Q, np.diag([3.0, 2.0, 1.0]), eigvals_only=True)[0]
+    assert kappa <= exact
+    assert kappa - worst == pytest.approx(exact, rel=0.02)
 
 
 def test_a_symmetric_graph_keeps_the_undirected_V():
@@ -168,3 +176,14 @@ def test_the_directed_chain_is_certified_and_its_run_stays_inside(tmp_path):
     assert bounds[0] < bounds[1] < bounds[2]  # [R⁻¹]_ii grows down the chain
     done = run_mascot("simulate", str(DESIGNS / "directed_chain3.toml"), "--json", "--out", str(tmp_path / "run"))
     assert done.returncode == 0, done.stderr
+
+
+def test_refute_finds_nothing_against_the_certified_digraph_rate():
+    """`mascot refute`'s default budget (the one that refutes the paper's printed rate, tests/simulate/test_refute.py)
+    finds no state breaking V̇ ≤ −κV + M(t, w) for the weighted V of the certified directed chain."""
+    from mascot.simulate.refute import refute
+
+    out = refute(load_design(DESIGNS / "directed_chain3.toml"), rates=("rigorous",))
+    assert out.rates["rigorous"].status == "not refuted"
+    assert out.rates["rigorous"].kappa == pytest.approx(check_design(
+        load_design(DESIGNS / "directed_chain3.toml"), region=False).kappa_rigorous)
