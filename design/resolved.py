@@ -168,6 +168,9 @@ class AnalysisSpec:
     unobserved_bound : dict of int to float
         q -> a bound on ||D_i^q|| for a subsystem q without an observer whose compounded
         disturbance is not 0 (docs/check.md section 4d), when given.
+    graph_weight : float or None
+        p_i > 0 of a directed graph's weighted V (docs/check.md §4f), when given (every agent
+        or none: the default is the closed form p = (L + H)⁻ᵀ1).
     """
 
     Q: dict[int, np.ndarray]
@@ -181,6 +184,7 @@ class AnalysisSpec:
     leader_rate_bound: float | None = None
     unobserved_bound: dict[int, float] = field(default_factory=dict)
     filter_weight: dict[int, float] = field(default_factory=dict)
+    graph_weight: float | None = None
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,15 @@ class Resolver:
         leader = self._leader(system)
         self._entries = self._agent_entries()
         agents = tuple(self._agent(i, system) for i in range(1, self.N + 1))
+        given = [a.analysis.graph_weight is not None for a in agents]
+        if any(given):  # p_i of a digraph's V (docs/check.md §4f): every agent or none
+            if not (graph.directed and not graph.symmetric):
+                raise DesignError("only a directed, non-symmetric graph uses it (a symmetric graph keeps the "
+                                  "paper's V)", key="analysis.graph_weight")
+            if not all(given):
+                missing = next(a.index for a, g in zip(agents, given) if not g)
+                raise DesignError(f"expected for every agent or for none; agent {missing} has none",
+                                  key="analysis.graph_weight")
         state = sum(self._state_size(a) for a in agents)
         if state > MAX_STATE:
             raise DesignError(f"the closed loop has {state} states (x, observers, networks and filters of every "

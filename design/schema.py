@@ -143,6 +143,7 @@ class AnalysisModel(_Section):
     b: Any = None
     pi: Any = None
     filter_weight: Any = None
+    graph_weight: Any = None
     bounds: BoundsModel | None = None
 
 

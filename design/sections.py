@@ -158,9 +158,12 @@ def analysis_section(sec: Merged, n: int, m: int, obs: ObserverSpec | None,
                     for k in ("leader", "leader_rate"))
     unobserved_q = tuple(q for q in range(1, n + 1) if q not in obs_q)  # docs/check.md §4d
     unobserved = bound_table(bounds.get("unobserved"), unobserved_q, f"{bkey}.unobserved", partial=True)
+    gw = sec.get("graph_weight")  # p_i of a directed graph's V, docs/check.md §4f
+    graph_weight = None if gw is None else as_number(gw, sec.key("graph_weight"), positive=True)
     return AnalysisSpec(Q=Q, a=consts["a"], b=consts["b"], pi=consts["pi"],
                         filter_bound=filt, disturbance_bound=dist, weight_bound=weight, leader_bound=leader,
-                        leader_rate_bound=rate, unobserved_bound=unobserved, filter_weight=filter_weight)
+                        leader_rate_bound=rate, unobserved_bound=unobserved, filter_weight=filter_weight,
+                        graph_weight=graph_weight)
 
 
 def bound_table(value: Any, subs: tuple[int, ...], key: str, partial: bool = False) -> dict[int, float]:

@@ -125,6 +125,10 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
             "constants_used": syn.constants_used, "upsilon_scale": region.upsilon_scale,
             "reason": region.reason or None,
             "certificate": None if region.certificate is None else region.certificate.to_json()},
+        "digraph": None if syn.digraph is None else {
+            "p": [float(v) for v in syn.digraph.p], "p_source": syn.digraph.p_source,
+            "tried": [{"p": src, "filter_weight": _num(rho), "verdict": v, "kappa_rigorous": _num(k),
+                       "tracking_bound": _num(b)} for src, rho, v, k, b in syn.digraph.tried]},
         "out": None, "check": None, "diff": None,
     }
     if r is None or not r.feasible:

@@ -64,7 +64,16 @@ def print_summary(s: dict[str, Any]) -> None:
         for key, ids in rows.items():
             t.add_row(_agents(ids), *map(str, key))
         con.print(t)
-    if s["feasible"]:
+    dg = s.get("digraph")
+    if dg:
+        con.print(f"Directed graph: P = diag({', '.join(_g(v, 4) for v in dg['p'])}) ({dg['p_source']}); "
+                  f"{len(dg['tried'])} candidates (P, ρ_B) checked, "
+                  f"{sum(t['verdict'] == 'certified' for t in dg['tried'])} certified (docs/synth.md)")
+    if s["feasible"] and dg:
+        b = s["binding"]
+        con.print(f"[green]Sound rate[/green]: rigorous rate = {_g(s['kappa_rigorous'], 10)}"
+                  + (f" (binding: {b['term']}, agent {b['agent']})" if b else ""))
+    elif s["feasible"]:
         b = s["binding"]
         bind = (f" (binding: {b['term']}, agent {b['agent']}" + (f", q = {b['subsystem']})" if b["subsystem"] else ")")
                 if b else "")

@@ -40,9 +40,7 @@ def synthesis_section(design: Design) -> dict[str, Any]:
     from mascot.verify.synth.pipeline import synthesize
 
     if design.graph.directed and not design.graph.symmetric:
-        text = ("Not run: mascot synth does not search constants or gains for a directed graph yet (its searches "
-                "use Lemma 4's symmetric L + H); the check above derives the directed graph's rate (docs/check.md §4f).")
-        return {"summary": text, "headline": "not run for a directed graph (see the Synthesis section)"}
+        return _digraph_section(synthesize(design, rigorous=True))
     syn = synthesize(design, rigorous=True)
     r = syn.constants
     parts: list[str] = []
@@ -114,6 +112,23 @@ def synthesis_section(design: Design) -> dict[str, Any]:
     if cells:
         out["table"] = {"columns": 5 if cells[0] == "agents" else 6, "cells": cells}
     return out
+
+
+def _digraph_section(syn) -> dict[str, Any]:
+    """A directed graph: the weights P and ρ_B `mascot synth --rigorous` chose (docs/synth.md), the gains unchanged."""
+    dg = syn.digraph
+    ncert = sum(t[2] == "certified" for t in dg.tried)
+    p = ", ".join(num(float(v), 4) for v in dg.p[:8]) + (", …" if dg.p.size > 8 else "")
+    parts = [f"The graph is directed: `mascot synth --rigorous` searches the weights P of V (the closed form "
+             f"L̃⁻ᵀ1 and the largest consensus margin, by cvxpy) and the filter weight ρ_B, with the design's own "
+             f"gains and Q, a, b, π (the gain search covers undirected graphs only). Of {len(dg.tried)} candidates "
+             f"{ncert} are certified. The best: P = diag({p}) ({dg.p_source}), rigorous rate "
+             f"{num(syn.constants.kappa_rigorous)}."]
+    parts.append(sentence(_region_sentence(syn)))
+    headline = ("Certified with the weights P and ρ_B `mascot synth --rigorous -o FILE` writes: "
+                f"{_region_sentence(syn)}" if syn.found else
+                f"No weights P and ρ_B certify the design ({_region_sentence(syn, short=True)})")
+    return {"summary": " ".join(parts), "headline": headline}
 
 
 def _region_sentence(syn, short: bool = False) -> str:

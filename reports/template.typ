@@ -69,7 +69,7 @@
     ..allclaims.map(c => (raw(c.name), rich(c.meaning), c.claimed, c.computed, agree(c.agrees))).flatten())
 }
 #v(0.2cm)
-#text(9pt)[*Contents.* 1 The system · 2 Lemma 4 · 3 Observers · 4 Theorem 1 · 5 Synthesis · 6 Claims audit ·
+#text(9pt)[*Contents.* 1 The system · 2 #if lem == none [The directed graph] else [Lemma 4] · 3 Observers · 4 Theorem 1 · 5 Synthesis · 6 Claims audit ·
   7 Simulation · 8 Generated code · 9 Sweep · 10 Assumptions · Appendix (per-agent metrics, tool choices, versions).]
 #pagebreak()
 

@@ -10,7 +10,8 @@ laws as printed):
   P = diag(p) ≻ 0, V₁ = ½Z¹ᵀ(P ⊗ I)Z¹ and Z¹ = (L̃ ⊗ I)E (16), so 𝐑 = L̃ᵀPL̃, and
   w_i = p_i L̃_ii = p_i(Σ_j a_ij + h_i), the diagonal of L̃ᵀP. The default p = L̃⁻ᵀ1 is the
   standard choice for a nonsingular M-matrix L̃ (Qu's lemma; Zhang, Lewis & Das 2011):
-  then Q = PL̃ + L̃ᵀP ≻ 0 (:mod:`mascot.verify.digraph`, docs/check.md §4f).
+  then Q = PL̃ + L̃ᵀP ≻ 0 (:mod:`mascot.verify.digraph`, docs/check.md §4f). Any p > 0 gives
+  a valid V: ``[analysis] graph_weight`` (every agent, e.g. written by ``mascot synth``) sets it.
 
 The weights are decided from the design alone, so every consumer of V (the check's rate,
 its region, ``refute``, the Lyapunov audit of ``simulate``) uses the same V.
@@ -24,7 +25,7 @@ import numpy as np
 
 from mascot.design.resolved import Design
 
-__all__ = ["LyapunovWeights", "lyapunov_weights", "augmented_laplacian", "closed_form_p"]
+__all__ = ["LyapunovWeights", "lyapunov_weights", "augmented_laplacian", "closed_form_p", "design_p"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +57,14 @@ def closed_form_p(L_tilde: np.ndarray) -> np.ndarray:
     return np.linalg.solve(np.asarray(L_tilde, dtype=float).T, np.ones(L_tilde.shape[0]))
 
 
+def design_p(design: Design) -> np.ndarray:
+    """The diagonal of P a directed design's V uses: ``[analysis] graph_weight`` of every agent, else L̃⁻ᵀ1."""
+    given = [a.analysis.graph_weight for a in design.agents]
+    if all(g is not None for g in given):
+        return np.asarray(given, dtype=float)
+    return closed_form_p(augmented_laplacian(design.graph.adjacency, design.graph.pinning))
+
+
 def lyapunov_weights(design: Design, p: np.ndarray | None = None) -> LyapunovWeights:
     """The weights of V for ``design`` (module notes); ``p`` overrides the digraph's diagonal P.
 
@@ -65,7 +74,9 @@ def lyapunov_weights(design: Design, p: np.ndarray | None = None) -> LyapunovWei
     N = Lt.shape[0]
     if p is None and (not design.graph.directed or design.graph.symmetric):
         return LyapunovWeights(Lt, np.ones(N), None, "undirected")
-    p = closed_form_p(Lt) if p is None else np.asarray(p, dtype=float).ravel()
+    if p is None:
+        p = design_p(design)
+    p = np.asarray(p, dtype=float).ravel()
     if p.shape != (N,) or not np.all(p > 0):
         raise ValueError(f"lyapunov_weights: p must be {N} positive numbers; found {p!r}")
     R = Lt.T @ np.diag(p) @ Lt

@@ -22,6 +22,7 @@ import numpy as np
 from mascot.design.resolved import Design
 from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
+from mascot.symbolic.lyapunov_weights import lyapunov_weights
 from .digraph import DigraphLemma, DigraphRate, check_digraph, digraph_rate
 from .lemma4 import Lemma4Result, check_lemma4
 from .observer_lyapunov import ObserverCheck, check_observer
@@ -233,7 +234,8 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     directed = design.graph.directed and not design.graph.symmetric
     dl = None
     if directed:  # the M-matrix lemma replaces Lemma 4 (docs/check.md §1b); (77) is not defined
-        dl = check_digraph(design.graph.adjacency, design.graph.pinning)
+        given = design.agents[0].analysis.graph_weight is not None  # [analysis] graph_weight, else L̃⁻ᵀ1
+        dl = check_digraph(design.graph.adjacency, design.graph.pinning, p=lyapunov_weights(design).p if given else None)
         lem = None
         lmd = None
         if not dl.holds:

@@ -187,3 +187,46 @@ def test_refute_finds_nothing_against_the_certified_digraph_rate():
     assert out.rates["rigorous"].status == "not refuted"
     assert out.rates["rigorous"].kappa == pytest.approx(check_design(
         load_design(DESIGNS / "directed_chain3.toml"), region=False).kappa_rigorous)
+
+
+def test_graph_weights_are_every_agent_or_none_and_only_for_a_digraph():
+    text = (DESIGNS / "directed_chain3.toml").read_text()
+    with pytest.raises(DesignError, match="agent 2 has none") as exc:
+        loads_design(text + "\n[[agents]]\nindex = 1\nanalysis = { graph_weight = 2.0 }\n")
+    assert exc.value.key == "analysis.graph_weight"
+    sym = (DESIGNS / "region_scalar.toml").read_text().replace("[analysis]", "[analysis]\ngraph_weight = 1.0", 1)
+    with pytest.raises(DesignError, match="only a directed, non-symmetric graph"):
+        loads_design(sym)
+    given = check_design(loads_design(text.replace("[analysis]", "[analysis]\ngraph_weight = 1.0", 1)),
+                         region=False)
+    assert np.array_equal(given.digraph.p, [1, 1, 1]) and not given.digraph.closed_form
+    # P = I on the chain: Q = L̃ + L̃ᵀ = [[2, −1, 0], [−1, 2, −1], [0, −1, 2]], λ_min = 2 − √2 (hand: a path's spectrum)
+    assert given.digraph.q_min == pytest.approx(2 - math.sqrt(2), rel=1e-12)
+
+
+def test_synth_chooses_P_and_the_filter_weight_and_the_check_agrees(tmp_path):
+    """From ρ_B = 100 (rate-only) `mascot synth --rigorous -o` writes P and ρ_B for which `mascot check` certifies;
+    the closed-form P gives the smaller tracking bound here, the largest-margin P the larger rate (both candidates
+    are listed)."""
+    import json
+
+    src = tmp_path / "chain.toml"
+    src.write_text((DESIGNS / "directed_chain3.toml").read_text().replace("filter_weight = 1900.0",
+                                                                           "filter_weight = 100.0"))
+    assert check_design(load_design(src)).verdict == "rate-only"
+    out = tmp_path / "out.toml"
+    done = run_mascot("synth", str(src), "--rigorous", "-o", str(out), "--json")
+    assert done.returncode == 0, done.stderr
+    s = json.loads(done.stdout)
+    tried = s["digraph"]["tried"]
+    assert len({t["p"] for t in tried}) == 2
+    margin = [t for t in tried if t["p"].startswith("largest margin")]
+    closed = [t for t in tried if t["p"].startswith("closed form")]
+    assert max(t["kappa_rigorous"] for t in margin) > max(t["kappa_rigorous"] for t in closed)
+    rep = check_design(load_design(out))
+    assert rep.verdict == "certified"
+    assert max(rep.region.tracking_bound) == pytest.approx(min(t["tracking_bound"] for t in tried
+                                                               if t["tracking_bound"] is not None), rel=1e-9)
+    for flag in ("--gains", ""):
+        bad = run_mascot("synth", str(src), *([flag, "--rigorous"] if flag else []))
+        assert bad.returncode == 2 and ("--gains" in bad.stderr or "--rigorous" in bad.stderr), bad.stderr

@@ -19,6 +19,7 @@ written; the caller (the CLI) adds its header and writes it.
 from __future__ import annotations
 
 from collections.abc import Callable
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -60,6 +61,8 @@ class Synthesis:
     changes: list = field(default_factory=list)
     constants_used: str = "synth"
     _edits: tuple = ()
+    digraph: Any = None
+    """The :class:`~.digraph.DigraphSynthesis` of a directed, non-symmetric graph (None otherwise)."""
 
     @property
     def found(self) -> bool:
@@ -151,6 +154,9 @@ def synthesize(design: Design, *, gains: bool = False, rigorous: bool = False, t
     say = progress or (lambda text: None)
     a_max = A_MAX if a_max is None else a_max
     pi_max = PI_MAX if pi_max is None else pi_max
+    if design.graph.directed and not design.graph.symmetric:
+        return _synthesize_digraph(design, gains=gains, rigorous=rigorous, a_max=a_max, pi_max=pi_max,
+                                   solver=solver, progress=progress)
     current, changes, edits, g = design, [], [], None
     if gains:
         from .gains import synth_gains
@@ -185,3 +191,37 @@ def synthesize(design: Design, *, gains: bool = False, rigorous: bool = False, t
     if r.feasible:
         edits = edits + constant_edits(final) + (region_edits(current, final) if region is not None else [])
     return Synthesis(design, final, g, r, region, changes, used, tuple(edits))
+
+
+def _synthesize_digraph(design: Design, *, gains: bool, rigorous: bool, a_max: float, pi_max: float, solver: str,
+                        progress: Callable[[str], None] | None) -> Synthesis:
+    """A directed graph: P and ρ_B by :func:`.digraph.synth_digraph`, the design's own Q, a, b, π and gains."""
+    from mascot.kernel.errors import DesignError
+    from mascot.verify.check import check_design
+
+    from .constants import ConstantsResult
+    from .digraph import synth_digraph
+    from .region import RegionSynthesis
+
+    if gains:
+        raise DesignError("the gain search does not cover a directed, non-symmetric graph yet; `mascot synth "
+                          "--rigorous` searches its weights P and the filter weight ρ_B", key="--gains")
+    if not rigorous:
+        raise DesignError("a directed, non-symmetric graph has no printed κ of (77) to synthesise for; use "
+                          "--rigorous (the rate of the weighted V, docs/check.md §4f)", key="--rigorous")
+    found = synth_digraph(design, solver=solver, progress=progress, check=check_design)
+    rep = found.report
+    r = ConstantsResult(design=found.design, objective="rigorous", minimised="kappa", feasible=rep.rate_sound,
+                        kappa=None, kappa_rigorous=rep.kappa_rigorous, binding=None,
+                        binding_rigorous=rep.binding_rigorous, terms=[], terms_rigorous=list(rep.terms_rigorous),
+                        conditions=[], bound=None, constants=(), certificate=None,
+                        solver=f"{solver} (the weights P; Q, a, b, π are the design's)", a_max=a_max, pi_max=pi_max,
+                        distinct_blocks=0, solves=0)
+    region = RegionSynthesis(found.design, rep.region, None if math.isnan(found.filter_weight) else found.filter_weight,
+                             1.0, found.reason) if rep.rate_sound else None
+    edits = [Edit("analysis", "graph_weight", {a.index: float(p) for a, p in zip(design.agents, found.p)},
+                  f"p_i of the weighted V, {found.p_source} (docs/check.md §4f)")]
+    if not math.isnan(found.filter_weight):
+        edits.append(Edit("analysis", "filter_weight", {a.index: found.filter_weight for a in design.agents},
+                          "ρ_B of (75), docs/check.md §4e"))
+    return Synthesis(design, found.design, None, r, region, [], "digraph", tuple(edits), found)
