@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -54,6 +56,29 @@ def print_digraph(report: CheckReport, con: Console) -> None:
     con.print(t)
 
 
+def print_switching(sw, con: Console) -> None:
+    """The switching certificate (docs/check.md §5b): per graph its rate, the jump factors, the dwell time."""
+    t = Table(title="Switching schedule: per graph V̇_σ ≤ −κ_σV_σ + M_σ, jumps V_σ' ≤ μV_σ (docs/check.md §5b)")
+    for col in ("graph", "in force (s)", "rigorous rate κ_σ"):
+        t.add_column(col, justify="right")
+    for m in sw.modes:
+        when = ", ".join(f"{_fmt(a)}…{'end' if not math.isfinite(b) else _fmt(b)}" for a, b in m.intervals)
+        t.add_row(str(m.index), when, _fmt(m.kappa))
+    con.print(t)
+    if sw.jumps:
+        con.print("jump factors μ: " + ", ".join(f"{a} → {b}: {_fmt(mu, 4)}" for a, b, mu in sw.jumps))
+    if math.isfinite(sw.mu):
+        con.print(f"μ = {_fmt(sw.mu, 4)}, κ = min κ_σ = {_fmt(sw.kappa, 4)}: the average dwell time must exceed "
+                  f"ln μ/κ = {_fmt(sw.required_dwell, 4)} s; the schedule's shortest dwell is {_fmt(sw.min_dwell, 4)} s")
+    if sw.certified:
+        tau = "∞" if not math.isfinite(sw.tau_a) else f"{_fmt(sw.tau_a, 4)} s"
+        con.print(f"[green]the schedule is certified[/green] with τ_a = {tau}, N₀ = {sw.N0}: V ≤ {_fmt(sw.p, 4)} "
+                  f"throughout (|y_i − y^d| ≤ {_fmt(max(sw.tracking_bound), 4)}), ultimately V ≤ "
+                  f"{_fmt(sw.p_final, 4)} in the last graph (|y_i − y^d| ≤ {_fmt(max(sw.tracking_bound_final), 4)})")
+    else:
+        con.print(f"[yellow]the schedule is not certified[/yellow]: {escape(sw.reason)}")
+
+
 def print_check(report: CheckReport, design: Design, console: Console | None = None) -> None:
     """Print the check verdict: Lemma 4, observers, C1, κ terms, claims, reasons."""
     con = console or Console()
@@ -77,6 +102,8 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
         con.print(t)
     if report.digraph is not None:
         print_digraph(report, con)
+    if report.switching is not None:
+        print_switching(report.switching, con)
 
     if report.observers:
         t = Table(title="Observers: K_i^q of (14), Kᵀ P + P K = −Q of (15)")

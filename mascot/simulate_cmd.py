@@ -197,6 +197,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
             summary["faults"] = [{"kind": f.kind, "start": f.start, "end": None if f.end == float("inf") else f.end,
                                   "agents": list(f.agents)} for f in design.faults]
             summary["phases"] = phase_metrics(main[1], phases.get(main[0].observer, []))
+            summary["switching"] = _switching_run(design, main[0], main[1])
         summary["backend"] = used
         summary["backend_requested"] = backend
         summary["backend_reason"] = reason or None
@@ -228,9 +229,47 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     return summary, code
 
 
+def _switching_run(design, loop, res) -> dict | None:
+    """A schedule of graphs (docs/check.md §5b): the run's tracking errors against the certificate's bound.
+
+    The certificate bounds every sample (V_σ(t) ≤ p for all t), so one agent above its bound
+    contradicts it. None when the faults do more than switch the graph.
+    """
+    import numpy as np
+
+    from mascot.verify.check import check_design
+    from mascot.verify.switching import is_switching
+
+    if not is_switching(design):
+        return None
+    as_run = design if loop.variant == design.agents[0].variant and loop.observer == design.has_observer else None
+    if as_run is None:
+        return {"verdict": None, "note": "the switching certificate is for the design's own laws, not these"}
+    rep = check_design(design)
+    sw = rep.switching
+    out = {"verdict": rep.verdict, "reason": None if rep.region is None else (rep.region.reason or None)}
+    if rep.certified and sw is not None and not res.diverged:
+        err = np.max(np.linalg.norm(np.asarray(res.y, float) - np.asarray(res.yd, float)[:, None, :], axis=2), axis=0)
+        bound = np.asarray(sw.tracking_bound)
+        out.update(tracking_bound=[float(b) for b in bound], max_tracking_error=[float(e) for e in err],
+                   within=bool(np.all(err <= bound * (1 + 1e-6))))
+        if not out["within"]:
+            k = int(np.argmax(err / bound))
+            out["contradiction"] = (f"contradiction: the schedule is certified, and agent {k + 1}'s tracking error "
+                                    f"reaches {err[k]:.6g} > its bound {bound[k]:.6g}")
+    return out
+
+
 def _contradictions(summary: dict) -> None:
     """A run against its own certificate (written to the files first): a :class:`ContradictionError`."""
     from mascot.kernel.errors import ContradictionError
+
+    sw = summary.get("switching") or {}
+    if sw.get("contradiction"):
+        raise ContradictionError(sw["contradiction"] + f"; the run is in {summary['out']}")
+    if sw.get("verdict") == "certified" and summary.get("diverged"):
+        raise ContradictionError(f"contradiction: the schedule is certified, and the run diverges at "
+                                 f"t = {summary['diverged_at']:.6g} s; the run is in {summary['out']}")
 
     lyap = summary.get("lyapunov") or {}
     if lyap.get("contradiction"):

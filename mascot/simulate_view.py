@@ -42,6 +42,14 @@ def print_simulate(summary: dict, console=None) -> None:
                                     m["peak_input"]), start=1):
             t.add_row(str(i), *(_fmt(v) for v in row))
         con.print(t)
+    sw = summary.get("switching")
+    if sw and sw.get("verdict"):
+        con.print(f"Switching schedule (docs/check.md §5b; mascot check of the design): {sw['verdict']}"
+                  + (f": {escape(sw['reason'])}" if sw.get("reason") else ""))
+        if sw.get("tracking_bound"):
+            b, e = max(sw["tracking_bound"]), max(sw["max_tracking_error"])
+            con.print(f"  every sample within the certified tracking bound {_fmt(b)} (largest simulated "
+                      f"|y_i − y^d| {_fmt(e)})" if sw["within"] else "  [red]the run leaves the certified bound[/red]")
     lyap = summary.get("lyapunov")
     if lyap and lyap.get("verdict"):
         switches = ", ".join(

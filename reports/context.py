@@ -169,6 +169,22 @@ def _digraph(report: CheckReport) -> dict[str, Any]:
             "kappa0": None if report.digraph_rate is None else num(report.digraph_rate.kappa0)}
 
 
+def _switching(sw) -> dict[str, Any]:
+    """The switching certificate (docs/check.md §5b) for the report."""
+    if sw.certified:
+        tau = "τ_a = ∞" if not math.isfinite(sw.tau_a) else f"τ_a = {num(sw.tau_a)} s"
+        text = (f"The schedule is certified with {tau} and N₀ = {sw.N0}: V ≤ {num(sw.p)} throughout, so every "
+                f"agent's tracking error stays below {num(max(sw.tracking_bound))}, and ultimately below "
+                f"{num(max(sw.tracking_bound_final))} in the last graph.")
+    else:
+        text = f"The schedule is not certified: {sw.reason}."
+    tau = "∞" if not math.isfinite(sw.tau_a) else f"{num(sw.tau_a)} s"
+    return {"summary": prose(f"μ = {num(sw.mu)}, κ = {num(sw.kappa)}, τ_a = {tau}, N₀ = {sw.N0}"),
+            "rates": ", ".join(f"graph {m.index}: {num(m.kappa)}" for m in sw.modes),
+            "mu": num(sw.mu), "kappa": num(sw.kappa), "required": num(sw.required_dwell),
+            "min_dwell": num(sw.min_dwell), "text": prose(sentence(text))}
+
+
 def _check(report: CheckReport) -> dict[str, Any]:
     lem = report.lemma4
     observers: dict[int, dict[str, Any]] = {}
@@ -257,6 +273,7 @@ def _check(report: CheckReport) -> dict[str, Any]:
             else None,
         },
         "observers": list(observers.values()),
+        "switching": None if report.switching is None else _switching(report.switching),
         "topologies": [
             {"start": num(t["start"]), "end": "end" if t["end"] is None else num(t["end"]),
              "pd": bool(t["positive_definite"]), "lambda_min": num(t["lambda_min"]),

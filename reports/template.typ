@@ -54,7 +54,7 @@
     [*κ as printed* (77)], [#chk.kappa#if chk.binding != none [; binding term: *#chk.binding.term*, agent #chk.binding.agent#if chk.binding.q != none [, $q = #chk.binding.q$]]],
     [*rigorous rate* (68)], [#chk.kappa_rigorous#if chk.binding_rigorous != none [; binding term: *#chk.binding_rigorous.term*, agent #chk.binding_rigorous.agent#if chk.binding_rigorous.q != none [, $q = #chk.binding_rigorous.q$]]],
     [*unbounded terms*], [#if chk.unbounded_text.len() == 0 [none: the proof bounds every term of $dot(V)$] else { chk.unbounded_text.map(rich).join(linebreak()) }],
-    [*region*], [#if reg == none [not computed: the rigorous rate is not positive, so no sublevel set of $V$ is invariant.] else if reg.certified [$Omega_p = {V <= p}$ with $p = #reg.p0$ is invariant and holds the initial states ($V_0 = #reg.V0$); ultimately $V <= #reg.p_final$, so every agent's tracking error $|y_i - y^d| <= #reg.tracking$ (#reg.tracking_percent % of the leader's amplitude)#if simfinal != none and not simfinal.diverged [; the simulated final error is #calc.round(calc.max(..simfinal.tracking), digits: 4), and the bound is #calc.round(reg.tracking_value / calc.max(..simfinal.tracking), digits: 1) times it].] else [none: #rich(reg.reason).]],
+    [*region*], [#if reg == none [not computed: the rigorous rate is not positive, so no sublevel set of $V$ is invariant.] else if reg.certified [#if chk.switching != none [The graph switches (docs/check.md §5b): every graph's $V_sigma <= p = #reg.p0$ holds throughout, from $V_0 = #reg.V0$, across the jumps (#rich(chk.switching.summary)); ] else [$Omega_p = {V <= p}$ with $p = #reg.p0$ is invariant and holds the initial states ($V_0 = #reg.V0$); ]ultimately $V <= #reg.p_final$, so every agent's tracking error $|y_i - y^d| <= #reg.tracking$ (#reg.tracking_percent % of the leader's amplitude)#if simfinal != none and not simfinal.diverged [; the simulated final error is #calc.round(calc.max(..simfinal.tracking), digits: 4), and the bound is #calc.round(reg.tracking_value / calc.max(..simfinal.tracking), digits: 1) times it].] else [none: #rich(reg.reason).]],
     [*synthesis*], [#if data.synthesis == none [not run] else if "headline" in data.synthesis { rich(data.synthesis.headline) } else [see the Synthesis section]],
     ..if data.refute != none { ([*refute*], rich(data.refute.headline)) } else { () },
     ..if data.simulation != none { ([*simulation*], rich(data.simulation.summary)) } else { () },
@@ -149,7 +149,15 @@ vanish to #lem.residual. #ok(lem.identity)
 
 #if chk.topologies.len() > 1 [
   *Under the design's faults* the graph switches; Lemma 4 for every topology (the first is fault-free).
-  Theorem 1 assumes a fixed graph, so the verdict below is for the fault-free one.
+  #if chk.switching != none [
+    #let sw = chk.switching
+    The faults only switch the graph, so the verdict covers the schedule (docs/check.md §5b): each graph has its
+    rate (#sw.rates), a switch multiplies V by at most $mu = #sw.mu$ (the largest jump factor of the
+    coordinates), and with $kappa = #sw.kappa$ the average dwell time must exceed $ln mu \/ kappa = #sw.required$ s
+    (the schedule's shortest dwell: #sw.min_dwell s). #rich(sw.text)
+  ] else [
+    Theorem 1 assumes a fixed graph, so the verdict below is for the fault-free one.
+  ]
   #table(columns: 5, [*from (s)*], [*to (s)*], [*positive definite*], [$lambda_min$], [$lambda_max (Delta)$],
     ..chk.topologies.map(t => (t.start, t.end, ok(t.pd), t.lambda_min, t.lmd)).flatten())
 ]

@@ -95,6 +95,8 @@ class CheckReport:
     """The M-matrix lemma of a directed, non-symmetric graph (:mod:`.digraph`); None otherwise."""
     digraph_rate: DigraphRate | None = None
     """The rate of the digraph's weighted V (its comparison matrix, weights and q = 1 terms of M)."""
+    switching: Any = None
+    """The :class:`~.switching.SwitchingCertificate` of a design whose faults only switch its graph."""
 
     @property
     def rate_sound(self) -> bool:
@@ -174,6 +176,7 @@ class CheckReport:
             "topologies": [dict(t) for t in self.topologies],
             "unbounded_terms": list(self.unbounded_terms),
             "region": None if self.region is None else self.region.to_json(),
+            "switching": None if self.switching is None else self.switching.to_json(),
         }
 
 
@@ -361,9 +364,22 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     if region and report.rate_sound:
         from dataclasses import replace
 
-        from .region import region_certificate
+        from .region import RegionCertificate, region_certificate
+        from .switching import is_switching, switching_certificate
 
-        cert = region_certificate(design, report, progress=progress)
+        if is_switching(design):  # a schedule of graphs: docs/check.md §5b
+            sw = switching_certificate(design, check=check_design, progress=progress)
+            from .region import leader_amplitude
+
+            cert = RegionCertificate(sw.certified, sw.reason, sw.kappa, sw.V0, sw.p, sw.p_final,
+                                     tracking_bound=sw.tracking_bound_final, amplitude=leader_amplitude(design),
+                                     tracking={a.variant for a in design.agents} == {"tracking"},
+                                     notes=(f"switching: {len(sw.modes)} graphs, μ = {sw.mu:.4g}, κ = {sw.kappa:.4g}, "
+                                            f"τ_a = {sw.tau_a:.4g} s, N₀ = {sw.N0}; while switching "
+                                            f"|y_i − y^d| ≤ {max(sw.tracking_bound):.4g}",) if sw.certified else ())
+            report = replace(report, switching=sw)
+        else:
+            cert = region_certificate(design, report, progress=progress)
         if not cert.certified:
             reasons.append(f"rate only, not certified: {cert.reason}")
         report = replace(report, region=cert)

@@ -51,7 +51,7 @@ from .m_constant import design_contributions, evaluate_M
 from mascot.symbolic.lyapunov_weights import augmented_laplacian, lyapunov_weights
 
 __all__ = ["initial_level", "T_MAX", "SignalBound", "Level", "RegionCertificate", "RegionModel", "region_model",
-           "region_certificate", "LEVELS"]
+           "region_certificate", "LEVELS", "leader_bound", "leader_amplitude"]
 
 #: The certificate's horizon, s: time is enclosed over [0, T_MAX].
 T_MAX = 1e15
@@ -391,14 +391,14 @@ def region_certificate(design: Design, report, *, progress: Callable[[str], None
     # |z_i¹|² ≤ 2V[L̃𝐑⁻¹L̃ᵀ]_ii (Cauchy–Schwarz in the 𝐑 inner product)
     Lt = augmented_laplacian(design.graph.adjacency, design.graph.pinning)
     Rinv = np.linalg.inv(lyapunov_weights(design).consensus)
-    Ybar = 0.0 if tracking else _leader_bound(design)
+    Ybar = 0.0 if tracking else leader_bound(design)
     track = tuple(float(math.sqrt(2 * p_final * max(v, 0.0)) * (1 + 1e-12) + Ybar) for v in np.diag(Rinv))
     h = np.asarray(design.graph.pinning, dtype=float)
     zdiag = np.diag(Lt @ Rinv @ Lt.T)
     cons = tuple(float(math.sqrt(2 * p_final * max(zdiag[i], 0.0)) * (1 + 1e-12) + (0.0 if tracking else h[i] * Ybar))
                  for i in range(len(design.agents)))
     return RegionCertificate(True, "", float(kap), V0, p0, p_final, tuple(levels), bounds0, bounds_final, track,
-                             cons, _amplitude(design), time.perf_counter() - start, tracking)
+                             cons, leader_amplitude(design), time.perf_counter() - start, tracking)
 
 
 def _bounds(comp: list[_Compiled], column: np.ndarray) -> tuple[SignalBound, ...]:
@@ -433,7 +433,7 @@ def initial_level(lyap, loop) -> float:
     return float(out[5].hi[0, 0])
 
 
-def _leader_bound(design: Design) -> float:
+def leader_bound(design: Design) -> float:
     """An upper bound of sup_t |y^d(t)| over [0, T_MAX] (enclosure)."""
     from mascot.symbolic.closed_loop import leader_function
 
@@ -441,7 +441,7 @@ def _leader_bound(design: Design) -> float:
     return float(norm_bound(enclose(f, [Box(np.zeros((1, 1)), np.full((1, 1), T_MAX))])[0])[0])
 
 
-def _amplitude(design: Design) -> float:
+def leader_amplitude(design: Design) -> float:
     """A of :mod:`mascot.simulate.metrics`: max |y^d| component over the design's horizon, every 1 ms."""
     from mascot.symbolic.closed_loop import leader_function
 
