@@ -68,7 +68,16 @@ def with_sweep(tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="module", params=["paper", "diverging", "with_sweep"])
+@pytest.fixture(scope="module")
+def directed(tmp_path_factory) -> Path:
+    """A certified directed chain (docs/check.md §1b, §4f): no printed κ, the digraph's rate entries, arrows."""
+    out = tmp_path_factory.mktemp("directed") / "directed.pdf"
+    p = run_mascot("report", str(DESIGNS / "directed_chain3.toml"), "-o", str(out), "-q")
+    assert p.returncode == 0, p.stderr
+    return out
+
+
+@pytest.fixture(scope="module", params=["paper", "diverging", "with_sweep", "directed"])
 def report(request) -> list[str]:
     name = {"paper": "paper_report"}.get(request.param, request.param)
     return _pages(request.getfixturevalue(name))
@@ -145,3 +154,13 @@ def test_a_divergent_run_says_where_it_diverged(diverging):
     brief = text.split("the largest over the agents:")[1][:400]
     table = brief.split("Variant")[0]
     assert "diverged at t =" in table and not re.search(r"(?<![.\d])\d{3,}(?![.\d])", table), table
+
+
+def test_a_directed_report_lists_the_rate_entries(directed):
+    """The Theorem 1 table of a digraph has rows (no printed κ to pair them with): its entries and the coupling."""
+    text = " ".join(" ".join(_pages(directed)).split())
+    assert "The directed graph" in text and "Lemma 4: the graph" not in text
+    head = text.index("term formula agents, q printed rigorous both > 0")
+    rows = text[head:head + 800]
+    assert "consensus" in rows and "coupling" in rows, rows
+    assert "Condition C1 and the printed κ need" in text
