@@ -41,7 +41,8 @@ from mascot.kernel.errors import DesignError
 from mascot.kernel.limits import check_topologies
 from .values import as_number, describe
 
-__all__ = ["fault_notes", "Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at"]
+__all__ = ["fault_notes", "Fault", "FAULT_KINDS", "parse_faults", "TopologyPhase", "topology_phases", "topology_at",
+           "schedule_faults", "MAX_SWITCHES"]
 
 #: kind -> (required fields, optional fields)
 FAULT_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -55,7 +56,7 @@ FAULT_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "disturbance-step": (("agents", "subsystem", "value"), ()),
 }
 _COMMON = ("kind", "start", "end")
-_TOPOLOGY = ("link-loss", "link-weight", "leader-loss", "dropout")
+_TOPOLOGY = ("link-loss", "link-weight", "leader-loss", "dropout", "topology")
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,9 @@ class Fault:
     seed: int = 0
     subsystem: int | None = None
     value: tuple[float, ...] = field(default_factory=tuple)
+    graph: tuple[tuple[tuple[float, ...], ...], tuple[float, ...]] | None = None
+    """(A, h) of a ``topology`` entry, the graph of ``[[topologies]]`` a ``[switching]`` schedule puts in force."""
+    label: str = ""
 
     def active(self, t: float) -> bool:
         """Whether the fault acts at time t (start <= t < end)."""
@@ -215,8 +219,11 @@ def topology_at(t: float, adjacency: np.ndarray, pinning: np.ndarray, faults: Se
     """The graph (A, h) in force at time t under the topology faults."""
     A = np.array(adjacency, dtype=float)
     h = np.array(pinning, dtype=float)
+    for f in faults:  # a [switching] schedule's graph first, the faults act on it
+        if f.kind == "topology" and f.active(t):
+            A, h = np.array(f.graph[0], dtype=float), np.array(f.graph[1], dtype=float)
     for f in faults:
-        if f.kind not in _TOPOLOGY or not f.active(t):
+        if f.kind not in _TOPOLOGY or not f.active(t) or f.kind == "topology":
             continue
         if f.kind == "link-loss":
             i, j = (a - 1 for a in f.agents)
@@ -266,3 +273,67 @@ def topology_phases(adjacency: np.ndarray, pinning: np.ndarray, faults: Sequence
     if not phases or not (np.array_equal(phases[0].adjacency, base[0]) and np.array_equal(phases[0].pinning, base[1])):
         phases.insert(0, TopologyPhase(0.0, 0.0, *base))
     return phases
+
+
+#: A ``[switching]`` schedule may switch at most this many times over the horizon.
+MAX_SWITCHES = 2000
+
+
+def schedule_faults(graphs: Sequence[tuple[np.ndarray, np.ndarray]], switching: Any, t_final: float) -> tuple[Fault, ...]:
+    """``[switching]`` as ``topology`` entries: graph k of ``graphs`` (0 is ``[graph]``) on each interval.
+
+    ``times`` and ``sequence``: from ``times[k]`` on, graph ``sequence[k]`` is in force (until the next
+    time; the last for good). ``random``: dwell times drawn from an exponential of mean
+    ``mean_dwell`` (numpy's default generator seeded with ``seed``), starting in ``[graph]``, each
+    next graph uniform among the others, up to ``t_final``. Every message names its key.
+    """
+    K = len(graphs) - 1
+    if K < 1:
+        raise DesignError("expected at least one [[topologies]] entry to switch to", key="switching")
+    if (switching.random is None) == (switching.times is None):
+        raise DesignError("expected either times (with sequence) or random", key="switching")
+    if switching.random is not None:
+        if switching.sequence is not None:
+            raise DesignError("only used with times", key="switching.sequence")
+        rng = np.random.default_rng(switching.random.seed)
+        mean = as_number(switching.random.mean_dwell, "switching.random.mean_dwell", positive=True)
+        times, seq, t, cur = [], [], 0.0, 0
+        while True:
+            t += float(rng.exponential(mean))
+            if t >= t_final:
+                break
+            cur = int(rng.choice([k for k in range(K + 1) if k != cur]))
+            times.append(t)
+            seq.append(cur)
+            if len(times) > MAX_SWITCHES:
+                raise DesignError(f"mean_dwell = {mean:g} s switches more than {MAX_SWITCHES} times over "
+                                  f"t_final = {t_final:g} s", key="switching.random.mean_dwell")
+    else:
+        if switching.sequence is None or len(switching.sequence) != len(switching.times):
+            raise DesignError(f"expected one graph per time ({len(switching.times)}), found "
+                              f"{'none' if switching.sequence is None else len(switching.sequence)}",
+                              key="switching.sequence")
+        if len(switching.times) > MAX_SWITCHES:
+            raise DesignError(f"expected at most {MAX_SWITCHES} switches, found {len(switching.times)}",
+                              key="switching.times")
+        times = [as_number(x, f"switching.times[{k + 1}]", nonnegative=True) for k, x in enumerate(switching.times)]
+        for k in range(1, len(times)):
+            if not times[k] > times[k - 1]:
+                raise DesignError(f"expected increasing times, found {times[k - 1]:g} then {times[k]:g}",
+                                  key=f"switching.times[{k + 1}]")
+        seq = []
+        for k, s in enumerate(switching.sequence):
+            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= K:
+                raise DesignError(f"expected a graph number in 0..{K} (0: [graph], k: the k-th [[topologies]]), "
+                                  f"found {describe(s)}", key=f"switching.sequence[{k + 1}]")
+            seq.append(s)
+    out = []
+    for k, (t0, s) in enumerate(zip(times, seq)):
+        t1 = times[k + 1] if k + 1 < len(times) else math.inf
+        if s == 0:
+            continue
+        A, h = graphs[s]
+        out.append(Fault(kind="topology", start=float(t0), end=float(t1), agents=(),
+                         graph=(tuple(map(tuple, np.asarray(A, float))), tuple(np.asarray(h, float))),
+                         label=f"topologies[{s}]"))
+    return tuple(out)

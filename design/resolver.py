@@ -21,14 +21,14 @@ from mascot.kernel.errors import DesignError, MascotWarning
 from mascot.kernel.limits import MAX_DERIVED
 from .resolved import (AgentSpec, AnalysisSpec, Design, GraphSpec, NetworkSpec, ObserverSpec, SimulationSpec,
                        SystemSpec, agent_state_size)
-from .faults import fault_notes, parse_faults
+from .faults import fault_notes, parse_faults, schedule_faults
 from .graphs import build_adjacency, build_pinning
 from .schema import DesignModel
 from .expressions import MAX_LITERAL, check_name, parse_vector
 from .agent_models import BUILTIN_MODELS, build_model, expression_names
 from .values import as_gain, as_magnitude, as_number, as_numbers, describe, printable
 from .claims import KNOWN_CLAIMS
-from .graph_structure import validate_graph
+from .graph_structure import graph_structure, validate_graph
 from .sections import Merged, analysis_section, network_section, observer_section
 from .size_limits import MAX_AGENTS, MAX_DIM, MAX_ORDER, MAX_STATE
 
@@ -93,7 +93,7 @@ class Resolver:
             raise DesignError(f"step {sim.step:g} is longer than t_final = {sim.t_final:g}", key="simulation.step")
         claims = self._claims()
         faults = parse_faults(self.m_.faults, N=self.N, n=self.n, m=self.m, adjacency=graph.adjacency,
-                              pinning=graph.pinning)
+                              pinning=graph.pinning) + self._schedule(graph, float(sim.t_final))
         for note in fault_notes(faults, float(sim.t_final)):
             warnings.warn(f"{self.source}: {note}", MascotWarning, stacklevel=2)
         return Design(
@@ -276,6 +276,26 @@ class Resolver:
         h = build_pinning(g.pinning, self.N)
         validate_graph(A, h, directed=directed)
         return GraphSpec(A, h, directed)
+
+    def _schedule(self, graph: GraphSpec, t_final: float) -> tuple:
+        """``[[topologies]]`` and ``[switching]`` as ``topology`` fault entries (:func:`.faults.schedule_faults`)."""
+        tops, sw = self.m_.topologies, self.m_.switching
+        if not tops and sw is None:
+            return ()
+        if sw is None:
+            raise DesignError("[[topologies]] needs a [switching] schedule (times and sequence, or random)",
+                              key="switching")
+        graphs = [(graph.adjacency, graph.pinning)]
+        for k, g in enumerate(tops, start=1):
+            key = f"topologies[{k}]"
+            try:
+                A = build_adjacency(g, self.N, directed=graph.directed)
+                h = graph.pinning if g.pinning is None else build_pinning(g.pinning, self.N)
+                graph_structure(A, h, directed=graph.directed)  # reachability is the check's business: §5b
+            except DesignError as exc:
+                raise DesignError(exc.message, key=(exc.key or "graph").replace("graph", key, 1)) from None
+            graphs.append((A, h))
+        return schedule_faults(graphs, sw, t_final)
 
     def _leader(self, system: SystemSpec) -> tuple[str, ...]:
         texts = self._texts(self.m_.leader.output, self.m, "leader.output")

@@ -82,6 +82,37 @@ class GraphModel(_Section):
     pinning: list[Number] | dict[str, Number]
 
 
+class TopologyModel(_Section):
+    """``[[topologies]]``: another graph of a switching schedule (the keys of ``[graph]``; pinning defaults to its)."""
+
+    adjacency: list[list[Number]] | None = None
+    edges: list[list[Number]] | None = None
+    kind: Literal["ring", "path", "star", "grid", "random-geometric"] | None = None
+    neighbours: Annotated[int, Field(ge=1)] | None = None
+    rows: Annotated[int, Field(ge=1)] | None = None
+    cols: Annotated[int, Field(ge=1)] | None = None
+    center: Annotated[int, Field(ge=1)] | None = None
+    radius: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    seed: Annotated[int, Field(ge=0)] | None = None
+    weight: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    pinning: list[Number] | dict[str, Number] | None = None
+
+
+class RandomSwitchingModel(_Section):
+    """``[switching] random``: exponential dwell times of mean ``mean_dwell``, the next graph uniform among the others."""
+
+    mean_dwell: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class SwitchingModel(_Section):
+    """``[switching]``: when the graphs of ``[[topologies]]`` are in force (times and sequence, or random)."""
+
+    times: list[Number] | None = None
+    sequence: list[int] | None = None
+    random: RandomSwitchingModel | None = None
+
+
 class LeaderModel(_Section):
     """``[leader]``: the virtual leader's output y^d(t), m expressions in t."""
 
@@ -208,6 +239,8 @@ class DesignModel(_Section):
     agents_default: AgentDefaultsModel | None = None
     simulation: SimulationModel = Field(default_factory=SimulationModel)
     faults: list[dict[str, Any]] = Field(default_factory=list)  # checked by mascot.design.faults
+    topologies: list[TopologyModel] = Field(default_factory=list)
+    switching: SwitchingModel | None = None
 
 
 def format_key(loc: typing.Sequence[Any]) -> str:

@@ -242,8 +242,9 @@ def _switching_run(design, loop, res) -> dict | None:
 
     if not is_switching(design):
         return None
-    as_run = design if loop.variant == design.agents[0].variant and loop.observer == design.has_observer else None
-    if as_run is None:
+    own = (loop.variant == design.agents[0].variant and (loop.observer or not design.has_observer)
+           and (loop.network or not design.has_network))  # the laws the certificate is for
+    if not own:
         return {"verdict": None, "note": "the switching certificate is for the design's own laws, not these"}
     rep = check_design(design)
     sw = rep.switching

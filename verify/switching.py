@@ -1,6 +1,7 @@
 r"""Switching topologies: a region certificate that covers a design's schedule of graphs.
 
-A design's topology faults (``link-loss``, ``link-weight``, ``leader-loss``, ``dropout`` with
+A design's topology faults (``link-loss``, ``link-weight``, ``leader-loss``, the graphs of a
+``[switching]`` schedule, ``dropout`` with
 ``mode = "vanish"``) switch the graph at known times (:func:`mascot.design.faults.topology_phases`).
 Each graph σ is a *mode* with its own V_σ (the paper's, or a digraph's weighted one) and its
 own rigorous rate κ_σ (:func:`mascot.verify.check.check_design` of the design with that
@@ -51,7 +52,7 @@ __all__ = ["SWITCHABLE", "Mode", "SwitchingCertificate", "switching_certificate"
            "jump_factor"]
 
 #: The fault kinds that only switch the graph (the others change the loop itself).
-SWITCHABLE = ("link-loss", "link-weight", "leader-loss")
+SWITCHABLE = ("link-loss", "link-weight", "leader-loss", "topology")
 #: τ_a = τ*(1 + 2^k) for these k (and τ_a = ∞).
 TAU_STEPS = tuple(range(-3, 7))
 

@@ -98,3 +98,55 @@ def test_the_examples_meet_and_violate_and_their_runs_agree(tmp_path):
                       "--out", str(tmp_path / "violates"))
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["switching"]["verdict"] == "rate-only"
+
+
+TOPOLOGIES = PAIR.replace('''[[faults]]
+kind = "link-loss"
+agents = [1, 2]
+start = 1.0
+end = 2.0
+''', '''[[topologies]]
+adjacency = [[0, 0], [0, 0]]
+[switching]
+times = [1.0, 2.0]
+sequence = [1, 0]
+''')
+
+
+def test_a_switching_schedule_of_topologies_is_the_same_schedule():
+    """[[topologies]] with [switching] times and sequence is the link-loss schedule of PAIR written as graphs: the
+    same modes, jump factors, N₀ and level (an independent path: graphs replaced, not edges removed)."""
+    a = check_design(loads_design(PAIR)).switching
+    b = check_design(loads_design(TOPOLOGIES)).switching
+    assert b.certified and [m.kappa for m in b.modes] == [m.kappa for m in a.modes]
+    assert [j[:2] for j in b.jumps] == [j[:2] for j in a.jumps]
+    assert [j[2] for j in b.jumps] == pytest.approx([j[2] for j in a.jumps], rel=1e-12)
+    assert b.N0 == a.N0 and b.p == a.p
+    assert b.schedule == a.schedule
+
+
+def test_a_random_schedule_is_drawn_once_from_its_seed():
+    text = TOPOLOGIES.replace("times = [1.0, 2.0]\nsequence = [1, 0]", "random = { mean_dwell = 0.2, seed = 7 }")
+    one, two = (loads_design(text).faults for _ in range(2))
+    assert [(f.start, f.end) for f in one] == [(f.start, f.end) for f in two] and len(one) > 2
+    other = loads_design(text.replace("seed = 7", "seed = 8")).faults
+    assert [f.start for f in other] != [f.start for f in one]
+    sw = check_design(loads_design(text)).switching
+    assert sw.schedule[0][2] == 1 and len(sw.schedule) == 2 * len(one) + (sw.schedule[-1][2] == 1) - (
+        one[-1].end == math.inf)
+
+
+@pytest.mark.parametrize("edit, key", [
+    (("[switching]\ntimes = [1.0, 2.0]\nsequence = [1, 0]\n", ""), "switching"),
+    (("sequence = [1, 0]", "sequence = [1]"), "switching.sequence"),
+    (("sequence = [1, 0]", "sequence = [1, 2]"), "switching.sequence[2]"),
+    (("times = [1.0, 2.0]", "times = [2.0, 1.0]"), "switching.times[2]"),
+    (("times = [1.0, 2.0]\nsequence = [1, 0]", "random = { mean_dwell = 1e-6 }"), "switching.random.mean_dwell"),
+    (("adjacency = [[0, 0], [0, 0]]", "adjacency = [[0, 1], [0, 0]]"), "topologies[1].adjacency"),
+])
+def test_bad_schedules_name_their_key(edit, key):
+    from mascot.kernel.errors import DesignError
+
+    with pytest.raises(DesignError) as exc:
+        loads_design(TOPOLOGIES.replace(*edit))
+    assert exc.value.key == key, exc.value
