@@ -24,7 +24,7 @@ from mascot.symbolic.hodo import observer_matrix
 from mascot.design.claims import KNOWN_CLAIMS, Claim, compare_claim
 from mascot.symbolic.lyapunov_weights import lyapunov_weights
 from .digraph import DigraphLemma, DigraphRate, check_digraph, digraph_rate
-from .lemma4 import Lemma4Result, check_lemma4
+from .lemma4 import Lemma4Result, check_lemma4, pd_bound
 from .observer_lyapunov import ObserverCheck, check_observer
 from .proof_gaps import perturbations, unbounded_terms
 from .m_constant import ultimate_bounds
@@ -248,7 +248,12 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     else:
         lem = check_lemma4(design.graph.adjacency, design.graph.pinning, m)
         lmd = lem.lambda_max_delta
-        if not lem.positive_definite:
+        if not lem.positive_definite and lem.lambda_min > 0:  # computed positive, inside the rounding bound
+            bound = pd_bound(lem.L_tilde.shape[0], lem.lambda_max)
+            reasons.append(f"L(L̃) = (L + H) ⊗ I_m cannot be certified positive definite: its computed λ_min = "
+                           f"{_g(lem.lambda_min, 3)} is below the rounding bound 8Nε λ_max = {_g(bound, 3)} "
+                           "(the graph's weights span too many decades for double precision)")
+        elif not lem.positive_definite:
             reasons.append("L(L̃) = (L + H) ⊗ I_m is not positive definite (Lemma 4 fails)")
         if lem.positive_definite and not lem.identity_verified:
             reasons.append(f"identity (20) not verified (residual {_g(lem.identity_residual, 3)})")

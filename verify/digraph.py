@@ -62,7 +62,7 @@ from mascot.design.graph_structure import graph_structure, unreachable
 from mascot.design.resolved import Design
 from mascot.symbolic.lyapunov_weights import LyapunovWeights, augmented_laplacian, closed_form_p, lyapunov_weights
 from .agent_constants import check_P, g_bound, lmax
-from .lemma4 import PD_RTOL
+from .lemma4 import PD_RTOL, pd_bound
 from .m_constant import Contribution, Perturbation
 from .theorem1 import Term, rigorous_terms
 
@@ -96,7 +96,7 @@ class DigraphLemma:
     def holds(self) -> bool:
         """L̃ is a nonsingular M-matrix, p > 0 and Q ≻ 0 (both by eigenvalues and by Cholesky)."""
         return bool(self.m_matrix and np.all(self.p > 0) and self.cholesky
-                    and self.q_min > PD_RTOL * max(abs(self.q_max), 1e-300))
+                    and self.q_min > pd_bound(self.Q.shape[0], self.q_max))
 
     @property
     def weights(self) -> np.ndarray:

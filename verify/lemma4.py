@@ -27,10 +27,24 @@ from mascot.design.graph_structure import components as _components
 from mascot.design.graph_structure import graph_structure as _structure
 from mascot.design.graph_structure import square_matrix
 
-__all__ = ["Lemma4Result", "laplacian", "check_lemma4", "PD_RTOL", "IDENTITY_TOL"]
+__all__ = ["Lemma4Result", "laplacian", "check_lemma4", "PD_RTOL", "PD_FACTOR", "pd_bound", "IDENTITY_TOL"]
 
 PD_RTOL = 1e-12
-"""L(L~) counts as positive definite when lambda_min > PD_RTOL * lambda_max."""
+"""The relative threshold of the nonsymmetric cross-checks (:mod:`.digraph`'s M-matrix test)."""
+
+PD_FACTOR = 8
+"""A symmetric L~ counts as positive definite when lambda_min > PD_FACTOR * N * eps * lambda_max (:func:`pd_bound`)."""
+
+
+def pd_bound(n: int, norm: float) -> float:
+    """The rounding bound under which a computed λ_min of a symmetric n x n matrix says nothing about its sign.
+
+    LAPACK's symmetric eigensolver is backward stable: the computed eigenvalues are exact for
+    a matrix within a small multiple of n ε ‖L̃‖₂, so by Weyl's inequality each is within that
+    of an exact one. mascot takes 8 n ε ‖L̃‖₂ (ε = 2⁻⁵²): a computed λ_min above it proves
+    positive definiteness.
+    """
+    return PD_FACTOR * max(int(n), 1) * float(np.finfo(float).eps) * abs(float(norm))
 
 IDENTITY_TOL = 1e-9
 """Largest coefficient of the differences in (20), relative to max(1, ||L~||_2)."""
@@ -49,7 +63,7 @@ class Lemma4Result:
     eigenvalues: np.ndarray
     """Eigenvalues of L(L~), ascending (those of L~, each repeated m times)."""
     positive_definite: bool
-    """lambda_min > PD_RTOL * lambda_max."""
+    """lambda_min > pd_bound(N, lambda_max): proven, not only computed, positive (:func:`pd_bound`)."""
     lambda_min: float
     """Smallest eigenvalue of L(L~)."""
     lambda_max: float
@@ -162,8 +176,8 @@ def check_lemma4(adjacency: ArrayLike, pinning: ArrayLike, m: int) -> Lemma4Resu
 
     The spectrum of :math:`\\tilde L \\otimes I_m` is that of :math:`\\tilde L`
     (``numpy.linalg.eigh``), each eigenvalue repeated m times. Positive definite means
-    :math:`\\lambda_{\\min} > 10^{-12}\\lambda_{\\max}` (``PD_RTOL``: scale-invariant, far
-    above the eigensolver's :math:`O(N\\epsilon\\lambda_{\\max})` error); then
+    :math:`\\lambda_{\\min} > 8N\\epsilon\\lambda_{\\max}` (:func:`pd_bound`: above the
+    eigensolver's :math:`O(N\\epsilon\\lambda_{\\max})` error, so the sign is proven); then
     :math:`\\Delta = \\xi^T\\Lambda^{-1}\\xi \\otimes I_m` (28), :math:`\\lambda_{\\max}(\\Delta) = 1/\\lambda_{\\min}`.
 
     The identity is checked in CasADi with :math:`z_i^1` summed over each agent's
@@ -209,7 +223,7 @@ def check_lemma4(adjacency: ArrayLike, pinning: ArrayLike, m: int) -> Lemma4Resu
     augmented = sparse_aug if large else sparse_aug.toarray() + 0.0  # + 0.0 turns -0.0 into 0.0
     lam, xi = np.linalg.eigh(l_tilde)  # N x N: LAPACK's symmetric solver, backward stable
     lam_min, lam_max = float(lam[0]), float(lam[-1])
-    pd = lam_max > 0 and lam_min > PD_RTOL * lam_max
+    pd = lam_max > 0 and lam_min > pd_bound(l_tilde.shape[0], lam_max)
     delta = None
     if pd and not large:
         delta = np.kron(xi @ np.diag(1.0 / lam) @ xi.T, np.eye(m))  # (28)

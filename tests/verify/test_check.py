@@ -120,3 +120,15 @@ def test_json_has_the_documented_keys():
     assert set(j["observers"][0]) >= {"agent", "subsystem", "hurwitz", "max_real_eig", "P_min_eig", "P_max_eig", "residual"}
     assert set(j["claims"][0]) >= {"name", "claimed", "computed", "agrees"}
     assert j["observers"][0]["agent"] == 1 and j["observers"][0]["subsystem"] == 2  # counted from 1
+
+
+def test_weights_beyond_double_precision_are_not_certified_and_say_why():
+    """h = (1e-12, 1e12) is inside the magnitude limits but λ_min = 1e-12 is below the rounding bound of λ_max = 1e12:
+    the check does not claim Lemma 4 fails, it says the definiteness cannot be certified, and why."""
+    from mascot.design.loader import loads_design
+
+    text = (DESIGNS / "region_scalar.toml").read_text().replace("pinning = [1, 1]", "pinning = [1e-12, 1e12]")
+    rep = check_design(loads_design(text), region=False)
+    assert rep.verdict == "not feasible" and rep.kappa_rigorous is None
+    assert any("cannot be certified positive definite" in r and "rounding bound" in r for r in rep.reasons)
+    assert not any("Lemma 4 fails" in r for r in rep.reasons)

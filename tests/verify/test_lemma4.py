@@ -195,3 +195,17 @@ def test_bad_output_dimension(m) -> None:
 def test_laplacian_rejects_non_square() -> None:
     with pytest.raises(DesignError, match="square"):
         laplacian([[0, 1, 0], [1, 0, 0]])
+
+
+def test_a_tiny_pinning_beside_a_large_one_is_still_positive_definite() -> None:
+    """Two unlinked agents with h = (3.75e-8, 1e5): L̃ = diag(h) is positive definite by inspection. The old relative
+    test (λ_min > 10⁻¹² λ_max = 10⁻⁷) called it "not positive definite (Lemma 4 fails)"; the eigensolver's rounding
+    bound 8Nε λ_max = 8·2·2⁻⁵²·10⁵ ≈ 3.6e-10 is far below 3.75e-8, so the sign is proven. With h = (1e-12, 1e12)
+    the bound (≈ 3.6e-3) is above λ_min = 1e-12: not certifiable, which the check says in those words."""
+    from mascot.verify.lemma4 import pd_bound
+
+    ok = check_lemma4(np.zeros((2, 2)), [3.75e-8, 1e5], 1)
+    assert ok.positive_definite and ok.lambda_min == pytest.approx(3.75e-8, rel=1e-12)
+    assert pd_bound(2, 1e5) == pytest.approx(16 * 2.0 ** -52 * 1e5, rel=1e-15)
+    wide = check_lemma4(np.zeros((2, 2)), [1e-12, 1e12], 1)
+    assert not wide.positive_definite and wide.lambda_min > 0

@@ -17,7 +17,7 @@ from mascot.design.resolved import AgentSpec, Design
 from mascot.kernel.errors import DesignError
 from mascot.symbolic.hodo import observer_matrix
 
-from mascot.verify.lemma4 import PD_RTOL, laplacian
+from mascot.verify.lemma4 import laplacian, pd_bound
 from .blocks import Block
 
 __all__ = ["GraphSpectrum", "graph_spectrum", "agent_signature", "blocks_of", "coupling", "bounds_given",
@@ -60,7 +60,7 @@ def graph_spectrum(design: Design) -> GraphSpectrum:
             lam = None
     if lam is None:
         lam = [float(x) for x in np.linalg.eigvalsh(Lt)[[0, -1]]]
-    if not (lam[-1] > 0 and lam[0] > PD_RTOL * lam[-1]):
+    if not (lam[-1] > 0 and lam[0] > pd_bound(Lt.shape[0], lam[-1])):
         raise DesignError("L(L̃) is not positive definite (Lemma 4): Theorem 1 does not apply", key="graph")
     return GraphSpectrum(lam[0], lam[-1], 1.0 / lam[0])
 
