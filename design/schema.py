@@ -65,36 +65,31 @@ class SystemModel(_Section):
     G: dict[str, Any] | None = None
 
 
-class GraphModel(_Section):
+class _GraphKeys(_Section):
+    """The keys that give an adjacency (a matrix, an edge list or a generator), shared by ``[graph]`` and ``[[topologies]]``."""
+
+    adjacency: list[list[Number]] | None = None
+    edges: list[list[Number]] | None = None
+    kind: Literal["ring", "path", "star", "grid", "random-geometric"] | None = None
+    neighbours: Annotated[int, Field(ge=1)] | None = None
+    rows: Annotated[int, Field(ge=1)] | None = None
+    cols: Annotated[int, Field(ge=1)] | None = None
+    center: Annotated[int, Field(ge=1)] | None = None
+    radius: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    seed: Annotated[int, Field(ge=0)] | None = None
+    weight: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+
+
+class GraphModel(_GraphKeys):
     """``[graph]``: adjacency a_ij (a matrix, an edge list or a generator), pinning h_i, ``directed``."""
 
     directed: bool | None = None
-    adjacency: list[list[Number]] | None = None
-    edges: list[list[Number]] | None = None
-    kind: Literal["ring", "path", "star", "grid", "random-geometric"] | None = None
-    neighbours: Annotated[int, Field(ge=1)] | None = None
-    rows: Annotated[int, Field(ge=1)] | None = None
-    cols: Annotated[int, Field(ge=1)] | None = None
-    center: Annotated[int, Field(ge=1)] | None = None
-    radius: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
-    seed: Annotated[int, Field(ge=0)] | None = None
-    weight: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
     pinning: list[Number] | dict[str, Number]
 
 
-class TopologyModel(_Section):
+class TopologyModel(_GraphKeys):
     """``[[topologies]]``: another graph of a switching schedule (the keys of ``[graph]``; pinning defaults to its)."""
 
-    adjacency: list[list[Number]] | None = None
-    edges: list[list[Number]] | None = None
-    kind: Literal["ring", "path", "star", "grid", "random-geometric"] | None = None
-    neighbours: Annotated[int, Field(ge=1)] | None = None
-    rows: Annotated[int, Field(ge=1)] | None = None
-    cols: Annotated[int, Field(ge=1)] | None = None
-    center: Annotated[int, Field(ge=1)] | None = None
-    radius: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
-    seed: Annotated[int, Field(ge=0)] | None = None
-    weight: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
     pinning: list[Number] | dict[str, Number] | None = None
 
 
