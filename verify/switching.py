@@ -170,8 +170,12 @@ def _coordinates(mode: Mode):
     return loop, lyap, error_coordinates(mode.design, loop, lyap)
 
 
-def jump_factor(a, b, *, samples: int = 3, seed: int = 0) -> float:
+def jump_factor(a, b, *, samples: int = 8, seed: int = 0) -> float:
     """μ with V_b ≤ μ V_a at a switch a → b (module notes, 2); ``a``, ``b`` are (loop, lyap, ec) of two modes.
+
+    The map ξ_a ↦ ξ_b is linear by the laws' form (constant G: every α^q affine in z¹); it is
+    confirmed numerically, not assumed: 0 maps to 0, and at ``samples`` − 1 random (t, ξ), with
+    |ξ| over six decades, the Jacobian is the one at 0 and ξ_b = Jξ_a.
 
     Raises ValueError when ξ_b is not a linear function of ξ_a (a law not affine in z¹).
     """
@@ -189,7 +193,7 @@ def jump_factor(a, b, *, samples: int = 3, seed: int = 0) -> float:
     scale = 1.0
     for k in range(samples):
         tk = float(rng.uniform(0.0, 20.0)) if k else 0.0
-        x = rng.standard_normal(ec_a.size) * (0.0 if k == 0 else 1.0)
+        x = rng.standard_normal(ec_a.size) * (0.0 if k == 0 else 10.0 ** (-3 + 6 * (k - 1) / max(samples - 2, 1)))
         val, J = (np.asarray(v, dtype=float) for v in f(tk, x))
         val = val.ravel()
         if k == 0:
