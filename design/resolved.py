@@ -90,6 +90,11 @@ class GraphSpec:
         A = np.asarray(self.adjacency)
         return bool(np.array_equal(A, A.T))
 
+    @property
+    def one_way(self) -> bool:
+        """Directed with some a_ij ≠ a_ji: Lemma 4 and the paper's V do not apply (docs/check.md §1b, §4f)."""
+        return bool(self.directed and not self.symmetric)
+
 
 @dataclass(frozen=True)
 class ObserverSpec:

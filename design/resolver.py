@@ -75,7 +75,7 @@ class Resolver:
         agents = tuple(self._agent(i, system) for i in range(1, self.N + 1))
         given = [a.analysis.graph_weight is not None for a in agents]
         if any(given):  # p_i of a digraph's V (docs/check.md §4f): every agent or none
-            if not (graph.directed and not graph.symmetric):
+            if not graph.one_way:
                 raise DesignError("only a directed, non-symmetric graph uses it (a symmetric graph keeps the "
                                   "paper's V)", key="analysis.graph_weight")
             if not all(given):

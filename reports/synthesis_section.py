@@ -39,7 +39,7 @@ def synthesis_section(design: Design) -> dict[str, Any]:
     """
     from mascot.verify.synth.pipeline import synthesize
 
-    if design.graph.directed and not design.graph.symmetric:
+    if design.graph.one_way:
         return _digraph_section(synthesize(design, rigorous=True))
     syn = synthesize(design, rigorous=True)
     r = syn.constants

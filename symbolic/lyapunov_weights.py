@@ -72,7 +72,7 @@ def lyapunov_weights(design: Design, p: np.ndarray | None = None) -> LyapunovWei
     """
     Lt = augmented_laplacian(design.graph.adjacency, design.graph.pinning)
     N = Lt.shape[0]
-    if p is None and (not design.graph.directed or design.graph.symmetric):
+    if p is None and not design.graph.one_way:
         return LyapunovWeights(Lt, np.ones(N), None, "undirected")
     if p is None:
         p = design_p(design)

@@ -234,7 +234,7 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
     """
     m = design.system.dim
     reasons: list[str] = []
-    directed = design.graph.directed and not design.graph.symmetric
+    directed = design.graph.one_way
     dl = None
     if directed:  # the M-matrix lemma replaces Lemma 4 (docs/check.md §1b); (77) is not defined
         given = design.agents[0].analysis.graph_weight is not None  # [analysis] graph_weight, else L̃⁻ᵀ1

@@ -51,7 +51,7 @@ from .m_constant import design_contributions, evaluate_M
 from mascot.symbolic.lyapunov_weights import augmented_laplacian, lyapunov_weights
 
 __all__ = ["initial_level", "T_MAX", "SignalBound", "Level", "RegionCertificate", "RegionModel", "region_model",
-           "region_certificate", "LEVELS", "leader_bound", "leader_amplitude"]
+           "region_certificate", "LEVELS", "leader_bound", "leader_amplitude", "error_bounds"]
 
 #: The certificate's horizon, s: time is enclosed over [0, T_MAX].
 T_MAX = 1e15
@@ -387,18 +387,26 @@ def region_certificate(design: Design, report, *, progress: Callable[[str], None
         levels.append(Level(p, M, True, name))
     p_final = p
     bounds_final = _bounds(comp, final_column)
-    # V ≥ ½Eᵀ(𝐑 ⊗ I)E (𝐑 = L̃, or L̃ᵀPL̃ for a digraph) and Z¹ = (L̃ ⊗ I)E: |E_i|² ≤ 2V[𝐑⁻¹]_ii and
-    # |z_i¹|² ≤ 2V[L̃𝐑⁻¹L̃ᵀ]_ii (Cauchy–Schwarz in the 𝐑 inner product)
-    Lt = augmented_laplacian(design.graph.adjacency, design.graph.pinning)
-    Rinv = np.linalg.inv(lyapunov_weights(design).consensus)
-    Ybar = 0.0 if tracking else leader_bound(design)
-    track = tuple(float(math.sqrt(2 * p_final * max(v, 0.0)) * (1 + 1e-12) + Ybar) for v in np.diag(Rinv))
-    h = np.asarray(design.graph.pinning, dtype=float)
-    zdiag = np.diag(Lt @ Rinv @ Lt.T)
-    cons = tuple(float(math.sqrt(2 * p_final * max(zdiag[i], 0.0)) * (1 + 1e-12) + (0.0 if tracking else h[i] * Ybar))
-                 for i in range(len(design.agents)))
+    track, cons = error_bounds(design, p_final, 0.0 if tracking else leader_bound(design))
     return RegionCertificate(True, "", float(kap), V0, p0, p_final, tuple(levels), bounds0, bounds_final, track,
                              cons, leader_amplitude(design), time.perf_counter() - start, tracking)
+
+
+def error_bounds(design: Design, p: float,
+                 Ybar: float = 0.0) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Per agent, the bounds of |y_i − y^d| and |z_i¹| where V ≤ p (module notes, item 5).
+
+    V ≥ ½Eᵀ(𝐑 ⊗ I)E (𝐑 = L̃, or L̃ᵀPL̃ for a digraph) and Z¹ = (L̃ ⊗ I)E, so |E_i|² ≤ 2p[𝐑⁻¹]_ii
+    and |z_i¹|² ≤ 2p[L̃𝐑⁻¹L̃ᵀ]_ii (Cauchy–Schwarz in the 𝐑 inner product). ``Ybar`` ≥ sup|y^d| for
+    the laws as printed, whose V measures X¹: |y_i − y^d| ≤ |X_i¹| + Ȳ and z_i¹ = (L̃X¹)_i − h_iy^d.
+    """
+    Lt = augmented_laplacian(design.graph.adjacency, design.graph.pinning)
+    Rinv = np.linalg.inv(lyapunov_weights(design).consensus)
+    h = np.asarray(design.graph.pinning, dtype=float)
+    track = tuple(float(math.sqrt(2 * p * max(v, 0.0)) * (1 + 1e-12) + Ybar) for v in np.diag(Rinv))
+    cons = tuple(float(math.sqrt(2 * p * max(v, 0.0)) * (1 + 1e-12) + h[i] * Ybar)
+                 for i, v in enumerate(np.diag(Lt @ Rinv @ Lt.T)))
+    return track, cons
 
 
 def _bounds(comp: list[_Compiled], column: np.ndarray) -> tuple[SignalBound, ...]:

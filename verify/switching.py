@@ -213,8 +213,7 @@ def jump_factor(a, b, *, samples: int = 8, seed: int = 0) -> float:
 def switching_certificate(design: Design, *, check, progress: Callable[[str], None] | None = None
                           ) -> SwitchingCertificate:
     """The certificate of the module notes for ``design``'s topology schedule; ``check`` is ``check_design``."""
-    from mascot.symbolic.lyapunov_weights import lyapunov_weights
-    from .region import LEVELS, UP_DECADES, initial_level, region_model
+    from .region import LEVELS, UP_DECADES, error_bounds, initial_level, leader_bound, region_model
 
     start = time.perf_counter()
     say = progress or (lambda s: None)
@@ -283,18 +282,9 @@ def switching_certificate(design: Design, *, check, progress: Callable[[str], No
     model = models[last.index]
     M_last = model.M(model.suprema([p]), 0)[0]
     p_final = min(p, (1 + 1e-9) * M_last / last.kappa)
-    bounds = []
-    for m in modes:
-        Rinv = np.linalg.inv(lyapunov_weights(m.design).consensus)
-        bounds.append([math.sqrt(2 * p * max(v, 0.0)) * (1 + 1e-12) for v in np.diag(Rinv)])
-    Rinv = np.linalg.inv(lyapunov_weights(last.design).consensus)
-    final = tuple(math.sqrt(2 * p_final * max(v, 0.0)) * (1 + 1e-12) for v in np.diag(Rinv))
-    if {a.variant for a in design.agents} != {"tracking"}:  # V measures X¹: |y − y^d| ≤ |X¹_i| + Ȳ (§5, item 5)
-        from .region import leader_bound
-
-        Ybar = leader_bound(design)
-        bounds = [[v + Ybar for v in b] for b in bounds]
-        final = tuple(v + Ybar for v in final)
+    Ybar = 0.0 if {a.variant for a in design.agents} == {"tracking"} else leader_bound(design)  # §5, item 5
+    bounds = [error_bounds(m.design, p, Ybar)[0] for m in modes]
+    final = error_bounds(last.design, p_final, Ybar)[0]
     return SwitchingCertificate(True, "", tuple(modes), tuple(schedule), tau_a=tau, N0=N0, p=p, p_final=p_final,
                                 V0=V0, tracking_bound=tuple(float(v) for v in np.max(bounds, axis=0)),
                                 tracking_bound_final=final, seconds=time.perf_counter() - start, tried=tuple(tried),

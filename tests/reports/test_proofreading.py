@@ -46,12 +46,17 @@ def _pages(path: Path) -> list[str]:
     return [unicodedata.normalize("NFKC", p.extract_text()) for p in pypdf.PdfReader(str(path)).pages]
 
 
-@pytest.fixture(scope="module")
-def diverging(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("diverging") / "diverging.pdf"
-    p = run_mascot("report", str(DESIGNS / "path5_diverges.toml"), "-o", str(out), "-q")
+def _report_of(tmp_path_factory, name: str, design: str) -> Path:
+    """``mascot report`` of a test design into a fresh folder: the PDF's path."""
+    out = tmp_path_factory.mktemp(name) / f"{name}.pdf"
+    p = run_mascot("report", str(DESIGNS / design), "-o", str(out), "-q")
     assert p.returncode == 0, p.stderr
     return out
+
+
+@pytest.fixture(scope="module")
+def diverging(tmp_path_factory) -> Path:
+    return _report_of(tmp_path_factory, "diverging", "path5_diverges.toml")
 
 
 @pytest.fixture(scope="module")
@@ -71,10 +76,7 @@ def with_sweep(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def directed(tmp_path_factory) -> Path:
     """A certified directed chain (docs/check.md §1b, §4f): no printed κ, the digraph's rate entries, arrows."""
-    out = tmp_path_factory.mktemp("directed") / "directed.pdf"
-    p = run_mascot("report", str(DESIGNS / "directed_chain3.toml"), "-o", str(out), "-q")
-    assert p.returncode == 0, p.stderr
-    return out
+    return _report_of(tmp_path_factory, "directed", "directed_chain3.toml")
 
 
 @pytest.fixture(scope="module", params=["paper", "diverging", "with_sweep", "directed"])

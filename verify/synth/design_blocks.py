@@ -41,7 +41,7 @@ def graph_spectrum(design: Design) -> GraphSpectrum:
     A directed, non-symmetric graph has none: synth's searches are built on Lemma 4's
     symmetric L + H and are refused for it (``mascot check`` derives the digraph's rate, §4f).
     """
-    if design.graph.directed and not design.graph.symmetric:
+    if design.graph.one_way:
         raise DesignError("mascot synth does not search gains for a directed, non-symmetric graph yet: its "
                           "searches use Lemma 4's symmetric L + H (mascot check derives the digraph's rate, "
                           "docs/check.md §4f)", key="graph.directed")

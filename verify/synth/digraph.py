@@ -28,6 +28,7 @@ import numpy as np
 
 from mascot.design.resolved import Design
 from mascot.symbolic.lyapunov_weights import augmented_laplacian, closed_form_p
+from .region import with_filter_weight
 
 __all__ = ["consensus_margin_weights", "DigraphSynthesis", "synth_digraph", "MAX_AGENTS_SDP", "FILTER_STEPS"]
 
@@ -96,13 +97,10 @@ class DigraphSynthesis:
 
 
 def _with(design: Design, p: np.ndarray, rho: float | None) -> Design:
-    agents = []
-    for a, pi in zip(design.agents, p):
-        an = replace(a.analysis, graph_weight=float(pi))
-        if rho is not None:
-            an = replace(an, filter_weight={q: float(rho) for q in range(1, len(a.C))})
-        agents.append(replace(a, analysis=an))
-    return replace(design, agents=tuple(agents))
+    """``design`` with graph_weight p_i per agent and, unless None, ρ_B (:func:`.region.with_filter_weight`)."""
+    base = design if rho is None else with_filter_weight(design, rho)
+    return replace(base, agents=tuple(replace(a, analysis=replace(a.analysis, graph_weight=float(pi)))
+                                      for a, pi in zip(base.agents, p)))
 
 
 def synth_digraph(design: Design, *, solver: str = "clarabel", progress: Callable[[str], None] | None = None,

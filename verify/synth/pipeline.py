@@ -154,7 +154,7 @@ def synthesize(design: Design, *, gains: bool = False, rigorous: bool = False, t
     say = progress or (lambda text: None)
     a_max = A_MAX if a_max is None else a_max
     pi_max = PI_MAX if pi_max is None else pi_max
-    if design.graph.directed and not design.graph.symmetric:
+    if design.graph.one_way:
         return _synthesize_digraph(design, gains=gains, rigorous=rigorous, a_max=a_max, pi_max=pi_max,
                                    solver=solver, progress=progress)
     current, changes, edits, g = design, [], [], None

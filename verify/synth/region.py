@@ -33,7 +33,7 @@ import numpy as np
 from mascot.design.resolved import Design
 from mascot.verify.m_constant import evaluate_M
 
-__all__ = ["RegionSynthesis", "best_filter_weight", "synth_region", "UPSILON_STEPS"]
+__all__ = ["RegionSynthesis", "best_filter_weight", "synth_region", "with_filter_weight", "UPSILON_STEPS"]
 
 #: Divisions of Υ by 10 that ``gains`` may try.
 UPSILON_STEPS = 4
@@ -73,7 +73,8 @@ def best_filter_weight(B2: float, M_other: float, kappa_other: float, f: float, 
     return best
 
 
-def _with_weight(design: Design, rho: float, upsilon_scale: float = 1.0) -> Design:
+def with_filter_weight(design: Design, rho: float, upsilon_scale: float = 1.0) -> Design:
+    """``design`` with ρ_B = ``rho`` on every filter of every agent and each Υ times ``upsilon_scale``."""
     agents = []
     for a in design.agents:
         an = replace(a.analysis, filter_weight={q: float(rho) for q in range(1, len(a.C))})
@@ -107,7 +108,7 @@ def synth_region(design: Design, *, gains: bool = False, progress: Callable[[str
     h = float(design.simulation.step)
     last_reason = ""
     for scale in scales:
-        trial = _with_weight(design, 1.0, scale)
+        trial = with_filter_weight(design, 1.0, scale)
         if scale < 1 and min(float(np.min(np.linalg.eigvalsh(np.atleast_2d(u)))) for a in trial.agents
                              for u in a.Upsilon) < 10 * h:
             last_reason += f"; Υ × {scale:g} would be below 10 integration steps ({10 * h:g} s)"
@@ -149,7 +150,7 @@ def synth_region(design: Design, *, gains: bool = False, progress: Callable[[str
                                f"Υ × {scale:g})")
         if found is None:
             continue
-        out = _with_weight(design, found * (1 - 1e-9), scale)
+        out = with_filter_weight(design, found * (1 - 1e-9), scale)
         rep = check(out)
         if rep.certified:
             return RegionSynthesis(out, rep.region, found * (1 - 1e-9), scale)
