@@ -79,6 +79,18 @@ def print_switching(sw, con: Console) -> None:
         con.print(f"[yellow]the schedule is not certified[/yellow]: {escape(sw.reason)}")
 
 
+def print_dwell(dw, con: Console) -> None:
+    """The dwell-time certificate (docs/check.md §5c): every schedule of the graphs with a dwell time."""
+    head = (f"dwell time (docs/check.md §5c): μ over every pair of the {dw.modes} graphs = {_fmt(dw.mu, 4)}, "
+            f"κ = {_fmt(dw.kappa, 4)}")
+    if dw.certified:
+        con.print(f"{head}; [green]every schedule[/green] of these graphs from graph 1 with switches at least "
+                  f"{_fmt(dw.tau, 4)} s apart is certified: V ≤ {_fmt(dw.p, 4)} (|y_i − y^d| ≤ "
+                  f"{_fmt(max(dw.tracking_bound), 4)}), ultimately |y_i − y^d| ≤ {_fmt(max(dw.tracking_bound_final), 4)}")
+    else:
+        con.print(f"{head}; no dwell time is certified: {escape(dw.reason)}")
+
+
 def print_check(report: CheckReport, design: Design, console: Console | None = None) -> None:
     """Print the check verdict: Lemma 4, observers, C1, κ terms, claims, reasons."""
     con = console or Console()
@@ -104,6 +116,8 @@ def print_check(report: CheckReport, design: Design, console: Console | None = N
         print_digraph(report, con)
     if report.switching is not None:
         print_switching(report.switching, con)
+    if report.dwell is not None:
+        print_dwell(report.dwell, con)
 
     if report.observers:
         t = Table(title="Observers: K_i^q of (14), Kᵀ P + P K = −Q of (15)")
@@ -187,6 +201,11 @@ def _print_region(con: Console, report: CheckReport) -> None:
     track, cons = max(r.tracking_bound), max(r.consensus_bound)
     pct = (lambda v: f" ({_fmt(100 * v / A, 4)} % of the leader's amplitude {_fmt(A, 4)})") if A > 0 else (
         lambda v: "")
+    if r.notes:  # a schedule of graphs (docs/check.md §5b, §5c): V_σ ≤ p across the jumps, not one invariant set
+        con.print(f"Region: {escape('; '.join(r.notes))}; V ≤ {_fmt(r.p0, 4)} from the initial states (V₀ = "
+                  f"{_fmt(r.V0, 4)}) on, ultimately V ≤ {_fmt(r.p_final, 4)}, so for every agent |y_i − y^d| ≤ "
+                  f"{_fmt(track, 4)}{pct(track)} and |z_i¹| ≤ {_fmt(cons, 4)}")
+        return
     con.print(f"Region: Ω = {{V ≤ p}} with p = {_fmt(r.p0, 4)} is invariant and holds the initial states "
               f"(V₀ = {_fmt(r.V0, 4)}); ultimately V ≤ {_fmt(r.p_final, 4)}, so for every agent "
               f"|y_i − y^d| ≤ {_fmt(track, 4)}{pct(track)} and |z_i¹| ≤ {_fmt(cons, 4)} "

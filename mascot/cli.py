@@ -269,6 +269,9 @@ def synth(
     solver: Annotated[Literal["clarabel", "scs"], typer.Option(
         "--solver", help="clarabel or scs (the other is the fallback).")] = "clarabel",
     rigorous: Annotated[bool, typer.Option("--rigorous", help="Optimise the rigorous rate instead of the printed κ.")] = False,
+    dwell: Annotated[Optional[float], typer.Option(
+        "--dwell", help="With --rigorous, for a schedule of graphs: the gains C that certify every schedule of its "
+                        "graphs switching at most once per DWELL seconds (docs/check.md §5c).")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Find the constants P, a, b, π of Theorem 1 (and with --gains, gains) that make κ > 0.
@@ -282,7 +285,8 @@ def synth(
     screen = Screen()  # every phase a line on stderr (on a terminal), with --json too
     try:
         summary, code = run_synth(design, gains=gains, out=out, force=force, a_max=a_max, pi_max=pi_max,
-                                  target_kappa=target_kappa, solver=solver, rigorous=rigorous, progress=screen.step)
+                                  target_kappa=target_kappa, solver=solver, rigorous=rigorous, dwell=dwell,
+                                  progress=screen.step)
     finally:
         screen.close()
     _emit(summary, code, json_out, print_synth)

@@ -65,7 +65,7 @@ def _agents(ids) -> str:
 
 def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path | None = None, force: bool = False,
               a_max: float | None = None, pi_max: float | None = None, target_kappa: float | None = None,
-              solver: str = "clarabel", rigorous: bool = False,
+              solver: str = "clarabel", rigorous: bool = False, dwell: float | None = None,
               progress=None) -> tuple[dict[str, Any], int]:
     """Run ``mascot synth``; returns (summary, exit code). See docs/synth.md.
 
@@ -93,13 +93,19 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         if not gains:
             raise UsageError("only used with --gains", option="--target-kappa")
         target_kappa = as_option_number(target_kappa, "--target-kappa", positive=True)
+    if dwell is not None:
+        dwell = as_option_number(dwell, "--dwell", positive=True)
+        if not rigorous:
+            raise UsageError("a dwell-time certificate is built on the rigorous rate; add --rigorous", option="--dwell")
+        if gains:
+            raise UsageError("searches the gains C itself; use it without --gains", option="--dwell")
     if out is not None:
         check_replaceable(out, option="-o", force=force)  # exists without --force, a link, a bad path: exit 2
         check_writable(out, option="-o")  # before the synthesis, not after it
     say = progress or (lambda text: None)
     d0 = load_design(path)
     syn = synthesize(d0, gains=gains, rigorous=rigorous, target=target_kappa, a_max=a_max, pi_max=pi_max,
-                     solver=solver, progress=say)
+                     solver=solver, dwell=dwell, progress=say)
     r, g, region, changes = syn.constants, syn.gains, syn.region, syn.changes
     if g is not None:
         target_kappa = g.target
@@ -129,6 +135,12 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
             "p": [float(v) for v in syn.digraph.p], "p_source": syn.digraph.p_source,
             "tried": [{"p": src, "filter_weight": _num(rho), "verdict": v, "kappa_rigorous": _num(k),
                        "tracking_bound": _num(b)} for src, rho, v, k, b in syn.digraph.tried]},
+        "dwell": None if syn.dwell is None else {
+            "target": float(syn.dwell.target), "certified": syn.dwell.certified, "gains": syn.dwell.which or None,
+            "scale": float(syn.dwell.scale), "reason": syn.dwell.reason or None,
+            "certificate": None if syn.dwell.certificate is None else syn.dwell.certificate.to_json(),
+            "tried": [{"gains": w, "scale": float(s), "tau_min": _num(t), "certified": ok}
+                      for w, s, t, ok in syn.dwell.tried]},
         "out": None, "check": None, "diff": None,
     }
     if r is None or not r.feasible:
@@ -139,17 +151,23 @@ def run_synth(path: str | Path | None, *, gains: bool = False, out: str | Path |
         p = write_text(out, text, force=force)
         summary["out"], summary["diff"] = str(p), diff(d0.text, dumps(doc), d0.source, str(p))
         say(f"mascot check of {p}")
-        summary["check"] = _check_written(p, r, rigorous, region)
+        summary["check"] = _check_written(p, r, rigorous, region, syn.dwell)
     # --rigorous asks for a certified design: a sound rate without a region is not found (docs/synth.md)
     return summary, 0 if syn.found else 1
 
 
-def _check_written(p: Path, r, rigorous: bool, region=None) -> dict[str, Any]:
-    """`mascot check` on the written file must agree with synth (the rate, and the region when one was found)."""
+def _check_written(p: Path, r, rigorous: bool, region=None, dwell=None) -> dict[str, Any]:
+    """`mascot check` on the written file must agree with synth (the rate, the region when one was found, and
+    with ``--dwell`` the dwell time: the written file's smallest certified dwell time is at most the one asked)."""
     from mascot.design.loader import load_design
     from mascot.verify.check import check_design
 
     rep = check_design(load_design(p))
+    if dwell is not None and dwell.certified:
+        if rep.dwell is None or not rep.dwell.tau_min <= dwell.target:
+            raise SolverError(f"mascot check disagrees with synth on {p}: synth certified a dwell time of "
+                              f"{dwell.target:g} s, check's smallest is "
+                              f"{'none' if rep.dwell is None else f'{rep.dwell.tau_min:.6g} s'}")
     ok = rep.feasible_rigorous if rigorous else rep.feasible
     want, got = (r.kappa_rigorous, rep.kappa_rigorous) if rigorous else (r.kappa, rep.kappa)
     if not ok or got is None or abs(got - want) > 1e-6 * max(1.0, abs(want)):

@@ -90,9 +90,10 @@ def print_summary(s: dict[str, Any]) -> None:
         if reg["certified"]:
             A = c.get("amplitude") or 0
             track = max(c.get("tracking_bound") or [float("nan")])
-            con.print(f"[green]Region[/green]: with the filter weight ρ_B = {_g(reg['filter_weight'], 6)}"
-                      + (f" and Υ × {_g(reg['upsilon_scale'])}" if reg["upsilon_scale"] != 1 else "")
-                      + f", Ω = {{V ≤ {_g(c.get('p0'), 4)}}} is invariant and holds the initial states "
+            how = ([] if reg["filter_weight"] is None else [f"the filter weight ρ_B = {_g(reg['filter_weight'], 6)}"]) \
+                + ([f"Υ × {_g(reg['upsilon_scale'])}"] if reg["upsilon_scale"] != 1 else [])
+            con.print("[green]Region[/green]: " + (f"with {' and '.join(how)}, " if how else "")
+                      + f"Ω = {{V ≤ {_g(c.get('p0'), 4)}}} is invariant and holds the initial states "
                       f"(V₀ = {_g(c.get('V0'), 4)}); ultimately |y_i − y^d| ≤ {_g(track, 4)}"
                       + (f" ({_g(100 * track / A, 4)} % of the leader's amplitude)" if A else "")
                       + ("; with the design's own Q, a, b, π (they give the smaller region than the constants "
@@ -100,6 +101,19 @@ def print_summary(s: dict[str, Any]) -> None:
         else:
             con.print(f"[yellow]No region[/yellow] holding the initial states (the rate alone is sound): "
                       f"{escape(reg['reason'] or '')}")
+    dw = s.get("dwell")
+    if dw:
+        c = dw["certificate"] or {}
+        if dw["certified"]:
+            how = "with the design's gains" if dw["scale"] == 1 else f"with {dw['gains']} × {_g(dw['scale'])}"
+            con.print(f"[green]Dwell time {_g(dw['target'])} s[/green] {how}: every schedule of the "
+                      f"{c.get('modes')} graphs from graph 1 with switches at least {_g(dw['target'])} s apart is "
+                      f"certified (τ_min = {_g(c.get('tau_min'), 4)} s, μ = {_g(c.get('mu'), 4)}, κ = "
+                      f"{_g(c.get('kappa'), 4)}; |y_i − y^d| ≤ {_g(max(c.get('tracking_bound') or [float('nan')]), 4)}"
+                      f"; docs/check.md §5c)")
+        else:
+            con.print(f"[yellow]No gains for a dwell time of {_g(dw['target'])} s[/yellow] "
+                      f"({len(dw['tried'])} candidates checked): {escape(dw['reason'] or '')}")
     cert = s["certificate"]
     if cert:
         con.print(f"[bold]Certificate ({cert['kind']})[/bold]: {cert['argument']}")

@@ -169,8 +169,8 @@ def _digraph(report: CheckReport) -> dict[str, Any]:
             "kappa0": None if report.digraph_rate is None else num(report.digraph_rate.kappa0)}
 
 
-def _switching(sw) -> dict[str, Any]:
-    """The switching certificate (docs/check.md §5b) for the report."""
+def _switching(sw, dw=None) -> dict[str, Any]:
+    """The switching certificate (docs/check.md §5b) and the dwell-time one (§5c) for the report."""
     if sw.certified:
         tau = "τ_a = ∞" if not math.isfinite(sw.tau_a) else f"τ_a = {num(sw.tau_a)} s"
         text = (f"The schedule is certified with {tau} and N₀ = {sw.N0}: V ≤ {num(sw.p)} throughout, so every "
@@ -178,6 +178,13 @@ def _switching(sw) -> dict[str, Any]:
                 f"{num(max(sw.tracking_bound_final))} in the last graph.")
     else:
         text = f"The schedule is not certified: {sw.reason}."
+    if dw is not None and dw.certified:
+        text += (f" Every schedule of these {dw.modes} graphs that starts in graph 1 and switches at most once per "
+                 f"{num(dw.tau)} s is certified (§5c: μ = {num(dw.mu)} over every pair of graphs): the tracking "
+                 f"errors stay below {num(max(dw.tracking_bound))}, ultimately below "
+                 f"{num(max(dw.tracking_bound_final))}.")
+    elif dw is not None:
+        text += f" No dwell time is certified for every schedule of these graphs (§5c): {dw.reason}."
     tau = "∞" if not math.isfinite(sw.tau_a) else f"{num(sw.tau_a)} s"
     return {"summary": prose(f"μ = {num(sw.mu)}, κ = {num(sw.kappa)}, τ_a = {tau}, N₀ = {sw.N0}"),
             "rates": ", ".join(f"graph {m.index}: {num(m.kappa)}" for m in sw.modes),
@@ -273,7 +280,7 @@ def _check(report: CheckReport) -> dict[str, Any]:
             else None,
         },
         "observers": list(observers.values()),
-        "switching": None if report.switching is None else _switching(report.switching),
+        "switching": None if report.switching is None else _switching(report.switching, report.dwell),
         "topologies": [
             {"start": num(t["start"]), "end": "end" if t["end"] is None else num(t["end"]),
              "pd": bool(t["positive_definite"]), "lambda_min": num(t["lambda_min"]),

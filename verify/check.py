@@ -97,6 +97,8 @@ class CheckReport:
     """The rate of the digraph's weighted V (its comparison matrix, weights and q = 1 terms of M)."""
     switching: Any = None
     """The :class:`~.switching.SwitchingCertificate` of a design whose faults only switch its graph."""
+    dwell: Any = None
+    """The :class:`~.dwell.DwellCertificate` of such a design: every schedule of its graphs with a dwell time."""
 
     @property
     def rate_sound(self) -> bool:
@@ -177,6 +179,7 @@ class CheckReport:
             "unbounded_terms": list(self.unbounded_terms),
             "region": None if self.region is None else self.region.to_json(),
             "switching": None if self.switching is None else self.switching.to_json(),
+            "dwell": None if self.dwell is None else self.dwell.to_json(),
         }
 
 
@@ -377,12 +380,16 @@ def check_design(design: Design, *, region: bool = True, progress=None) -> Check
             from .region import leader_amplitude
 
             cert = RegionCertificate(sw.certified, sw.reason, sw.kappa, sw.V0, sw.p, sw.p_final,
-                                     tracking_bound=sw.tracking_bound_final, amplitude=leader_amplitude(design),
+                                     tracking_bound=sw.tracking_bound_final,
+                                     consensus_bound=sw.consensus_bound_final, amplitude=leader_amplitude(design),
                                      tracking={a.variant for a in design.agents} == {"tracking"},
                                      notes=(f"switching: {len(sw.modes)} graphs, μ = {sw.mu:.4g}, κ = {sw.kappa:.4g}, "
                                             f"τ_a = {sw.tau_a:.4g} s, N₀ = {sw.N0}; while switching "
                                             f"|y_i − y^d| ≤ {max(sw.tracking_bound):.4g}",) if sw.certified else ())
-            report = replace(report, switching=sw)
+            from .dwell import dwell_certificate
+
+            dw = dwell_certificate(design, check=check_design, switching=sw, progress=progress)  # §5c
+            report = replace(report, switching=sw, dwell=dw)
         else:
             cert = region_certificate(design, report, progress=progress)
         if not cert.certified:

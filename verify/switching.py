@@ -49,7 +49,7 @@ from mascot.design.faults import topology_phases
 from mascot.design.resolved import Design
 
 __all__ = ["SWITCHABLE", "Mode", "SwitchingCertificate", "switching_certificate", "is_switching", "dwell_N0",
-           "jump_factor"]
+           "jump_factor", "schedule_modes", "mode_coordinates", "LevelSuprema", "level_suprema", "first_rate_gap"]
 
 #: The fault kinds that only switch the graph (the others change the loop itself).
 SWITCHABLE = ("link-loss", "link-weight", "leader-loss", "topology")
@@ -103,6 +103,8 @@ class SwitchingCertificate:
     """While switching: max over the modes of √(2p[𝐑_σ⁻¹]_ii), per agent."""
     tracking_bound_final: tuple[float, ...] = ()
     """After the last switch: √(2p*[𝐑_last⁻¹]_ii)."""
+    consensus_bound_final: tuple[float, ...] = ()
+    """After the last switch: the bound of |z_i¹| in the last graph (:func:`.region.error_bounds`)."""
     seconds: float = 0.0
     tried: tuple[tuple[float, int, float | None], ...] = field(default_factory=tuple)
     """(τ_a, N₀, the smallest level p that works or None) for every τ_a tried."""
@@ -136,7 +138,8 @@ def dwell_N0(switches: list[float], tau_a: float) -> int:
     return int(math.ceil(worst - 1e-12))
 
 
-def _modes(design: Design, check) -> tuple[list[Mode], list[tuple[float, float, int]]]:
+def schedule_modes(design: Design, check) -> tuple[list[Mode], list[tuple[float, float, int]]]:
+    """The distinct graphs of ``design``'s schedule, each checked alone, and the (start, end, mode) intervals."""
     horizon = max([design.simulation.t_final, *(f.start for f in design.faults)])
     phases = topology_phases(design.graph.adjacency, design.graph.pinning, design.faults, horizon)
     modes: list[Mode] = []
@@ -159,7 +162,8 @@ def _modes(design: Design, check) -> tuple[list[Mode], list[tuple[float, float, 
     return modes, schedule
 
 
-def _coordinates(mode: Mode):
+def mode_coordinates(mode: Mode):
+    """(loop, lyap, error coordinates) of a mode: what :func:`jump_factor` composes."""
     from mascot.symbolic.closed_loop import build_closed_loop
     from mascot.symbolic.error_coordinates import error_coordinates
     from mascot.symbolic.lyapunov import lyapunov_terms
@@ -210,30 +214,62 @@ def jump_factor(a, b, *, samples: int = 8, seed: int = 0) -> float:
     return float(scipy.linalg.eigh((A + A.T) / 2, Wa, eigvals_only=True)[-1])
 
 
+def first_rate_gap(modes: list[Mode]) -> str:
+    """Why the modes admit no certificate (a graph without a sound rate, a state-dependent G), or ""."""
+    for m in modes:
+        if not m.report.rate_sound:
+            when = ", ".join(f"t = {a:g}…{b:g} s" for a, b in m.intervals)
+            return (f"the graph of mode {m.index} ({when}) has no sound rate"
+                    + (f": {m.report.reasons[0]}" if m.report.reasons else ""))
+        if not all(g for a in m.design.agents for g in a.g_bounds_computed):
+            return "a G^q depends on the state: the jump map and the region are not enclosed"
+    return ""
+
+
+@dataclass(frozen=True, eq=False)
+class LevelSuprema:
+    """The levels p tried (from V₀ of the first mode up) and M(p) = max over the modes of M_σ(p) on each."""
+
+    models: dict
+    V0: float
+    grid: np.ndarray
+    M: np.ndarray
+
+
+def level_suprema(modes: list[Mode], first: Mode) -> LevelSuprema:
+    """M(p) over the grid of levels of docs/check.md §5, the largest over ``modes``; V₀ in ``first``'s V."""
+    from .region import LEVELS, UP_DECADES, initial_level, region_model
+
+    models = {m.index: region_model(m.design, m.report) for m in modes}
+    V0 = initial_level(models[first.index].lyap, models[first.index].loop)
+    grid = max(V0, 1e-12) * 10.0 ** (np.arange(UP_DECADES * LEVELS + 1) / LEVELS)
+    Ms = np.full(grid.size, -math.inf)
+    for model in models.values():
+        sup = model.suprema(grid)
+        Ms = np.maximum(Ms, [model.M(sup, k)[0] for k in range(grid.size)])
+    return LevelSuprema(models, float(V0), grid, Ms)
+
+
 def switching_certificate(design: Design, *, check, progress: Callable[[str], None] | None = None
                           ) -> SwitchingCertificate:
     """The certificate of the module notes for ``design``'s topology schedule; ``check`` is ``check_design``."""
-    from .region import LEVELS, UP_DECADES, error_bounds, initial_level, leader_bound, region_model
+    from .region import error_bounds, leader_bound
 
     start = time.perf_counter()
     say = progress or (lambda s: None)
     say("switching: the rate of every graph of the schedule")
-    modes, schedule = _modes(design, check)
+    modes, schedule = schedule_modes(design, check)
 
     def refuse(reason: str, **kw) -> SwitchingCertificate:
         return SwitchingCertificate(False, reason, tuple(modes), tuple(schedule), seconds=time.perf_counter() - start,
                                     **kw)
 
-    for m in modes:
-        if not m.report.rate_sound:
-            when = ", ".join(f"t = {a:g}…{b:g} s" for a, b in m.intervals)
-            return refuse(f"the graph of mode {m.index} ({when}) has no sound rate"
-                          + (f": {m.report.reasons[0]}" if m.report.reasons else ""))
-        if not all(g for a in m.design.agents for g in a.g_bounds_computed):
-            return refuse("a G^q depends on the state: the jump map and the region are not enclosed")
+    gap = first_rate_gap(modes)
+    if gap:
+        return refuse(gap)
     kappa = min(m.kappa for m in modes)
     say(f"switching: the jump factors between {len(modes)} graphs")
-    coords = {m.index: _coordinates(m) for m in modes}
+    coords = {m.index: mode_coordinates(m) for m in modes}
     pairs = sorted({(schedule[k][2], schedule[k + 1][2]) for k in range(len(schedule) - 1)})
     jumps = []
     try:
@@ -249,15 +285,11 @@ def switching_certificate(design: Design, *, check, progress: Callable[[str], No
                                                         float(switches[0]))
     base = dict(jumps=tuple(jumps), mu=mu, kappa=kappa, required_dwell=required, min_dwell=min_dwell)
     say("switching: the suprema of every graph's signals over the levels")
-    models = {m.index: region_model(m.design, m.report) for m in modes}
-    first = modes[schedule[0][2] - 1]
-    V0 = initial_level(models[first.index].lyap, models[first.index].loop)
-    grid = max(V0, 1e-12) * 10.0 ** (np.arange(UP_DECADES * LEVELS + 1) / LEVELS)
-    Ms = np.full(grid.size, -math.inf)
-    for idx, model in models.items():
-        sup = model.suprema(grid)
-        Ms = np.maximum(Ms, [model.M(sup, k)[0] for k in range(grid.size)])
+    lv = level_suprema(modes, modes[schedule[0][2] - 1])
+    models, V0, grid, Ms = lv.models, lv.V0, lv.grid, lv.M
     taus = [math.inf] + [required * (1 + 2.0 ** k) for k in TAU_STEPS] if required > 0 else [math.inf]
+    if required < min_dwell < math.inf:  # τ_a = the shortest dwell: N₀ = 1 (every gap is at least τ_a), so this
+        taus.append(min_dwell)            # schedule is never worse off than in the dwell-time class of §5c
     tried, best = [], None
     for tau in taus:
         lam = kappa - (math.log(mu) / tau if math.isfinite(tau) else 0.0)
@@ -284,8 +316,8 @@ def switching_certificate(design: Design, *, check, progress: Callable[[str], No
     p_final = min(p, (1 + 1e-9) * M_last / last.kappa)
     Ybar = 0.0 if {a.variant for a in design.agents} == {"tracking"} else leader_bound(design)  # §5, item 5
     bounds = [error_bounds(m.design, p, Ybar)[0] for m in modes]
-    final = error_bounds(last.design, p_final, Ybar)[0]
+    final, final_z = error_bounds(last.design, p_final, Ybar)
     return SwitchingCertificate(True, "", tuple(modes), tuple(schedule), tau_a=tau, N0=N0, p=p, p_final=p_final,
                                 V0=V0, tracking_bound=tuple(float(v) for v in np.max(bounds, axis=0)),
-                                tracking_bound_final=final, seconds=time.perf_counter() - start, tried=tuple(tried),
+                                tracking_bound_final=final, consensus_bound_final=final_z, seconds=time.perf_counter() - start, tried=tuple(tried),
                                 **base)

@@ -18,37 +18,9 @@ from mascot.design.loader import load_design, loads_design
 from mascot.verify.check import check_design
 from mascot.verify.switching import dwell_N0
 from _cli import run_mascot
-from _paths import ROOT
+from _paths import DESIGNS, ROOT
 
-PAIR = """
-name = "switching-pair"
-[system]
-agents = 2
-order = 1
-dim = 1
-model = "expressions"
-F = { 1 = ["0"] }
-G = { 1 = [["1"]] }
-[graph]
-adjacency = [[0, 1], [1, 0]]
-pinning = [1, 1]
-[leader]
-output = ["0"]
-[controller]
-variant = "tracking"
-k = 1.0
-C = [10]
-[agents_default]
-initial_state = [0.3]
-[simulation]
-t_final = 3.0
-step = 1e-3
-[[faults]]
-kind = "link-loss"
-agents = [1, 2]
-start = 1.0
-end = 2.0
-"""
+PAIR = (DESIGNS / "switching_pair.toml").read_text()
 
 
 def test_N0_by_hand():

@@ -63,11 +63,16 @@ class Synthesis:
     _edits: tuple = ()
     digraph: Any = None
     """The :class:`~.digraph.DigraphSynthesis` of a directed, non-symmetric graph (None otherwise)."""
+    dwell: Any = None
+    """The :class:`~.dwell.DwellSynthesis` of ``dwell=τ_d`` (None otherwise)."""
 
     @property
     def found(self) -> bool:
-        """Constants that make the rate asked for positive (and, rigorous, a region): what exit 0 means."""
+        """Constants that make the rate asked for positive and, rigorous, a region (with ``dwell``: the dwell-time
+        certificate for every schedule of the design's graphs, docs/check.md §5c): what exit 0 means."""
         ok = self.constants is not None and self.constants.feasible
+        if self.dwell is not None:
+            return bool(ok and self.dwell.certified)
         return bool(ok and (self.region is None or self.region.certified))
 
     def document(self):
@@ -124,7 +129,7 @@ def _upsilon_changes(before: Design, after: Design) -> list:
 
 def synthesize(design: Design, *, gains: bool = False, rigorous: bool = False, target: float | None = None,
                a_max: float | None = None, pi_max: float | None = None, solver: str = "clarabel",
-               progress: Callable[[str], None] | None = None) -> Synthesis:
+               dwell: float | None = None, progress: Callable[[str], None] | None = None) -> Synthesis:
     """Gains (``gains``), constants and (``rigorous``) a region for ``design``; see the module notes.
 
     Parameters
@@ -139,6 +144,9 @@ def synthesize(design: Design, *, gains: bool = False, rigorous: bool = False, t
     a_max, pi_max : float, optional
         Caps (default :data:`.constants.A_MAX`, :data:`.constants.PI_MAX`).
     solver : {"clarabel", "scs"}
+    dwell : float, optional
+        A dwell time τ_d (s): after the rest, the gains C^q that certify every schedule of the design's graphs
+        with switches at least τ_d apart (:func:`.dwell.synth_dwell`); needs ``rigorous`` and a graph schedule.
     progress : callable(str), optional
         Told each phase.
 
@@ -146,6 +154,9 @@ def synthesize(design: Design, *, gains: bool = False, rigorous: bool = False, t
     -------
     Synthesis
     """
+    if dwell is not None:
+        return _synthesize_dwell(design, dwell, gains=gains, rigorous=rigorous, target=target, a_max=a_max,
+                                 pi_max=pi_max, solver=solver, progress=progress)
     from mascot.design.loader import loads_design
     from mascot.design.writer import dumps
 
@@ -225,3 +236,38 @@ def _synthesize_digraph(design: Design, *, gains: bool, rigorous: bool, a_max: f
         edits.append(Edit("analysis", "filter_weight", {a.index: found.filter_weight for a in design.agents},
                           "ρ_B of (75), docs/check.md §4e"))
     return Synthesis(design, found.design, None, r, region, [], "digraph", tuple(edits), found)
+
+
+def _synthesize_dwell(design: Design, tau: float, *, rigorous: bool, progress: Callable[[str], None] | None,
+                      **kw) -> Synthesis:
+    """The synthesis without ``dwell``, then the gains for the dwell time (:func:`.dwell.synth_dwell`)."""
+    from mascot.kernel.errors import DesignError
+    from mascot.verify.check import check_design
+    from mascot.verify.switching import is_switching
+
+    from .dwell import synth_dwell
+
+    if not rigorous:
+        raise DesignError("a dwell-time certificate is built on the rigorous rate; use --rigorous", key="--dwell")
+    if not is_switching(design):
+        raise DesignError("the design has no schedule of graphs to switch among (faults that only switch the "
+                          "graph: link-loss, link-weight, leader-loss, dropout 'vanish'; or [[topologies]] with "
+                          "[switching])", key="--dwell")
+    syn = synthesize(design, rigorous=True, progress=progress, **kw)
+    if syn.constants is None or not syn.constants.feasible:
+        return syn
+    found = synth_dwell(syn.design, tau, check=check_design, progress=progress)
+    if not found.certified:
+        return replace(syn, dwell=found)
+    if found.scale == 1.0:
+        return replace(syn, dwell=found)
+    from .region import RegionSynthesis
+
+    r = _with_design(syn.constants, found.design)  # the new gains' rates, and their region for the design's schedule
+    rep = check_design(found.design)
+    old = syn.region
+    region = RegionSynthesis(found.design, rep.region, None if old is None else old.filter_weight,
+                             1.0 if old is None else old.upsilon_scale,
+                             "" if rep.certified else (rep.region.reason if rep.region is not None else ""))
+    return replace(syn, design=found.design, constants=r, region=region, dwell=found,
+                   _edits=syn._edits + tuple(found.edits(design)))

@@ -104,6 +104,12 @@ def synth_region(design: Design, *, gains: bool = False, progress: Callable[[str
     from mascot.verify.region import LEVELS, UP_DECADES, initial_level, region_model
 
     say = progress or (lambda s: None)
+    if design.system.order < 2:  # no DSC filter, so no ρ_B or Υ to choose: the design's own region decides
+        rep = check(design)
+        if rep.certified:
+            return RegionSynthesis(design, rep.region, None, 1.0)
+        return RegionSynthesis(design, None, None, 1.0, (rep.region.reason if rep.region is not None else "")
+                               or "; ".join(rep.reasons) or "no region (n = 1: no filter weight to choose)")
     scales = [10.0 ** -k for k in range(UPSILON_STEPS + 1)] if gains else [1.0]
     h = float(design.simulation.step)
     last_reason = ""
