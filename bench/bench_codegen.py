@@ -14,8 +14,8 @@
    2 s), with --ring1000 also on examples/uav_ring1000.toml shortened to 0.1 s, with
    --stiff also on the paper example with a 100x faster DSC filter (tau = 1e-4 s, 2 s):
    every compiled method (``mascot_sim``: RK4 at the design's step and coarser,
-   Dormand-Prince ``rk45`` and each Rosenbrock tableau of simulate/compiled/templates/rosenbrock_*.h (mascot_ros.h) over a
-   tolerance sweep, best of 3), and every peer on the same closed loop: scipy
+   Dormand-Prince ``rk45``, each Rosenbrock tableau of simulate/compiled/templates/rosenbrock_*.h (mascot_ros.h) and
+   ``auto`` (auto_switch.h: rk45 while not stiff, Rodas5P while stiff) over a tolerance sweep, best of 3), and every peer on the same closed loop: scipy
    ``solve_ivp`` RK45, LSODA, BDF and Radau (the CasADi RHS called from Python, the exact
    CasADi Jacobian, sparse for the 36,000-state ring where scipy takes one), CasADi's own
    CVODES and IDAS (``casadi.integrator`` on the SX closed loop, CasADi's Jacobian and
@@ -219,16 +219,19 @@ def compiled_rows(exe: Path, T: float, dt: float, h: float, W_ref, inputs: Path,
                      "evals": r["evals"], "jacobians": 0, "factorizations": 0, "steps": r["steps"]})
         print(f"  C rk4 h {hc:.2e}: {r['seconds']:.3f} s, error {rows[-1]['error']:.2e}", flush=True)
     target = target_of(rows)
-    for method in ("rk45", *ROSENBROCK):
+    for method in ("rk45", *ROSENBROCK, "auto"):
         for rtol in RTOLS:
             r = run_c(exe, T, dt, method=method, rtol=rtol, inputs=inputs, repeats=5)
             c = r["counts"]
             rows.append({"method": method, "rtol": rtol, "seconds": r["seconds"], "error": deviation(r["w"], W_ref),
                          "evals": r["evals"], "jacobians": c.get("jacobians", 0),
                          "factorizations": c.get("factorizations", 0), "steps": r["steps"],
-                         "lu_nonzeros": c.get("lu_nonzeros"), "jacobian_nonzeros": c.get("jacobian_nonzeros")})
+                         "lu_nonzeros": c.get("lu_nonzeros"), "jacobian_nonzeros": c.get("jacobian_nonzeros"),
+                         **({k: c[k] for k in ("dp_steps", "ros_steps", "switches") if k in c})})
             print(f"  C {method:8s} rtol {rtol:.0e}: {r['seconds']:.3f} s, {r['evals']} RHS, "
-                  f"{c.get('jacobians', 0)} Jacobians, error {rows[-1]['error']:.2e}", flush=True)
+                  f"{c.get('jacobians', 0)} Jacobians, error {rows[-1]['error']:.2e}"
+                  + (f" ({c['dp_steps']} Dormand-Prince + {c['ros_steps']} Rodas5P steps, {c['switches']} switches)"
+                     if "switches" in c else ""), flush=True)
             if (not full and rows[-1]["error"] <= target) or r["seconds"] > BUDGET:
                 break
     return rows

@@ -38,7 +38,7 @@ app = typer.Typer(
 #: The choices the help lists (tests/cli/test_latency.py checks them against the library's).
 Variant = Literal["as-printed", "tracking"]
 Backend = Literal["python", "c", "auto"]
-Method = Literal["rk4", "rk45", "rodas5p", "cvodes", "bdf"]
+Method = Literal["rk4", "rk45", "rodas5p", "auto", "cvodes", "bdf"]
 
 
 def _no_bool_placeholder(params: list) -> list:
@@ -139,8 +139,8 @@ def simulate(
                                                          "1e-3 s).")] = None,
     method: Annotated[Method, typer.Option("--method", help="rk4 (fixed step, both backends), rk45 (adaptive "
                                            "Dormand-Prince, c), rodas5p (adaptive Rosenbrock with the sparse "
-                                           "closed-loop Jacobian, for stiff designs, c), cvodes or bdf (adaptive, "
-                                           "python).")] = "rk4",
+                                           "closed-loop Jacobian, for stiff designs, c), auto (rk45 while not stiff, "
+                                           "rodas5p while stiff, c), cvodes or bdf (adaptive, python).")] = "rk4",
     json_out: JsonOpt = False,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="Output directory (default: <design>-simulation/<variant> in the current folder).",

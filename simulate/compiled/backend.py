@@ -38,9 +38,9 @@ __all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "SIGNALS_ONLY", "StartedRu
 #: adaptive Dormand-Prince 5(4) (templates/dormand_prince.h: scipy RK45's error control) and
 #: the adaptive Rosenbrock method Rodas5P (templates/rosenbrock_*.h, sparse_lu.h: the sparse closed-loop
 #: Jacobian, the same error control; chosen by measurement, docs/codegen.md).
-METHODS = ("rk4", "rk45", "rodas5p")
+METHODS = ("rk4", "rk45", "rodas5p", "auto")
 #: The adaptive methods (they take ``rtol`` and ``atol``; ``step`` only sets the output grid).
-ADAPTIVE = ("rk45", "rodas5p")
+ADAPTIVE = ("rk45", "rodas5p", "auto")
 
 
 def adaptive_options(method: str, rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> dict:

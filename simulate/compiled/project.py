@@ -22,6 +22,7 @@ Every file is written through :func:`mascot.codegen.generated_files.write_files`
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import tempfile
@@ -51,6 +52,7 @@ SIMULATOR_TEMPLATES = {
     naming.SIM_SOURCE: ("simulator.c",),
     "mascot_dopri.h": ("dormand_prince.h",),
     "mascot_ros.h": ("rosenbrock_tableaux.h", "sparse_lu.h", "rosenbrock_step.h", "rosenbrock_run.h"),
+    "mascot_auto.h": ("auto_switch.h",),
 }
 
 _PACKAGE = "mascot.simulate.compiled"
@@ -75,10 +77,18 @@ class Generated:
     force: bool = False
 
 
+@functools.lru_cache(maxsize=1)
+def _templates_sha() -> str:
+    """sha256 of the simulator's templates: a changed template is a new project even at the same generator version."""
+    text = "".join(template_text(_PACKAGE, parts) for _, parts in sorted(SIMULATOR_TEMPLATES.items()))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def project_hash(design, variant: str | None, observer: bool, network: bool, real: str) -> str:
     """sha256 of everything the generated sources depend on (see the module docstring)."""
     key = {"generator": naming.GENERATOR_VERSION, "casadi": ca.__version__, "design": design.text_sha256,
-           "variant": variant, "observer": bool(observer), "network": bool(network), "real": real}
+           "variant": variant, "observer": bool(observer), "network": bool(network), "real": real,
+           "templates": _templates_sha()}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
 
 

@@ -44,7 +44,7 @@ def simulator_command(exe: Path, out: Path, step: float, every: int, samples: in
 
 #: Exit lines of ``mascot_sim`` besides ``evals``: name -> keys of :attr:`RawRun.counts`.
 _COUNTS = {"jacobians": ("jacobians",), "factorizations": ("factorizations",), "rejected": ("rejected",),
-           "nonzeros": ("jacobian_nonzeros", "lu_nonzeros")}
+           "nonzeros": ("jacobian_nonzeros", "lu_nonzeros"), "auto": ("dp_steps", "ros_steps", "switches")}
 
 
 class _ExitLines:
@@ -126,14 +126,15 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
     """Run ``exe``; return the raw run and whether it was interrupted.
 
     RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
-    Dormand-Prince; or one of :data:`ROSENBROCK`). ``inputs``: a runtime inputs file
+    Dormand-Prince; one of :data:`ROSENBROCK`; or ``"auto"``, Dormand-Prince while the problem is not
+    stiff and Rodas5P while it is, templates/auto_switch.h). ``inputs``: a runtime inputs file
     (:func:`.runtime_inputs.write_inputs`); without it the simulator runs on the defaults compiled
     into its ``mascot_inputs.h``. ``signals``: what each sample records besides t, names
     of :data:`SIGNALS` (default :data:`DEFAULT_SIGNALS`, w and u); ``shape`` (N, m) is
     needed to read y, yd or z1.
     """
-    if method is not None and method not in ("rk45", *ROSENBROCK):
-        raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}",
+    if method is not None and method not in ("rk45", *ROSENBROCK, "auto"):
+        raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}, auto",
                          option="--method")
     if signals is not None:
         bad = [x for x in signals if x not in SIGNALS]

@@ -21,7 +21,9 @@
  *   METHOD    with RTOL > 0: rk45 (the default, Dormand-Prince) or a Rosenbrock method of
  *             mascot_ros.h (rodas5p, rodas4p2, rodas4, ros34pw2: the sparse closed-loop Jacobian and LU); these
  *             also print "jacobians <n>", "factorizations <n>", "rejected <n>" and
- *             "nonzeros <J> <LU>" (of the Jacobian and of its LU factors) on exit.
+ *             "nonzeros <J> <LU>" (of the Jacobian and of its LU factors) on exit; or auto (mascot_auto.h:
+ *             Dormand-Prince while not stiff, Rodas5P while stiff), which prints those and
+ *             "auto <Dormand-Prince steps> <Rodas5P steps> <switches>".
  *
  * Right-hand side (as mascot.symbolic.closed_loop): y^d(t) = leader(t); for every agent i
  * the outputs y_j = x_j^1 of its neighbours (CSR table, increasing j) are gathered, the
@@ -304,6 +306,9 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim
 #if !defined(MASCOT_SIM_LIBRARY) || defined(MASCOT_SIM_ROS)
 #include "mascot_ros.h"
 #endif
+#ifndef MASCOT_SIM_LIBRARY
+#include "mascot_auto.h"
+#endif
 
 #ifndef MASCOT_SIM_LIBRARY
 /* Replace mascot_net_x0 and mascot_net_p with the values of PATH (format above); 0 on success. */
@@ -361,11 +366,12 @@ static int mascot_sim_main(int argc, char** argv) {
     return 2;
   }
   if (argc == 10 && strcmp(argv[9], "rk45") != 0) {
-    if (mascot_ros_method(argv[9], &co)) {
-      fprintf(stderr, "%s: unknown METHOD %s (rk45, rodas5p, rodas4p2, rodas4, ros34pw2)\n", argv[0], argv[9]);
+    const int automatic = strcmp(argv[9], "auto") == 0;
+    if (mascot_ros_method(automatic ? "rodas5p" : argv[9], &co)) {
+      fprintf(stderr, "%s: unknown METHOD %s (rk45, rodas5p, rodas4p2, rodas4, ros34pw2, auto)\n", argv[0], argv[9]);
       return 2;
     }
-    ros = 1;
+    ros = automatic ? 2 : 1;
   }
   samples = (long)floor(MASCOT_NET_T_FINAL / (MASCOT_NET_EVERY * MASCOT_NET_STEP) + 1e-9);
   if (argc >= 5) { h = atof(argv[2]); every = atol(argv[3]); samples = atol(argv[4]); }
@@ -391,7 +397,9 @@ static int mascot_sim_main(int argc, char** argv) {
   if (!status) status = mascot_sim_record(f, 0.0, w, &work);
   hd.samples = status ? 0 : 1;
   if (!status && mascot_sim_bad(w, limit)) status = 1;
-  if (!status && reltol > 0 && ros)
+  if (!status && reltol > 0 && ros == 2)
+    status = mascot_auto_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &co, &work);
+  else if (!status && reltol > 0 && ros)
     status = mascot_ros_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &co, &work);
   else if (!status && reltol > 0)
     status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &work);
@@ -413,6 +421,8 @@ static int mascot_sim_main(int argc, char** argv) {
     printf("evals %ld\njacobians %ld\nfactorizations %ld\nrejected %ld\nnonzeros %ld %ld\n", mascot_ros_last.evals,
            mascot_ros_last.jacobians, mascot_ros_last.factorizations, mascot_ros_last.rejected, mascot_ros_j_nnz,
            mascot_ros_lu_nnz);
+    if (ros == 2)
+      printf("auto %ld %ld %ld\n", mascot_auto_last.dp_steps, mascot_auto_last.ros_steps, mascot_auto_last.switches);
   } else {
     printf("evals %ld\n", reltol > 0 ? mascot_dp_evals : 4 * (long)hd.steps);
   }
