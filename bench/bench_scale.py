@@ -27,7 +27,11 @@ ratio to the N = 4 baseline measured in the same run.
    the peak resident memory of the process tree (sampled every 0.1 s from /proc, the sum
    over the command and its children) against 1.5 GB, and the number of files written.
 
-    python bench/bench_scale.py [--quick] [--cli-only]
+5. Both cores (issue 32, ``--threads`` alone): the compiled RK4 at 1 and 2 threads (``mascot_sim -t``)
+   for N = 20, 100, 1000 over 1000/N x 0.5 s, alternated, best of 3, the ratio and whether the runs are
+   the same bits.
+
+    python bench/bench_scale.py [--quick] [--cli-only] [--threads]
 """
 
 from __future__ import annotations
@@ -274,16 +278,57 @@ def _print_cli(rows: list[dict]) -> None:
               f"{r['code']} | {r['load']:.2f} |")
 
 
+def bench_threads(Ns=(20, 100, 1000), T1000: float = 0.5, repeats: int = 3) -> list[dict]:
+    """Part 5 (issue 32, both cores): the compiled RK4 alone (run_simulator, samples every 0.1 s) at 1 and 2
+    threads, alternated, best of ``repeats`` each; the horizon scaled as 1000/N x ``T1000``; and whether the two
+    runs are the same bits."""
+    import numpy as np
+
+    from mascot.design.loader import loads_design
+    from mascot.simulate.compiled.build_cache import cached_build
+    from mascot.simulate.compiled.runtime_inputs import runtime_inputs, write_inputs
+    from mascot.simulate.compiled.simulator_process import run_simulator
+
+    rows = []
+    for N in Ns:
+        T = T1000 * 1000 / N
+        d = loads_design(design_text(N, t_final=T))
+        exe = cached_build(d) / "mascot_sim"
+        with tempfile.TemporaryDirectory() as tmp:
+            inp = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(d))
+            h = d.simulation.step
+            every = int(round(0.1 / h))
+            n = int(round(T / (every * h)))
+            best, w = {}, {}
+            for _ in range(repeats):
+                for th in (1, 2):
+                    t0 = time.perf_counter()
+                    raw, _ = run_simulator(exe, Path(tmp) / f"t{th}.bin", h, every, n, inputs=inp, threads=th)
+                    best[th] = min(best.get(th, float("inf")), time.perf_counter() - t0)
+                    w[th] = raw.w
+        rows.append({"N": N, "T": T, "one": best[1], "two": best[2], "ratio": best[1] / best[2],
+                     "same_bits": bool(np.array_equal(w[1], w[2])), "load": os.getloadavg()[0]})
+        print(f"  N = {N:5d}, {T:g} s: 1 thread {best[1]:.2f} s, 2 threads {best[2]:.2f} s, "
+              f"{rows[-1]['ratio']:.2f}x, same bits: {rows[-1]['same_bits']}", flush=True)
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter horizons (0.005 s sweep, 0.1 s headline)")
     ap.add_argument("--cli-only", action="store_true", help="only part 4, the commands through the CLI")
+    ap.add_argument("--threads", action="store_true", help="only part 5, the compiled RK4 on 1 and 2 threads")
     args = ap.parse_args(argv)
     import casadi
     import numpy
 
     print(f"python {sys.version.split()[0]}, casadi {casadi.__version__}, numpy {numpy.__version__}; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
+    if args.threads:
+        print("5. both cores: the compiled RK4 (samples every 0.1 s) at 1 and 2 threads, best of 3 alternated")
+        bench_threads()
+        print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+        return
     if args.cli_only:
         _print_cli(bench_cli())
         print(f"\nload average at the end {os.getloadavg()[0]:.2f}")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from mascot.kernel.errors import BuildError
 
-__all__ = ["CFLAGS", "compiler", "have_compiler", "run_tool", "make"]
+__all__ = ["CFLAGS", "compiler", "have_compiler", "run_tool", "make", "openmp_flag"]
 
 #: Flags of cached builds (never -ffast-math; the Makefile adds -std=c99 -fPIC -ffp-contract=off).
 CFLAGS = "-O2"
@@ -55,12 +55,65 @@ def run_tool(cmd: list[str], cwd: Path | None, timeout: float, what: str) -> sub
 
 
 def make(project: Path, targets: tuple[str, ...] = ("all",), cflags: str | None = None, jobs: int = 2,
-         timeout: float = 600.0) -> str:
-    """Run ``make`` in ``project`` (any folder, relative or absolute); return its output. Raises BuildError on failure."""
+         timeout: float = 600.0, variables: dict[str, str] | None = None) -> str:
+    """Run ``make`` in ``project`` (any folder, relative or absolute); return its output. Raises BuildError on failure.
+
+    ``variables`` are further ``NAME=value`` arguments (e.g. ``SIM_CFLAGS``), empty values left out.
+    """
     cc = compiler()
     if cc is None or shutil.which("make") is None:
         raise BuildError("no C compiler (cc, gcc, clang or $CC) or no make on PATH")
     cmd = ["make", f"-j{max(1, jobs)}", f"CC={cc}", *targets]
     if cflags is not None:
         cmd.append(f"CFLAGS={cflags}")
+    cmd += [f"{k}={v}" for k, v in (variables or {}).items() if v]
     return run_tool(cmd, project, timeout, f"make {' '.join(targets)}").stdout
+
+
+_OPENMP_PROBE = """#include <omp.h>
+int main(void) { return omp_get_max_threads() > 0 ? 0 : 1; }
+"""
+
+
+def openmp_flag() -> str:
+    """``"-fopenmp"`` when the C compiler builds and runs an OpenMP program with it, else ``""``.
+
+    Probed once per compiler and remembered in the cache folder (``openmp-<key>``), so a
+    command pays the 0.1 s probe only the first time.
+    """
+    import hashlib
+    import tempfile
+
+    from mascot.kernel.result_cache import cache_root
+
+    cc = compiler()
+    if cc is None:
+        return ""
+    exe = shutil.which(cc.split()[0]) or cc
+    try:
+        st = os.stat(exe)
+        stamp = f"{cc}\t{exe}\t{st.st_size}\t{st.st_mtime_ns}"
+    except OSError:
+        stamp = cc
+    memo = cache_root() / f"openmp-{hashlib.sha256(stamp.encode()).hexdigest()[:16]}"
+    try:
+        return memo.read_text().strip()
+    except OSError:
+        pass
+    flag = ""
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text(_OPENMP_PROBE)
+        try:
+            ok = subprocess.run([*cc.split(), "-fopenmp", str(src), "-o", str(Path(tmp) / "probe")],
+                                capture_output=True, timeout=60).returncode == 0
+            ok = ok and subprocess.run([str(Path(tmp) / "probe")], capture_output=True, timeout=60).returncode == 0
+        except (OSError, subprocess.TimeoutExpired):
+            ok = False
+        flag = "-fopenmp" if ok else ""
+    try:
+        memo.parent.mkdir(parents=True, exist_ok=True)
+        memo.write_text(flag + "\n")
+    except OSError:
+        pass
+    return flag

@@ -167,6 +167,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
             main_size = loop.size if main_size is None else main_size
             if used == "c":  # the states only where they are stored or audited (the first run's audit)
                 c_options["states"] = _keeps_states(T, h, dt, main_size, full_trajectory) or (audit_planned and not runs)
+                if ahead or "started" in c_options:  # two runs at once: one core each (threads would contend)
+                    c_options["threads"] = 1
             task = screen.start(f"simulating ({which} observer, {used}, {method})", total=T)
 
             try:

@@ -31,7 +31,8 @@ from ..trajectory import SimulationResult
 from .raw_trajectory import DEFAULT_SIGNALS, RawRun
 from .simulator_process import SimulatorProcess, run_simulator, simulator_command
 
-__all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "SIGNALS_ONLY", "StartedRun",
+__all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "default_threads", "THREADS_MIN_AGENTS", "SIGNALS_ONLY",
+           "StartedRun",
            "start_c", "simulate_c"]
 
 #: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
@@ -41,6 +42,34 @@ __all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "SIGNALS_ONLY", "StartedRu
 METHODS = ("rk4", "rk45", "rodas5p", "auto")
 #: The adaptive methods (they take ``rtol`` and ``atol``; ``step`` only sets the output grid).
 ADAPTIVE = ("rk45", "rodas5p", "auto")
+#: From this many agents a run alone evaluates the agents on every core (``mascot_sim -t``, a build with
+#: OpenMP). Measured on the quadrotor ring at 2 threads against 1 (BENCHMARKS.md "Both cores"): 0.86x at
+#: 20 agents, 1.08x at 50, 1.27x at 100, 1.44x at 200, 1.6-2.0x at 1000.
+THREADS_MIN_AGENTS = 100
+#: At most this many threads (a run's agents are shared out statically; more threads, more barriers).
+THREADS_MAX = 8
+
+
+def default_threads(n_agents: int) -> int:
+    """The threads of a compiled run that has the machine to itself (:data:`THREADS_MIN_AGENTS`).
+
+    ``$MASCOT_THREADS`` (a whole number >= 1) overrides the rule; a build without OpenMP has one.
+    The results are the same bits for any number (templates/simulator.c, ``-t``).
+    """
+    import os
+
+    from mascot.codegen.toolchain import openmp_flag
+
+    env = os.environ.get("MASCOT_THREADS", "").strip()
+    if env:
+        if not env.isdigit() or not 1 <= int(env) <= 64:
+            raise UsageError(f"expected a whole number of threads from 1 to 64, found {env!r}", option="MASCOT_THREADS")
+        want = int(env)
+    elif n_agents < THREADS_MIN_AGENTS:
+        return 1
+    else:
+        want = min(os.cpu_count() or 1, THREADS_MAX)
+    return want if want == 1 or openmp_flag() else 1
 
 
 def adaptive_options(method: str, rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"]) -> dict:
@@ -86,7 +115,8 @@ class StartedRun:
     """A compiled run started ahead (:func:`start_c`): its temporary folder and process."""
 
     def __init__(self, design, t_final: float, step: float, *, project: Path, output_step: float | None,
-                 method: str, state_limit: float, rtol: float, atol: float, states: bool = True) -> None:
+                 method: str, state_limit: float, rtol: float, atol: float, states: bool = True,
+                 threads: int = 1) -> None:
         from .runtime_inputs import runtime_inputs, write_inputs
 
         self.output_step, self.every, self.samples = sample_grid(t_final, step, output_step)
@@ -99,7 +129,8 @@ class StartedRun:
         tol = adaptive_options(method, rtol, atol)
         signals = DEFAULT_SIGNALS if states else SIGNALS_ONLY
         cmd = simulator_command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
-                       max(1, 5000 // self.every), tol.get("rtol"), tol.get("atol"), inputs, method, signals)
+                       max(1, 5000 // self.every), tol.get("rtol"), tol.get("atol"), inputs, method, signals,
+                       threads)
         shape = (len(design.agents), design.system.dim)
         self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape)
 
@@ -117,28 +148,30 @@ class StartedRun:
 
 def start_c(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
             method: str = "rk4", state_limit: float = 1e6, rtol: float = TOLERANCES["rtol"],
-            atol: float = TOLERANCES["atol"], states: bool = True) -> StartedRun:
+            atol: float = TOLERANCES["atol"], states: bool = True, threads: int = 1) -> StartedRun:
     """Start the compiled run of :func:`simulate_c` now; pass the handle as its ``started`` to finish it.
 
-    The caller must :meth:`StartedRun.close` a handle it does not finish (``try``/``finally``).
+    The caller must :meth:`StartedRun.close` a handle it does not finish (``try``/``finally``). A run
+    started ahead shares the machine with the caller's, so ``threads`` defaults to 1.
     """
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
                          option="--method")
     return StartedRun(design, t_final, step, project=project, output_step=output_step, method=method,
-                      state_limit=state_limit, rtol=rtol, atol=atol, states=states)
+                      state_limit=state_limit, rtol=rtol, atol=atol, states=states, threads=threads)
 
 
 def simulate_c(design, t_final: float, step: float, *, variant: str | None = None, observer: bool = True,
                network: bool = True, output_step: float | None = None, progress: Callable[[float], None] | None = None,
                state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
                rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"],
-               started: StartedRun | None = None, states: bool = True) -> SimulationResult:
+               started: StartedRun | None = None, states: bool = True,
+               threads: int | None = None) -> SimulationResult:
     """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
 
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend), ``"rk45"``
-    (adaptive Dormand-Prince) or ``"rodas5p"`` (adaptive Rosenbrock with the sparse
-    closed-loop Jacobian), the adaptive ones with ``rtol``, ``atol`` (``step`` then only
+    (adaptive Dormand-Prince), ``"rodas5p"`` (adaptive Rosenbrock with the sparse
+    closed-loop Jacobian) or ``"auto"`` (the two, switched on stiffness), the adaptive ones with ``rtol``, ``atol`` (``step`` then only
     sets the grid).
     ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
     ``project`` (optional): a built project folder of the same options and structure
@@ -148,6 +181,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     ``states`` False: the simulator writes only u, y, y^d and z¹ (:data:`SIGNALS_ONLY`), the
     result's w has no columns, and a run that stops at a bad sample is cut there with the
     component and value the simulator reports (the rule of the full-state path).
+    ``threads``: the agents on that many threads (default :func:`default_threads`; the same bits for any).
     """
     from mascot.symbolic.closed_loop import build_closed_loop
     from .build_cache import cached_build
@@ -171,13 +205,15 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
             project = cached_build(design, variant=variant, observer=observer, network=network)
         if loop is None:
             loop = build_closed_loop(design, variant, observer=observer, network=network)
+        used_threads = default_threads(len(design.agents)) if threads is None else int(threads)
         with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
             tol = adaptive_options(method, rtol, atol)
             inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
             raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
                                              state_limit, progress, max(1, 5000 // every), inputs=inputs,
                                              signals=None if states else SIGNALS_ONLY,
-                                             shape=(len(design.agents), design.system.dim), **tol)
+                                             shape=(len(design.agents), design.system.dim),
+                                             threads=used_threads, **tol)
     if not states:
         return _signals_result(design, loop, raw, interrupted, output_step=output_step, state_limit=state_limit,
                                method=method, step=step, start=start)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from mascot.codegen import naming
 from mascot.kernel.result_cache import cache_root  # the one cache folder (re-exported here)
-from mascot.codegen.toolchain import CFLAGS, compiler, make
+from mascot.codegen.toolchain import CFLAGS, compiler, make, openmp_flag
 
 __all__ = ["cache_root", "build_hash", "cached_build"]
 
@@ -79,7 +79,9 @@ def cached_build(design, *, variant: str | None = None, observer: bool = True, n
     from .project import generate_project, project_hash
 
     root = cache_root()
-    index = root / "by-design" / build_hash(project_hash(design, variant, observer, network, real), cflags)[:24]
+    sim_flags = openmp_flag()  # mascot_sim -t THREADS when the compiler has OpenMP (the simulator only)
+    flags = f"{cflags} SIM_CFLAGS={sim_flags}" if sim_flags else cflags  # the key: both sets of flags
+    index = root / "by-design" / build_hash(project_hash(design, variant, observer, network, real), flags)[:24]
     if index.is_file():
         known = root / index.read_text().strip()
         if known.parent == root and _complete(known, targets):
@@ -89,9 +91,9 @@ def cached_build(design, *, variant: str | None = None, observer: bool = True, n
     try:
         gen = generate_project(design, tmp, variant=variant, observer=observer, network=network, real=real,
                                force=True)
-        final = root / f"c-{build_hash(gen.manifest['structure'], cflags)[:24]}"
+        final = root / f"c-{build_hash(gen.manifest['structure'], flags)[:24]}"
         if not _complete(final, targets):
-            make(tmp, targets, cflags)
+            make(tmp, targets, cflags, variables={"SIM_CFLAGS": sim_flags})
             (tmp / ".complete").write_text(" ".join(targets))
             if final.exists() and not _complete(final, targets):  # stale or other targets (not a concurrent build)
                 shutil.rmtree(final, ignore_errors=True)

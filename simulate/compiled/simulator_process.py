@@ -29,8 +29,10 @@ ROSENBROCK = ("rodas5p", "rodas4p2", "rodas4", "ros34pw2")
 
 def simulator_command(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float,
              progress_every: int, rtol: float | None, atol: float | None, inputs: Path | None,
-             method: str | None = None, signals: tuple[str, ...] | None = None) -> list[str]:
+             method: str | None = None, signals: tuple[str, ...] | None = None, threads: int = 1) -> list[str]:
     cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
+    if threads > 1:
+        cmd += ["-t", str(int(threads))]
     if signals is not None and tuple(signals) != DEFAULT_SIGNALS:
         cmd += ["-s", ",".join(signals)]
     cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
@@ -122,7 +124,7 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
                   rtol: float | None = None, atol: float | None = None,
                   inputs: Path | None = None, method: str | None = None, signals: tuple[str, ...] | None = None,
-                  shape: tuple[int, int] | None = None) -> tuple[RawRun, bool]:
+                  shape: tuple[int, int] | None = None, threads: int = 1) -> tuple[RawRun, bool]:
     """Run ``exe``; return the raw run and whether it was interrupted.
 
     RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
@@ -131,7 +133,8 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
     (:func:`.runtime_inputs.write_inputs`); without it the simulator runs on the defaults compiled
     into its ``mascot_inputs.h``. ``signals``: what each sample records besides t, names
     of :data:`SIGNALS` (default :data:`DEFAULT_SIGNALS`, w and u); ``shape`` (N, m) is
-    needed to read y, yd or z1.
+    needed to read y, yd or z1. ``threads``: the right-hand side over the agents on that many threads
+    (``mascot_sim -t``, a build with OpenMP; the same bits for any number).
     """
     if method is not None and method not in ("rk45", *ROSENBROCK, "auto"):
         raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}, auto",
@@ -144,7 +147,7 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
             raise ValueError("run_simulator: reading y, yd or z1 needs shape=(N, m)")
         signals = tuple(x for x in SIGNALS if x in signals)  # the file's order
     cmd = simulator_command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs,
-                   method, signals)
+                   method, signals, threads)
     return SimulatorProcess(cmd, out, shape).wait(progress)
 
 

@@ -1,6 +1,6 @@
 /* mascot_sim.c: the closed loop of the generated design, fixed-step classical RK4.
  *
- * Usage: mascot_sim [-i INPUTS.bin] [-s SIGNALS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL
+ * Usage: mascot_sim [-i INPUTS.bin] [-s SIGNALS] [-t THREADS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL
  *        [METHOD]]]]]
  *   -i INPUTS.bin  the runtime inputs: initial states x_i(0) and the plants' runtime
  *             parameters, replacing the defaults of mascot_inputs.h. Format (native byte
@@ -10,6 +10,8 @@
  *             w (the whole state), u (every controller's u_i), y (every y_i = x_i^1), yd (y^d),
  *             z1 (every consensus error z_i^1 of (16)); default w,u. Blocks are written in
  *             that order (w, u, y, yd, z1) whatever the order of the list.
+ *   -t THREADS     evaluate the right-hand side over the agents on THREADS threads (built with -fopenmp;
+ *             default 1). The same bits for every THREADS: each agent's rows are computed as in one thread.
  *   STEP      integration step h, s (default MASCOT_NET_STEP)
  *   EVERY     steps per output sample (default MASCOT_NET_EVERY): samples every EVERY * STEP s
  *   SAMPLES   output samples after t = 0 (default: the design's horizon)
@@ -61,6 +63,9 @@
 #include <signal.h>
 #endif
 
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+#include <omp.h>
+#endif
 #include "mascot_network.h"
 #include "mascot_inputs.h"
 
@@ -76,7 +81,7 @@ typedef struct {
   casadi_real yd[MASCOT_NET_M];
   casadi_real xn[MASCOT_NET_NXN_MAX];
   casadi_real u[MASCOT_NET_S > 0 ? MASCOT_NET_S : 1];
-  casadi_real k1[NW], k2[NW], k3[NW], k4[NW], tmp[NW];
+  casadi_real k1[NW], k2[NW], k3[NW], k4[NW], tmp[NW], tmp2[NW]; /* tmp2: the threaded RK4's second buffer */
   casadi_real us[NU > 0 ? NU : 1], dxi[NW]; /* a sample's u, and the controllers' unused dxi */
   casadi_real z1[NY];                       /* a sample's z^1 */
   const casadi_real* x0; /* the runtime inputs: every x_i(0) (N * NX values) ... */
@@ -125,26 +130,114 @@ static int mascot_sim_ctrl(int i, const casadi_real* w, casadi_real* u, casadi_r
   return a->ctrl(k->arg, k->res, k->iw, k->w, 0);
 }
 
+/* agent i's rows of dw = f(t, w): its controller's d xi_i / dt and its plant's dx_i (k->yd already y^d(t)) */
+static int mascot_sim_agent_rhs(int i, casadi_real t, const casadi_real* w, casadi_real* dw, mascot_sim_work* k) {
+  const mascot_net_agent* a = &mascot_net_agents[i];
+  if (mascot_sim_ctrl(i, w, k->u, dw, k)) return 1;
+  k->arg[0] = &t;
+  k->arg[1] = w + a->x_off;
+  k->arg[2] = k->u;
+  k->arg[3] = k->p + a->p_off;
+  k->res[0] = dw + a->x_off;
+  return a->plant(k->arg, k->res, k->iw, k->w, 0);
+}
+
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+/* Threads over the agents (-t THREADS, compiled with -fopenmp): agent i's rows of dw are written by one thread
+ * from w alone, with the same operations in the same order as in one thread, so the result is the same bits for
+ * any number of threads. Thread 0 uses the caller's work; every other thread its own (its scratch and its y^d). */
+#define MASCOT_SIM_MAX_THREADS 64
+static int mascot_sim_threads = 1;
+static mascot_sim_work* mascot_sim_thread_work[MASCOT_SIM_MAX_THREADS];
+
+static int mascot_sim_set_threads(int n) {
+  int j;
+  if (n < 1 || n > MASCOT_SIM_MAX_THREADS) return 1;
+  for (j = 1; j < n; ++j)
+    if (!mascot_sim_thread_work[j] && !(mascot_sim_thread_work[j] = (mascot_sim_work*)calloc(1, sizeof(mascot_sim_work))))
+      return 1;
+  mascot_sim_threads = n;
+  return 0;
+}
+
+static int mascot_sim_rhs_threads(casadi_real t, const casadi_real* w, casadi_real* dw, mascot_sim_work* k) {
+  int bad = 0;
+#pragma omp parallel num_threads(mascot_sim_threads) reduction(|| : bad)
+  {
+    const int me = omp_get_thread_num();
+    mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+    int i;
+    kt->x0 = k->x0;
+    kt->p = k->p;
+    bad = mascot_sim_leader(t, kt) != 0;
+#pragma omp for schedule(static)
+    for (i = 0; i < MASCOT_NET_N; ++i)
+      if (!bad) bad = mascot_sim_agent_rhs(i, t, w, dw, kt) != 0;
+  }
+  return bad;
+}
+#endif
+
 /* dw = f(t, w) */
 static int mascot_sim_rhs(casadi_real t, const casadi_real* w, casadi_real* dw, mascot_sim_work* k) {
   int i;
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+  if (mascot_sim_threads > 1) return mascot_sim_rhs_threads(t, w, dw, k);
+#endif
   if (mascot_sim_leader(t, k)) return 1;
-  for (i = 0; i < MASCOT_NET_N; ++i) {
-    const mascot_net_agent* a = &mascot_net_agents[i];
-    if (mascot_sim_ctrl(i, w, k->u, dw, k)) return 1;
-    k->arg[0] = &t;
-    k->arg[1] = w + a->x_off;
-    k->arg[2] = k->u;
-    k->arg[3] = k->p + a->p_off;
-    k->res[0] = dw + a->x_off;
-    if (a->plant(k->arg, k->res, k->iw, k->w, 0)) return 1;
-  }
+  for (i = 0; i < MASCOT_NET_N; ++i)
+    if (mascot_sim_agent_rhs(i, t, w, dw, k)) return 1;
   return 0;
 }
+
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+/* mascot_sim_step on mascot_sim_threads threads in one parallel region: per stage, each thread takes its agents'
+ * right-hand sides and then the vector update of those agents' own rows (x_i and xi_i: every state is some
+ * agent's) into the next stage's buffer, one barrier per stage (the next stage reads the neighbours' rows);
+ * every value computed as in one thread. */
+static int mascot_sim_step_threads(casadi_real t, casadi_real h, casadi_real* w, mascot_sim_work* k) {
+  const casadi_real h2 = h / 2, h6 = h / 6;
+  casadi_real* const stage[4] = {k->k1, k->k2, k->k3, k->k4};
+  const casadi_real at[4] = {t, t + h2, t + h2, t + h}, to_next[3] = {h2, h2, h};
+  int bad = 0;
+#pragma omp parallel num_threads(mascot_sim_threads) reduction(|| : bad)
+  {
+    const int me = omp_get_thread_num();
+    mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+    int s, i;
+    kt->x0 = k->x0;
+    kt->p = k->p;
+    for (s = 0; s < 4; ++s) {
+      /* stage s reads w, tmp, tmp2, tmp and writes the next stage's input into the other buffer: a thread updating
+       * its rows never overwrites rows another thread still reads in the same stage */
+      const casadi_real* in = s == 0 ? w : s == 2 ? k->tmp2 : k->tmp;
+      casadi_real* next = s == 1 ? k->tmp2 : k->tmp;
+      casadi_real* out = stage[s];
+      bad = bad || mascot_sim_leader(at[s], kt) != 0;
+#pragma omp for schedule(static)
+      for (i = 0; i < MASCOT_NET_N; ++i) {
+        const mascot_net_agent* a = &mascot_net_agents[i];
+        const int lo[2] = {a->x_off, a->xi_off}, n[2] = {MASCOT_NET_NX, a->nxi};
+        int part, j;
+        if (!bad) bad = mascot_sim_agent_rhs(i, at[s], in, out, kt) != 0;
+        for (part = 0; part < 2; ++part)
+          for (j = lo[part]; j < lo[part] + n[part]; ++j) {
+            if (s < 3) next[j] = w[j] + to_next[s] * out[j];
+            else w[j] = w[j] + h6 * (k->k1[j] + 2 * k->k2[j] + 2 * k->k3[j] + k->k4[j]);
+          }
+      }
+    }
+  }
+  return bad;
+}
+#endif
 
 static int mascot_sim_step(casadi_real t, casadi_real h, casadi_real* w, mascot_sim_work* k) {
   const casadi_real h2 = h / 2, h6 = h / 6;
   int j;
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+  if (mascot_sim_threads > 1) return mascot_sim_step_threads(t, h, w, k);
+#endif
   if (mascot_sim_rhs(t, w, k->k1, k)) return 1;
   for (j = 0; j < NW; ++j) k->tmp[j] = w[j] + h2 * k->k1[j];
   if (mascot_sim_rhs(t + h2, k->tmp, k->k2, k)) return 1;
@@ -350,7 +443,19 @@ static int mascot_sim_main(int argc, char** argv) {
   FILE* f;
   work.x0 = mascot_net_x0;
   work.p = mascot_net_p;
-  while (argc >= 3 && (strcmp(argv[1], "-i") == 0 || strcmp(argv[1], "-s") == 0)) {
+  while (argc >= 3 && (strcmp(argv[1], "-i") == 0 || strcmp(argv[1], "-s") == 0 || strcmp(argv[1], "-t") == 0)) {
+    if (argv[1][1] == 't') {
+      const int n = atoi(argv[2]);
+#if defined(_OPENMP)
+      if (mascot_sim_set_threads(n)) {
+#else
+      if (n != 1) {
+#endif
+        fprintf(stderr, "%s: THREADS %s: 1 to 64 threads (and more than 1 only when built with -fopenmp)\n", argv[0],
+                argv[2]);
+        return 2;
+      }
+    }
     if (argv[1][1] == 'i' && mascot_sim_inputs(argv[2])) return 2;
     if (argv[1][1] == 's' && !(mascot_sim_signals = mascot_sim_parse_signals(argv[2]))) {
       fprintf(stderr, "%s: unknown SIGNALS %s (a comma-separated list of w, u, y, yd, z1)\n", argv[0], argv[2]);
@@ -361,7 +466,7 @@ static int mascot_sim_main(int argc, char** argv) {
     argc -= 2;
   }
   if (argc != 2 && (argc < 5 || argc > 10 || argc == 8)) {
-    fprintf(stderr, "usage: %s [-i INPUTS.bin] [-s SIGNALS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS "
+    fprintf(stderr, "usage: %s [-i INPUTS.bin] [-s SIGNALS] [-t THREADS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS "
                     "[RTOL ATOL [METHOD]]]]]\n", argv[0]);
     return 2;
   }
@@ -464,6 +569,9 @@ static int mascot_sim_batch(const char* prog, const char* path) {
     memcpy(mascot_net_x0, x0, sizeof x0);
     memcpy(mascot_net_p, p, sizeof p);
     mascot_sim_signals = MASCOT_SIG_W | MASCOT_SIG_U;
+#if defined(_OPENMP)
+    mascot_sim_threads = 1;
+#endif
     mascot_dp_evals = 0;
     memset(&mascot_ros_last, 0, sizeof mascot_ros_last);
     mascot_sim_bad_component = -1;
