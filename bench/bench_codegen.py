@@ -36,6 +36,8 @@
    time, for the default run and the signals-only run ("η sig"); the time of one evaluation is
    the integration-only RK4 run at the design's step times the RHS share of its operations
    (4 RHS of the RK4 step's operations), per evaluation: η = 1 is all time in the RHS.
+   ``--json``: per case ``ratio`` (best peer / best compiled, end to end) and ``ratio_to_cvodes``
+   (CasADi CVODES at matched accuracy / best compiled, end to end: issue 32's ≥ 3× on the paper example).
    Runtime on 2 shared cores: the paper case about 3 min, --ring1000 about 8 min more (scipy's
    Radau and BDF on 36,000 states), --stiff about 2 min more.
 """
@@ -413,6 +415,8 @@ def compare(design, T: float, label: str, *, ref_h: float, full_c: bool = True, 
            "target": target, "common_accuracy": common, "compiled": c_rows, "peers": p_rows, "peer_info": info,
            "best_compiled": best_c, "best_peer": best_p, "per_method": per_method,
            "ratio": best_p["seconds"] / best_c["seconds"] if best_c and best_p else None,
+           "ratio_to_cvodes": (per_method["casadi cvodes"]["seconds"] / best_c["seconds"]
+                               if best_c and "casadi cvodes" in per_method else None),
            "load_average_end": os.getloadavg()[0], **extra}
     _print_case(res)
     return res
