@@ -55,13 +55,7 @@ static int mascot_auto_run(FILE* f, mascot_sim_header* hd, casadi_real* w, doubl
   int status = 0, stiff = 0, count = 0, calm = 0;
   memset(a, 0, sizeof *a);
   memset(n, 0, sizeof *n);
-  if (mascot_ros_setup(&S)) {
-    fprintf(stderr, "mascot_sim: out of memory for the sparse Jacobian\n");
-    mascot_ros_free(&S);
-    return 3;
-  }
-  mascot_ros_j_nnz = S.nnz;
-  mascot_ros_lu_nnz = S.fnnz;
+  if (mascot_ros_start(&S)) return 3;
   if (mascot_sim_rhs(0, w, dp.k[0], k) || mascot_dp_initial(0, w, dp.k[0], rtol, atol, &h, k, &dp)) status = 3;
   evals = 2;
   if (!status) hd->step = h;

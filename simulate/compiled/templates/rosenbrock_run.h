@@ -2,6 +2,19 @@
 static mascot_ros_counts mascot_ros_last; /* the counts of the last run (reported on exit) */
 static long mascot_ros_lu_nnz = 0, mascot_ros_j_nnz = 0;
 
+/* the sparse Jacobian's pattern and the LU's symbolic fill into S, their sizes for the exit summary; 0, or 3
+ * (the status of mascot_sim.c) when out of memory. Shared by mascot_auto.h. */
+static int mascot_ros_start(mascot_ros_sys* S) {
+  if (mascot_ros_setup(S)) {
+    fprintf(stderr, "mascot_sim: out of memory for the sparse Jacobian\n");
+    mascot_ros_free(S);
+    return 3;
+  }
+  mascot_ros_j_nnz = S->nnz;
+  mascot_ros_lu_nnz = S->fnnz;
+  return 0;
+}
+
 /* the whole run: samples s = 1..samples at s * dt; returns the status of mascot_sim.c (3 also when out of memory) */
 static int mascot_ros_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double dt, long samples, double rtol,
                           double atol, double limit, long progress, const mascot_ros_coef* co, mascot_sim_work* k) {
@@ -12,13 +25,7 @@ static int mascot_ros_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double
   double t = 0, h, done, t_end = (double)samples * dt;
   long s = 1, j;
   int status = 0;
-  if (mascot_ros_setup(&S)) {
-    fprintf(stderr, "mascot_sim: out of memory for the sparse Jacobian\n");
-    mascot_ros_free(&S);
-    return 3;
-  }
-  mascot_ros_j_nnz = S.nnz;
-  mascot_ros_lu_nnz = S.fnnz;
+  if (mascot_ros_start(&S)) return 3;
   if (mascot_sim_rhs(0, w, d.f0, k)) status = 3;
   n->evals = 1;
   if (!status && mascot_dp_select_step(0, w, d.f0, rtol, atol, co->q, &h, k, d.ynew, d.y, d.tmp)) status = 3;
