@@ -24,7 +24,7 @@ from mascot.verify.check import CheckReport, agent_list as _agents, group_terms
 from mascot.design.claims import KNOWN_CLAIMS
 from .mathfmt import expression, matrix, num, num_math, prose, sentence
 
-__all__ = ["report_context", "versions", "assumptions_from_text", "TOOL_CHOICES"]
+__all__ = ["report_context", "versions", "assumptions_from_text", "TOOL_CHOICES", "distinct_topologies", "TOPOLOGY_ROWS"]
 
 #: The tool-wide choices where the paper is silent or ambiguous (see docs/assumptions.md).
 TOOL_CHOICES = [
@@ -192,6 +192,25 @@ def _switching(sw, dw=None) -> dict[str, Any]:
             "min_dwell": num(sw.min_dwell), "text": prose(sentence(text))}
 
 
+#: Above this many intervals the report's Lemma 4 table lists each distinct result once (the schedule figure shows when).
+TOPOLOGY_ROWS = 12
+
+
+def distinct_topologies(topologies: list[dict]) -> list[dict] | None:
+    """Lemma 4 per distinct result over a long schedule (None when it has at most :data:`TOPOLOGY_ROWS` intervals):
+    the first interval's start, how many intervals, and the figures."""
+    if len(topologies) <= TOPOLOGY_ROWS:
+        return None
+    rows: dict[tuple, dict] = {}
+    for t in topologies:
+        key = (bool(t["positive_definite"]), t["lambda_min"], t["lambda_max_delta"])
+        if key not in rows:
+            rows[key] = {"first": num(t["start"]), "count": 0, "pd": key[0], "lambda_min": num(t["lambda_min"]),
+                         "lmd": num(t["lambda_max_delta"])}
+        rows[key]["count"] += 1
+    return list(rows.values())
+
+
 def _check(report: CheckReport) -> dict[str, Any]:
     lem = report.lemma4
     observers: dict[int, dict[str, Any]] = {}
@@ -285,6 +304,7 @@ def _check(report: CheckReport) -> dict[str, Any]:
             {"start": num(t["start"]), "end": "end" if t["end"] is None else num(t["end"]),
              "pd": bool(t["positive_definite"]), "lambda_min": num(t["lambda_min"]),
              "lmd": num(t["lambda_max_delta"])} for t in report.topologies],
+        "topologies_distinct": distinct_topologies(report.topologies),
         "conditions": list(conds.values()),
         "terms": terms,
         "bounds": bounds,

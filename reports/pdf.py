@@ -26,6 +26,7 @@ from mascot.design.values import describe
 from mascot.verify.check import check_design
 from .context import report_context
 from .graph_figure import draw_graph
+from .schedule_figure import draw_schedule
 
 __all__ = ["build_report", "report_date", "report_timestamp", "MAX_EPOCH"]
 
@@ -105,6 +106,9 @@ def build_report(
     with tempfile.TemporaryDirectory(prefix="mascot-report-") as tmp:
         work = Path(tmp)
         figures = {"graph": draw_graph(design.graph.adjacency, design.graph.pinning, work / "graph.png").name}
+        if report.switching is not None and report.switching.schedule:  # the mode sequence (docs/check.md §5b)
+            horizon = max(design.simulation.t_final, *(e for _, e, _ in report.switching.schedule if e < float("inf")))
+            figures["schedule"] = draw_schedule(report.switching, horizon, work / "schedule.png").name
         sim = simulation(work) if simulation else None
         syn = synthesis(work) if synthesis else None
         gen = codegen(work) if codegen else None

@@ -155,11 +155,22 @@ vanish to #lem.residual. #ok(lem.identity)
     rate (#sw.rates), a switch multiplies V by at most $mu = #sw.mu$ (the largest jump factor of the
     coordinates), and with $kappa = #sw.kappa$ the average dwell time must exceed $ln mu \/ kappa = #sw.required$ s
     (the schedule's shortest dwell: #sw.min_dwell s). #rich(sw.text)
+    #if "schedule" in data.figures [
+      #figure(image(data.figures.schedule, width: 100%),
+        caption: [The graph in force over time (the bars) and every switch (the grey lines); each graph's rate on the left.])
+    ]
   ] else [
     Theorem 1 assumes a fixed graph, so the verdict below is for the fault-free one.
   ]
-  #table(columns: 5, [*from (s)*], [*to (s)*], [*positive definite*], [$lambda_min$], [$lambda_max (Delta)$],
-    ..chk.topologies.map(t => (t.start, t.end, ok(t.pd), t.lambda_min, t.lmd)).flatten())
+  #if chk.topologies_distinct != none [
+    Lemma 4 over the schedule's #chk.topologies.len() intervals, one row per distinct result (graphs with the same
+    spectrum share a row; the figure shows which graph is in force when):
+    #table(columns: 5, [*first from (s)*], [*intervals*], [*positive definite*], [$lambda_min$], [$lambda_max (Delta)$],
+      ..chk.topologies_distinct.map(t => (t.first, str(t.count), ok(t.pd), t.lambda_min, t.lmd)).flatten())
+  ] else [
+    #table(columns: 5, [*from (s)*], [*to (s)*], [*positive definite*], [$lambda_min$], [$lambda_max (Delta)$],
+      ..chk.topologies.map(t => (t.start, t.end, ok(t.pd), t.lambda_min, t.lmd)).flatten())
+  ]
 ]
 
 // ---------------------------------------------------------------- 4. observers
