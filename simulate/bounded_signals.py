@@ -19,6 +19,8 @@ import numpy as np
 
 from mascot.symbolic.bounded_signals import Signal
 
+from .compiled.function_cache import mapped
+
 __all__ = ["Signal", "bounded_signals", "BoundsAlongRun", "check_bounds_along", "run_maxima"]
 
 
@@ -74,7 +76,7 @@ def run_maxima(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> dict[str, tu
     fun = ca.Function("mascot_bounded_signals_all", [ts, ws],
                       [ca.vertcat(*[ca.sqrt(s.norm2) for s in signals])]).expand()
     with np.errstate(all="ignore"):
-        vals = np.asarray(fun.map(len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)
+        vals = np.asarray(mapped(fun, len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)
     out: dict[str, tuple[float, int]] = {}
     for j, s in enumerate(signals):
         key = _KEY[s.kind][1] + ("" if s.kind in _SCALAR else f"[{s.subsystem}]")
@@ -100,7 +102,7 @@ def check_bounds_along(design, loop, lyap, t: np.ndarray, w: np.ndarray) -> Boun
     fun = ca.Function("mascot_bounded_signals", [ts, ws],
                       [ca.vertcat(*[ca.sqrt(s.norm2) for s, _, _ in chosen])]).expand()  # SX: see run_maxima
     with np.errstate(all="ignore"):
-        vals = np.asarray(fun.map(len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)  # (signals, K)
+        vals = np.asarray(mapped(fun, len(t))(np.asarray(t)[None, :], np.asarray(w).T), dtype=float)  # (signals, K)
     bounds = np.array([b for _, b, _ in chosen])[:, None]
     over = ~(vals <= bounds)  # NaN counts as over
     worst = {key: float(np.nanmax(vals[j] / bounds[j, 0])) for j, (_, _, key) in enumerate(chosen)}

@@ -1,7 +1,8 @@
 r"""Audit of Theorem 1's inequality V̇ ≤ −κV + M (77) along a simulated trajectory.
 
 :func:`audit` evaluates V of (68), its components and V̇ (from
-:func:`mascot.symbolic.lyapunov.lyapunov_terms`) on every sample with ``Function.map``
+:func:`mascot.symbolic.lyapunov.lyapunov_terms`) on every sample with ``Function.map`` (compiled C
+for long runs, :func:`.compiled.function_cache.mapped`)
 (:func:`run_audit`: on every k-th sample of a run beyond :data:`AUDIT_WORK`), and
 :func:`audit_values` (pure numpy, also usable on its own) compares V̇ with the bound
 −κV + M for each κ given (the printed κ of (77) and the rigorous rate of
@@ -29,6 +30,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mascot.symbolic.lyapunov import TERM_NAMES, LyapunovFunctions
+
+from .compiled.function_cache import mapped
 
 __all__ = ["BoundCheck", "LyapunovAudit", "audit", "audit_values", "violation_intervals", "summary", "run_audit"]
 
@@ -188,7 +191,7 @@ def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | 
         raise ValueError(f"w must have shape ({t.size}, {lyap.size}); found {w.shape}")
     K = t.size
     with np.errstate(all="ignore"):
-        *out, Vdot = (np.array(v).ravel() for v in _evaluator(lyap).map(K)(t[None, :], w.T))
+        *out, Vdot = (np.array(v).ravel() for v in mapped(_evaluator(lyap), K)(t[None, :], w.T))
     comps = dict(zip(TERM_NAMES[:-1], out[:-1]))
     return audit_values(t, out[-1], Vdot, kappa, kappa_rigorous, M, M_rigorous=M_rigorous, components=comps,
                         atol=atol)
