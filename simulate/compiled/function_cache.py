@@ -4,7 +4,7 @@ The Lyapunov audit and the bounded-signal checks map one SX Function over every 
 run (``Function.map``). On the paper example's 20,001 samples the audit's Function (about
 5,200 instructions) takes 1.09 s in the virtual machine and 0.50 s compiled (gcc -O1, the same
 values). :func:`mapped` compiles a Function when its work (samples × instructions) is above
-:data:`COMPILE_WORK` and a C compiler is found: CasADi's CodeGenerator writes its C, the
+:data:`COMPILE_WORK`, it is small enough to compile quickly (:data:`MAX_INSTRUCTIONS`) and a C compiler is found: CasADi's CodeGenerator writes its C, the
 shared library is built once into the cache folder (``functions/<name>-<key>.so``, keyed by
 the C text, the compiler, the flags and CasADi's version) and loaded with ``casadi.external``.
 Below the threshold, without a compiler, or when the build fails, it is the virtual machine's
@@ -19,10 +19,13 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-__all__ = ["mapped", "COMPILE_WORK", "FUNCTION_CFLAGS"]
+__all__ = ["mapped", "COMPILE_WORK", "MAX_INSTRUCTIONS", "FUNCTION_CFLAGS"]
 
 #: Samples × instructions from which a mapped Function is compiled (the paper example's audit: 1e8).
 COMPILE_WORK = 2e7
+#: Functions above this many instructions stay in the virtual machine: their C would take gcc minutes (the audit
+#: of the 1000-agent ring, about 1.3e6 instructions, is tens of MB of C; the paper example's 5,170 compile in 1 s).
+MAX_INSTRUCTIONS = 50_000
 #: No fused multiply-add, so that the compiled values are those of the virtual machine's operations.
 FUNCTION_CFLAGS = ("-O1", "-fPIC", "-shared", "-ffp-contract=off")
 
@@ -62,7 +65,8 @@ def _library(fun) -> Path | None:
 
 
 def mapped(fun, samples: int, *, work: float = COMPILE_WORK):
-    """``fun.map(samples)``, evaluated by compiled C when samples × instructions ≥ ``work`` (module notes).
+    """``fun.map(samples)``, evaluated by compiled C when samples × instructions ≥ ``work`` and the Function has at
+    most :data:`MAX_INSTRUCTIONS` instructions (module notes).
 
     Parameters
     ----------
@@ -83,7 +87,7 @@ def mapped(fun, samples: int, *, work: float = COMPILE_WORK):
         size = int(fun.n_instructions())
     except RuntimeError:  # an MX Function: not worth compiling here
         size = 0
-    if samples * size >= work:
+    if samples * size >= work and size <= MAX_INSTRUCTIONS:
         lib = _library(fun)
         if lib is not None:
             return ca.external(fun.name(), str(lib)).map(samples)

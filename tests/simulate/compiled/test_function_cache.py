@@ -61,3 +61,16 @@ def test_the_audit_function_of_the_paper_example(tmp_path, monkeypatch) -> None:
     T = rng.uniform(0, 20, (1, K))
     W = np.asarray(loop.w0, dtype=float)[:, None] + 1e-2 * rng.standard_normal((loop.size, K))
     _agree(mapped(f, K, work=0)(T, W), f.map(K)(T, W))
+
+
+def test_a_huge_function_stays_in_the_virtual_machine(tmp_path, monkeypatch) -> None:
+    from mascot.simulate.compiled.function_cache import MAX_INSTRUCTIONS
+
+    monkeypatch.setenv("MASCOT_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 50)
+    e = x
+    while ca.Function("probe", [x], [e]).n_instructions() <= MAX_INSTRUCTIONS:
+        e = ca.sin(e) + x
+    f = ca.Function("mascot_test_huge", [x], [ca.sum1(e)])
+    mapped(f, 10, work=0)(np.zeros((50, 10)))
+    assert not (tmp_path / "functions").exists()
