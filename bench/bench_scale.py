@@ -27,7 +27,7 @@ ratio to the N = 4 baseline measured in the same run.
    the peak resident memory of the process tree (sampled every 0.1 s from /proc, the sum
    over the command and its children) against 1.5 GB, and the number of files written.
 
-5. Both cores (issue 32, ``--threads`` alone): the compiled RK4 at 1 and 2 threads (``mascot_sim -t``)
+5. Both cores (issue 32, ``--threads`` alone): the compiled RK4 and rk45 at 1 and 2 threads (``mascot_sim -t``)
    for N = 20, 100, 1000 over 1000/N x 0.5 s, alternated, best of 3, the ratio and whether the runs are
    the same bits.
 
@@ -279,9 +279,10 @@ def _print_cli(rows: list[dict]) -> None:
 
 
 def bench_threads(Ns=(20, 100, 1000), T1000: float = 0.5, repeats: int = 3) -> list[dict]:
-    """Part 5 (issue 32, both cores): the compiled RK4 alone (run_simulator, samples every 0.1 s) at 1 and 2
-    threads, alternated, best of ``repeats`` each; the horizon scaled as 1000/N x ``T1000``; and whether the two
-    runs are the same bits."""
+    """Part 5 (issue 32, both cores): the compiled RK4 and rk45 (rtol 1e-8) alone (run_simulator, samples every
+    0.1 s) at 1 and 2 threads, alternated, best of ``repeats`` each; the horizon scaled as 1000/N x ``T1000`` (rk45:
+    4 times that); and
+    whether the two runs are the same bits."""
     import numpy as np
 
     from mascot.design.loader import loads_design
@@ -299,17 +300,22 @@ def bench_threads(Ns=(20, 100, 1000), T1000: float = 0.5, repeats: int = 3) -> l
             h = d.simulation.step
             every = int(round(0.1 / h))
             n = int(round(T / (every * h)))
-            best, w = {}, {}
-            for _ in range(repeats):
-                for th in (1, 2):
-                    t0 = time.perf_counter()
-                    raw, _ = run_simulator(exe, Path(tmp) / f"t{th}.bin", h, every, n, inputs=inp, threads=th)
-                    best[th] = min(best.get(th, float("inf")), time.perf_counter() - t0)
-                    w[th] = raw.w
-        rows.append({"N": N, "T": T, "one": best[1], "two": best[2], "ratio": best[1] / best[2],
-                     "same_bits": bool(np.array_equal(w[1], w[2])), "load": os.getloadavg()[0]})
-        print(f"  N = {N:5d}, {T:g} s: 1 thread {best[1]:.2f} s, 2 threads {best[2]:.2f} s, "
-              f"{rows[-1]['ratio']:.2f}x, same bits: {rows[-1]['same_bits']}", flush=True)
+            for method in ("rk4", "rk45"):
+                kw = {} if method == "rk4" else {"rtol": 1e-8, "atol": 1e-10, "method": "rk45"}
+                runs = n if method == "rk4" else 4 * n  # rk45 is about 8x faster: 4x the horizon, so start-up is small
+                best, w = {}, {}
+                for _ in range(repeats):
+                    for th in (1, 2):
+                        t0 = time.perf_counter()
+                        raw, _ = run_simulator(exe, Path(tmp) / f"t{th}.bin", h, every, runs, inputs=inp,
+                                               threads=th, **kw)
+                        best[th] = min(best.get(th, float("inf")), time.perf_counter() - t0)
+                        w[th] = raw.w
+                rows.append({"N": N, "T": T * runs / n, "method": method, "one": best[1], "two": best[2],
+                             "ratio": best[1] / best[2], "same_bits": bool(np.array_equal(w[1], w[2])),
+                             "load": os.getloadavg()[0]})
+                print(f"  N = {N:5d}, {T * runs / n:g} s, {method:4s}: 1 thread {best[1]:.2f} s, 2 threads {best[2]:.2f} s, "
+                      f"{rows[-1]['ratio']:.2f}x, same bits: {rows[-1]['same_bits']}", flush=True)
     return rows
 
 
@@ -325,7 +331,7 @@ def main(argv=None):
     print(f"python {sys.version.split()[0]}, casadi {casadi.__version__}, numpy {numpy.__version__}; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
     if args.threads:
-        print("5. both cores: the compiled RK4 (samples every 0.1 s) at 1 and 2 threads, best of 3 alternated")
+        print("5. both cores: the compiled RK4 and rk45 (samples every 0.1 s) at 1 and 2 threads, best of 3 alternated")
         bench_threads()
         print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
         return

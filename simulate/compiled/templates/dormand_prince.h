@@ -68,6 +68,53 @@ static int mascot_dp_initial(double t, const casadi_real* w, const casadi_real* 
   return mascot_dp_select_step(t, w, f, rtol, atol, 5, h, k, d->ynew, d->y, d->k[1]);
 }
 
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+/* mascot_dp_stages on mascot_sim_threads threads, in one parallel region: per stage each thread takes its agents'
+ * right-hand sides and then those agents' own rows of the next stage's argument, into the other of two buffers
+ * (the neighbours still read this stage's); one barrier per stage. The last argument, the 5th-order solution, lands
+ * in d->ynew. The scaled errors are written per row and summed after the region in row order, as on one thread:
+ * the same bits for any number of threads. */
+static int mascot_dp_stages_threads(double t, double hh, const casadi_real* w, double rtol, double atol,
+                                    mascot_sim_work* k, mascot_dp_work* d) {
+  static casadi_real other[NW];
+  int bad = 0;
+#pragma omp parallel num_threads(mascot_sim_threads) reduction(|| : bad)
+  {
+    const int me = omp_get_thread_num();
+    mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+    int s, i;
+    kt->x0 = k->x0;
+    kt->p = k->p;
+    for (s = 0; s < 7; ++s) { /* s = 0: only stage 1's argument (k[0] = f(t, w) is known) */
+      casadi_real* in = (s % 2 == 1) ? other : d->ynew; /* stage s's argument: 1, 3, 5 in other; 2, 4, 6 in ynew */
+      casadi_real* next = (s % 2 == 1) ? d->ynew : other;
+      const double ts = s == 6 ? t + hh : t + mascot_dp_c[s] * hh;
+      if (s > 0) bad = bad || mascot_sim_leader(ts, kt) != 0;
+#pragma omp for schedule(static)
+      for (i = 0; i < MASCOT_NET_N; ++i) {
+        const mascot_net_agent* a = &mascot_net_agents[i];
+        const int lo[2] = {a->x_off, a->xi_off}, n[2] = {MASCOT_NET_NX, a->nxi};
+        int part, j, l;
+        if (s > 0 && !bad) bad = mascot_sim_agent_rhs(i, ts, in, d->k[s], kt) != 0;
+        for (part = 0; part < 2; ++part)
+          for (j = lo[part]; j < lo[part] + n[part]; ++j) {
+            if (s < 6) { /* the argument of stage s + 1 */
+              double acc = 0;
+              for (l = 0; l < s + 1; ++l) acc += mascot_dp_a[s + 1][l] * d->k[l][j];
+              next[j] = w[j] + hh * acc;
+            } else { /* the scaled error of the step (ynew is the 5th-order solution: stage 6's argument) */
+              double e = 0, sc = atol + rtol * (fabs(w[j]) > fabs(d->ynew[j]) ? fabs(w[j]) : fabs(d->ynew[j]));
+              for (l = 0; l < 7; ++l) e += mascot_dp_e[l] * d->k[l][j];
+              d->y[j] = hh * e / sc;
+            }
+          }
+      }
+    }
+  }
+  return bad;
+}
+#endif
+
 /* one accepted step from (t, w, f = k[0]) of size at most *h; sets *hd to the step done */
 static int mascot_dp_step(double t, double t_end, casadi_real* w, double rtol, double atol, double* h,
                           double* done, mascot_sim_work* k, mascot_dp_work* d, long* evals) {
@@ -77,19 +124,27 @@ static int mascot_dp_step(double t, double t_end, casadi_real* w, double rtol, d
     if (t + hh > t_end) hh = t_end - t;
     if (hh < 10 * (nextafter(t, INFINITY) - t)) return 1; /* step too small */
     tn = t + hh;
-    for (s = 1; s < 7; ++s) {
-      for (j = 0; j < NW; ++j) {
-        double acc = 0;
-        for (l = 0; l < s; ++l) acc += mascot_dp_a[s][l] * d->k[l][j];
-        d->ynew[j] = w[j] + hh * acc;
+#if defined(_OPENMP) && !defined(MASCOT_SIM_LIBRARY)
+    if (mascot_sim_threads > 1) {
+      if (mascot_dp_stages_threads(t, hh, w, rtol, atol, k, d)) return 1;
+      *evals += 6;
+    } else
+#endif
+    {
+      for (s = 1; s < 7; ++s) {
+        for (j = 0; j < NW; ++j) {
+          double acc = 0;
+          for (l = 0; l < s; ++l) acc += mascot_dp_a[s][l] * d->k[l][j];
+          d->ynew[j] = w[j] + hh * acc;
+        }
+        if (mascot_sim_rhs(s == 6 ? tn : t + mascot_dp_c[s] * hh, d->ynew, d->k[s], k)) return 1;
+        ++*evals;
       }
-      if (mascot_sim_rhs(s == 6 ? tn : t + mascot_dp_c[s] * hh, d->ynew, d->k[s], k)) return 1;
-      ++*evals;
-    }
-    for (j = 0; j < NW; ++j) { /* error estimate, scaled, into y (w is still the old state) */
-      double e = 0, sc = atol + rtol * (fabs(w[j]) > fabs(d->ynew[j]) ? fabs(w[j]) : fabs(d->ynew[j]));
-      for (l = 0; l < 7; ++l) e += mascot_dp_e[l] * d->k[l][j];
-      d->y[j] = hh * e / sc;
+      for (j = 0; j < NW; ++j) { /* error estimate, scaled, into y (w is still the old state) */
+        double e = 0, sc = atol + rtol * (fabs(w[j]) > fabs(d->ynew[j]) ? fabs(w[j]) : fabs(d->ynew[j]));
+        for (l = 0; l < 7; ++l) e += mascot_dp_e[l] * d->k[l][j];
+        d->y[j] = hh * e / sc;
+      }
     }
     err = 0;
     for (j = 0; j < NW; ++j) err += d->y[j] * d->y[j];
