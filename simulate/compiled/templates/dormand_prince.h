@@ -80,11 +80,8 @@ static int mascot_dp_stages_threads(double t, double hh, const casadi_real* w, d
   int bad = 0;
 #pragma omp parallel num_threads(mascot_sim_threads) reduction(|| : bad)
   {
-    const int me = omp_get_thread_num();
-    mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+    mascot_sim_work* kt = mascot_sim_my_work(k);
     int s, i;
-    kt->x0 = k->x0;
-    kt->p = k->p;
     for (s = 0; s < 7; ++s) { /* s = 0: only stage 1's argument (k[0] = f(t, w) is known) */
       casadi_real* in = (s % 2 == 1) ? other : d->ynew; /* stage s's argument: 1, 3, 5 in other; 2, 4, 6 in ynew */
       casadi_real* next = (s % 2 == 1) ? d->ynew : other;

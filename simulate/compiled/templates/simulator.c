@@ -160,15 +160,21 @@ static int mascot_sim_set_threads(int n) {
   return 0;
 }
 
+/* inside a parallel region: this thread's work (thread 0 the caller's), reading the caller's runtime inputs */
+static mascot_sim_work* mascot_sim_my_work(mascot_sim_work* k) {
+  const int me = omp_get_thread_num();
+  mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+  kt->x0 = k->x0;
+  kt->p = k->p;
+  return kt;
+}
+
 static int mascot_sim_rhs_threads(casadi_real t, const casadi_real* w, casadi_real* dw, mascot_sim_work* k) {
   int bad = 0;
 #pragma omp parallel num_threads(mascot_sim_threads) reduction(|| : bad)
   {
-    const int me = omp_get_thread_num();
-    mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+    mascot_sim_work* kt = mascot_sim_my_work(k);
     int i;
-    kt->x0 = k->x0;
-    kt->p = k->p;
     bad = mascot_sim_leader(t, kt) != 0;
 #pragma omp for schedule(static)
     for (i = 0; i < MASCOT_NET_N; ++i)
@@ -202,11 +208,8 @@ static int mascot_sim_step_threads(casadi_real t, casadi_real h, casadi_real* w,
   int bad = 0;
 #pragma omp parallel num_threads(mascot_sim_threads) reduction(|| : bad)
   {
-    const int me = omp_get_thread_num();
-    mascot_sim_work* kt = me == 0 ? k : mascot_sim_thread_work[me];
+    mascot_sim_work* kt = mascot_sim_my_work(k);
     int s, i;
-    kt->x0 = k->x0;
-    kt->p = k->p;
     for (s = 0; s < 4; ++s) {
       /* stage s reads w, tmp, tmp2, tmp and writes the next stage's input into the other buffer: a thread updating
        * its rows never overwrites rows another thread still reads in the same stage */
