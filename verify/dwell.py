@@ -101,7 +101,8 @@ def dwell_certificate(design: Design, *, check, tau: float | None = None, switch
     tau : float, optional
         The dwell time to certify (the level and bounds are for it); default τ_min.
     switching : SwitchingCertificate, optional
-        The design's schedule certificate: its checked modes are reused.
+        The design's schedule certificate: its checked modes, its jump factors and its levels' suprema are
+        reused (the same computations of the same modes).
     progress : callable(str), optional
 
     Returns
@@ -128,13 +129,23 @@ def dwell_certificate(design: Design, *, check, tau: float | None = None, switch
         return refuse(gap)
     kappa = min(m.kappa for m in modes)
     say(f"dwell time: the jump factors between every pair of {len(modes)} graphs")
-    coords = {m.index: mode_coordinates(m) for m in modes}
+    known = {} if switching is None else {(a, b): mu for a, b, mu in switching.jumps}
+    coords: dict = {}
+
+    def factor(a, b) -> float:
+        if (a.index, b.index) in known:
+            return known[(a.index, b.index)]
+        for m in (a, b):
+            if m.index not in coords:
+                coords[m.index] = mode_coordinates(m)
+        return jump_factor(coords[a.index], coords[b.index])
+
     try:
-        mu = max([1.0, *(jump_factor(coords[a.index], coords[b.index]) for a in modes for b in modes if a is not b)])
+        mu = max([1.0, *(factor(a, b) for a in modes for b in modes if a is not b)])
     except ValueError as exc:
         return refuse(f"no jump factor: {exc}", kappa=kappa)
-    first = modes[schedule[0][2] - 1]
-    lv = level_suprema(modes, first)
+    levels = None if switching is None else switching.levels
+    lv = levels if levels is not None else level_suprema(modes, modes[schedule[0][2] - 1])
     taus = _tau_of_levels(mu, kappa, lv.V0, lv.grid, lv.M)
     tau_min = float(np.min(taus))
     base = dict(mu=mu, kappa=kappa, tau_min=tau_min, V0=lv.V0)

@@ -108,6 +108,8 @@ class SwitchingCertificate:
     seconds: float = 0.0
     tried: tuple[tuple[float, int, float | None], ...] = field(default_factory=tuple)
     """(τ_a, N₀, the smallest level p that works or None) for every τ_a tried."""
+    levels: Any = field(default=None, repr=False)
+    """The :class:`LevelSuprema` computed (None when refused before them): reused by :mod:`.dwell`."""
 
     def to_json(self) -> dict:
         num = (lambda x: None if x is None or not math.isfinite(float(x)) else float(x))
@@ -287,6 +289,7 @@ def switching_certificate(design: Design, *, check, progress: Callable[[str], No
     say("switching: the suprema of every graph's signals over the levels")
     lv = level_suprema(modes, modes[schedule[0][2] - 1])
     models, V0, grid, Ms = lv.models, lv.V0, lv.grid, lv.M
+    base["levels"] = lv
     taus = [math.inf] + [required * (1 + 2.0 ** k) for k in TAU_STEPS] if required > 0 else [math.inf]
     if required < min_dwell < math.inf:  # τ_a = the shortest dwell: N₀ = 1 (every gap is at least τ_a), so this
         taus.append(min_dwell)            # schedule is never worse off than in the dwell-time class of §5c
