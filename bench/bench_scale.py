@@ -207,7 +207,12 @@ def _print(chk_id, chk_het, sim, hl, T) -> None:
     print(f"target < 60 s: {'MET' if met else 'NOT MET'} (diverged: {hl['diverged']})")
 
 
-CLI_BUDGETS = {"simulate": (30.0, 1.5), "report": (60.0, None), "check": (5.0, None)}
+CLI_BUDGETS = {"simulate": (30.0, 1.5), "report": (60.0, None), "check": (5.0, None),
+               "simulate 20 s": (90.0, 1.5), "report 20 s": (180.0, None)}
+#: The paper's horizon at 1000 agents (issue 32). The run with the observer keeps every state for the
+#: Lyapunov audit (5.8 GB at 20 s: refused, with the fix named), and RK4 at the design's step takes about
+#: 140 s a run, so these runs use the adaptive Dormand-Prince and no audit.
+TWENTY = ["--t-final", "20", "--no-lyapunov", "--method", "rk45"]
 
 
 def _tree_rss(root: int) -> int:
@@ -255,18 +260,23 @@ def bench_cli() -> list[dict]:
         cwd = Path(tmp)
         design = str(EXAMPLE)
         run_cli(["simulate", design, "--backend", "c", "--out", "warm", "--quiet"], cwd)  # fills the build cache
+        long = cwd / "ring20.toml"  # the same design over the paper's 20 s, for the report (it has no --t-final)
+        long.write_text(EXAMPLE.read_text().replace("t_final = 1.0", "t_final = 20.0"))
         for name, args in (("simulate", ["simulate", design, "--backend", "c", "--out", "run", "--quiet"]),
                            ("report", ["report", design, "--backend", "c", "-o", "ring.pdf", "--quiet"]),
-                           ("check", ["check", design, "--json"])):
+                           ("check", ["check", design, "--json"]),
+                           ("simulate 20 s", ["simulate", design, "--backend", "c", "--out", "run20", "--quiet", *TWENTY]),
+                           ("report 20 s", ["report", str(long), "--backend", "c", "-o", "ring20.pdf", "--quiet"])):
             print(f"  {name} ...", flush=True)
             r = run_cli(args, cwd)
-            files = sum(1 for _ in (cwd / "run").iterdir()) if name == "simulate" and (cwd / "run").exists() else None
+            folder = {"simulate": cwd / "run", "simulate 20 s": cwd / "run20"}.get(name)
+            files = sum(1 for _ in folder.iterdir()) if folder is not None and folder.exists() else None
             rows.append({"command": name, **r, "files": files, "load": os.getloadavg()[0]})
     return rows
 
 
 def _print_cli(rows: list[dict]) -> None:
-    print("\n4. through the CLI, examples/uav_ring1000.toml (1000 agents, 36 000 states, 1 s at 1e-4), C backend")
+    print("\n4. through the CLI, examples/uav_ring1000.toml (1000 agents, 36 000 states, 1 s at 1e-4; and 20 s), C backend")
     print("| command | wall | budget | peak memory (tree) | budget | files | exit | load after |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
@@ -276,6 +286,10 @@ def _print_cli(rows: list[dict]) -> None:
         print(f"| mascot {r['command']} | {r['wall']:.1f} s | {wb:g} s {ok_w} | {r['peak'] / 1e9:.2f} GB | "
               f"{'' if mb is None else f'{mb:g} GB {ok_m}'} | {r['files'] if r['files'] is not None else ''} | "
               f"{r['code']} | {r['load']:.2f} |")
+    for r in rows:
+        if r["code"] != 0:
+            print(f"  mascot {r['command']} exit {r['code']}: {r['stderr'][0]}")
+    print(f"  (the 20 s runs: {' '.join(TWENTY)}; the report's design is the example with t_final = 20)")
 
 
 def bench_threads(Ns=(20, 100, 1000), T1000: float = 0.5, repeats: int = 3) -> list[dict]:

@@ -465,12 +465,17 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
         "" if loop.observer else ", no observer")
     from mascot.simulate.agent_selection import ShownAgent
 
+    from mascot.simulate.figure_samples import figure_samples
+
     shown = [ShownAgent(a["agent"] - 1, a["why"]) for a in summary.get("figure_agents") or []] or None
+    with screen.phase("taking the figures' samples"):  # the drawn agents and the bands: small, one pass each
+        res = figure_samples(res, None if shown is None else [a.index for a in shown], metrics)
+        comparison = None if comparison is None else figure_samples(comparison, res.agents)
     args = (out, res, comparison, title, design.system.model, bands, metrics.window, shown, metrics)
     figures_task = None
     try:
         if figures is not None:
-            figures.submit(out, res, comparison, *args[3:])
+            figures.submit(*args)
             figures_task = screen.start("drawing the figures (second process)")
             try:
                 from mascot.simulate.lyapunov_audit import run_audit

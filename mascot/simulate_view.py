@@ -11,6 +11,29 @@ def _fmt(x, digits: int = 4) -> str:
     return "—" if x is None else f"{x:.{digits}g}".replace("-", "−")
 
 
+def _shown_agents(summary: dict, n: int) -> list[tuple[int, str]]:
+    """(0-based agent, why) of the table: every agent up to five, else the figures' agents."""
+    drawn = summary.get("figure_agents") or []
+    if n <= 5 or not drawn:
+        return [(i, "") for i in range(n)]
+    return [(a["agent"] - 1, a["why"]) for a in drawn if 0 < a["agent"] <= n]
+
+
+def _across_agents(metrics: dict) -> str:
+    """One line of the percentiles across all agents of the final errors (% of A)."""
+    import numpy as np
+
+    parts = []
+    for what, key in (("tracking", "tracking_error_final_percent"), ("consensus", "consensus_error_final_percent")):
+        v = np.array([np.nan if x is None else x for x in metrics[key]], dtype=float)
+        finite = v[np.isfinite(v)]
+        if finite.size:
+            q = np.percentile(finite, [50, 90, 100])
+            parts.append(f"{what} median {_fmt(q[0])} %, 90 % {_fmt(q[1])} %, max {_fmt(q[2])} % of A"
+                         + (f" ({v.size - finite.size} not finite)" if finite.size < v.size else ""))
+    return f"across all {len(metrics['tracking_error_final'])} agents, final errors: " + "; ".join(parts)
+
+
 def print_simulate(summary: dict, console=None) -> None:
     """Print the summary of ``mascot simulate`` as rich tables."""
     from rich.console import Console
@@ -35,13 +58,21 @@ def print_simulate(summary: dict, console=None) -> None:
         m = run["metrics"]
         t = Table(title=f"final window t ∈ [{_fmt(m['window'][0])}, {_fmt(m['window'][1])}] s, "
                         f"leader amplitude A = {_fmt(m['amplitude'])}")
+        rows = list(zip(m["tracking_error_final"], m["tracking_error_final_percent"], m["consensus_error_final"],
+                        m["consensus_error_final_percent"], m["peak_input"]))
+        shown = _shown_agents(summary, len(rows))
+        some = len(shown) < len(rows)
+        if some:
+            t.caption = f"{len(shown)} of {len(rows)} agents: those the figures draw; metrics.json has every agent"
         for col in ("agent", "|y − y^d| max", "% of A", "|z¹| max", "% of A", "peak |u| (whole run)"):
             t.add_column(col, justify="right")
-        for i, row in enumerate(zip(m["tracking_error_final"], m["tracking_error_final_percent"],
-                                    m["consensus_error_final"], m["consensus_error_final_percent"],
-                                    m["peak_input"]), start=1):
-            t.add_row(str(i), *(_fmt(v) for v in row))
+        if some and run is summary:
+            t.add_column("drawn as")
+        for i, why in shown:
+            t.add_row(str(i + 1), *(_fmt(v) for v in rows[i]), *([why] if some and run is summary else []))
         con.print(t)
+        if len(shown) < len(rows):
+            con.print(_across_agents(m))
     sw = summary.get("switching")
     if sw and sw.get("verdict"):
         con.print(f"Switching schedule (docs/check.md §5b; mascot check of the design): {sw['verdict']}"

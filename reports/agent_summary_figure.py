@@ -9,7 +9,8 @@ Drawn when the per-agent figures show only some agents (:mod:`mascot.simulate.ag
   over the agents, with the claimed bound when there is one.
 
 The statistics are those of :func:`~mascot.simulate.agent_selection.error_bands` and
-:func:`~mascot.simulate.agent_selection.agent_statistics`, computed from every sample;
+:func:`~mascot.simulate.agent_selection.agent_statistics`, computed from every sample
+(:func:`mascot.simulate.figure_samples.figure_samples`, one streamed pass over the run);
 only the drawing is decimated (:func:`.decimate.envelope`).
 """
 
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mascot.simulate.agent_selection import error_bands
+from mascot.simulate.figure_samples import figure_samples
 
 __all__ = ["draw_agent_summary"]
 
@@ -72,8 +73,9 @@ def draw_agent_summary(path: Path, result, metrics, bands: dict[str, float] | No
     ----------
     path : Path
         The file to write.
-    result : SimulationResult
-        The run (all agents).
+    result : SimulationResult or FigureSamples
+        The run (all agents), or its samples for the figures with the bands
+        (:func:`mascot.simulate.figure_samples.figure_samples` with ``metrics``).
     metrics : Metrics
         Its final-window metrics (:func:`mascot.simulate.metrics.compute_metrics`).
     bands : dict, optional
@@ -87,16 +89,18 @@ def draw_agent_summary(path: Path, result, metrics, bands: dict[str, float] | No
     from .decimate import envelope
 
     bands = bands or {}
-    t = result.t
-    series = [("tracking", "max_j |y_ij − yᵈ_j|", result.y - result.yd[:, None, :], metrics.tracking_error_final,
+    samples = figure_samples(result, (), metrics)
+    res = samples.result
+    t = res.t
+    series = [("tracking", "max_j |y_ij − yᵈ_j|", res.y - res.yd[:, None, :], metrics.tracking_error_final,
                bands.get("tracking")),
-              ("consensus", "max_j |z¹_ij|", result.z1, metrics.consensus_error_final, bands.get("consensus"))]
+              ("consensus", "max_j |z¹_ij|", res.z1, metrics.consensus_error_final, bands.get("consensus"))]
     fig = Figure(figsize=(width, 4.6), dpi=dpi)
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 2, squeeze=False)
-    N = result.y.shape[1]
+    N = samples.n_agents
     for c, (what, formula, err, final, bound) in enumerate(series):
-        q = error_bands(err)  # rows: 0, 10, 50, 90, 100 %
+        q = samples.bands[what]  # rows: 0, 10, 50, 90, 100 %
         ax = axes[0, c]
         tc = _columns(t, t, np.mean)
         ax.fill_between(tc, _positive(_columns(t, q[0], np.min)), _positive(_columns(t, q[4], np.max)),
@@ -104,8 +108,9 @@ def draw_agent_summary(path: Path, result, metrics, bands: dict[str, float] | No
         ax.fill_between(tc, _positive(_columns(t, q[1], np.min)), _positive(_columns(t, q[3], np.max)),
                         color="tab:blue", alpha=0.35, lw=0, label="10–90 %")
         ax.semilogy(*envelope(t, _positive(q[2])), color="tab:blue", lw=0.9, label="median")
-        worst = int(np.argmax(np.where(np.isfinite(final), final, np.inf)))
-        ax.semilogy(*envelope(t, _positive(np.abs(err[:, worst, :]).max(axis=1))), color="tab:red", lw=0.8,
+        worst = samples.worst[what]
+        ax.semilogy(*envelope(t, _positive(np.abs(err[:, samples.position(worst), :]).max(axis=1))),
+                    color="tab:red", lw=0.8,
                     label=f"worst: agent {worst + 1}")
         ax.set_title(f"{what} error {formula}")
         ax.set_xlabel("t (s)")

@@ -128,11 +128,13 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     ----------
     out_dir : path
         An existing directory.
-    result : SimulationResult
-        The run (with the observer, when ``comparison`` is given).
+    result : SimulationResult or FigureSamples
+        The run (with the observer, when ``comparison`` is given), or the samples of it the
+        figures draw (:func:`mascot.simulate.figure_samples.figure_samples` of ``agents`` and
+        ``metrics``: what ``mascot simulate`` sends to its figure process).
     title : str
         Names the design and variant; each figure adds what it shows.
-    comparison : SimulationResult, optional
+    comparison : SimulationResult or FigureSamples, optional
         The same loop without the observer: adds Figs. 8-15.
     model : str, optional
         The design's model name, for component names and units (:data:`MODEL_LABELS`).
@@ -156,21 +158,27 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     title = figure_text(title)  # the design name is user text, never mathtext
     import matplotlib
 
+    from mascot.simulate.figure_samples import figure_samples
+
     out_dir, bands = Path(out_dir), bands or {}
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
-    K, N, m = result.y.shape
+    N = result.n_agents if hasattr(result, "n_agents") else result.y.shape[1]
     shown = list(range(N)) if agents is None else [getattr(a, "index", a) for a in agents]
+    samples = figure_samples(result, shown, metrics)  # the drawn agents only: one pass, small
+    run = samples.result
+    K, _, m = run.y.shape
+    at = [samples.position(i) for i in shown]
     comp = [names[j] if j < len(names) else f"component {j + 1}" for j in range(m)]
     sl = slice(None, None, max(1, -(-K // _MAX_POINTS)))
-    t = result.t[sl]
+    t = run.t[sl]
     why = {getattr(a, "index", a): getattr(a, "why", "") for a in (agents or ())}
-    style = {i: {"color": f"C{k % 10}", "linewidth": 1.0, "label": _agent_label(i, why.get(i, ""))}
-             for k, i in enumerate(shown)}
-    err = (result.y - result.yd[:, None, :])[sl]
-    z1, y, u, yd = result.z1[sl], result.y[sl], result.u[sl], result.yd[sl]
+    style = {k: {"color": f"C{n % 10}", "linewidth": 1.0, "label": _agent_label(i, why.get(i, ""))}
+             for n, (i, k) in enumerate(zip(shown, at))}
+    err = (run.y - run.yd[:, None, :])[sl]
+    z1, y, u, yd = run.z1[sl], run.y[sl], run.u[sl], run.yd[sl]
 
     def fig(name, what, data, ylabel, units, rows, labels, leader=False, band=None):
-        panels = [[(data[:, i, j], style[i]) for i in shown]
+        panels = [[(data[:, k, j], style[k]) for k in at]
                   + ([(yd[:, j], {"color": "k", "linestyle": "--", "linewidth": 1.2, "label": "leader $y^d$"})]
                      if leader else []) for j in range(rows)]
         ylabels = [f"{ylabel} {labels[j]}{_unit(units)}" for j in range(rows)]
@@ -188,33 +196,40 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
         written += fig("control_input", f"control inputs $u_i$ (Fig. 6){of}", u, "$u$", uu, u.shape[2],
                        [f"input {k + 1}" for k in range(u.shape[2])])
         if comparison is not None:
-            written += _comparisons(out_dir, result, comparison, title, shown, yu, bands, window, formats)
+            written += _comparisons(out_dir, samples, figure_samples(comparison, samples.agents), title, shown, yu,
+                                    bands, window, formats)
         if len(shown) < N and metrics is not None:
             from .agent_summary_figure import draw_agent_summary
 
-            written.append(draw_agent_summary(out_dir / "agents_summary.png", result, metrics, bands,
+            written.append(draw_agent_summary(out_dir / "agents_summary.png", samples, metrics, bands,
                                               title=title, dpi=DPI))
     return written
 
 
 def _comparisons(out_dir, with_obs, without, title, shown, yu, bands, window, formats) -> list[Path]:
-    """compare_tracking.png and compare_consensus.png: one row per drawn agent (module notes)."""
-    K = min(with_obs.t.size, without.t.size)
+    """compare_tracking.png and compare_consensus.png: one row per drawn agent (module notes).
+
+    ``with_obs``, ``without``: the two runs' :class:`~mascot.simulate.figure_samples.FigureSamples`
+    (``without`` holding at least the agents of ``with_obs``).
+    """
+    a_run, b_run = with_obs.result, without.result
+    K = min(a_run.t.size, b_run.t.size)
     sl = slice(0, K, max(1, -(-K // _MAX_POINTS)))
-    t = with_obs.t[sl]
+    t = a_run.t[sl]
     red = {"color": "tab:red", "linewidth": 1.0, "label": "with HODO"}
     blue = {"color": "tab:blue", "linestyle": "--", "linewidth": 1.0, "label": "without HODO"}
     series = {
-        "tracking": (lambda r: np.abs(r.y[sl][:, shown] - r.yd[sl][:, None, :]).max(axis=2),
+        "tracking": (lambda r, at: np.abs(r.y[sl][:, at] - r.yd[sl][:, None, :]).max(axis=2),
                      "max over components of $|y_i - y^d|$", "Figs. 8-11", "$|y - y^d|$",
                      [(bands.get("tracking"), "tab:red", "claimed bound, with HODO"),
                       (bands.get("network_only"), "tab:blue", "claimed bound, without HODO")]),
-        "consensus": (lambda r: np.abs(r.z1[sl][:, shown]).max(axis=2), "max over components of $|z_i^1|$",
+        "consensus": (lambda r, at: np.abs(r.z1[sl][:, at]).max(axis=2), "max over components of $|z_i^1|$",
                       "Figs. 12-15", "$|z^1|$", [(bands.get("consensus"), "tab:red", "claimed bound, with HODO")]),
     }
     written = []
     for key, (get, what, figs, ylabel, band) in series.items():
-        a, b = get(with_obs), get(without)
+        a = get(a_run, [with_obs.position(i) for i in shown])
+        b = get(b_run, [without.position(i) for i in shown])
         panels = [[(a[:, k], red), (b[:, k], blue)] for k in range(len(shown))]
         ylabels = [f"agent {i + 1}: {ylabel}{_unit(yu)}" for i in shown]
         written += _panels(out_dir / f"compare_{key}", f"{title}: {what} with and without the observer ({figs})",

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .trajectory import SimulationResult, json_safe
+from .trajectory import SimulationResult, json_safe, sample_chunks
 from mascot.design.claims import Claim, compare_claim
 
 __all__ = ["Metrics", "compute_metrics", "final_errors", "percent_of_amplitude", "claims_audit", "SIMULATION_CLAIMS", "FINAL_WINDOW"]
@@ -118,10 +118,17 @@ def final_errors(t: np.ndarray, y: np.ndarray, yd: np.ndarray, z1: np.ndarray, w
         raise ValueError("the result holds no samples")
     start = t[-1] - window * (t[-1] - t[0])
     sel = t >= start - 1e-12 * max(1.0, abs(t[-1]))
-    err = np.abs(y[sel] - yd[sel, None, :])  # (k, N, m)
-    track = err.max(axis=(0, 2))
-    cons = np.abs(z1[sel]).max(axis=(0, 2))
-    return (float(start), float(t[-1])), float(np.abs(yd).max()), track, cons
+    N = y.shape[1]
+    track, cons, A = np.full(N, -np.inf), np.full(N, -np.inf), -np.inf
+    for part in sample_chunks(y, yd, z1):  # maxima, exact in any chunking; never a (K, N, m) temporary
+        d = np.asarray(yd[part], dtype=float)
+        A = np.maximum(A, np.abs(d).max())  # NaN propagates, as in one max over every sample
+        inside = sel[part]
+        if inside.any():
+            err = np.abs(np.asarray(y[part], dtype=float)[inside] - d[inside, None, :])  # (k, N, m)
+            track = np.maximum(track, err.max(axis=(0, 2)))
+            cons = np.maximum(cons, np.abs(np.asarray(z1[part], dtype=float)[inside]).max(axis=(0, 2)))
+    return (float(start), float(t[-1])), float(A), track, cons
 
 
 def percent_of_amplitude(values: np.ndarray, A: float) -> np.ndarray:
@@ -132,7 +139,10 @@ def percent_of_amplitude(values: np.ndarray, A: float) -> np.ndarray:
 def compute_metrics(result: SimulationResult, window: float = FINAL_WINDOW) -> Metrics:
     """The metrics of the module docstring for ``result`` (window: fraction of the horizon)."""
     span, A, track, cons = final_errors(result.t, result.y, result.yd, result.z1, window)
-    peak = np.abs(result.u).max(axis=(0, 2))
+    u = result.u
+    peak = np.full(u.shape[1], -np.inf)
+    for part in sample_chunks(u):
+        peak = np.maximum(peak, np.abs(np.asarray(u[part], dtype=float)).max(axis=(0, 2)))
     return Metrics(window=span, amplitude=A, tracking_error_final=track,
                    consensus_error_final=cons, peak_input=peak,
                    tracking_error_final_percent=percent_of_amplitude(track, A),

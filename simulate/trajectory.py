@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,7 +41,8 @@ import numpy as np
 from mascot.kernel.errors import DesignError
 from mascot.kernel.files import atomic_file
 
-__all__ = ["SimulationResult", "save_npz", "load_npz", "json_safe", "DEFAULT_OUTPUT_STEP", "FORMAT", "VERSION"]
+__all__ = ["SimulationResult", "save_npz", "load_npz", "json_safe", "sample_chunks", "DEFAULT_OUTPUT_STEP", "FORMAT",
+           "VERSION"]
 
 #: Default spacing of the output grid, s (the step itself when the step is longer).
 DEFAULT_OUTPUT_STEP = 1e-3
@@ -120,6 +122,32 @@ class SimulationResult:
         return json_safe({k: getattr(self, k) for k in _SCALARS})
 
 
+#: Bytes one chunk of a streamed pass over a run's samples holds per array (:func:`sample_chunks`).
+CHUNK_BYTES = 1 << 24
+
+
+def sample_chunks(*arrays, budget: int = CHUNK_BYTES) -> Iterator[slice]:
+    """Consecutive slices of the samples (rows) of ``arrays``, each at most ``budget`` bytes of float64 of any of them.
+
+    The chunking of every streamed pass over a run (metrics, ``trajectory.npz``, the
+    figures' samples): the arrays may be numpy arrays or file-backed blocks of a compiled
+    run (:class:`mascot.simulate.compiled.raw_trajectory.RawBlock`), whose reads the slices
+    then align to (``chunk_rows``), so that a pass reads each chunk of the file once.
+
+    >>> [(s.start, s.stop) for s in sample_chunks(np.zeros((5, 2)), budget=32)]
+    [(0, 2), (2, 4), (4, 5)]
+    """
+    rows = len(arrays[0])
+    if any(len(arr) != rows for arr in arrays):
+        raise ValueError(f"sample_chunks: arrays of {sorted({len(arr) for arr in arrays})} samples")
+    aligned = [int(arr.chunk_rows) for arr in arrays if getattr(arr, "chunk_rows", None)]
+    # a file's chunk holds whole records, so its rows are within the budget for any block of it
+    step = aligned[0] if aligned else min(
+        max(1, int(budget) // (8 * max(1, int(np.prod(arr.shape[1:], dtype=np.int64))))) for arr in arrays)
+    for a in range(0, rows, step):
+        yield slice(a, min(a + step, rows))
+
+
 def json_safe(value):
     """``value`` with numpy scalars/arrays as Python values and NaN/±Inf as ``None`` (strict JSON)."""
     if isinstance(value, dict):
@@ -165,26 +193,26 @@ def save_npz(result: SimulationResult, path: str | Path, meta: dict | None = Non
             info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.external_attr = 0o644 << 16
             with zf.open(info, "w", force_zip64=True) as fh:
-                _write_npy(fh, np.asarray(arr), np.dtype(dtype))
+                _write_npy(fh, arr if hasattr(arr, "shape") else np.asarray(arr), np.dtype(dtype))
     return path
 
 
-_CHUNK_BYTES = 1 << 24
+def _write_npy(fh, arr, dtype: np.dtype) -> None:
+    """``arr`` as NPY 1.0 of ``dtype``, converted by chunks of rows (:func:`sample_chunks`): never a second full
+    copy, and a file-backed block of a compiled run is read chunk by chunk.
 
-
-def _write_npy(fh, arr: np.ndarray, dtype: np.dtype) -> None:
-    """``arr`` as NPY 1.0 of ``dtype``, converted in blocks of rows (~16 MB): never a second full copy.
-
-    The bytes equal ``np.lib.format.write_array(fh, arr.astype(dtype))``.
+    The bytes equal ``np.lib.format.write_array(fh, np.asarray(arr).astype(dtype))``.
     """
-    header = {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": arr.shape}
+    shape = tuple(arr.shape)
+    header = {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": shape}
     np.lib.format.write_array_header_1_0(fh, header)
-    if arr.size == 0:
+    if int(np.prod(shape, dtype=np.int64)) == 0:
         return
-    rows = arr.reshape(arr.shape[0], -1) if arr.ndim > 1 else arr.reshape(-1, 1)
-    step = max(1, _CHUNK_BYTES // max(1, rows.shape[1] * dtype.itemsize))
-    for k in range(0, rows.shape[0], step):
-        fh.write(np.ascontiguousarray(rows[k:k + step], dtype=dtype).tobytes())
+    if not shape:  # a 0-d array
+        fh.write(np.asarray(arr, dtype=dtype).tobytes())
+        return
+    for part in sample_chunks(arr):
+        fh.write(np.ascontiguousarray(arr[part], dtype=dtype).tobytes())
 
 
 def load_npz(path: str | Path) -> tuple[SimulationResult, dict]:

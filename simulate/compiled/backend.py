@@ -28,7 +28,7 @@ from mascot.kernel.errors import DesignError, UsageError
 from mascot.simulate.output_grid import sample_grid
 from ..simulation import TOLERANCES, agent_of, bad_sample_message, finish_result
 from ..trajectory import SimulationResult
-from .raw_trajectory import DEFAULT_SIGNALS, RawRun
+from .raw_trajectory import DEFAULT_SIGNALS, RawBlock, RawRun
 from .simulator_process import SimulatorProcess, run_simulator, simulator_command
 
 __all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "default_threads", "THREADS_MIN_AGENTS", "SIGNALS_ONLY",
@@ -81,9 +81,17 @@ def adaptive_options(method: str, rtol: float = TOLERANCES["rtol"], atol: float 
 SIGNALS_ONLY = ("u", "y", "yd", "z1")
 
 
+def _rows(block, K: int, tail: tuple[int, ...]):
+    """The first K samples of a block, each of shape ``tail``: a file-backed block stays one (nothing is read)."""
+    return block.head(K, tail) if isinstance(block, RawBlock) else block[:K].reshape(K, *tail)
+
+
 def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step: float, state_limit: float,
                     method: str, step: float, start: float) -> SimulationResult:
     """The :class:`SimulationResult` of a run recorded with :data:`SIGNALS_ONLY` (w with no columns).
+
+    y, z¹ and u stay as the raw run holds them: read from its file on demand when it was read
+    lazily (:class:`~.raw_trajectory.RawBlock`); y^d (K × m) is read.
 
     A run stopped at a bad sample (status 1) ends before it, and its message names the
     component and value the simulator reported, as :func:`~mascot.simulate.simulation.finish_result`
@@ -102,8 +110,9 @@ def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step
     elif raw.status == 3:
         diverged, diverged_at = True, K * output_step
         message = "mascot_sim: evaluation error"
-    res = SimulationResult(t=np.arange(K) * output_step, w=np.zeros((K, 0)), y=raw.y[:K].reshape(K, N, m),
-                           yd=raw.yd[:K], z1=raw.z1[:K].reshape(K, N, m), u=raw.u[:K].reshape(K, N, design.system.inputs),
+    res = SimulationResult(t=np.arange(K) * output_step, w=np.zeros((K, 0)), y=_rows(raw.y, K, (N, m)),
+                           yd=np.asarray(_rows(raw.yd, K, (m,))), z1=_rows(raw.z1, K, (N, m)),
+                           u=_rows(raw.u, K, (N, design.system.inputs)),
                            diverged=diverged, diverged_at=diverged_at, diverged_agent=agent, method=method,
                            step=float(step if method == "rk4" else output_step), steps=raw.steps,
                            wall_time=time.perf_counter() - start, interrupted=interrupted, output_step=output_step,
@@ -134,16 +143,21 @@ class StartedRun:
         shape = (len(design.agents), design.system.dim)
         self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape)
 
-    def wait(self, progress: Callable[[float], None] | None) -> tuple[RawRun, bool]:
+    def wait(self, progress: Callable[[float], None] | None, lazy: bool = False) -> tuple[RawRun, bool]:
+        """The run, once it has ended; ``lazy``: its blocks read from the file, which they then keep."""
         try:
-            return self.process.wait(progress)
+            raw = self.process.wait(progress, self._tmp if lazy else None)
+            if lazy:
+                self._tmp = None  # the blocks own the folder now
+            return raw
         finally:
             self.close()
 
     def close(self) -> None:
-        """Stop the process (if it still runs) and remove the temporary folder."""
+        """Stop the process (if it still runs) and remove the temporary folder (unless a lazy run keeps it)."""
         self.process.terminate()
-        self._tmp.cleanup()
+        if self._tmp is not None:
+            self._tmp.cleanup()
 
 
 def start_c(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
@@ -179,7 +193,9 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     parameters, whatever defaults the project was generated with.
     ``started`` (optional): the same run started ahead by :func:`start_c` (then only waited for).
     ``states`` False: the simulator writes only u, y, y^d and z¹ (:data:`SIGNALS_ONLY`), the
-    result's w has no columns, and a run that stops at a bad sample is cut there with the
+    result's w has no columns, its y, z¹ and u are read from the run's file on demand
+    (:class:`~.raw_trajectory.RawBlock`: the 1000-agent ring over 20 s holds 1.44 GB of them;
+    the file is removed when they are dropped), and a run that stops at a bad sample is cut there with the
     component and value the simulator reports (the rule of the full-state path).
     ``threads``: the agents on that many threads (default :func:`default_threads`; the same bits for any).
     """
@@ -197,7 +213,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
         if loop is None:
             loop = build_closed_loop(design, variant, observer=observer, network=network)
         output_step, start = started.output_step, started.start
-        raw, interrupted = started.wait(progress)
+        raw, interrupted = started.wait(progress, lazy=not states)
     else:
         output_step, every, samples = sample_grid(t_final, step, output_step)
         start = time.perf_counter()
@@ -206,14 +222,21 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
         if loop is None:
             loop = build_closed_loop(design, variant, observer=observer, network=network)
         used_threads = default_threads(len(design.agents)) if threads is None else int(threads)
-        with tempfile.TemporaryDirectory(prefix="mascot-csim-") as tmp:
+        folder = tempfile.TemporaryDirectory(prefix="mascot-csim-")
+        try:  # a signals-only run is read lazily: its blocks keep the folder (its file) until they are dropped
+            tmp = folder.name
             tol = adaptive_options(method, rtol, atol)
             inputs = write_inputs(Path(tmp) / "inputs.bin", runtime_inputs(design))
             raw, interrupted = run_simulator(project / "mascot_sim", Path(tmp) / "traj.bin", step, every, samples,
                                              state_limit, progress, max(1, 5000 // every), inputs=inputs,
                                              signals=None if states else SIGNALS_ONLY,
                                              shape=(len(design.agents), design.system.dim),
-                                             threads=used_threads, **tol)
+                                             threads=used_threads, owner=None if states else folder, **tol)
+        except BaseException:
+            folder.cleanup()
+            raise
+        if states:
+            folder.cleanup()
     if not states:
         return _signals_result(design, loop, raw, interrupted, output_step=output_step, state_limit=state_limit,
                                method=method, step=step, start=start)

@@ -8,6 +8,7 @@ record t, followed by the blocks it holds (:data:`SIGNALS`: w, u, y, y^d, z¹).
 
 from __future__ import annotations
 
+import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,8 +17,9 @@ import numpy as np
 
 from mascot.codegen import naming
 from mascot.kernel.errors import DesignError
+from ..trajectory import CHUNK_BYTES
 
-__all__ = ["RawRun", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "STATUS"]
+__all__ = ["RawRun", "RawBlock", "read_raw", "SIGNALS", "DEFAULT_SIGNALS", "STATUS"]
 
 
 _HEADER = struct.Struct("<8sIIQddQiId")
@@ -61,12 +63,124 @@ def _signal_names(bits: int) -> tuple[str, ...]:
     return tuple(name for name, bit in SIGNALS.items() if bits & bit)
 
 
-def read_raw(path: Path, *, N: int | None = None, m: int | None = None) -> RawRun:
+class _Records:
+    """The records of a raw trajectory file, read in aligned chunks of :attr:`chunk_rows` rows; the last
+    chunk read is kept, so that a pass taking several blocks of the same rows reads them once.
+    ``owner``: what keeps the file (its temporary folder) for as long as the blocks live."""
+
+    def __init__(self, path: Path, offset: int, record: int, rows: int, owner=None) -> None:
+        self.path, self.offset, self.record, self.rows, self.owner = Path(path), offset, record, rows, owner
+        self.chunk_rows = max(1, CHUNK_BYTES // (8 * record))
+        self._last: tuple[int, np.ndarray] | None = None
+
+    def chunk(self, j: int) -> np.ndarray:
+        """Records ``j * chunk_rows`` up to the next chunk (or the last row), shape (rows, record)."""
+        if self._last is not None and self._last[0] == j:
+            return self._last[1]
+        a, b = j * self.chunk_rows, min((j + 1) * self.chunk_rows, self.rows)
+        with open(self.path, "rb") as f:
+            f.seek(self.offset + 8 * a * self.record)
+            buf = np.fromfile(f, dtype="<f8", count=(b - a) * self.record)
+        if buf.size != (b - a) * self.record:
+            raise DesignError(f"the raw trajectory ends before record {b}", source=str(self.path))
+        self._last = (j, buf.reshape(b - a, self.record))
+        return self._last[1]
+
+
+class RawBlock:
+    """One block of a raw trajectory's records (y, z¹, u, ...) as a read-only float64 array read on demand.
+
+    What a signals-only run of ``mascot simulate`` returns instead of holding its samples:
+    the 1000-agent ring over 20 s records 1.44 GB of u, y and z¹ per run, and every pass
+    over them (metrics, ``trajectory.npz``, the figures' samples) reads the file by chunks
+    of about :data:`CHUNK_BYTES` (:attr:`chunk_rows` rows; passes over the chunks of
+    :func:`mascot.simulate.trajectory.sample_chunks` read each once). It has ``shape``,
+    ``ndim``, ``dtype``, ``size`` and ``len``; ``block[a:b]`` (rows, any step) and
+    ``block[k]`` read those rows, a tuple key reads its rows first; ``numpy.asarray(block)``
+    reads every row (what code that is not chunked gets). Pickling sends the values, not the file.
+    """
+
+    dtype = np.dtype("<f8")
+
+    def __init__(self, records: _Records, column: int, tail: tuple[int, ...], rows: int | None = None) -> None:
+        self._records, self._column, self._tail = records, int(column), tuple(int(n) for n in tail)
+        self._rows = records.rows if rows is None else int(rows)
+        self._width = int(np.prod(self._tail, dtype=np.int64))
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (self._rows, *self._tail)
+
+    @property
+    def ndim(self) -> int:
+        return 1 + len(self._tail)
+
+    @property
+    def size(self) -> int:
+        return self._rows * self._width
+
+    @property
+    def path(self) -> Path:
+        """The raw trajectory file the block reads."""
+        return self._records.path
+
+    @property
+    def chunk_rows(self) -> int:
+        """Rows of one read of the file: slices aligned to multiples of it read each chunk once."""
+        return self._records.chunk_rows
+
+    def __len__(self) -> int:
+        return self._rows
+
+    def head(self, rows: int, tail: tuple[int, ...] | None = None) -> RawBlock:
+        """The first ``rows`` rows (no read), each of shape ``tail`` (default this block's; the same values)."""
+        tail = self._tail if tail is None else tuple(tail)
+        if not 0 <= rows <= self._rows or int(np.prod(tail, dtype=np.int64)) != self._width:
+            raise ValueError(f"head({rows}, {tail}) of a block of shape {self.shape}")
+        return RawBlock(self._records, self._column, tail, rows)
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        out = np.empty((b - a, self._width))
+        R = self._records.chunk_rows
+        for j in range(a // R, (b - 1) // R + 1 if b > a else a // R):
+            lo, hi = max(a, j * R), min(b, (j + 1) * R)
+            rec = self._records.chunk(j)
+            out[lo - a:hi - a] = rec[lo - j * R:hi - j * R, self._column:self._column + self._width]
+        return out.reshape(b - a, *self._tail)
+
+    def __getitem__(self, key):
+        rows, rest = (key[0], key[1:]) if isinstance(key, tuple) and key else (key, ())
+        if isinstance(rows, (int, np.integer)):
+            k = int(rows) + (self._rows if rows < 0 else 0)
+            if not 0 <= k < self._rows:
+                raise IndexError(f"row {int(rows)} of {self._rows}")
+            return self._read(k, k + 1)[(0, *rest)]
+        if not isinstance(rows, slice):
+            return np.asarray(self)[key]
+        a, b, step = rows.indices(self._rows)
+        got = np.asarray(self)[rows] if step < 0 else self._read(a, max(a, b))[::step]
+        return got[(slice(None), *rest)] if rest else got
+
+    def __array__(self, dtype=None, copy=None):
+        whole = self._read(0, self._rows)
+        return whole if dtype is None else whole.astype(dtype, copy=False)
+
+    def __reduce__(self):
+        return (np.asarray, (np.asarray(self),))
+
+    def __repr__(self) -> str:
+        return f"RawBlock(shape={self.shape}, file={self._records.path.name})"
+
+
+def read_raw(path: Path, *, N: int | None = None, m: int | None = None, lazy: bool = False,
+             owner=None) -> RawRun:
     """Read a ``mascot_sim`` output file (complete records only, whatever the header's count).
 
     One read into one float64 array; the blocks are views of it (no copies), except that
     beside ``w`` the other blocks are copied, so that dropping ``w`` frees the whole
-    buffer.
+    buffer. With ``lazy`` nothing but the header is read: t and every block are
+    :class:`RawBlock` over the file (which must outlive them: ``owner``, e.g. its
+    :class:`tempfile.TemporaryDirectory`, is kept alive by them).
 
     Parameters
     ----------
@@ -103,12 +217,12 @@ def read_raw(path: Path, *, N: int | None = None, m: int | None = None) -> RawRu
             names = _signal_names(bits)
         else:
             names = ("w",) if version == 1 else DEFAULT_SIGNALS
-        f.seek(_HEADER.size + (_SIGNALS_FIELD.size if version == 3 else 0))
-        body = np.fromfile(f, dtype="<f8")
-    K = body.size // record
+        offset = _HEADER.size + (_SIGNALS_FIELD.size if version == 3 else 0)
+        f.seek(offset)
+        body = None if lazy else np.fromfile(f, dtype="<f8")
+    K = (os.path.getsize(path) - offset) // 8 // record if lazy else body.size // record
     if status != -1:
         K = min(K, samples)
-    rec = body[:K * record].reshape(K, record)
     nu = record - 1 - nw if names == DEFAULT_SIGNALS else None
     sizes = {"w": nw, "u": nu, "yd": m}
     if N is not None and m is not None:
@@ -118,6 +232,16 @@ def read_raw(path: Path, *, N: int | None = None, m: int | None = None) -> RawRu
     if any(sizes.get(n) is None for n in names) or 1 + sum(sizes[n] for n in names) != record:
         raise DesignError(f"a record of {record} values does not hold {', '.join(names)} for nw = {nw}"
                           + ("" if N is None else f", N = {N}, m = {m}"), source=str(path))
+    if lazy:
+        records = _Records(path, offset, record, K, owner)
+        blocks, at = {}, 1
+        for name in names:
+            blocks[name] = RawBlock(records, at, (sizes[name],))
+            at += sizes[name]
+        return RawRun(RawBlock(records, 0, ()), blocks.get("w"), int(status), int(steps), float(step),
+                      float(output_step), None, blocks.get("u"), y=blocks.get("y"), yd=blocks.get("yd"),
+                      z1=blocks.get("z1"))
+    rec = body[:K * record].reshape(K, record)
     blocks, at = {}, 1
     keep = "w" in names  # then copy the small blocks: freeing w frees the buffer
     for name in names:

@@ -69,9 +69,11 @@ class _ExitLines:
             return False
         return True
 
-    def read(self, path: Path, shape: tuple[int, int] | None) -> RawRun:
-        """The run's file (:func:`read_raw`) with these figures."""
-        run = read_raw(path, **({} if shape is None else {"N": shape[0], "m": shape[1]}))
+    def read(self, path: Path, shape: tuple[int, int] | None, owner=None) -> RawRun:
+        """The run's file (:func:`read_raw`) with these figures; with ``owner`` (what keeps the file) read
+        lazily: file-backed blocks (:class:`~.raw_trajectory.RawBlock`)."""
+        run = read_raw(path, **({} if shape is None else {"N": shape[0], "m": shape[1]}),
+                       **({} if owner is None else {"lazy": True, "owner": owner}))
         if self.evals is not None or self.counts or self.bad is not None:
             run = replace(run, evals=self.evals, counts=dict(self.counts), bad=self.bad)
         return run
@@ -90,8 +92,11 @@ class SimulatorProcess:
         self.shape = shape
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
-    def wait(self, progress: Callable[[float], None] | None = None) -> tuple[RawRun, bool]:
-        """Read the progress lines until the process ends; return the raw run and whether it was interrupted."""
+    def wait(self, progress: Callable[[float], None] | None = None, owner=None) -> tuple[RawRun, bool]:
+        """Read the progress lines until the process ends; return the raw run and whether it was interrupted.
+
+        ``owner``: read the file lazily (:meth:`_ExitLines.read`), its blocks keeping ``owner`` alive.
+        """
         proc, interrupted, exit_lines = self.proc, False, _ExitLines()
         try:
             for line in proc.stdout:
@@ -107,7 +112,7 @@ class SimulatorProcess:
         if proc.returncode not in (0, 1, 130, -2, -15) and not interrupted:
             err = (proc.stderr.read() if proc.stderr else "").strip()
             raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
-        run = exit_lines.read(self.out, self.shape)
+        run = exit_lines.read(self.out, self.shape, owner)
         return run, interrupted or run.status == 2 or proc.returncode == 130
 
     def terminate(self) -> None:
@@ -124,7 +129,7 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
                   rtol: float | None = None, atol: float | None = None,
                   inputs: Path | None = None, method: str | None = None, signals: tuple[str, ...] | None = None,
-                  shape: tuple[int, int] | None = None, threads: int = 1) -> tuple[RawRun, bool]:
+                  shape: tuple[int, int] | None = None, threads: int = 1, owner=None) -> tuple[RawRun, bool]:
     """Run ``exe``; return the raw run and whether it was interrupted.
 
     RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
@@ -134,7 +139,8 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
     into its ``mascot_inputs.h``. ``signals``: what each sample records besides t, names
     of :data:`SIGNALS` (default :data:`DEFAULT_SIGNALS`, w and u); ``shape`` (N, m) is
     needed to read y, yd or z1. ``threads``: the right-hand side over the agents on that many threads
-    (``mascot_sim -t``, a build with OpenMP; the same bits for any number).
+    (``mascot_sim -t``, a build with OpenMP; the same bits for any number). ``owner``: read ``out``
+    lazily (file-backed blocks that keep ``owner``, e.g. its temporary folder, alive).
     """
     if method is not None and method not in ("rk45", *ROSENBROCK, "auto"):
         raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}, auto",
@@ -148,7 +154,7 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
         signals = tuple(x for x in SIGNALS if x in signals)  # the file's order
     cmd = simulator_command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs,
                    method, signals, threads)
-    return SimulatorProcess(cmd, out, shape).wait(progress)
+    return SimulatorProcess(cmd, out, shape).wait(progress, owner)
 
 
 @dataclass(frozen=True)

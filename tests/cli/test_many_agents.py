@@ -130,3 +130,21 @@ def test_large_runs_store_the_signals_without_the_states(tmp_path, monkeypatch):
         for k in ("y", "u", "z1"):
             assert np.array_equal(a[k], b[k].astype(np.float32))
         assert json.loads(bytes(a["meta"]).decode())["states_stored"] is False
+
+
+def test_the_terminal_summary_lists_the_drawn_agents_and_the_spread_of_all(ring200):
+    from rich.console import Console
+
+    from mascot.simulate_view import print_simulate
+
+    doc = json.loads((ring200 / "metrics.json").read_text())
+    con = Console(record=True, width=160, color_system=None)
+    print_simulate(doc, console=con)
+    text = con.export_text()
+    rows = [line for line in text.splitlines() if line.startswith("│")]
+    drawn = [a["agent"] for a in doc["figure_agents"]]
+    assert [int(r.split("│")[1]) for r in rows] == drawn * 2  # with and without the observer, not 200 rows each
+    assert text.count(f"{len(drawn)} of 200 agents: those the figures draw") == 2
+    pct = np.array(doc["metrics"]["tracking_error_final_percent"])
+    median = f"{_percentile(pct, 50):.4g}".replace("-", "−")
+    assert f"across all 200 agents, final errors: tracking median {median} %" in text
