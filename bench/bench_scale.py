@@ -209,10 +209,10 @@ def _print(chk_id, chk_het, sim, hl, T) -> None:
 
 CLI_BUDGETS = {"simulate": (30.0, 1.5), "report": (60.0, None), "check": (5.0, None),
                "simulate 20 s": (90.0, 1.5), "report 20 s": (180.0, None)}
-#: The paper's horizon at 1000 agents (issue 32). The run with the observer keeps every state for the
-#: Lyapunov audit (5.8 GB at 20 s: refused, with the fix named), and RK4 at the design's step takes about
-#: 140 s a run, so these runs use the adaptive Dormand-Prince and no audit.
-TWENTY = ["--t-final", "20", "--no-lyapunov", "--method", "rk45"]
+#: The paper's horizon at 1000 agents (issue 32): the audited run records w only at the audit's samples
+#: (mascot_sim -a); RK4 at the design's step takes about 140 s a run on one core, so simulate uses the adaptive
+#: Dormand-Prince (the report has no --method: RK4 at the design's step).
+TWENTY = ["--t-final", "20", "--method", "rk45"]
 
 
 def _tree_rss(root: int) -> int:

@@ -121,9 +121,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     used, reason = resolve_backend(design, backend, method, work=run_work(design, T, h))
     check_backend(design, used, method)
     dt = _output_step(T, h, output_step)
-    _check_runs(design, T, h, dt, used=used, observer=observer, audit=lyapunov and not design.faults,
-                full_trajectory=full_trajectory, given={"--t-final": t_final, "--output-step": output_step,
-                                                        "--step": step})
+    _check_runs(design, T, h, dt, used=used, observer=observer, full_trajectory=full_trajectory,
+                given={"--t-final": t_final, "--output-step": output_step, "--step": step})
     names = {a.variant for a in design.agents}  # as build_closed_loop names the design's own variants
     name = variant if variant is not None else names.pop() if len(names) == 1 else "per-agent"
     out = Path(out) if out is not None else default_out_dir(design.name, name)
@@ -165,8 +164,12 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
                 stopped = "building the run without the observer"
                 break
             main_size = loop.size if main_size is None else main_size
-            if used == "c":  # the states only where they are stored or audited (the first run's audit)
-                c_options["states"] = _keeps_states(T, h, dt, main_size, full_trajectory) or (audit_planned and not runs)
+            if used == "c":  # every state only where it is stored; the audited (first) run's at its audit samples
+                c_options["states"] = _keeps_states(T, h, dt, main_size, full_trajectory)
+                if audit_planned and not runs and not c_options["states"]:
+                    from mascot.simulate.lyapunov_audit import audit_stride
+
+                    c_options["states_every"] = audit_stride(_planned_samples(T, h, dt), int(loop.size))
                 if ahead or "started" in c_options:  # two runs at once: one core each (threads would contend)
                     c_options["threads"] = 1
             task = screen.start(f"simulating ({which} observer, {used}, {method})", total=T)
@@ -307,29 +310,28 @@ def _output_step(T: float, h: float, output_step: float | None) -> float:
         raise UsageError(exc.message, option="--output-step") from None
 
 
-def _check_runs(design, T: float, h: float, dt: float, *, used: str, observer: bool, audit: bool,
+def _check_runs(design, T: float, h: float, dt: float, *, used: str, observer: bool,
                 full_trajectory: bool, given: dict) -> None:
     """Refuse, before any work, runs whose steps or kept samples exceed the limits (:mod:`~mascot.simulate.run_size`).
 
-    The runs keep every state only where they store or audit them (the compiled
-    simulator; the python backend keeps w always); the refusal names the first option
+    The runs keep every state only where they store them (the compiled simulator: the
+    audited run records w only at the samples the audit evaluates, a few MB, not counted;
+    the python backend keeps w always); the refusal names the first option
     given of ``given`` (else the design's ``simulation.t_final``) and the changes that
     would fit, computed: the longest ``--t-final``, the shortest ``--output-step``, and
-    ``--no-lyapunov`` or no ``--full-trajectory`` when either alone would do.
+    no ``--full-trajectory`` when that alone would do.
     """
     from mascot.simulate.run_size import check_runs, fits, largest_fit
 
-    def plan(audit_on: bool, full: bool) -> list[bool]:
+    def plan(full: bool) -> list[bool]:
         keeps = _keeps_states(T, h, dt, design.state_size, full)
         python = used != "c"
-        return [keeps or audit_on or python] + ([keeps or python] if observer else [])
+        return [keeps or python] + ([keeps or python] if observer else [])
 
-    states = plan(audit, full_trajectory)
+    states = plan(full_trajectory)
     longest, spacing = largest_fit(design, T, h, dt, states)
     hint = [f"with --t-final {longest:.4g} or less", f"with --output-step {spacing:.4g} or more"]
-    if audit and plan(False, full_trajectory) != states and fits(design, T, h, dt, plan(False, full_trajectory)):
-        hint.append("with --no-lyapunov (the audited run keeps every state)")
-    if full_trajectory and fits(design, T, h, dt, plan(audit, False)):
+    if full_trajectory and fits(design, T, h, dt, plan(False)):
         hint.append("without --full-trajectory")
     option = next((o for o, v in given.items() if v is not None), None)
     check_runs(design, T, h, dt, states, option=option,
@@ -455,7 +457,9 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     # for 1000 agents over 1 s) before the audit builds its Function
     from mascot.simulate.lyapunov_audit import thin_for_audit
 
-    thinned = thin_for_audit(runs[0][1].t, runs[0][1].w) if figures is not None else None
+    first = runs[0][1]
+    thinned = None if figures is None else first.audit_samples or thin_for_audit(first.t, first.w)
+    first = None
     runs[:] = [(lp, light(r), m, f) for lp, r, m, f in runs]
     loop, res, metrics, _ = runs[0]
     A = metrics.amplitude

@@ -32,14 +32,20 @@ _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
 
 
 def planned_runs(design, backend: str) -> list[tuple[str, bool, bool]]:
-    """The section's runs, in order: (variant, observer, whether the run records the closed-loop states).
+    """The section's runs, in order: (variant, observer, whether the run records the closed-loop states at every sample).
 
-    On the C backend only the run the Lyapunov audit evaluates (the first, when the
-    design schedules no faults) records its states; the python backend records them always.
+    On the C backend no run does: the run the Lyapunov audit evaluates (the first, when the
+    design schedules no faults) records w only at the audit's samples (:func:`audited_run`,
+    ``simulate_c(states_every=...)``: a few MB, not counted), and every run its signals; the
+    python backend records every state always.
     """
     variants = [design.agents[0].variant] + (["tracking"] if design.agents[0].variant == "as-printed" else [])
-    return [(v, obs, backend != "c" or (k == 0 and obs and not design.faults))
-            for k, v in enumerate(variants) for obs in (True, False)]
+    return [(v, obs, backend != "c") for v in variants for obs in (True, False)]
+
+
+def audited_run(design, k: int, observer: bool) -> bool:
+    """Whether run ``k`` of the section's variants (0: the design's own), with or without the observer, is audited."""
+    return k == 0 and observer and not design.faults
 
 
 def check_runs(design, backend: str) -> None:
@@ -105,8 +111,15 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             loop = build_closed_loop(design, variant, observer=obs, network=True)
             label = f"{variant}, {'with' if obs else 'without'} observer"
             cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
-            # the compiled simulator records the states only for the run the audit evaluates
-            states = {"states": plan[2 * v_index + (0 if obs else 1)][2]} if backend == "c" else {}
+            # the compiled simulator records the signals, and w only at the samples the audit evaluates
+            states = {}
+            if backend == "c":
+                states["states"] = plan[2 * v_index + (0 if obs else 1)][2]
+                if audited_run(design, v_index, obs):
+                    from mascot.simulate.lyapunov_audit import audit_stride
+                    from mascot.simulate.output_grid import sample_grid
+
+                    states["states_every"] = audit_stride(sample_grid(T, h, dt)[2] + 1, int(loop.size))
             run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
                                   output_step=dt, backend=backend, progress=cb, loop=loop,
                                   **states)
@@ -251,7 +264,11 @@ def _lyapunov(design, loop, res, work: Path) -> dict[str, Any]:
 
     from .lyapunov_figure import draw_lyapunov
 
-    audit = run_audit(design, loop, res.t, res.w)
+    if res.audit_samples is not None:  # the compiled run recorded w at the audit's samples only
+        t, w, thinned = res.audit_samples
+        audit = run_audit(design, loop, t, w, thinned=thinned)
+    else:
+        audit = run_audit(design, loop, res.t, res.w)
     draw_lyapunov(audit, work / "lyapunov.png", f"{design.name}, variant {loop.variant}: V of (68) and (77)")
     spacing = num(float(res.t[1] - res.t[0]), 3) if res.t.size > 1 else "—"
     parts = [f"Along the run with the observer (variant {loop.variant}), evaluated on its {res.t.size} samples "
@@ -280,11 +297,17 @@ def _final_poles(design, loop, res, kappas: list[float]) -> str | None:
     from mascot.simulate.linearize import MAX_STATES, OperatingPoint, jacobians
     from mascot.simulate.system_functions import system_functions
 
-    if res.diverged or res.w.shape[0] == 0 or loop.size > MAX_STATES:
+    if res.diverged or res.t.size == 0 or loop.size > MAX_STATES:
+        return None
+    t = float(res.t[-1])
+    if res.w.shape[1]:
+        w_end = res.w[-1]
+    elif res.audit_samples is not None and res.audit_samples[0].size and res.audit_samples[0][-1] == t:
+        w_end = res.audit_samples[1][-1]  # the audit's samples end with the run's last
+    else:
         return None
     fns = system_functions(design, variant=loop.variant, observer=True, network=True)
-    t = float(res.t[-1])
-    x, u = (np.array(v, dtype=float).ravel() for v in fns.point(t, res.w[-1]))
+    x, u = (np.array(v, dtype=float).ravel() for v in fns.point(t, w_end))
     A = jacobians(fns, OperatingPoint(t, x, u))[0]
     re = np.linalg.eigvals(A).real
     unstable = int(np.sum(re > 0))

@@ -130,16 +130,17 @@ def _band(ax, band: float, top: float) -> None:
                 va="bottom", fontsize=6, color="tab:green")
 
 
-def _agent_styles(shown: list[int]) -> dict[int, dict]:
-    return {i: {"color": f"C{k % 10}", "label": f"agent {i + 1}"} for k, i in enumerate(shown)}
+def _agent_styles(shown: list[int], numbers: list[int]) -> dict[int, dict]:
+    """Per drawn position in the result, its colour and the label of its agent (0-based ``numbers``)."""
+    return {i: {"color": f"C{k % 10}", "label": f"agent {n + 1}"} for k, (i, n) in enumerate(zip(shown, numbers))}
 
 
-def _overview(path: Path, res, comp, yu, uu, shown: list[int], early=None) -> Path:
+def _overview(path: Path, res, comp, yu, uu, shown: list[int], early=None, numbers: list[int] | None = None) -> Path:
     t, y, yd, u = res.t, res.y, res.yd, res.u
     m, s = y.shape[2], u.shape[2]
     cols = max(m, s)
     fig, axes = _figure(2, cols, 3.3)
-    styles = _agent_styles(shown)
+    styles = _agent_styles(shown, shown if numbers is None else numbers)
     for j in range(cols):
         ax = axes[0, j]
         if j < m:
@@ -180,14 +181,15 @@ def _overview(path: Path, res, comp, yu, uu, shown: list[int], early=None) -> Pa
     return _save(fig, path)
 
 
-def _errors(path: Path, res, comp, yu, bands, window, shown: list[int], early=None) -> Path:
+def _errors(path: Path, res, comp, yu, bands, window, shown: list[int], early=None,
+            numbers: list[int] | None = None) -> Path:
     t = res.t
     series = [("tracking y − yᵈ", res.y - res.yd[:, None, :], bands.get("tracking")),
               ("consensus z¹", res.z1, bands.get("consensus"))]
     logs = [_log_series(res, early, lambda r: r.y - r.yd[:, None, :]), _log_series(res, early, lambda r: r.z1)]
     m = res.y.shape[2]
     fig, axes = _figure(4, m, 5.6)
-    styles = _agent_styles(shown)
+    styles = _agent_styles(shown, shown if numbers is None else numbers)
     fin = (t >= window[0]) if window is not None else np.ones_like(t, dtype=bool)
     for r, (what, data, band) in enumerate(series):
         for j in range(m):
@@ -220,7 +222,10 @@ def _errors(path: Path, res, comp, yu, bands, window, shown: list[int], early=No
     return _save(fig, path)
 
 
-def _observer(path: Path, res, res0, agents: list[int]) -> tuple[Path, list[dict[str, float]]]:
+def _observer(path: Path, res, res0, agents: list[int], numbers: list[int] | None = None
+              ) -> tuple[Path, list[dict[str, float]]]:
+    """``agents``: the drawn positions in both results; ``numbers``: their agents (0-based; default the same)."""
+    numbers = agents if numbers is None else numbers
     K = min(res.t.size, res0.t.size)
     t = res.t[:K]
     track = np.abs(res.y[:K][:, agents] - res0.y[:K][:, agents]).max(axis=2)  # y^d is the same in both runs
@@ -241,11 +246,11 @@ def _observer(path: Path, res, res0, agents: list[int]) -> tuple[Path, list[dict
             with np.errstate(divide="ignore", invalid="ignore"):
                 tt, vv = envelope(t, data)
                 ax.semilogy(tt, np.where(vv > 0, vv, np.nan), **style)
-        stats.append({"agent": agents[i] + 1, "tracking": float(np.nanmax(track[:, i])),
+        stats.append({"agent": numbers[i] + 1, "tracking": float(np.nanmax(track[:, i])),
                       "consensus": float(np.nanmax(cons[:, i]))})
         if not np.any(track[:, i] > 0) and not np.any(cons[:, i] > 0):
             ax.text(0.5, 0.5, "identical", transform=ax.transAxes, ha="center")
-        ax.set_title(f"agent {agents[i] + 1}")
+        ax.set_title(f"agent {numbers[i] + 1}")
         ax.yaxis.set_minor_formatter(NullFormatter())
         if finite.size:  # fitted to the bulk of the data: a few early samples far below do not set the axis
             ax.set_ylim(0.5 * max(finite.min(), float(np.percentile(finite, 2))), 1.4 * finite.max())
@@ -297,23 +302,30 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     """
     import matplotlib
 
+    from mascot.simulate.figure_samples import figure_samples
+
     out_dir = Path(out_dir)
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
     m = result.y.shape[2]
     comp = [figure_text(names[j]) if j < len(names) else f"component {j + 1}" for j in range(m)]
     N = result.y.shape[1]
     shown = list(range(N)) if agents is None else list(agents)
+    # the drawn agents only (one streamed pass over each run), and the summary's bands from every agent
+    samples = figure_samples(result, shown, metrics)
+    held, run = samples.agents, samples.result
+    at = [samples.position(i) for i in shown]
+    early = None if early is None else figure_samples(early, held).result
     paths: list[Path] = []
     stats: list[dict[str, float]] = []
     with matplotlib.rc_context(_RC):
-        paths.append(_overview(out_dir / "overview.png", result, comp, yu, uu, shown, early))
-        paths.append(_errors(out_dir / "errors.png", result, comp, yu, bands or {}, window, shown, early))
+        paths.append(_overview(out_dir / "overview.png", run, comp, yu, uu, at, early, shown))
+        paths.append(_errors(out_dir / "errors.png", run, comp, yu, bands or {}, window, at, early, shown))
         if comparison is not None:
-            p, stats = _observer(out_dir / "observer.png", result, comparison, shown)
+            p, stats = _observer(out_dir / "observer.png", run, figure_samples(comparison, held).result, at, shown)
             paths.append(p)
         if len(shown) < N and metrics is not None:
             from .agent_summary_figure import draw_agent_summary
 
-            paths.append(draw_agent_summary(out_dir / "agents_summary.png", result, metrics, bands, width=PAGE_WIDTH,
+            paths.append(draw_agent_summary(out_dir / "agents_summary.png", samples, metrics, bands, width=PAGE_WIDTH,
                                             dpi=_DPI))
     return {"paths": paths, "observer": stats}

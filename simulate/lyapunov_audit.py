@@ -256,6 +256,17 @@ def audit_stride(samples: int, states: int, work: float = AUDIT_WORK) -> int:
     return max(1, -(-int(samples * states) // int(work)))
 
 
+def _ordinal(n: int) -> str:
+    """``n`` as an English ordinal.
+
+    >>> [_ordinal(k) for k in (2, 3, 4, 11, 12, 13, 21, 181, 112)]
+    ['2nd', '3rd', '4th', '11th', '12th', '13th', '21st', '181st', '112th']
+    """
+    n = int(n)
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
 def thin_for_audit(t: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """The samples :func:`run_audit` evaluates (copies when thinned), and (stride, samples of the run)."""
     K = int(np.size(t))
@@ -296,7 +307,7 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
     result = audit(lyap, t, w, report.kappa, report.kappa_rigorous, M, M_rigorous=M_rigorous)
     notes = list(result.notes)
     if stride > 1:
-        notes.append(f"audited on every {stride}th sample and the last ({t.size} of {K}): the audit's cost grows "
+        notes.append(f"audited on every {_ordinal(stride)} sample and the last ({t.size} of {K}): the audit's cost grows "
                      f"with samples × states ({loop.size} states)")
     if M is None and M_rigorous is None and loop.size <= CSE_MAX_STATES:
         from .bounded_signals import run_maxima

@@ -96,6 +96,11 @@ class SimulationResult:
     counts : dict
         The compiled Rosenbrock method's further counts (``jacobians``, ``factorizations``,
         ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``); empty otherwise.
+    audit_samples : tuple or None
+        A run that records w only where the Lyapunov audit evaluates it (a compiled run without
+        its states, ``simulate_c(states_every=k)``): (t, w, (k, K)), the samples 0, k, 2k, ... and
+        the last of the run's K, as :func:`mascot.simulate.lyapunov_audit.thin_for_audit` gives
+        them; None otherwise (not written to ``trajectory.npz``).
     """
 
     t: np.ndarray
@@ -116,6 +121,7 @@ class SimulationResult:
     message: str = ""
     evaluations: int | None = None
     counts: dict = field(default_factory=dict)
+    audit_samples: tuple | None = None
 
     def scalars(self) -> dict:
         """The scalar fields as JSON-ready values (the ``"result"`` object of the layout)."""

@@ -87,11 +87,12 @@ def _rows(block, K: int, tail: tuple[int, ...]):
 
 
 def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step: float, state_limit: float,
-                    method: str, step: float, start: float) -> SimulationResult:
+                    method: str, step: float, start: float, states_every: int | None = None) -> SimulationResult:
     """The :class:`SimulationResult` of a run recorded with :data:`SIGNALS_ONLY` (w with no columns).
 
     y, z¹ and u stay as the raw run holds them: read from its file on demand when it was read
-    lazily (:class:`~.raw_trajectory.RawBlock`); y^d (K × m) is read.
+    lazily (:class:`~.raw_trajectory.RawBlock`); y^d (K × m) is read. With ``states_every`` the
+    states the run wrote at samples 0, k, 2k, ... and the last become ``audit_samples``.
 
     A run stopped at a bad sample (status 1) ends before it, and its message names the
     component and value the simulator reported, as :func:`~mascot.simulate.simulation.finish_result`
@@ -110,6 +111,11 @@ def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step
     elif raw.status == 3:
         diverged, diverged_at = True, K * output_step
         message = "mascot_sim: evaluation error"
+    audit = None
+    if raw.states is not None and raw.states.w is not None and states_every:
+        # w at samples 0, k, 2k, ... and the last planned one; a run cut short keeps those before its cut
+        keep = np.rint(raw.states.t / output_step).astype(np.int64) < K
+        audit = (raw.states.t[keep].copy(), raw.states.w[keep].copy(), (int(states_every), K))
     res = SimulationResult(t=np.arange(K) * output_step, w=np.zeros((K, 0)), y=_rows(raw.y, K, (N, m)),
                            yd=np.asarray(_rows(raw.yd, K, (m,))), z1=_rows(raw.z1, K, (N, m)),
                            u=_rows(raw.u, K, (N, design.system.inputs)),
@@ -117,7 +123,7 @@ def _signals_result(design, loop, raw: RawRun, interrupted: bool, *, output_step
                            step=float(step if method == "rk4" else output_step), steps=raw.steps,
                            wall_time=time.perf_counter() - start, interrupted=interrupted, output_step=output_step,
                            message=message)
-    return replace(res, evaluations=raw.evals, counts=dict(raw.counts))
+    return replace(res, evaluations=raw.evals, counts=dict(raw.counts), audit_samples=audit)
 
 
 class StartedRun:
@@ -180,7 +186,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
                state_limit: float = 1e6, loop=None, project: Path | None = None, method: str = "rk4",
                rtol: float = TOLERANCES["rtol"], atol: float = TOLERANCES["atol"],
                started: StartedRun | None = None, states: bool = True,
-               threads: int | None = None) -> SimulationResult:
+               threads: int | None = None, states_every: int | None = None) -> SimulationResult:
     """Simulate ``design`` with the compiled simulator; the result of :func:`mascot.simulate.simulation.simulate`.
 
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend), ``"rk45"``
@@ -198,6 +204,9 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
     the file is removed when they are dropped), and a run that stops at a bad sample is cut there with the
     component and value the simulator reports (the rule of the full-state path).
     ``threads``: the agents on that many threads (default :func:`default_threads`; the same bits for any).
+    ``states_every`` (k, with ``states`` False): the simulator also writes w at sample 0, every k-th and the
+    last planned one (``mascot_sim -a``), the result's ``audit_samples``: what the Lyapunov audit of a run
+    too long to hold its states evaluates (:func:`mascot.simulate.lyapunov_audit.audit_stride`).
     """
     from mascot.symbolic.closed_loop import build_closed_loop
     from .build_cache import cached_build
@@ -205,6 +214,8 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
 
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}", option="--method")
+    if states_every is not None and (states or started is not None or int(states_every) < 1):
+        raise ValueError("simulate_c: states_every (>= 1) is for a run without its states, not started ahead")
     if started is not None:
         if started.key != (t_final, step, output_step, method, state_limit, bool(states)) or \
                 (project is not None and Path(project) != started.project):
@@ -231,7 +242,8 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
                                              state_limit, progress, max(1, 5000 // every), inputs=inputs,
                                              signals=None if states else SIGNALS_ONLY,
                                              shape=(len(design.agents), design.system.dim),
-                                             threads=used_threads, owner=None if states else folder, **tol)
+                                             threads=used_threads, owner=None if states else folder,
+                                             states_every=states_every, **tol)
         except BaseException:
             folder.cleanup()
             raise
@@ -239,7 +251,7 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
             folder.cleanup()
     if not states:
         return _signals_result(design, loop, raw, interrupted, output_step=output_step, state_limit=state_limit,
-                               method=method, step=step, start=start)
+                               method=method, step=step, start=start, states_every=states_every)
     W = raw.w
     if W.shape[1] != loop.size:
         raise DesignError(f"the simulator's state has {W.shape[1]} values, the closed loop {loop.size}")

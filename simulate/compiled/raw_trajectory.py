@@ -42,7 +42,9 @@ class RawRun:
     ``jacobians``, ``factorizations``, ``rejected``, ``jacobian_nonzeros``, ``lu_nonzeros``).
     ``y`` (K, N m), ``yd`` (K, m), ``z1`` (K, N m): the signals of a run with ``signals``
     naming them; ``w`` or ``u`` is None when the record does not hold it. ``bad``: (component,
-    value) of the sample a run stopped at (status 1), as the simulator reports it."""
+    value) of the sample a run stopped at (status 1), as the simulator reports it. ``states``: the
+    run's ``OUT.bin.states`` (``mascot_sim -a EVERY``: w at sample 0, every EVERY-th and the last
+    planned one), when it wrote one."""
 
     t: np.ndarray
     w: np.ndarray | None
@@ -57,6 +59,7 @@ class RawRun:
     yd: np.ndarray | None = None
     z1: np.ndarray | None = None
     bad: tuple[int, float] | None = None
+    states: RawRun | None = None
 
 
 def _signal_names(bits: int) -> tuple[str, ...]:

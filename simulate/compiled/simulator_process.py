@@ -29,10 +29,13 @@ ROSENBROCK = ("rodas5p", "rodas4p2", "rodas4", "ros34pw2")
 
 def simulator_command(exe: Path, out: Path, step: float, every: int, samples: int, state_limit: float,
              progress_every: int, rtol: float | None, atol: float | None, inputs: Path | None,
-             method: str | None = None, signals: tuple[str, ...] | None = None, threads: int = 1) -> list[str]:
+             method: str | None = None, signals: tuple[str, ...] | None = None, threads: int = 1,
+             states_every: int | None = None) -> list[str]:
     cmd = [str(exe)] + (["-i", str(inputs)] if inputs is not None else [])
     if threads > 1:
         cmd += ["-t", str(int(threads))]
+    if states_every is not None:
+        cmd += ["-a", str(int(states_every))]
     if signals is not None and tuple(signals) != DEFAULT_SIGNALS:
         cmd += ["-s", ",".join(signals)]
     cmd += [str(out), repr(float(step)), str(int(every)), str(int(samples)), repr(float(state_limit)),
@@ -87,9 +90,10 @@ class SimulatorProcess:
     process writes its own file, and nothing of CasADi runs in it.
     """
 
-    def __init__(self, cmd: list[str], out: Path, shape: tuple[int, int] | None = None) -> None:
+    def __init__(self, cmd: list[str], out: Path, shape: tuple[int, int] | None = None, states: bool = False) -> None:
         self.out = out
         self.shape = shape
+        self.states = states  # the command has -a: the run writes OUT.bin.states
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def wait(self, progress: Callable[[float], None] | None = None, owner=None) -> tuple[RawRun, bool]:
@@ -113,6 +117,9 @@ class SimulatorProcess:
             err = (proc.stderr.read() if proc.stderr else "").strip()
             raise SolverError(f"mascot_sim failed with exit code {proc.returncode}: {err}")
         run = exit_lines.read(self.out, self.shape, owner)
+        states = Path(str(self.out) + ".states")
+        if self.states and states.exists():
+            run = replace(run, states=read_raw(states))
         return run, interrupted or run.status == 2 or proc.returncode == 130
 
     def terminate(self) -> None:
@@ -129,7 +136,8 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
                   progress: Callable[[float], None] | None = None, progress_every: int = 1000,
                   rtol: float | None = None, atol: float | None = None,
                   inputs: Path | None = None, method: str | None = None, signals: tuple[str, ...] | None = None,
-                  shape: tuple[int, int] | None = None, threads: int = 1, owner=None) -> tuple[RawRun, bool]:
+                  shape: tuple[int, int] | None = None, threads: int = 1, owner=None,
+                  states_every: int | None = None) -> tuple[RawRun, bool]:
     """Run ``exe``; return the raw run and whether it was interrupted.
 
     RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
@@ -141,6 +149,8 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
     needed to read y, yd or z1. ``threads``: the right-hand side over the agents on that many threads
     (``mascot_sim -t``, a build with OpenMP; the same bits for any number). ``owner``: read ``out``
     lazily (file-backed blocks that keep ``owner``, e.g. its temporary folder, alive).
+    ``states_every`` (k): also the whole state at sample 0, every k-th and the last planned one
+    (``mascot_sim -a``, the raw run's ``states``), whatever ``signals`` records.
     """
     if method is not None and method not in ("rk45", *ROSENBROCK, "auto"):
         raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}, auto",
@@ -153,8 +163,8 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
             raise ValueError("run_simulator: reading y, yd or z1 needs shape=(N, m)")
         signals = tuple(x for x in SIGNALS if x in signals)  # the file's order
     cmd = simulator_command(exe, out, step, every, samples, state_limit, progress_every if progress else 0, rtol, atol, inputs,
-                   method, signals, threads)
-    return SimulatorProcess(cmd, out, shape).wait(progress, owner)
+                   method, signals, threads, states_every)
+    return SimulatorProcess(cmd, out, shape, states_every is not None).wait(progress, owner)
 
 
 @dataclass(frozen=True)

@@ -148,3 +148,23 @@ def test_the_terminal_summary_lists_the_drawn_agents_and_the_spread_of_all(ring2
     pct = np.array(doc["metrics"]["tracking_error_final_percent"])
     median = f"{_percentile(pct, 50):.4g}".replace("-", "−")
     assert f"across all 200 agents, final errors: tracking median {median} %" in text
+
+
+@pytest.mark.build
+def test_the_audit_of_a_run_that_stores_no_states_is_that_of_the_run_that_does(tmp_path, monkeypatch):
+    """Above STATE_STORE_LIMIT (lowered to 1) the audited compiled run records w only at the audit's samples
+    (``mascot_sim -a``); its Lyapunov audit must be the one of the same run holding every state."""
+    import mascot.simulate_cmd as sc
+
+    def run(out):
+        with pytest.raises(SystemExit) as exc:
+            main(["simulate", "--backend", "c", "--t-final", "0.3", "--out", str(out), "--quiet", "--json"])
+        assert exc.value.code in (0, 1)
+        return json.loads((out / "metrics.json").read_text())
+
+    held = run(tmp_path / "held")
+    monkeypatch.setattr(sc, "STATE_STORE_LIMIT", 1)
+    light = run(tmp_path / "light")
+    assert held["trajectory_states"] == "stored" and light["trajectory_states"].startswith("not stored")
+    assert light["lyapunov"] is not None and light["lyapunov"] == held["lyapunov"]
+    assert (tmp_path / "light" / "lyapunov.png").read_bytes() == (tmp_path / "held" / "lyapunov.png").read_bytes()

@@ -67,13 +67,18 @@ def test_a_plan_that_records_states_is_refused_and_one_of_signals_is_not(ring20)
 def test_check_accepts_the_large_design_and_simulate_says_what_to_change(ring20, tmp_path):
     r = _mascot("check", str(ring20))
     assert r.returncode in (0, 1) and "Verdict" in r.stdout and "GiB" not in r.stderr, r.stderr
-    r = _mascot("simulate", str(ring20), "--out", str(tmp_path / "o"))
+    # the compiled runs record signals only (the audited one w at its audit samples too): 2.68 GiB, accepted;
+    # with every state stored, (9004 + 36000) x 2 values x 20001 x 8 bytes = 13.4 GiB is refused before any run
+    assert 20001 * 2 * (9004 + 36000) * 8 / 2**30 == pytest.approx(13.4, abs=0.05)
+    r = _mascot("simulate", str(ring20), "--backend", "c", "--full-trajectory", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    for fragment in ("simulation.t_final: ", "8.05 GiB", "--t-final 9.939 or less", "--output-step 0.0021 or more",
-                     "--no-lyapunov"):
+    for fragment in ("simulation.t_final: ", "13.4 GiB", "without --full-trajectory"):
         assert fragment in r.stderr, r.stderr
     assert not (tmp_path / "o").exists()
-    r = _mascot("report", str(ring20), "-o", str(tmp_path / "r.pdf"))
+    # the python backend keeps every state of both runs: refused, and it says what would fit
+    r = _mascot("simulate", str(ring20), "--backend", "python", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "13.4 GiB" in r.stderr and "--t-final" in r.stderr, r.stderr
+    r = _mascot("report", str(ring20), "--backend", "python", "-o", str(tmp_path / "r.pdf"))
     assert r.returncode == 2 and "simulation.t_final: " in r.stderr and "--no-simulate" in r.stderr, r.stderr
     r = _mascot("codegen", str(ring20), "-o", str(tmp_path / "gen"), "--build", "--full-validation")
     assert r.returncode == 2 and "--full-validation: " in r.stderr and "GiB" in r.stderr, r.stderr

@@ -1,7 +1,7 @@
 /* mascot_sim.c: the closed loop of the generated design, fixed-step classical RK4.
  *
- * Usage: mascot_sim [-i INPUTS.bin] [-s SIGNALS] [-t THREADS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS [RTOL ATOL
- *        [METHOD]]]]]
+ * Usage: mascot_sim [-i INPUTS.bin] [-s SIGNALS] [-t THREADS] [-a EVERY] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT
+ *        [PROGRESS [RTOL ATOL [METHOD]]]]]
  *   -i INPUTS.bin  the runtime inputs: initial states x_i(0) and the plants' runtime
  *             parameters, replacing the defaults of mascot_inputs.h. Format (native byte
  *             order): char magic[8] = "MASCOTIN"; uint32 version = 1; uint32 nx0 = N n m;
@@ -12,6 +12,9 @@
  *             that order (w, u, y, yd, z1) whatever the order of the list.
  *   -t THREADS     evaluate the right-hand side over the agents on THREADS threads (built with -fopenmp;
  *             default 1). The same bits for every THREADS: each agent's rows are computed as in one thread.
+ *   -a EVERY       also write the whole state w of sample 0, of every EVERY-th sample after it and of the
+ *             last planned one (SAMPLES) to OUT.bin.states: the layout of OUT.bin with the signals w only
+ *             (what the Lyapunov audit evaluates, without the states of every sample in OUT.bin).
  *   STEP      integration step h, s (default MASCOT_NET_STEP)
  *   EVERY     steps per output sample (default MASCOT_NET_EVERY): samples every EVERY * STEP s
  *   SAMPLES   output samples after t = 0 (default: the design's horizon)
@@ -338,6 +341,10 @@ typedef struct {
 #define MASCOT_SIG_YD 8u
 #define MASCOT_SIG_Z1 16u
 static unsigned mascot_sim_signals = MASCOT_SIG_W | MASCOT_SIG_U;
+/* -a EVERY: the states file (NULL without -a), its header, EVERY, the planned last sample and the next record's index */
+static FILE* mascot_sim_states_f = NULL;
+static mascot_sim_header mascot_sim_states_hd;
+static long mascot_sim_states_every = 0, mascot_sim_states_last = 0, mascot_sim_record_index = 0;
 
 /* the doubles of one record with the blocks sig */
 static uint32_t mascot_sim_record_size(unsigned sig) {
@@ -393,7 +400,16 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim
     for (j = 0; j < MASCOT_NET_M; ++j) rec[n++] = (double)k->yd[j];
   if (sig & MASCOT_SIG_Z1)
     for (j = 0; j < NY; ++j) rec[n++] = (double)k->z1[j];
-  return fwrite(rec, sizeof(double), n, f) != n ? 4 : 0;
+  if (fwrite(rec, sizeof(double), n, f) != n) return 4;
+  if (mascot_sim_states_f && (mascot_sim_record_index % mascot_sim_states_every == 0 ||
+                              mascot_sim_record_index == mascot_sim_states_last)) {
+    rec[0] = t;
+    for (j = 0; j < NW; ++j) rec[1 + j] = (double)w[j];
+    if (fwrite(rec, sizeof(double), 1 + NW, mascot_sim_states_f) != 1 + NW) return 4;
+    mascot_sim_states_hd.samples++;
+  }
+  ++mascot_sim_record_index;
+  return 0;
 }
 
 #endif /* MASCOT_SIM_LIBRARY */
@@ -446,7 +462,16 @@ static int mascot_sim_main(int argc, char** argv) {
   FILE* f;
   work.x0 = mascot_net_x0;
   work.p = mascot_net_p;
-  while (argc >= 3 && (strcmp(argv[1], "-i") == 0 || strcmp(argv[1], "-s") == 0 || strcmp(argv[1], "-t") == 0)) {
+  static char states_path[4096];
+  mascot_sim_states_f = NULL;
+  mascot_sim_states_every = 0;
+  mascot_sim_record_index = 0;
+  while (argc >= 3 && (strcmp(argv[1], "-i") == 0 || strcmp(argv[1], "-s") == 0 || strcmp(argv[1], "-t") == 0 ||
+                       strcmp(argv[1], "-a") == 0)) {
+    if (argv[1][1] == 'a' && (mascot_sim_states_every = atol(argv[2])) < 1) {
+      fprintf(stderr, "%s: -a EVERY %s: a whole number >= 1\n", argv[0], argv[2]);
+      return 2;
+    }
     if (argv[1][1] == 't') {
       const int n = atoi(argv[2]);
 #if defined(_OPENMP)
@@ -469,7 +494,7 @@ static int mascot_sim_main(int argc, char** argv) {
     argc -= 2;
   }
   if (argc != 2 && (argc < 5 || argc > 10 || argc == 8)) {
-    fprintf(stderr, "usage: %s [-i INPUTS.bin] [-s SIGNALS] [-t THREADS] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS "
+    fprintf(stderr, "usage: %s [-i INPUTS.bin] [-s SIGNALS] [-t THREADS] [-a EVERY] OUT.bin [STEP EVERY SAMPLES [STATE_LIMIT [PROGRESS "
                     "[RTOL ATOL [METHOD]]]]]\n", argv[0]);
     return 2;
   }
@@ -501,6 +526,20 @@ static int mascot_sim_main(int argc, char** argv) {
   signal(SIGINT, mascot_sim_on_signal);
   signal(SIGTERM, mascot_sim_on_signal);
   if (mascot_sim_write_header(f, &hd)) { perror(argv[1]); return 2; }
+  if (mascot_sim_states_every > 0) {
+    if (snprintf(states_path, sizeof states_path, "%s.states", argv[1]) >= (int)sizeof states_path ||
+        !(mascot_sim_states_f = fopen(states_path, "wb"))) {
+      perror(states_path);
+      fclose(f);
+      return 2;
+    }
+    setvbuf(mascot_sim_states_f, NULL, _IOFBF, 1 << 20);
+    mascot_sim_states_hd = hd;
+    mascot_sim_states_hd.record = 1 + NW;
+    mascot_sim_states_hd.signals = MASCOT_SIG_W;
+    mascot_sim_states_last = samples;
+    if (mascot_sim_write_header(mascot_sim_states_f, &mascot_sim_states_hd)) { perror(states_path); return 2; }
+  }
   if (mascot_sim_initial(0, w, &work)) status = 3;
   if (!status) status = mascot_sim_record(f, 0.0, w, &work);
   hd.samples = status ? 0 : 1;
@@ -537,6 +576,14 @@ static int mascot_sim_main(int argc, char** argv) {
   if (status == 1 && mascot_sim_bad_component >= 0)
     printf("bad %ld %.17g\n", mascot_sim_bad_component, mascot_sim_bad_value);
   if (mascot_sim_write_header(f, &hd) || fclose(f)) { perror(argv[1]); return 2; }
+  if (mascot_sim_states_f) {
+    FILE* g = mascot_sim_states_f;
+    mascot_sim_states_f = NULL;
+    mascot_sim_states_hd.status = hd.status;
+    mascot_sim_states_hd.steps = hd.steps;
+    mascot_sim_states_hd.step = hd.step;
+    if (mascot_sim_write_header(g, &mascot_sim_states_hd) || fclose(g)) { perror(states_path); return 2; }
+  }
   if (status == 4) { perror(argv[1]); return 2; }
   return status == 0 ? 0 : status == 1 ? 1 : status == 2 ? 130 : 3;
 }

@@ -129,3 +129,28 @@ def test_the_file_lives_as_long_as_the_signals(paper, setup) -> None:
     del keep
     gc.collect()
     assert not folder.exists()
+
+
+@pytest.mark.parametrize("every", [1, 7, 300, 1000])
+def test_a_run_without_states_records_the_audited_samples_states(paper, setup, every) -> None:
+    """``mascot_sim -a k``: w at samples 0, k, 2k, ... and the last, the samples ``thin_for_audit`` takes from w."""
+    loop, project = setup
+    kw = dict(variant="tracking", loop=loop, project=project)
+    full = simulate_c(paper, 0.3, 1e-4, **kw)
+    light = simulate_c(paper, 0.3, 1e-4, states=False, states_every=every, **kw)
+    t, w, (k, K) = light.audit_samples
+    keep = np.unique(np.r_[np.arange(0, full.t.size, every), full.t.size - 1])  # 0, k, 2k, ... and the last
+    assert (k, K) == (every, 301) and np.array_equal(t, full.t[keep]) and np.array_equal(w, full.w[keep])
+    assert simulate_c(paper, 0.3, 1e-4, states=False, **kw).audit_samples is None
+
+
+def test_a_stopped_run_keeps_the_audited_states_before_its_stop(paper, setup) -> None:
+    loop, project = setup
+    kw = dict(variant="tracking", loop=loop, project=project, state_limit=20000.0)  # stops mid-run (test_signals_only)
+    full = simulate_c(paper, 0.5, 1e-4, **kw)
+    light = simulate_c(paper, 0.5, 1e-4, states=False, states_every=3, **kw)
+    t, w, (k, K) = light.audit_samples
+    assert light.diverged and K == light.t.size == full.t.size < 501
+    assert np.array_equal(t, full.t[::3]) and np.array_equal(w, full.w[::3])  # the bad sample is not among them
+    with pytest.raises(ValueError, match="states_every"):
+        simulate_c(paper, 0.5, 1e-4, states_every=3, **kw)  # a run with its states has them all
