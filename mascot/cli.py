@@ -191,6 +191,9 @@ def report(
     no_simulate: Annotated[bool, typer.Option("--no-simulate", help="Leave out the simulation section.")] = False,
     backend: Annotated[Backend, typer.Option("--backend", help="Simulation backend: python, c, or auto (c when a "
                                              "C compiler is found).")] = "auto",
+    method: Annotated[Method, typer.Option("--method", help="The simulations' integrator, as for mascot simulate: "
+                                           "rk4 at the design's step (default), or rk45, rodas5p, auto (adaptive, "
+                                           "c: for long runs of large designs), cvodes or bdf (python).")] = "rk4",
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PDF.")] = False,
     sweeps: Annotated[Optional[list[Path]], typer.Option(
         "--sweep", metavar="RESULTS", help="Sweep results (.parquet or .csv of mascot sweep) to summarise in the "
@@ -215,7 +218,8 @@ def report(
     screen = Screen(quiet)  # its first line appears at the first phase, so a bad design prints only its error
     try:
         path, data = run_report(design, output, force=force, simulate=not no_simulate, backend=backend,
-                                screen=screen, sweeps=sweeps or (), refute=refute, agents=agents, fmu=fmu)
+                                screen=screen, sweeps=sweeps or (), refute=refute, agents=agents, fmu=fmu,
+                                method=method)
     finally:
         screen.close()
     used = data.get("simulation_backend")

@@ -24,7 +24,8 @@ __all__ = ["run_report"]
 def run_report(design_path: Path | None, out: Path | None, *, force: bool, simulate: bool, backend: str,
                progress: Callable[[str, float, float], None] | None = None,
                sweeps: Sequence[Path] = (), screen: Any = None,
-               refute: bool = False, agents: str | None = None, fmu: bool = False) -> tuple[Path, dict[str, Any]]:
+               refute: bool = False, agents: str | None = None, fmu: bool = False,
+               method: str = "rk4") -> tuple[Path, dict[str, Any]]:
     """Write the report; return (path, its data).
 
     Independent work runs concurrently where that is safe: the synthesis section in a
@@ -65,6 +66,9 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         ``--fmu``: also build the FMI 2.0 FMUs (``mascot codegen --fmu --build`` in a
         temporary folder) and say in the generated-code section which were built and how
         FMPy validated them.
+    method : str
+        ``--method``: the simulations' integrator (:data:`mascot.simulate.backends.METHODS` of
+        the backend used; default ``"rk4"`` at the design's step). The section says which.
 
     Raises
     ------
@@ -94,8 +98,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         check_platform()
         check_fmu_design(design)
     T, h = design.simulation.t_final, design.simulation.step
-    used, reason = resolve_backend(design, backend, "rk4", work=run_work(design, T, h))
-    check_backend(design, used, "rk4")
+    used, reason = resolve_backend(design, backend, method, work=run_work(design, T, h))
+    check_backend(design, used, method)
     if simulate:
         from mascot.reports.simulation_section import check_runs
 
@@ -117,7 +121,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
             report = check_design(design)
         if simulate and used == "c":
             _build_simulators(design, screen)
-        section = functools.partial(simulation_section, agents=requested)
+        section = functools.partial(simulation_section, agents=requested, method=method)
         sim = (lambda work: _simulations(design, work, progress, used, screen, section)) if simulate else None
 
         def gen(work):

@@ -268,7 +268,8 @@ def test_choices_are_listed_and_equal_the_library_lists(helps) -> None:
     assert set(get_args(cli.Method)) == set(PYTHON_METHODS) | set(C_METHODS)
     for command, option, choices in (("simulate", "--variant", VARIANTS), ("codegen", "--variant", VARIANTS),
                                      ("simulate", "--backend", BACKEND_CHOICES), ("report", "--backend", BACKEND_CHOICES),
-                                     ("simulate", "--method", get_args(cli.Method)), ("refute", "--rate", RATES),
+                                     ("simulate", "--method", get_args(cli.Method)),
+                                     ("report", "--method", get_args(cli.Method)), ("refute", "--rate", RATES),
                                      ("synth", "--solver", ("clarabel", "scs"))):
         row = next(line for line in helps[command].splitlines() if re.search(rf"\s{re.escape(option)}\s", line))
         assert "|".join(choices) in row, (command, option, row)
