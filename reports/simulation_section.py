@@ -166,9 +166,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
         ended = (f" The run {diverged_text(res)}; the curves end there." if res.diverged else "")
         logs = ""
         if True in early:  # small_multiples draws the log-time axes from it up to EARLY_SAMPLES output steps
+            every = (f"sampled at every integration step ({num(h, 3)}\u00a0s)" if method == "rk4" else
+                     f"sampled every {num(h, 3)}\u00a0s (the design's step)")
             logs = (f" On the log-time axes the first {num(EARLY_SAMPLES * dt, 3)}\u00a0s come from a second run "
-                    f"sampled at every integration step ({num(h, 3)}\u00a0s), from t = "
-                    f"{num(LOG_START_STEPS * h, 3)}\u00a0s.")
+                    f"{every}, from t = {num(LOG_START_STEPS * h, 3)}\u00a0s.")
         elif res.t.size >= 100 * LOG_START_STEPS:
             logs = (f" Log-time axes start at t = {num(LOG_START_STEPS * float(res.t[1] - res.t[0]), 3)}\u00a0s "
                     f"(sample {LOG_START_STEPS}), where the samples are dense enough to draw.")
