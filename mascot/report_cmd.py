@@ -110,7 +110,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     check_writable(out, option="--output")  # before the simulations, not after them
     report_timestamp()  # a malformed SOURCE_DATE_EPOCH is refused before the work too
     tables = [read_results(p) for p in sweeps]  # bad --sweep input fails before the simulations run
-    from mascot.reports.codegen_section import report_section
+    from mascot.reports.codegen_section import cached_report_section
 
     screen = screen if screen is not None else Screen(quiet=True)
     side = _SynthesisProcess(design_path, screen)
@@ -126,7 +126,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
         def gen(work):
             with screen.phase("generated code: build and validation against CasADi"):
-                section = report_section(design)
+                section = cached_report_section(design)
             if fmu:
                 with screen.phase("FMI 2.0 FMUs: build and validation with FMPy"):
                     section["text"] += " " + _fmu_text(design_path, work)

@@ -2,12 +2,14 @@
 
 :func:`codegen_text` words the figures (also printed by ``mascot codegen --build``);
 :func:`report_section` builds the design's code (cached), validates it and returns the
-section's text.
+section's text; :func:`cached_report_section` takes that result from mascot's result cache when
+the same design text was validated with the same tool and build before (issue 32: the main job
+recomputes nothing it knows; for the 1000-agent ring the validation takes about 20 s).
 """
 
 from __future__ import annotations
 
-__all__ = ["codegen_text", "report_section"]
+__all__ = ["codegen_text", "report_section", "cached_report_section"]
 
 
 def _g(x) -> str:
@@ -76,3 +78,35 @@ def report_section(design) -> dict:
             f"measurements held).")
     return json_safe({"text": " ".join([head, *codegen_text(ctrl, sim)]), "controller_max": ctrl["max"],
                       "simulation_max": sim["max_rel_deviation"]})
+
+
+def cached_report_section(design) -> dict:
+    """:func:`report_section`, from :func:`mascot.kernel.result_cache.cached_result` when it was computed before.
+
+    The key is the design's text, the tool (:func:`~mascot.kernel.result_cache.tool_fingerprint`)
+    and the build the validation ran (its folder's name: the generated structure, the compiler
+    and its flags). A section taken from the cache says so in its text, since its wall times
+    are those of the run that computed it; ``MASCOT_NO_CACHE=1`` computes it again.
+    """
+    import hashlib
+
+    from mascot.codegen.toolchain import have_compiler
+    from mascot.kernel.result_cache import cached_result
+    from mascot.simulate.compiled.build_cache import cached_build
+
+    if not have_compiler():
+        return report_section(design)
+    build = cached_build(design).name  # cached: the same folder report_section validates
+    fresh: list[bool] = []
+
+    def compute() -> dict:
+        fresh.append(True)
+        return report_section(design)
+
+    key = hashlib.sha256(f"{design.text_sha256}\n{build}".encode()).hexdigest()
+    section = cached_result("report-codegen", key, compute)
+    if not fresh:
+        section["text"] += (" These figures were computed by an earlier report of the same design text with the same "
+                            "tool and build, and are taken from mascot's result cache (`MASCOT_NO_CACHE=1` computes "
+                            "them again).")
+    return section
