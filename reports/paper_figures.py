@@ -147,7 +147,7 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     formats : tuple of str
         File formats (``"png"``, ``"svg"``, ...).
     agents : sequence of ShownAgent or int, optional
-        The agents drawn (0-based indices); default all.
+        The agents drawn (0-based indices); default all (of FigureSamples: those it holds).
     metrics : Metrics, optional
         The run's metrics; with fewer ``agents`` than the run has, adds ``agents_summary.png``.
 
@@ -163,7 +163,8 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     out_dir, bands = Path(out_dir), bands or {}
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
     N = result.n_agents if hasattr(result, "n_agents") else result.y.shape[1]
-    shown = list(range(N)) if agents is None else [getattr(a, "index", a) for a in agents]
+    every = list(getattr(result, "agents", range(N)))  # FigureSamples: the agents it holds
+    shown = every if agents is None else [getattr(a, "index", a) for a in agents]
     samples = figure_samples(result, shown, metrics)  # the drawn agents only: one pass, small
     run = samples.result
     K, _, m = run.y.shape

@@ -54,7 +54,10 @@ class FigureSamples:
     worst: dict = field(default_factory=dict)
 
     def position(self, agent: int) -> int:
-        """Where ``agent`` (0-based, of the run) is in :attr:`result`."""
+        """Where ``agent`` (0-based, of the run) is in :attr:`result`; ValueError when it is not held."""
+        if int(agent) not in self.agents:
+            raise ValueError(f"agent {int(agent) + 1} is not among the agents these samples hold "
+                             f"({', '.join(str(a + 1) for a in self.agents)})")
         return self.agents.index(int(agent))
 
 

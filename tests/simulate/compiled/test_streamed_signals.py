@@ -154,3 +154,13 @@ def test_a_stopped_run_keeps_the_audited_states_before_its_stop(paper, setup) ->
     assert np.array_equal(t, full.t[::3]) and np.array_equal(w, full.w[::3])  # the bad sample is not among them
     with pytest.raises(ValueError, match="states_every"):
         simulate_c(paper, 0.5, 1e-4, states_every=3, **kw)  # a run with its states has them all
+
+
+def test_figure_samples_hold_what_they_were_asked_for(paper, setup) -> None:
+    loop, project = setup
+    run = simulate_c(paper, 0.05, 1e-4, states=False, variant="tracking", loop=loop, project=project)
+    samples = figure_samples(run, [2])  # no metrics: no bands, only agent 3
+    assert samples.agents == (2,) and samples.bands == {} and samples.result.y.shape == (51, 1, 3)
+    assert figure_samples(samples) is samples
+    with pytest.raises(ValueError, match="agent 1 is not among the agents these samples hold"):
+        samples.position(0)
