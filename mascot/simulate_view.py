@@ -12,9 +12,11 @@ def _fmt(x, digits: int = 4) -> str:
 
 
 def _shown_agents(summary: dict, n: int) -> list[tuple[int, str]]:
-    """(0-based agent, why) of the table: every agent up to five, else the figures' agents."""
+    """(0-based agent, why) of the table: every agent up to MAX_SHOWN (five), else the figures' agents."""
+    from mascot.simulate.agent_selection import MAX_SHOWN
+
     drawn = summary.get("figure_agents") or []
-    if n <= 5 or not drawn:
+    if n <= MAX_SHOWN or not drawn:
         return [(i, "") for i in range(n)]
     return [(a["agent"] - 1, a["why"]) for a in drawn if 0 < a["agent"] <= n]
 
