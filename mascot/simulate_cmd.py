@@ -167,9 +167,9 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
             if used == "c":  # every state only where it is stored; the audited (first) run's at its audit samples
                 c_options["states"] = _keeps_states(T, h, dt, main_size, full_trajectory)
                 if audit_planned and not runs and not c_options["states"]:
-                    from mascot.simulate.lyapunov_audit import audit_stride
+                    from mascot.simulate.lyapunov_audit import planned_stride
 
-                    c_options["states_every"] = audit_stride(_planned_samples(T, h, dt), int(loop.size))
+                    c_options["states_every"] = planned_stride(T, h, dt, loop.size)
                 if ahead or "started" in c_options:  # two runs at once: one core each (threads would contend)
                     c_options["threads"] = 1
             task = screen.start(f"simulating ({which} observer, {used}, {method})", total=T)
@@ -455,11 +455,9 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
         return stopped
     # the states w are needed no longer, but for the samples the audit evaluates: free them (2 x 288 MB
     # for 1000 agents over 1 s) before the audit builds its Function
-    from mascot.simulate.lyapunov_audit import thin_for_audit
+    from mascot.simulate.lyapunov_audit import audited_samples
 
-    first = runs[0][1]
-    thinned = None if figures is None else first.audit_samples or thin_for_audit(first.t, first.w)
-    first = None
+    thinned = None if figures is None else audited_samples(runs[0][1])
     runs[:] = [(lp, light(r), m, f) for lp, r, m, f in runs]
     loop, res, metrics, _ = runs[0]
     A = metrics.amplitude

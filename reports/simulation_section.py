@@ -125,10 +125,9 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             if backend == "c":
                 states["states"] = plan[2 * v_index + (0 if obs else 1)][2]
                 if audited_run(design, v_index, obs):
-                    from mascot.simulate.lyapunov_audit import audit_stride
-                    from mascot.simulate.output_grid import sample_grid
+                    from mascot.simulate.lyapunov_audit import planned_stride
 
-                    states["states_every"] = audit_stride(sample_grid(T, h, dt)[2] + 1, int(loop.size))
+                    states["states_every"] = planned_stride(T, h, dt, loop.size)
             run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
                                   output_step=dt, backend=backend, method=method, progress=cb, loop=loop,
                                   **states)
@@ -275,15 +274,12 @@ def _column(values: list) -> list[str]:
 
 def _lyapunov(design, loop, res, work: Path) -> dict[str, Any]:
     """The Lyapunov audit of the first run: its figure and a paragraph."""
-    from mascot.simulate.lyapunov_audit import run_audit
+    from mascot.simulate.lyapunov_audit import audited_samples, run_audit
 
     from .lyapunov_figure import draw_lyapunov
 
-    if res.audit_samples is not None:  # the compiled run recorded w at the audit's samples only
-        t, w, thinned = res.audit_samples
-        audit = run_audit(design, loop, t, w, thinned=thinned)
-    else:
-        audit = run_audit(design, loop, res.t, res.w)
+    t, w, thinned = audited_samples(res)  # those the compiled run recorded for the audit, else w thinned
+    audit = run_audit(design, loop, t, w, thinned=thinned)
     draw_lyapunov(audit, work / "lyapunov.png", f"{design.name}, variant {loop.variant}: V of (68) and (77)")
     spacing = num(float(res.t[1] - res.t[0]), 3) if res.t.size > 1 else "—"
     parts = [f"Along the run with the observer (variant {loop.variant}), evaluated on its {res.t.size} samples "

@@ -277,6 +277,25 @@ def thin_for_audit(t: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return np.asarray(t, dtype=float)[keep], np.asarray(w)[keep].astype(float), (stride, K)
 
 
+def planned_stride(t_final: float, step: float, output_step: float, states: int) -> int:
+    """:func:`audit_stride` of a run planned over ``t_final`` at ``step``, sampled every ``output_step``
+    (t = 0 included): the k of ``simulate_c(states_every=k)`` for the run the audit evaluates."""
+    from .output_grid import sample_grid
+
+    return audit_stride(sample_grid(t_final, step, output_step)[2] + 1, int(states))
+
+
+def audited_samples(result) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """The samples :func:`run_audit` evaluates for a run, and (stride, samples of the run).
+
+    Those the run recorded for the audit (``result.audit_samples``: a compiled run that did not
+    keep its states, ``simulate_c(states_every=k)``), else :func:`thin_for_audit` of its w.
+    """
+    if result.audit_samples is not None:
+        return result.audit_samples
+    return thin_for_audit(result.t, result.w)
+
+
 def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
               thinned: tuple[int, int] | None = None) -> LyapunovAudit:
     """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
