@@ -15,7 +15,8 @@
    --stiff also on the paper example with a 100x faster DSC filter (tau = 1e-4 s, 2 s):
    every compiled method (``mascot_sim``: RK4 at the design's step and coarser,
    Dormand-Prince ``rk45``, each Rosenbrock tableau of simulate/compiled/templates/rosenbrock_*.h (mascot_ros.h) and
-   ``auto`` (auto_switch.h: rk45 while not stiff, Rodas5P while stiff) over a tolerance sweep, best of 3), and every peer on the same closed loop: scipy
+   ``auto`` (auto_switch.h: rk45 while not stiff, Rodas5P while stiff) and ``vern6`` (verner.h: Verner's 6(5)
+   pair) over a tolerance sweep, best of 3), and every peer on the same closed loop: scipy
    ``solve_ivp`` RK45, LSODA, BDF and Radau (the CasADi RHS called from Python, the exact
    CasADi Jacobian, sparse for the 36,000-state ring where scipy takes one), CasADi's own
    CVODES and IDAS (``casadi.integrator`` on the SX closed loop, CasADi's Jacobian and
@@ -221,7 +222,7 @@ def compiled_rows(exe: Path, T: float, dt: float, h: float, W_ref, inputs: Path,
                      "evals": r["evals"], "jacobians": 0, "factorizations": 0, "steps": r["steps"]})
         print(f"  C rk4 h {hc:.2e}: {r['seconds']:.3f} s, error {rows[-1]['error']:.2e}", flush=True)
     target = target_of(rows)
-    for method in ("rk45", *ROSENBROCK, "auto"):
+    for method in ("rk45", *ROSENBROCK, "auto", "vern6"):
         for rtol in RTOLS:
             r = run_c(exe, T, dt, method=method, rtol=rtol, inputs=inputs, repeats=5)
             c = r["counts"]

@@ -38,7 +38,7 @@ app = typer.Typer(
 #: The choices the help lists (tests/cli/test_latency.py checks them against the library's).
 Variant = Literal["as-printed", "tracking"]
 Backend = Literal["python", "c", "auto"]
-Method = Literal["rk4", "rk45", "rodas5p", "auto", "cvodes", "bdf"]
+Method = Literal["rk4", "rk45", "rodas5p", "auto", "vern6", "cvodes", "bdf"]
 
 
 def _no_bool_placeholder(params: list) -> list:
@@ -140,7 +140,8 @@ def simulate(
     method: Annotated[Method, typer.Option("--method", help="rk4 (fixed step, both backends), rk45 (adaptive "
                                            "Dormand-Prince, c), rodas5p (adaptive Rosenbrock with the sparse "
                                            "closed-loop Jacobian, for stiff designs, c), auto (rk45 while not stiff, "
-                                           "rodas5p while stiff, c), cvodes or bdf (adaptive, python).")] = "rk4",
+                                           "rodas5p while stiff, c), vern6 (adaptive Verner 6(5), for tight "
+                                           "tolerances, c), cvodes or bdf (adaptive, python).")] = "rk4",
     json_out: JsonOpt = False,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="Output directory (default: <design>-simulation/<variant> in the current folder).",
@@ -192,7 +193,7 @@ def report(
     backend: Annotated[Backend, typer.Option("--backend", help="Simulation backend: python, c, or auto (c when a "
                                              "C compiler is found).")] = "auto",
     method: Annotated[Method, typer.Option("--method", help="The simulations' integrator, as for mascot simulate: "
-                                           "rk4 at the design's step (default), or rk45, rodas5p, auto (adaptive, "
+                                           "rk4 at the design's step (default), or rk45, rodas5p, auto, vern6 (adaptive, "
                                            "c: for long runs of large designs), cvodes or bdf (python).")] = "rk4",
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing PDF.")] = False,
     sweeps: Annotated[Optional[list[Path]], typer.Option(

@@ -33,7 +33,8 @@ _LABEL = {"outputs": "outputs yᵢ and the leader yᵈ (Fig. 3)",
 
 #: How the section names the integrator of ``--method`` (docs/codegen.md, docs/simulation.md).
 _METHOD_NAMES = {"rk45": "Dormand–Prince 5(4)", "rodas5p": "Rodas5P (Rosenbrock, sparse Jacobian)",
-                 "auto": "Dormand–Prince 5(4) while not stiff, Rodas5P while stiff", "cvodes": "CVODES (SUNDIALS, via CasADi)",
+                 "auto": "Dormand–Prince 5(4) while not stiff, Rodas5P while stiff",
+                 "vern6": "Verner's 6(5) pair", "cvodes": "CVODES (SUNDIALS, via CasADi)",
                  "bdf": "scipy's BDF"}
 
 

@@ -37,7 +37,7 @@ __all__ = ["SimulationResult", "simulate", "save_npz", "load_npz", "METHODS", "D
 
 #: The CasADi backend's methods: fixed-step RK4, CVODES (CasADi's SUNDIALS), scipy's BDF.
 METHODS = ("rk4", "cvodes", "bdf")
-#: The adaptive methods' default tolerances (cvodes and bdf here; the compiled simulator's rk45 and rodas5p too).
+#: The adaptive methods' default tolerances (cvodes and bdf here; the compiled simulator's adaptive methods too).
 TOLERANCES = {"rtol": 1e-8, "atol": 1e-10}
 
 

@@ -142,7 +142,7 @@ class RunSpec(_Model):
     ``backend``: ``"auto"`` (C when a compiler is found, else python), ``"c"`` or ``"python"``.
     ``t_final`` and ``step`` default to the design's ``[simulation]``; ``variant`` to the design's.
     ``method``: as ``mascot simulate --method`` (rk4, the default, on both backends; rk45,
-    rodas5p and auto on c; cvodes and bdf on python), the adaptive ones with the default
+    rodas5p, auto and vern6 on c; cvodes and bdf on python), the adaptive ones with the default
     tolerances (rtol 1e-8, atol 1e-10); ``step`` then only sets the sample grid.
     """
 

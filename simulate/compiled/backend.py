@@ -38,10 +38,11 @@ __all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "default_threads", "THREAD
 #: Methods of the compiled simulator: the fixed-step RK4 of the CasADi backend, an
 #: adaptive Dormand-Prince 5(4) (templates/dormand_prince.h: scipy RK45's error control) and
 #: the adaptive Rosenbrock method Rodas5P (templates/rosenbrock_*.h, sparse_lu.h: the sparse closed-loop
-#: Jacobian, the same error control; chosen by measurement, docs/codegen.md).
-METHODS = ("rk4", "rk45", "rodas5p", "auto")
+#: Jacobian, the same error control; chosen by measurement, docs/codegen.md), the two switched on stiffness
+#: (``auto``, templates/auto_switch.h) and Verner's 6(5) pair for tight tolerances (``vern6``, templates/verner.h).
+METHODS = ("rk4", "rk45", "rodas5p", "auto", "vern6")
 #: The adaptive methods (they take ``rtol`` and ``atol``; ``step`` only sets the output grid).
-ADAPTIVE = ("rk45", "rodas5p", "auto")
+ADAPTIVE = ("rk45", "rodas5p", "auto", "vern6")
 #: From this many agents a run alone evaluates the agents on every core (``mascot_sim -t``, a build with
 #: OpenMP). Measured on the quadrotor ring at 2 threads against 1 (BENCHMARKS.md "Both cores"): 0.86x at
 #: 20 agents, 1.08x at 50, 1.27x at 100, 1.44x at 200, 1.6-2.0x at 1000.
@@ -191,8 +192,8 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
 
     ``method`` ``"rk4"`` (fixed step ``step``, as the CasADi backend), ``"rk45"``
     (adaptive Dormand-Prince), ``"rodas5p"`` (adaptive Rosenbrock with the sparse
-    closed-loop Jacobian) or ``"auto"`` (the two, switched on stiffness), the adaptive ones with ``rtol``, ``atol`` (``step`` then only
-    sets the grid).
+    closed-loop Jacobian), ``"auto"`` (the two, switched on stiffness) or ``"vern6"`` (Verner's 6(5) pair with its
+    6th-order interpolant), the adaptive ones with ``rtol``, ``atol`` (``step`` then only sets the grid).
     ``loop`` (optional): the ClosedLoop of the same options, for the signals; built if not given.
     ``project`` (optional): a built project folder of the same options and structure
     (default: the cache's); it runs on ``design``'s own initial states and plant-only

@@ -9,7 +9,9 @@ always double), ``mascot_network.h`` (:mod:`.network_header`), ``mascot_inputs.h
 default runtime inputs, :mod:`.runtime_inputs`), ``mascot_sim.c`` (``templates/simulator.c``),
 ``mascot_dopri.h`` (``templates/dormand_prince.h``), ``mascot_ros.h`` (the Rosenbrock
 method: ``templates/rosenbrock_tableaux.h``, ``sparse_lu.h``, ``rosenbrock_step.h``,
-``rosenbrock_run.h`` joined), then ``Makefile``, ``CMakeLists.txt`` and
+``rosenbrock_run.h`` joined), ``mascot_auto.h`` (``templates/auto_switch.h``), ``mascot_vern.h``
+(Verner's 6(5) pair: ``templates/verner_tableau.h``, rendered by :mod:`.verner_tableau`, and
+``verner.h``), then ``Makefile``, ``CMakeLists.txt`` and
 ``mascot_codegen.json``. The manifest's ``hash`` (:func:`project_hash`: generator
 version, CasADi version, design text, variant, switches, real type) names the design
 the project was generated from; its ``structure`` (:func:`structure_hash`: the sha256 of
@@ -53,6 +55,7 @@ SIMULATOR_TEMPLATES = {
     "mascot_dopri.h": ("dormand_prince.h",),
     "mascot_ros.h": ("rosenbrock_tableaux.h", "sparse_lu.h", "rosenbrock_step.h", "rosenbrock_run.h"),
     "mascot_auto.h": ("auto_switch.h",),
+    "mascot_vern.h": ("verner_tableau.h", "verner.h"),
 }
 
 _PACKAGE = "mascot.simulate.compiled"

@@ -142,7 +142,8 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
 
     RK4 at ``step``, or with ``rtol``/``atol`` the adaptive ``method`` (default ``"rk45"``,
     Dormand-Prince; one of :data:`ROSENBROCK`; or ``"auto"``, Dormand-Prince while the problem is not
-    stiff and Rodas5P while it is, templates/auto_switch.h). ``inputs``: a runtime inputs file
+    stiff and Rodas5P while it is, templates/auto_switch.h; or ``"vern6"``, Verner's 6(5) pair,
+    templates/verner.h). ``inputs``: a runtime inputs file
     (:func:`.runtime_inputs.write_inputs`); without it the simulator runs on the defaults compiled
     into its ``mascot_inputs.h``. ``signals``: what each sample records besides t, names
     of :data:`SIGNALS` (default :data:`DEFAULT_SIGNALS`, w and u); ``shape`` (N, m) is
@@ -152,9 +153,9 @@ def run_simulator(exe: Path, out: Path, step: float, every: int, samples: int, s
     ``states_every`` (k): also the whole state at sample 0, every k-th and the last planned one
     (``mascot_sim -a``, the raw run's ``states``), whatever ``signals`` records.
     """
-    if method is not None and method not in ("rk45", *ROSENBROCK, "auto"):
-        raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}, auto",
-                         option="--method")
+    if method is not None and method not in ("rk45", *ROSENBROCK, "auto", "vern6"):
+        raise UsageError(f"unknown adaptive method {method!r}, expected one of rk45, {', '.join(ROSENBROCK)}, auto, "
+                         "vern6", option="--method")
     if signals is not None:
         bad = [x for x in signals if x not in SIGNALS]
         if bad or not signals:

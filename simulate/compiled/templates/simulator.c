@@ -28,7 +28,8 @@
  *             also print "jacobians <n>", "factorizations <n>", "rejected <n>" and
  *             "nonzeros <J> <LU>" (of the Jacobian and of its LU factors) on exit; or auto (mascot_auto.h:
  *             Dormand-Prince while not stiff, Rodas5P while stiff), which prints those and
- *             "auto <Dormand-Prince steps> <Rodas5P steps> <switches>".
+ *             "auto <Dormand-Prince steps> <Rodas5P steps> <switches>"; or vern6 (mascot_vern.h: Verner's
+ *             6(5) pair with its 6th-order interpolant, for tight tolerances), which prints "evals <n>".
  *
  * Right-hand side (as mascot.symbolic.closed_loop): y^d(t) = leader(t); for every agent i
  * the outputs y_j = x_j^1 of its neighbours (CSR table, increasing j) are gathered, the
@@ -420,6 +421,7 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim
 #endif
 #ifndef MASCOT_SIM_LIBRARY
 #include "mascot_auto.h"
+#include "mascot_vern.h"
 #endif
 
 #ifndef MASCOT_SIM_LIBRARY
@@ -457,7 +459,7 @@ static int mascot_sim_main(int argc, char** argv) {
   mascot_sim_header hd;
   double h = MASCOT_NET_STEP, limit = 1e6, reltol = 0, abstol = 0, t;
   long every = MASCOT_NET_EVERY, samples, progress = 0, s, j;
-  int status = 0, ros = 0;
+  int status = 0, ros = 0, verner = 0;
   mascot_ros_coef co;
   FILE* f;
   work.x0 = mascot_net_x0;
@@ -498,10 +500,13 @@ static int mascot_sim_main(int argc, char** argv) {
                     "[RTOL ATOL [METHOD]]]]]\n", argv[0]);
     return 2;
   }
-  if (argc == 10 && strcmp(argv[9], "rk45") != 0) {
+  if (argc == 10 && strcmp(argv[9], "vern6") == 0) {
+    verner = 1;
+  } else if (argc == 10 && strcmp(argv[9], "rk45") != 0) {
     const int automatic = strcmp(argv[9], "auto") == 0;
     if (mascot_ros_method(automatic ? "rodas5p" : argv[9], &co)) {
-      fprintf(stderr, "%s: unknown METHOD %s (rk45, rodas5p, rodas4p2, rodas4, ros34pw2, auto)\n", argv[0], argv[9]);
+      fprintf(stderr, "%s: unknown METHOD %s (rk45, rodas5p, rodas4p2, rodas4, ros34pw2, auto, vern6)\n", argv[0],
+              argv[9]);
       return 2;
     }
     ros = automatic ? 2 : 1;
@@ -548,6 +553,8 @@ static int mascot_sim_main(int argc, char** argv) {
     status = mascot_auto_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &co, &work);
   else if (!status && reltol > 0 && ros)
     status = mascot_ros_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &co, &work);
+  else if (!status && reltol > 0 && verner)
+    status = mascot_vn_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &work);
   else if (!status && reltol > 0)
     status = mascot_dp_run(f, &hd, w, hd.output_step, samples, reltol, abstol, limit, progress, &work);
   for (s = 1; s <= samples && !status && reltol == 0; ++s) {

@@ -36,7 +36,7 @@ def ring24(tmp_path_factory):
     return d, cached_build(d) / "mascot_sim", write_inputs(folder / "inputs.bin", runtime_inputs(d)), folder
 
 
-@pytest.mark.parametrize("method", ["rk4", "rk45", "rodas5p", "auto"])
+@pytest.mark.parametrize("method", ["rk4", "rk45", "rodas5p", "auto", "vern6"])
 def test_every_thread_count_gives_the_same_bits(ring24, method) -> None:
     d, exe, inputs, folder = ring24
     h = d.simulation.step
