@@ -2,8 +2,14 @@
 
 :class:`FigureProcess` starts a ``spawn`` process before the simulations (its start-up,
 about 0.7 s here, is then off the critical path); it imports matplotlib and the figure
-code, waits for :func:`draw_figures`' arguments and sends back the files' names or the
-exception (:mod:`.background`).
+code, draws a small figure to warm matplotlib's caches
+(:func:`mascot.reports.paper_figures.warm_up`: fonts, the mathtext parser, the renderer; about
+0.4 s of the first real figure, taken while the parent simulates), waits for
+:func:`draw_figures`' arguments and sends back the files' names or the exception
+(:mod:`.background`). Measured (paper example, 2 cores, load about 1, three runs each):
+``mascot simulate`` 5.2-5.5 s with the warm-up. Two figure processes, each drawing half of
+the figures, were slower (5.6-5.9 s): the second one's start-up and drawing took the core
+the runs and the audit need.
 """
 
 from __future__ import annotations
@@ -40,10 +46,14 @@ def _figures_child(conn) -> None:
     """The second process of :class:`FigureProcess`: import, wait for the arguments, draw, send
     ``(True, names)`` or ``(False, exception)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what a Ctrl-C stops, and ends this process
-    import mascot.reports.paper_figures  # noqa: F401 - imported while the parent simulates
+    from mascot.reports.paper_figures import warm_up  # imported while the parent simulates
 
     from .background import send_outcome
 
+    try:
+        warm_up()
+    except Exception:  # noqa: BLE001 - only a head start: the figures themselves report what fails
+        pass
     try:
         args = conn.recv()
     except EOFError:  # the parent needs no figures after all

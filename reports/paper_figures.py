@@ -37,7 +37,7 @@ import numpy as np
 from mascot.design.values import figure_text
 from .small_multiples import MODEL_LABELS, envelope
 
-__all__ = ["write_figures", "MODEL_LABELS", "DPI"]
+__all__ = ["write_figures", "warm_up", "MODEL_LABELS", "DPI"]
 
 DPI = 150
 _MAX_POINTS = 20000
@@ -117,6 +117,32 @@ def _panels(path: Path, title: str, t: np.ndarray, panels: list, ylabels: list[s
         axes[-1, 1].set_xlabel("t (s)")
     axes[0, 0].legend(loc="upper right", ncol=min(len(panels[0]) + len(bands or []), 3))
     return _save(fig, path, formats)
+
+
+def warm_up() -> None:
+    """Draw a small figure with what the real ones use (a log axis, mathtext, a legend, dotted lines) into memory.
+
+    matplotlib then loads its fonts and builds its mathtext parser and renderer here, once: about 0.4 s of the
+    first real figure, which a process that draws later (``mascot simulate``'s figure process) takes while it
+    would wait. Nothing of it is written, and the figures drawn after it are the same bytes.
+    """
+    import io
+
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    with matplotlib.rc_context(_RC):
+        fig = Figure(figsize=(2.0, 1.5), dpi=50)
+        FigureCanvasAgg(fig)
+        left, right = fig.subplots(1, 2)
+        left.semilogy([0.0, 1.0], [1e-3, 1e2], label="$y^d$")
+        left.set_ylabel("$|y - y^d|$")
+        left.legend()
+        right.plot([0.0, 1.0], [-1.0, 1.0])
+        right.hlines(0.5, 0.0, 1.0, linestyles=":")
+        fig.suptitle("$z_i^1$")
+        fig.savefig(io.BytesIO(), format="png")
 
 
 def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, model: str | None = None,
