@@ -79,7 +79,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     (:func:`mascot.simulate.backends.simulate_design`), or ``method`` (an adaptive one of the
     backend, at its default tolerances). The Lyapunov audit of the first
     run is drawn to ``work / "lyapunov.png"``; on the C backend only that run records its
-    states (the others: u, y, y^d, z¹, all the figures and tables read). ``agents`` (from
+    states (the others: u, y, y^d, z¹, all the figures and tables read), and the next variant's runs are
+    started before this variant's audit and figures (:func:`_start_ahead`). ``agents`` (from
     :func:`mascot.simulate.agent_selection.parse_agents`) picks the agents the figures and the
     per-agent table show (default: :func:`~mascot.simulate.agent_selection.select_agents`).
     """
@@ -115,120 +116,129 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     # without an observer in the design there is nothing to switch off: one run per variant, "none" in the tables
     has_observer = design.has_observer
     switches = (True, False) if has_observer else (True,)
-    for v_index, variant in enumerate(variants):
-        runs, early = {}, {}
-        for obs in switches:
-            loop = build_closed_loop(design, variant, observer=obs, network=True)
-            label = f"{variant}, {'with' if obs else 'without'} observer"
-            cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
-            # the compiled simulator records the signals, and w only at the samples the audit evaluates
-            states = {}
-            if backend == "c":
-                states["states"] = plan[2 * v_index + (0 if obs else 1)][2]
-                if audited_run(design, v_index, obs):
-                    from mascot.simulate.lyapunov_audit import planned_stride
+    ahead: dict[bool, Any] = {}  # the next variant's compiled runs, started before this one's audit and figures
+    try:
+        for v_index, variant in enumerate(variants):
+            runs, early = {}, {}
+            for obs in switches:
+                loop = build_closed_loop(design, variant, observer=obs, network=True)
+                label = f"{variant}, {'with' if obs else 'without'} observer"
+                cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
+                # the compiled simulator records the signals, and w only at the samples the audit evaluates
+                states = {}
+                if backend == "c":
+                    states["states"] = plan[2 * v_index + (0 if obs else 1)][2]
+                    if audited_run(design, v_index, obs):
+                        from mascot.simulate.lyapunov_audit import planned_stride
 
-                    states["states_every"] = planned_stride(T, h, dt, loop.size)
-            run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
-                                  output_step=dt, backend=backend, method=method, progress=cb, loop=loop,
-                                  **states)
-            res = run.result
-            if dense and not res.diverged:  # the first EARLY_SAMPLES output steps at every integration step
-                early[obs] = simulate_design(design, variant=variant, observer=obs, network=True,
-                                             t_final=EARLY_SAMPLES * dt, step=h, output_step=h, backend=backend,
-                                             method=method, loop=loop,
-                                             **({"states": False} if backend == "c" else {})).result
-            if run.phases is not None and obs:
-                phase_rows += [[variant, f"{num(a)}–{num(b)} s", num(p['metrics']['tracking_error_percent'], 4),
-                                num(p['metrics']['consensus_error_percent'], 4)]
-                               for p, (a, b) in zip(phase_metrics(res, run.phases), run.phases)]
-            runs[obs] = (res, compute_metrics(res))
-        if not has_observer:  # the run is its own "without the observer" (the network-only claim reads it)
-            runs[False] = runs[True]
-        (res, met), (res0, met0) = runs[True], runs[False]
-        if v_index == 0 and not design.faults:
-            lyap = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True), res, work)
-        sub = work / f"sim{v_index}"
-        sub.mkdir()
-        bands = {}
-        claims = claims_audit(met, met0, design.claims)
-        for c in claims:
-            key = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
-                   "network_only_error_percent": "network_only"}[c.name]
-            bands[key] = c.claimed / 100.0 * met.amplitude
-        shown = select_agents(met.tracking_error_final, met.consensus_error_final, design.graph.pinning, agents)
-        drawn = report_figures(sub, res, res0 if has_observer else None, model=design.system.model, bands=bands,
-                               window=met.window,
-                               agents=[a.index for a in shown], metrics=met, early=early.get(True))
-        N = len(design.agents)
-        which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
-                                            + f" of {N}; the summary figure covers all.")
-        ended = (f" The run {diverged_text(res)}; the curves end there." if res.diverged else "")
-        logs = ""
-        if True in early:  # small_multiples draws the log-time axes from it up to EARLY_SAMPLES output steps
-            every = (f"sampled at every integration step ({num(h, 3)}\u00a0s)" if method == "rk4" else
-                     f"sampled every {num(h, 3)}\u00a0s (the design's step)")
-            logs = (f" On the log-time axes the first {num(EARLY_SAMPLES * dt, 3)}\u00a0s come from a second run "
-                    f"{every}, from t = {num(LOG_START_STEPS * h, 3)}\u00a0s.")
-        elif res.t.size >= 100 * LOG_START_STEPS:
-            logs = (f" Log-time axes start at t = {num(LOG_START_STEPS * float(res.t[1] - res.t[0]), 3)}\u00a0s "
-                    f"(sample {LOG_START_STEPS}), where the samples are dense enough to draw.")
-        captions = {
-            "overview": f"Variant {variant}: outputs yᵢ and the leader yᵈ (top; the paper's Fig. 3) and control "
-                        "inputs uᵢ on a log-time axis (bottom; the paper's Fig. 6)."
-                        + logs + ended,
-            "errors": f"Variant {variant}: tracking errors yᵢ − yᵈ (the paper's Fig. 4) and consensus errors zᵢ¹ "
-                      "(its Fig. 5) per component, the whole run on a log-time axis and the final window zoomed, "
-                      "with the claimed bounds as shaded bands." + logs + ended,
-            "observer": f"Variant {variant}: the observer's effect (the paper's Figs. 8–15), per agent the largest "
-                        "|with − without| over the components of the tracking and the consensus error, log scale "
-                        "(on linear axes the two runs overlap)." + ended,
-            "agents_summary": f"Variant {variant}, all {N} agents: per sample the percentiles across agents (min–max, "
-                              "10–90 %, median) of the largest |component| of yᵢ − yᵈ and zᵢ¹ with the worst agent, "
-                              "and histograms of the final-window errors.",
-        }
-        captions = {k: v + (which if k != "agents_summary" else "") for k, v in captions.items()}
-        for p in drawn["paths"]:
-            figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
-                            "caption": captions[p.stem], "variant": variant})
-        if drawn["observer"]:
-            worst = max(drawn["observer"], key=lambda d: d["tracking"])
-            u_ = f"\u00a0{unit}" if unit else ""
-            observer_notes.append(
-                f"Variant {variant}: with and without the observer the outputs differ by at most "
-                f"{num(worst['tracking'], 3)}{u_} (agent {worst['agent']}; the largest consensus-error difference is "
-                f"{num(max(d['consensus'] for d in drawn['observer']), 3)}{u_}).")
-        if v_index == 0:
-            final = {"variant": variant, "diverged": bool(res.diverged), "amplitude": float(met.amplitude),
-                     "tracking": [float(x) for x in met.tracking_error_final],
-                     "consensus": [float(x) for x in met.consensus_error_final]}
-        for r_, m_, o_ in ((res, met, "on"), (res0, met0, "off")) if has_observer else ((res, met, "none"),):
-            brief += [variant, o_] + ([diverged_text(r_)] * 2 if r_.diverged else
-                                      [num(m_.tracking_error_percent, 4), num(m_.consensus_error_percent, 4)])
-        for obs in switches:
-            r, m = runs[obs]
-            state = ("on" if obs else "off") if has_observer else "none"
-            gone = "diverged" if r.diverged else None  # a diverged run has no final window (the brief table says where)
-            for i in (a.index for a in shown):  # the agents drawn, then the worst over all
-                raw_rows.append([variant, state, str(i + 1)] + ([gone] * 4 if gone else [
-                    m.tracking_error_final[i], m.tracking_error_final_percent[i], m.consensus_error_final[i],
-                    m.consensus_error_final_percent[i]]) + [m.peak_input[i]])
-            if len(shown) < len(design.agents):
-                raw_rows.append([variant, state, "max, all"] + ([gone] * 4 if gone else [
-                    m.tracking_error_final.max(), m.tracking_error_final_percent.max(),
-                    m.consensus_error_final.max(), m.consensus_error_final_percent.max()]) + [m.peak_input.max()])
-        for c in claims:
-            run_of = res0 if c.name == "network_only_error_percent" else res  # the run the claim is about
-            claims_out.append({"name": f"{c.name} ({variant})", "meaning": c.meaning, "claimed": num(c.claimed),
-                               "computed": diverged_text(run_of) if run_of.diverged else num(c.computed, 4),
-                               "agrees": bool(c.agrees) and not run_of.diverged, "kind": "bound"})
+                        states["states_every"] = planned_stride(T, h, dt, loop.size)
+                    if obs in ahead:
+                        states["project"], states["started"] = ahead.pop(obs)
+                run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
+                                      output_step=dt, backend=backend, method=method, progress=cb, loop=loop,
+                                      **states)
+                res = run.result
+                if dense and not res.diverged:  # the first EARLY_SAMPLES output steps at every integration step
+                    early[obs] = simulate_design(design, variant=variant, observer=obs, network=True,
+                                                 t_final=EARLY_SAMPLES * dt, step=h, output_step=h, backend=backend,
+                                                 method=method, loop=loop,
+                                                 **({"states": False} if backend == "c" else {})).result
+                if run.phases is not None and obs:
+                    phase_rows += [[variant, f"{num(a)}–{num(b)} s", num(p['metrics']['tracking_error_percent'], 4),
+                                    num(p['metrics']['consensus_error_percent'], 4)]
+                                   for p, (a, b) in zip(phase_metrics(res, run.phases), run.phases)]
+                runs[obs] = (res, compute_metrics(res))
+            if not has_observer:  # the run is its own "without the observer" (the network-only claim reads it)
+                runs[False] = runs[True]
+            if backend == "c" and not design.faults and v_index + 1 < len(variants):
+                _start_ahead(design, variants[v_index + 1], v_index + 1, switches, plan, T, h, dt, method, ahead)
+            (res, met), (res0, met0) = runs[True], runs[False]
+            if v_index == 0 and not design.faults:
+                lyap = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True), res, work)
+            sub = work / f"sim{v_index}"
+            sub.mkdir()
+            bands = {}
+            claims = claims_audit(met, met0, design.claims)
+            for c in claims:
+                key = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
+                       "network_only_error_percent": "network_only"}[c.name]
+                bands[key] = c.claimed / 100.0 * met.amplitude
+            shown = select_agents(met.tracking_error_final, met.consensus_error_final, design.graph.pinning, agents)
+            drawn = report_figures(sub, res, res0 if has_observer else None, model=design.system.model, bands=bands,
+                                   window=met.window,
+                                   agents=[a.index for a in shown], metrics=met, early=early.get(True))
+            N = len(design.agents)
+            which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
+                                                + f" of {N}; the summary figure covers all.")
+            ended = (f" The run {diverged_text(res)}; the curves end there." if res.diverged else "")
+            logs = ""
+            if True in early:  # small_multiples draws the log-time axes from it up to EARLY_SAMPLES output steps
+                every = (f"sampled at every integration step ({num(h, 3)}\u00a0s)" if method == "rk4" else
+                         f"sampled every {num(h, 3)}\u00a0s (the design's step)")
+                logs = (f" On the log-time axes the first {num(EARLY_SAMPLES * dt, 3)}\u00a0s come from a second run "
+                        f"{every}, from t = {num(LOG_START_STEPS * h, 3)}\u00a0s.")
+            elif res.t.size >= 100 * LOG_START_STEPS:
+                logs = (f" Log-time axes start at t = {num(LOG_START_STEPS * float(res.t[1] - res.t[0]), 3)}\u00a0s "
+                        f"(sample {LOG_START_STEPS}), where the samples are dense enough to draw.")
+            captions = {
+                "overview": f"Variant {variant}: outputs yᵢ and the leader yᵈ (top; the paper's Fig. 3) and control "
+                            "inputs uᵢ on a log-time axis (bottom; the paper's Fig. 6)."
+                            + logs + ended,
+                "errors": f"Variant {variant}: tracking errors yᵢ − yᵈ (the paper's Fig. 4) and consensus errors zᵢ¹ "
+                          "(its Fig. 5) per component, the whole run on a log-time axis and the final window zoomed, "
+                          "with the claimed bounds as shaded bands." + logs + ended,
+                "observer": f"Variant {variant}: the observer's effect (the paper's Figs. 8–15), per agent the largest "
+                            "|with − without| over the components of the tracking and the consensus error, log scale "
+                            "(on linear axes the two runs overlap)." + ended,
+                "agents_summary": f"Variant {variant}, all {N} agents: per sample the percentiles across agents (min–max, "
+                                  "10–90 %, median) of the largest |component| of yᵢ − yᵈ and zᵢ¹ with the worst agent, "
+                                  "and histograms of the final-window errors.",
+            }
+            captions = {k: v + (which if k != "agents_summary" else "") for k, v in captions.items()}
+            for p in drawn["paths"]:
+                figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
+                                "caption": captions[p.stem], "variant": variant})
+            if drawn["observer"]:
+                worst = max(drawn["observer"], key=lambda d: d["tracking"])
+                u_ = f"\u00a0{unit}" if unit else ""
+                observer_notes.append(
+                    f"Variant {variant}: with and without the observer the outputs differ by at most "
+                    f"{num(worst['tracking'], 3)}{u_} (agent {worst['agent']}; the largest consensus-error difference is "
+                    f"{num(max(d['consensus'] for d in drawn['observer']), 3)}{u_}).")
+            if v_index == 0:
+                final = {"variant": variant, "diverged": bool(res.diverged), "amplitude": float(met.amplitude),
+                         "tracking": [float(x) for x in met.tracking_error_final],
+                         "consensus": [float(x) for x in met.consensus_error_final]}
+            for r_, m_, o_ in ((res, met, "on"), (res0, met0, "off")) if has_observer else ((res, met, "none"),):
+                brief += [variant, o_] + ([diverged_text(r_)] * 2 if r_.diverged else
+                                          [num(m_.tracking_error_percent, 4), num(m_.consensus_error_percent, 4)])
+            for obs in switches:
+                r, m = runs[obs]
+                state = ("on" if obs else "off") if has_observer else "none"
+                gone = "diverged" if r.diverged else None  # a diverged run has no final window (the brief table says where)
+                for i in (a.index for a in shown):  # the agents drawn, then the worst over all
+                    raw_rows.append([variant, state, str(i + 1)] + ([gone] * 4 if gone else [
+                        m.tracking_error_final[i], m.tracking_error_final_percent[i], m.consensus_error_final[i],
+                        m.consensus_error_final_percent[i]]) + [m.peak_input[i]])
+                if len(shown) < len(design.agents):
+                    raw_rows.append([variant, state, "max, all"] + ([gone] * 4 if gone else [
+                        m.tracking_error_final.max(), m.tracking_error_final_percent.max(),
+                        m.consensus_error_final.max(), m.consensus_error_final_percent.max()]) + [m.peak_input.max()])
+            for c in claims:
+                run_of = res0 if c.name == "network_only_error_percent" else res  # the run the claim is about
+                claims_out.append({"name": f"{c.name} ({variant})", "meaning": c.meaning, "claimed": num(c.claimed),
+                                   "computed": diverged_text(run_of) if run_of.diverged else num(c.computed, 4),
+                                   "agrees": bool(c.agrees) and not run_of.diverged, "kind": "bound"})
 
-        def ending(r_, m_) -> str:
-            return diverged_text(r_) if r_.diverged else f"{num(m_.tracking_error_percent, 3)}\u00a0%"
+            def ending(r_, m_) -> str:
+                return diverged_text(r_) if r_.diverged else f"{num(m_.tracking_error_percent, 3)}\u00a0%"
 
-        summary.append(f"{variant}: " + (f"the run {diverged_text(res)}" if res.diverged else
-                                         f"final tracking error {ending(res, met)} of the leader's amplitude")
-                       + (f" (without the observer: {ending(res0, met0)})" if has_observer else ""))
+            summary.append(f"{variant}: " + (f"the run {diverged_text(res)}" if res.diverged else
+                                             f"final tracking error {ending(res, met)} of the leader's amplitude")
+                           + (f" (without the observer: {ending(res0, met0)})" if has_observer else ""))
+    finally:
+        for handle in ahead.values():  # started and never waited for (an error, a Ctrl-C)
+            handle.close()
     # one notation per quantity: the two errors share theirs, and so do the two "% of A" columns
     columns = [[r[k] for r in raw_rows] for k in range(8)]
     for ks in ((3, 5), (4, 6), (7,)):
@@ -264,6 +274,26 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             "columns": 4, "cells": ["variant", "phase", "tracking error, % of A", "consensus error, % of A"]
             + [c for row in phase_rows for c in row]},
     }
+
+
+def _start_ahead(design, variant: str, v_index: int, switches, plan, T: float, h: float, dt: float, method: str,
+                 ahead: dict) -> None:
+    """Start the compiled runs of the section's next variant now, one thread each (they share the machine with
+    this process's audit and figures, and with each other); ``ahead[observer]`` = (project, started run).
+
+    Measured on the paper example (2 cores, load about 1.1, warm, three runs each): ``mascot report`` 8.9-9.3 s
+    against 9.8-9.9 s with the tracking runs after the audit and figures of as-printed.
+    """
+    from mascot.simulate.backends import start_compiled
+    from mascot.simulate.compiled.build_cache import cached_build
+
+    for obs in switches:
+        if audited_run(design, v_index, obs):  # an audited run records w at the audit's samples: not started ahead
+            continue
+        project = cached_build(design, variant=variant, observer=obs, network=True)
+        states = plan[2 * v_index + (0 if obs else 1)][2]
+        ahead[obs] = (project, start_compiled(design, T, h, project=project, output_step=dt, method=method,
+                                              states=states))
 
 
 def _column(values: list) -> list[str]:
