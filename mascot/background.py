@@ -8,8 +8,9 @@ from typing import Any
 __all__ = ["send_outcome"]
 
 
-def send_outcome(conn, compute: Callable[[], Any]) -> None:
-    """Run ``compute()`` and send ``(True, result)`` or ``(False, exception)`` over ``conn``, then close it.
+def send_outcome(conn, compute: Callable[[], Any], close: bool = True) -> None:
+    """Run ``compute()`` and send ``(True, result)`` or ``(False, exception)`` over ``conn``, then close it
+    (unless ``close`` is False: a process that serves several requests).
 
     An exception that does not pickle is sent as a RuntimeError with its type and text.
     Warnings are printed as the command's own process prints them: one line each
@@ -26,4 +27,5 @@ def send_outcome(conn, compute: Callable[[], Any]) -> None:
         except Exception:  # noqa: BLE001 - an exception that does not pickle
             conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
     finally:
-        conn.close()
+        if close:
+            conn.close()

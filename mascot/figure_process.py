@@ -1,12 +1,13 @@
-"""The second process of ``mascot simulate`` that draws Figs. 3-15 while the first one audits.
+"""The second process of ``mascot simulate`` and ``mascot report`` that draws the figures while the first one audits.
 
 :class:`FigureProcess` starts a ``spawn`` process before the simulations (its start-up,
 about 0.7 s here, is then off the critical path); it imports matplotlib and the figure
 code, draws a small figure to warm matplotlib's caches
 (:func:`mascot.reports.paper_figures.warm_up`: fonts, the mathtext parser, the renderer; about
-0.4 s of the first real figure, taken while the parent simulates), waits for
-:func:`draw_figures`' arguments and sends back the files' names or the exception
-(:mod:`.background`). Measured (paper example, 2 cores, load about 1, three runs each):
+0.4 s of the first real figure, taken while the parent simulates), then runs the drawing jobs
+it is sent (:func:`draw_figures` for ``simulate``, the report's
+:func:`mascot.reports.small_multiples.report_figures`) and sends back each one's result or
+exception (:mod:`.background`). Measured (paper example, 2 cores, load about 1, three runs each):
 ``mascot simulate`` 5.2-5.5 s with the warm-up. Two figure processes, each drawing half of
 the figures, were slower (5.6-5.9 s): the second one's start-up and drawing took the core
 the runs and the audit need.
@@ -43,8 +44,8 @@ def draw_figures(out: Path, res, comparison, title: str, model: str | None, band
 
 
 def _figures_child(conn) -> None:
-    """The second process of :class:`FigureProcess`: import, wait for the arguments, draw, send
-    ``(True, names)`` or ``(False, exception)``."""
+    """The process of :class:`FigureProcess`: import, warm up, then for each job ``(function, args, kwargs)`` received
+    send ``(True, result)`` or ``(False, exception)``, until the parent closes the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what a Ctrl-C stops, and ends this process
     from mascot.reports.paper_figures import warm_up  # imported while the parent simulates
 
@@ -54,20 +55,22 @@ def _figures_child(conn) -> None:
         warm_up()
     except Exception:  # noqa: BLE001 - only a head start: the figures themselves report what fails
         pass
-    try:
-        args = conn.recv()
-    except EOFError:  # the parent needs no figures after all
-        conn.close()
-        return
-    send_outcome(conn, lambda: draw_figures(*args))
+    while True:
+        try:
+            fn, args, kwargs = conn.recv()
+        except EOFError:  # the parent needs no more figures
+            break
+        send_outcome(conn, lambda: fn(*args, **kwargs), close=False)
+    conn.close()
 
 
 class FigureProcess:
-    """A ``spawn`` process, started now, that imports matplotlib and then runs :func:`draw_figures`.
+    """A ``spawn`` process, started now, that imports matplotlib and then draws what it is sent.
 
-    :meth:`submit` sends the arguments, :meth:`result` waits, :meth:`stop` ends it. It is
-    started before the simulations so that its start-up (~0.7 s here) is not on the
-    critical path.
+    :meth:`later` sends a job (a module-level function, such as :func:`draw_figures` or
+    :func:`mascot.reports.small_multiples.report_figures`, and its arguments; the process runs them in the
+    order they were sent) and returns a function that waits for its result; :meth:`stop` ends the process.
+    It is started before the simulations so that its start-up (~0.7 s here) is not on the critical path.
     """
 
     def __init__(self) -> None:
@@ -78,21 +81,29 @@ class FigureProcess:
         self._proc = ctx.Process(target=_figures_child, args=(theirs,), name="mascot-figures", daemon=True)
         self._proc.start()
         theirs.close()
+        self._sent = 0
+        self._results: list = []  # (ok, value) of the jobs received so far, in order
 
-    def submit(self, *args) -> None:
-        """Send :func:`draw_figures`' arguments."""
-        self._conn.send(args)
-
-    def result(self) -> list[str]:
-        """The files' names; the child's exception is raised here."""
-        try:
-            ok, value = self._conn.recv()
-        except EOFError:
-            raise RuntimeError(f"the figure process ended with exit code {self._proc.exitcode}") from None
-        self._proc.join()
+    def _outcome(self, k: int):
+        """Job ``k``'s result (receiving the results before it first), or its exception raised."""
+        while len(self._results) <= k:
+            try:
+                self._results.append(self._conn.recv())
+            except EOFError:
+                self._proc.join(10)  # it has closed its end: it is ending
+                raise RuntimeError(f"the figure process ended with exit code {self._proc.exitcode}") from None
+        ok, value = self._results[k]
         if not ok:
             raise value
         return value
+
+    def later(self, fn, *args, **kwargs):
+        """Send the job ``fn(*args, **kwargs)``; return a function that waits for its result (and raises its
+        exception)."""
+        k = self._sent
+        self._conn.send((fn, args, kwargs))
+        self._sent += 1
+        return lambda: self._outcome(k)
 
     def stop(self) -> None:
         """End the child if it still runs (it is ours: by its handle), and close the pipe."""

@@ -82,6 +82,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
     from mascot.reports.simulation_section import simulation_section
     from mascot.simulate.backends import check_backend, resolve_backend, run_work
 
+    from .figure_process import FigureProcess
     from .screen import Screen
     from .simulate_cmd import sanitise
 
@@ -114,6 +115,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
 
     screen = screen if screen is not None else Screen(quiet=True)
     side = _SynthesisProcess(design_path, screen)
+    # the simulation section's figures are drawn in a second process while this one audits (it starts up now)
+    figures = FigureProcess() if simulate else None
     try:
         from mascot.verify.check import check_design
 
@@ -121,7 +124,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
             report = check_design(design)
         if simulate and used == "c":
             _build_simulators(design, screen)
-        section = functools.partial(simulation_section, agents=requested, method=method)
+        section = functools.partial(simulation_section, agents=requested, method=method,
+                                    draw=None if figures is None else figures.later)
         sim = (lambda work: _simulations(design, work, progress, used, screen, section)) if simulate else None
 
         def gen(work):
@@ -142,6 +146,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
                             refute=(lambda work: _refute(design, work, screen)) if refute else None, report=report)
     finally:
         side.stop()
+        if figures is not None:
+            figures.stop()
     if simulate:
         data["simulation_backend"] = used
         data["simulation_backend_reason"] = reason or None

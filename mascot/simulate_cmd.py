@@ -477,7 +477,7 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     figures_task = None
     try:
         if figures is not None:
-            figures.submit(*args)
+            drawn = figures.later(draw_figures, *args)
             figures_task = screen.start("drawing the figures (second process)")
             try:
                 from mascot.simulate.lyapunov_audit import run_audit
@@ -495,7 +495,7 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
 
                 with screen.phase("drawing the Lyapunov figure"):
                     draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
-            figures.result()
+            drawn()
         else:
             figures_task = screen.start("drawing the figures")
             draw_figures(*args)

@@ -71,7 +71,7 @@ def check_runs(design, backend: str) -> None:
 
 def simulation_section(design, work: Path, progress: Callable[[str, float, float], None] | None,
                        backend: str = "python", agents: list[int] | str | None = None,
-                       method: str = "rk4") -> dict[str, Any]:
+                       method: str = "rk4", draw: Callable[..., Callable[[], Any]] | None = None) -> dict[str, Any]:
     """Run the section's simulations, draw its figures into ``work``; return the section's data.
 
     The design's own variant with and without the observer, and ``tracking`` too when
@@ -82,7 +82,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     states (the others: u, y, y^d, z¹, all the figures and tables read), and the next variant's runs are
     started before this variant's audit and figures (:func:`_start_ahead`). ``agents`` (from
     :func:`mascot.simulate.agent_selection.parse_agents`) picks the agents the figures and the
-    per-agent table show (default: :func:`~mascot.simulate.agent_selection.select_agents`).
+    per-agent table show (default: :func:`~mascot.simulate.agent_selection.select_agents`). ``draw``:
+    ``draw(function, *args, **kwargs)`` runs a figure job and returns a function that waits for its result
+    (``mascot report`` passes its figure process's :meth:`~mascot.figure_process.FigureProcess.later`, so the
+    figures are drawn while the audit runs); default here, at once.
     """
     from mascot.simulate.agent_selection import select_agents
     from mascot.simulate.backends import simulate_design
@@ -92,7 +95,11 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     from mascot.simulate.simulation import TOLERANCES
     from mascot.symbolic.closed_loop import build_closed_loop
 
+    from mascot.simulate.figure_samples import figure_samples
+
     from .small_multiples import EARLY_SAMPLES, LOG_START_STEPS, MODEL_LABELS, report_figures
+
+    draw = draw or _draw_here
 
     T, h = design.simulation.t_final, design.simulation.step
     plan = planned_runs(design, backend)
@@ -117,6 +124,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     has_observer = design.has_observer
     switches = (True, False) if has_observer else (True,)
     ahead: dict[bool, Any] = {}  # the next variant's compiled runs, started before this one's audit and figures
+    pending: list[tuple] = []  # per variant, what its figures' entries need, and the wait for its drawing
+    lyap_drawn: Callable[[], Any] = lambda: None  # the wait for the Lyapunov figure (when there is an audit)
     try:
         for v_index, variant in enumerate(variants):
             runs, early = {}, {}
@@ -153,8 +162,6 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             if backend == "c" and not design.faults and v_index + 1 < len(variants):
                 _start_ahead(design, variants[v_index + 1], v_index + 1, switches, plan, T, h, dt, method, ahead)
             (res, met), (res0, met0) = runs[True], runs[False]
-            if v_index == 0 and not design.faults:
-                lyap = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True), res, work)
             sub = work / f"sim{v_index}"
             sub.mkdir()
             bands = {}
@@ -164,9 +171,16 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                        "network_only_error_percent": "network_only"}[c.name]
                 bands[key] = c.claimed / 100.0 * met.amplitude
             shown = select_agents(met.tracking_error_final, met.consensus_error_final, design.graph.pinning, agents)
-            drawn = report_figures(sub, res, res0 if has_observer else None, model=design.system.model, bands=bands,
-                                   window=met.window,
-                                   agents=[a.index for a in shown], metrics=met, early=early.get(True))
+            # the figures' samples (the drawn agents, the summary's bands: small), drawn by ``draw`` (the report's
+            # figure process) while the audit runs here
+            samples = figure_samples(res, [a.index for a in shown], met)
+            drawn = draw(report_figures, sub, samples,
+                         figure_samples(res0, samples.agents) if has_observer else None, model=design.system.model,
+                         bands=bands, window=met.window, agents=[a.index for a in shown], metrics=met,
+                         early=figure_samples(early[True], samples.agents) if True in early else None)
+            if v_index == 0 and not design.faults:
+                lyap, lyap_drawn = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True),
+                                             res, work, draw)
             N = len(design.agents)
             which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
                                                 + f" of {N}; the summary figure covers all.")
@@ -195,16 +209,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                   "and histograms of the final-window errors.",
             }
             captions = {k: v + (which if k != "agents_summary" else "") for k, v in captions.items()}
-            for p in drawn["paths"]:
-                figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
-                                "caption": captions[p.stem], "variant": variant})
-            if drawn["observer"]:
-                worst = max(drawn["observer"], key=lambda d: d["tracking"])
-                u_ = f"\u00a0{unit}" if unit else ""
-                observer_notes.append(
-                    f"Variant {variant}: with and without the observer the outputs differ by at most "
-                    f"{num(worst['tracking'], 3)}{u_} (agent {worst['agent']}; the largest consensus-error difference is "
-                    f"{num(max(d['consensus'] for d in drawn['observer']), 3)}{u_}).")
+            pending.append((v_index, variant, sub, captions, drawn))
             if v_index == 0:
                 final = {"variant": variant, "diverged": bool(res.diverged), "amplitude": float(met.amplitude),
                          "tracking": [float(x) for x in met.tracking_error_final],
@@ -239,6 +244,19 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     finally:
         for handle in ahead.values():  # started and never waited for (an error, a Ctrl-C)
             handle.close()
+    lyap_drawn()  # the Lyapunov figure is in ``work`` before the section returns
+    for v_index, variant, sub, captions, drawn in pending:
+        drawn = drawn()
+        for p in drawn["paths"]:
+            figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
+                            "caption": captions[p.stem], "variant": variant})
+        if drawn["observer"]:
+            worst = max(drawn["observer"], key=lambda d: d["tracking"])
+            u_ = f"\u00a0{unit}" if unit else ""
+            observer_notes.append(
+                f"Variant {variant}: with and without the observer the outputs differ by at most "
+                f"{num(worst['tracking'], 3)}{u_} (agent {worst['agent']}; the largest consensus-error difference is "
+                f"{num(max(d['consensus'] for d in drawn['observer']), 3)}{u_}).")
     # one notation per quantity: the two errors share theirs, and so do the two "% of A" columns
     columns = [[r[k] for r in raw_rows] for k in range(8)]
     for ks in ((3, 5), (4, 6), (7,)):
@@ -276,6 +294,12 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     }
 
 
+def _draw_here(fn: Callable, *args, **kwargs) -> Callable[[], Any]:
+    """Run a figure job now; return its result as the wait for it."""
+    value = fn(*args, **kwargs)
+    return lambda: value
+
+
 def _start_ahead(design, variant: str, v_index: int, switches, plan, T: float, h: float, dt: float, method: str,
                  ahead: dict) -> None:
     """Start the compiled runs of the section's next variant now, one thread each (they share the machine with
@@ -303,15 +327,15 @@ def _column(values: list) -> list[str]:
     return [v if isinstance(v, str) else next(typeset) for v in values]
 
 
-def _lyapunov(design, loop, res, work: Path) -> dict[str, Any]:
-    """The Lyapunov audit of the first run: its figure and a paragraph."""
+def _lyapunov(design, loop, res, work: Path, draw: Callable) -> tuple[dict[str, Any], Callable[[], Any]]:
+    """The Lyapunov audit of the first run: a paragraph, and the wait for its figure (drawn by ``draw``)."""
     from mascot.simulate.lyapunov_audit import audited_samples, run_audit
 
     from .lyapunov_figure import draw_lyapunov
 
     t, w, thinned = audited_samples(res)  # those the compiled run recorded for the audit, else w thinned
     audit = run_audit(design, loop, t, w, thinned=thinned)
-    draw_lyapunov(audit, work / "lyapunov.png", f"{design.name}, variant {loop.variant}: V of (68) and (77)")
+    drawn = draw(draw_lyapunov, audit, work / "lyapunov.png", f"{design.name}, variant {loop.variant}: V of (68) and (77)")
     spacing = num(float(res.t[1] - res.t[0]), 3) if res.t.size > 1 else "—"
     parts = [f"Along the run with the observer (variant {loop.variant}), evaluated on its {res.t.size} samples "
              f"(every {spacing} s; V̇ by automatic differentiation), V of (68) goes from {num(audit.V[0])} "
@@ -324,7 +348,7 @@ def _lyapunov(design, loop, res, work: Path) -> dict[str, Any]:
                      f"V̇ ≤ −κV + M {held}; the smallest M for which it holds along this run is {num(c.M_required, 4)}.")
     items = [sentence(n) for n in audit.notes]
     poles = _final_poles(design, loop, res, [c.kappa for c in audit.checks])
-    return {"text": " ".join(parts) + (" " + poles if poles else ""), "items": items, "file": "lyapunov.png"}
+    return {"text": " ".join(parts) + (" " + poles if poles else ""), "items": items, "file": "lyapunov.png"}, drawn
 
 
 def _final_poles(design, loop, res, kappas: list[float]) -> str | None:

@@ -276,10 +276,13 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     ----------
     out_dir : Path
         An existing folder.
-    result : SimulationResult
-        The run with the observer.
-    comparison : SimulationResult, optional
-        The same loop without the observer (adds ``observer.png``).
+    result : SimulationResult or FigureSamples
+        The run with the observer, or the samples of it the figures draw
+        (:func:`mascot.simulate.figure_samples.figure_samples` of ``agents`` and ``metrics``: what the report
+        sends to its figure process).
+    comparison : SimulationResult or FigureSamples, optional
+        The same loop without the observer (adds ``observer.png``); as samples, of at least the agents of
+        ``result``.
     model : str, optional
         For component names and units (:data:`MODEL_LABELS`).
     bands : dict, optional
@@ -290,9 +293,10 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
         The agents drawn (0-based; :func:`mascot.simulate.agent_selection.select_agents`); default all.
     metrics : Metrics, optional
         The run's metrics: with fewer ``agents`` than the run has, adds ``agents_summary.png``.
-    early : SimulationResult, optional
+    early : SimulationResult or FigureSamples, optional
         The same run over its first EARLY_SAMPLES output steps, sampled at every integration
-        step: the log-time axes draw the early transient from it (from LOG_START_STEPS steps).
+        step: the log-time axes draw the early transient from it (from LOG_START_STEPS steps); as samples,
+        of at least the agents of ``result``.
 
     Returns
     -------
@@ -306,13 +310,13 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
 
     out_dir = Path(out_dir)
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
-    m = result.y.shape[2]
-    comp = [figure_text(names[j]) if j < len(names) else f"component {j + 1}" for j in range(m)]
-    N = result.y.shape[1]
+    N = result.n_agents if hasattr(result, "n_agents") else result.y.shape[1]
     shown = list(range(N)) if agents is None else list(agents)
     # the drawn agents only (one streamed pass over each run), and the summary's bands from every agent
     samples = figure_samples(result, shown, metrics)
     held, run = samples.agents, samples.result
+    m = run.y.shape[2]
+    comp = [figure_text(names[j]) if j < len(names) else f"component {j + 1}" for j in range(m)]
     at = [samples.position(i) for i in shown]
     early = None if early is None else figure_samples(early, held).result
     paths: list[Path] = []

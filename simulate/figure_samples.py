@@ -33,7 +33,7 @@ class FigureSamples:
     ----------
     result : SimulationResult
         The run restricted to ``agents``: y, z¹ (K, len(agents), m) and u of those agents at
-        every sample, t and y^d as run, w with no columns.
+        every sample, t and y^d as run, w with no columns and no audit samples.
     agents : tuple of int
         The run's agents (0-based) that ``result`` holds, increasing.
     n_agents : int
@@ -94,5 +94,6 @@ def figure_samples(result: SimulationResult, agents: Sequence[int] | None = None
             d = np.asarray(result.yd[part], dtype=float)
             bands["tracking"][:, part] = error_bands(yp - d[:, None, :])
             bands["consensus"][:, part] = error_bands(zp)
-    small = replace(result, w=np.zeros((K, 0)), y=y, z1=z1, u=u, yd=np.asarray(result.yd, dtype=float))
+    small = replace(result, w=np.zeros((K, 0)), y=y, z1=z1, u=u, yd=np.asarray(result.yd, dtype=float),
+                    audit_samples=None)  # the figures draw no state: nothing of w is sent to their process
     return FigureSamples(small, held, N, bands, worst)
