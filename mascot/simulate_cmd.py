@@ -140,6 +140,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     ahead: dict[bool, Any] = {}  # compiled runs started before their turn (two at once on two cores)
     try:
         audit_planned = lyapunov and not design.faults
+        from mascot.simulate.compiled.backend import AHEAD_WORK
+
         if used == "c" and len(configs) == 2 and T / h * design.state_size >= AHEAD_WORK:
             _start_ahead(design, variant, network, configs, T, h, dt, method, screen, ahead, full_trajectory)
         main_size = None  # the first run's loop size: whether the trajectories store w (_keeps_states)
@@ -291,10 +293,6 @@ STATE_STORE_LIMIT = 1e7
 """Samples × states up to which ``trajectory.npz`` holds the closed-loop state w by default
 (40 MB in float32; the paper example: 2.9e6). Above, as for 1000 agents over 1 s (3.6e7,
 144 MB per run), only the signals are stored unless ``--full-trajectory``."""
-AHEAD_WORK = 1e8
-"""Steps × states from which the two compiled runs (with and without the observer) run at
-once: 2 × 9.3 s → 10 s for 1000 agents over 1 s; below, as for the paper example (2.9e7),
-the figure process starting meanwhile takes the second core and nothing was gained."""
 
 
 def _output_step(T: float, h: float, output_step: float | None) -> float:

@@ -89,6 +89,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     """
     from mascot.simulate.agent_selection import select_agents
     from mascot.simulate.backends import simulate_design
+    from mascot.simulate.compiled.backend import AHEAD_WORK
     from mascot.simulate.fault_run import phase_metrics
     from mascot.simulate.metrics import claims_audit, compute_metrics
     from mascot.simulate.output_grid import output_step_for
@@ -129,6 +130,9 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     try:
         for v_index, variant in enumerate(variants):
             runs, early = {}, {}
+            if (backend == "c" and not design.faults and has_observer and False not in ahead
+                    and T / h * design.state_size >= AHEAD_WORK):  # a large design: the two runs at once
+                _start_ahead(design, variant, v_index, (False,), plan, T, h, dt, method, ahead)
             for obs in switches:
                 loop = build_closed_loop(design, variant, observer=obs, network=True)
                 label = f"{variant}, {'with' if obs else 'without'} observer"
@@ -143,6 +147,10 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                         states["states_every"] = planned_stride(T, h, dt, loop.size)
                     if obs in ahead:
                         states["project"], states["started"] = ahead.pop(obs)
+                    elif ahead:  # another of the section's runs goes on meanwhile: one core each
+                        states["threads"] = 1
+                if cb is not None:
+                    cb(0.0)  # the run's phase opens now (a compiled run reports its first progress a while later)
                 run = simulate_design(design, variant=variant, observer=obs, network=True, t_final=T, step=h,
                                       output_step=dt, backend=backend, method=method, progress=cb, loop=loop,
                                       **states)
@@ -300,10 +308,14 @@ def _draw_here(fn: Callable, *args, **kwargs) -> Callable[[], Any]:
     return lambda: value
 
 
-def _start_ahead(design, variant: str, v_index: int, switches, plan, T: float, h: float, dt: float, method: str,
+def _start_ahead(design, variant: str, v_index: int, observers, plan, T: float, h: float, dt: float, method: str,
                  ahead: dict) -> None:
-    """Start the compiled runs of the section's next variant now, one thread each (they share the machine with
-    this process's audit and figures, and with each other); ``ahead[observer]`` = (project, started run).
+    """Start compiled runs of the section now, one thread each (they share the machine with this process's work
+    and with each other): ``variant``'s runs with each of ``observers`` but the audited one;
+    ``ahead[observer]`` = (project, started run).
+
+    Two uses: the next variant's runs before this one's audit and figures, and for a large design
+    (:data:`~mascot.simulate.compiled.backend.AHEAD_WORK`) the run without the observer beside the one with it.
 
     Measured on the paper example (2 cores, load about 1.1, warm, three runs each): ``mascot report`` 8.9-9.3 s
     against 9.8-9.9 s with the tracking runs after the audit and figures of as-printed.
@@ -311,7 +323,7 @@ def _start_ahead(design, variant: str, v_index: int, switches, plan, T: float, h
     from mascot.simulate.backends import start_compiled
     from mascot.simulate.compiled.build_cache import cached_build
 
-    for obs in switches:
+    for obs in observers:
         if audited_run(design, v_index, obs):  # an audited run records w at the audit's samples: not started ahead
             continue
         project = cached_build(design, variant=variant, observer=obs, network=True)
