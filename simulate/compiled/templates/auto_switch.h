@@ -46,7 +46,7 @@ static int mascot_auto_run(FILE* f, mascot_sim_header* hd, casadi_real* w, doubl
                            double atol, double limit, long progress, const mascot_ros_coef* co, mascot_sim_work* k) {
   static mascot_dp_work dp;
   static mascot_ros_work rw;
-  static casadi_real out[NW], ysti[NW];
+  static casadi_real ysti[NW];
   static mascot_ros_sys S;
   mascot_ros_counts* n = &mascot_ros_last;
   mascot_auto_counts* a = &mascot_auto_last;
@@ -93,21 +93,19 @@ static int mascot_auto_run(FILE* f, mascot_sim_header* hd, casadi_real* w, doubl
       if (s <= samples && (double)s * dt < t + done) mascot_ros_coefficients(co, &rw);
     }
     hd->steps++;
-    for (; s <= samples && (double)s * dt <= (t + done) * (1 + 1e-12); ++s) {
-      double ts = (double)s * dt;
-      if (ts >= t + done) memcpy(out, ros ? rw.ynew : dp.ynew, sizeof out);
-      else if (ros) mascot_ros_dense(w, (ts - t) / done, co, &rw, out);
-      else mascot_dp_dense(w, done, (ts - t) / done, &dp, out);
-      if ((status = mascot_sim_record(f, ts, out, k))) break;
-      hd->samples++;
-      if (mascot_sim_bad(out, limit)) { status = 1; break; }
-      if (progress > 0 && s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }
+    {
+      const mascot_ros_at at_ros = {w, co, &rw};
+      const mascot_dp_at at_dp = {w, done, &dp};
+      status = ros ? mascot_sim_step_samples(f, hd, &s, samples, dt, t, done, rw.ynew, mascot_ros_dense_at, &at_ros,
+                                             limit, progress, k)
+                   : mascot_sim_step_samples(f, hd, &s, samples, dt, t, done, dp.ynew, mascot_dp_dense_at, &at_dp,
+                                             limit, progress, k);
     }
     if (status) break;
     /* the new state and f there (Dormand-Prince's last stage, or the f1 Rodas5P evaluated) for either method */
-    memcpy(w, ros ? rw.ynew : dp.ynew, sizeof out);
-    memcpy(rw.f0, ros ? rw.f1 : dp.k[6], sizeof out);
-    memcpy(dp.k[0], rw.f0, sizeof out);
+    memcpy(w, ros ? rw.ynew : dp.ynew, NW * sizeof(casadi_real));
+    memcpy(rw.f0, ros ? rw.f1 : dp.k[6], NW * sizeof(casadi_real));
+    memcpy(dp.k[0], rw.f0, NW * sizeof(casadi_real));
     t += done;
     if (mascot_sim_stop) status = 2;
   }

@@ -179,11 +179,22 @@ static void mascot_dp_dense(const casadi_real* w, double h, double theta, const 
 }
 
 #ifndef MASCOT_SIM_LIBRARY
+/* mascot_dp_dense of a step (from w, of size h) for mascot_sim_step_samples */
+typedef struct {
+  const casadi_real* w;
+  double h;
+  const mascot_dp_work* d;
+} mascot_dp_at;
+
+static void mascot_dp_dense_at(const void* at, double theta, casadi_real* out) {
+  const mascot_dp_at* a = (const mascot_dp_at*)at;
+  mascot_dp_dense(a->w, a->h, theta, a->d, out);
+}
+
 /* the whole run: samples s = 1..samples at s * dt; returns the status of mascot_sim.c */
 static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double dt, long samples, double rtol,
                          double atol, double limit, long progress, mascot_sim_work* k) {
   static mascot_dp_work d;
-  static casadi_real out[NW];
   double t = 0, h, done, t_end = (double)samples * dt;
   long s = 1, evals = 1, j;
   if (mascot_sim_rhs(0, w, d.k[0], k) || mascot_dp_initial(0, w, d.k[0], rtol, atol, &h, k, &d)) return 3;
@@ -193,14 +204,11 @@ static int mascot_dp_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
     if (mascot_dp_step(t, t_end, w, rtol, atol, &h, &done, k, &d, &evals)) return 3;
     hd->steps++;
     if (s <= samples && (double)s * dt < t + done) mascot_dp_coefficients(&d);
-    for (; s <= samples && (double)s * dt <= (t + done) * (1 + 1e-12); ++s) {
-      double ts = (double)s * dt;
-      if (ts >= t + done) for (j = 0; j < NW; ++j) out[j] = d.ynew[j];
-      else mascot_dp_dense(w, done, (ts - t) / done, &d, out);
-      if ((j = mascot_sim_record(f, ts, out, k))) return (int)j;
-      hd->samples++;
-      if (mascot_sim_bad(out, limit)) return 1;
-      if (progress > 0 && s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }
+    {
+      const mascot_dp_at at = {w, done, &d};
+      const int status = mascot_sim_step_samples(f, hd, &s, samples, dt, t, done, d.ynew, mascot_dp_dense_at, &at,
+                                                 limit, progress, k);
+      if (status) return status;
     }
     for (j = 0; j < NW; ++j) { w[j] = d.ynew[j]; d.k[0][j] = d.k[6][j]; }
     t += done;

@@ -15,11 +15,22 @@ static int mascot_ros_start(mascot_ros_sys* S) {
   return 0;
 }
 
+/* mascot_ros_dense of a step (from w) for mascot_sim_step_samples; shared by mascot_auto.h */
+typedef struct {
+  const casadi_real* w;
+  const mascot_ros_coef* co;
+  const mascot_ros_work* d;
+} mascot_ros_at;
+
+static void mascot_ros_dense_at(const void* at, double theta, casadi_real* out) {
+  const mascot_ros_at* a = (const mascot_ros_at*)at;
+  mascot_ros_dense(a->w, theta, a->co, a->d, out);
+}
+
 /* the whole run: samples s = 1..samples at s * dt; returns the status of mascot_sim.c (3 also when out of memory) */
 static int mascot_ros_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double dt, long samples, double rtol,
                           double atol, double limit, long progress, const mascot_ros_coef* co, mascot_sim_work* k) {
   static mascot_ros_work d;
-  static casadi_real out[NW];
   static mascot_ros_sys S;
   mascot_ros_counts* n = &mascot_ros_last;
   double t = 0, h, done, t_end = (double)samples * dt;
@@ -37,14 +48,10 @@ static int mascot_ros_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double
     n->evals++;
     hd->steps++;
     if (s <= samples && (double)s * dt < t + done) mascot_ros_coefficients(co, &d);
-    for (; s <= samples && (double)s * dt <= (t + done) * (1 + 1e-12); ++s) {
-      double ts = (double)s * dt;
-      if (ts >= t + done) for (j = 0; j < NW; ++j) out[j] = d.ynew[j];
-      else mascot_ros_dense(w, (ts - t) / done, co, &d, out);
-      if ((status = mascot_sim_record(f, ts, out, k))) break;
-      hd->samples++;
-      if (mascot_sim_bad(out, limit)) { status = 1; break; }
-      if (progress > 0 && s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }
+    {
+      const mascot_ros_at at = {w, co, &d};
+      status = mascot_sim_step_samples(f, hd, &s, samples, dt, t, done, d.ynew, mascot_ros_dense_at, &at, limit,
+                                       progress, k);
     }
     if (status) break;
     for (j = 0; j < NW; ++j) { w[j] = d.ynew[j]; d.f0[j] = d.f1[j]; }

@@ -413,6 +413,31 @@ static int mascot_sim_record(FILE* f, double t, const casadi_real* w, mascot_sim
   return 0;
 }
 
+/* An adaptive method's continuous extension in the step just taken, at t + theta h, into out (its data in at). */
+typedef void (*mascot_sim_dense_fn)(const void* at, double theta, casadi_real* out);
+
+/* The samples *s, *s + 1, ... at *s dt that the step (t, t + done] just taken holds (up to a relative 1e-12 past
+ * its end): the step's end is ynew itself, a sample inside it dense(at, theta). Each is recorded, counted in hd,
+ * checked against limit and reported every progress samples, as the fixed-step loop does. Returns 0, 1 after a
+ * bad sample, or mascot_sim_record's status; *s is then the next sample to record. One rule for every adaptive
+ * method (mascot_dopri.h, mascot_ros.h, mascot_auto.h, mascot_vern.h). */
+static int mascot_sim_step_samples(FILE* f, mascot_sim_header* hd, long* s, long samples, double dt, double t,
+                                   double done, const casadi_real* ynew, mascot_sim_dense_fn dense, const void* at,
+                                   double limit, long progress, mascot_sim_work* k) {
+  static casadi_real out[NW];
+  int status;
+  for (; *s <= samples && (double)*s * dt <= (t + done) * (1 + 1e-12); ++*s) {
+    const double ts = (double)*s * dt;
+    if (ts >= t + done) memcpy(out, ynew, sizeof out);
+    else dense(at, (ts - t) / done, out);
+    if ((status = mascot_sim_record(f, ts, out, k))) return status;
+    hd->samples++;
+    if (mascot_sim_bad(out, limit)) return 1;
+    if (progress > 0 && *s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }
+  }
+  return 0;
+}
+
 #endif /* MASCOT_SIM_LIBRARY */
 
 #include "mascot_dopri.h"

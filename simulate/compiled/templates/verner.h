@@ -89,12 +89,23 @@ static void mascot_vn_dense(const casadi_real* w, double h, double theta, const 
   }
 }
 
+/* mascot_vn_dense of a step (from w, of size h) for mascot_sim_step_samples */
+typedef struct {
+  const casadi_real* w;
+  double h;
+  const mascot_vn_work* d;
+} mascot_vn_at;
+
+static void mascot_vn_dense_at(const void* at, double theta, casadi_real* out) {
+  const mascot_vn_at* a = (const mascot_vn_at*)at;
+  mascot_vn_dense(a->w, a->h, theta, a->d, out);
+}
+
 /* the whole run: samples s = 1..samples at s * dt; returns the status of mascot_sim.c; the evaluations in
  * mascot_dp_evals (what the simulator prints for its explicit adaptive methods) */
 static int mascot_vn_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double dt, long samples, double rtol,
                          double atol, double limit, long progress, mascot_sim_work* k) {
   static mascot_vn_work d;
-  static casadi_real out[NW];
   double t = 0, h, done, t_end = (double)samples * dt;
   long s = 1, evals = 0, j;
   if (mascot_sim_rhs(0, w, d.k[0], k) ||
@@ -109,14 +120,11 @@ static int mascot_vn_run(FILE* f, mascot_sim_header* hd, casadi_real* w, double 
       mascot_dp_evals = evals;
       return 3;
     }
-    for (; s <= samples && (double)s * dt <= (t + done) * (1 + 1e-12); ++s) {
-      double ts = (double)s * dt;
-      if (ts >= t + done) for (j = 0; j < NW; ++j) out[j] = d.ynew[j];
-      else mascot_vn_dense(w, done, (ts - t) / done, &d, out);
-      if ((j = mascot_sim_record(f, ts, out, k))) { mascot_dp_evals = evals; return (int)j; }
-      hd->samples++;
-      if (mascot_sim_bad(out, limit)) { mascot_dp_evals = evals; return 1; }
-      if (progress > 0 && s % progress == 0) { printf("t %.17g\n", ts); fflush(stdout); }
+    {
+      const mascot_vn_at at = {w, done, &d};
+      const int status = mascot_sim_step_samples(f, hd, &s, samples, dt, t, done, d.ynew, mascot_vn_dense_at, &at,
+                                                 limit, progress, k);
+      if (status) { mascot_dp_evals = evals; return status; }
     }
     for (j = 0; j < NW; ++j) { w[j] = d.ynew[j]; d.k[0][j] = d.k[8][j]; }
     t += done;
