@@ -95,7 +95,8 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     """Run ``mascot simulate``; return (summary, exit code). See the module docstring.
 
     ``backend`` ``"c"`` runs the generated, compiled simulator (:mod:`mascot.simulate.compiled.backend`; methods
-    rk4, rk45, rodas5p, auto and vern6; built once per design and options, cached under ``$MASCOT_CACHE`` or ``~/.cache/mascot``);
+    rk4, rk45, rodas5p, auto and vern6; built once per design and options, cached under ``$MASCOT_CACHE`` or
+    ``~/.cache/mascot``);
     ``"auto"`` (default) runs it when a C compiler is found and the run is long enough
     (:func:`mascot.simulate.backends.resolve_backend`), else ``"python"``; the summary says which (``backend``,
     ``backend_reason``). Metrics, claims and the audit use every sample; the trajectory
