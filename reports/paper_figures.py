@@ -184,12 +184,11 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     title = figure_text(title)  # the design name is user text, never mathtext
     import matplotlib
 
-    from mascot.simulate.figure_samples import figure_samples
+    from mascot.simulate.figure_samples import figure_samples, held_agents
 
     out_dir, bands = Path(out_dir), bands or {}
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
-    N = result.n_agents if hasattr(result, "n_agents") else result.y.shape[1]
-    every = list(getattr(result, "agents", range(N)))  # FigureSamples: the agents it holds
+    N, every = held_agents(result)
     shown = every if agents is None else [getattr(a, "index", a) for a in agents]
     samples = figure_samples(result, shown, metrics)  # the drawn agents only: one pass, small
     run = samples.result

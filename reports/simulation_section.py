@@ -129,12 +129,12 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     lyap_drawn: Callable[[], Any] = lambda: None  # the wait for the Lyapunov figure (when there is an audit)
     try:
         for v_index, variant in enumerate(variants):
-            runs, early = {}, {}
+            runs, early, loops = {}, {}, {}
             if (backend == "c" and not design.faults and has_observer and False not in ahead
                     and T / h * design.state_size >= AHEAD_WORK):  # a large design: the two runs at once
                 _start_ahead(design, variant, v_index, (False,), plan, T, h, dt, method, ahead)
             for obs in switches:
-                loop = build_closed_loop(design, variant, observer=obs, network=True)
+                loop = loops[obs] = build_closed_loop(design, variant, observer=obs, network=True)
                 label = f"{variant}, {'with' if obs else 'without'} observer"
                 cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
                 # the compiled simulator records the signals, and w only at the samples the audit evaluates
@@ -187,8 +187,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                          bands=bands, window=met.window, agents=[a.index for a in shown], metrics=met,
                          early=figure_samples(early[True], samples.agents) if True in early else None)
             if v_index == 0 and not design.faults:
-                lyap, lyap_drawn = _lyapunov(design, build_closed_loop(design, variant, observer=True, network=True),
-                                             res, work, draw)
+                lyap, lyap_drawn = _lyapunov(design, loops[True], res, work, draw)  # the loop the run simulated
             N = len(design.agents)
             which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
                                                 + f" of {N}; the summary figure covers all.")

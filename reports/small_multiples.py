@@ -290,7 +290,8 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     window : (float, float), optional
         The final window.
     agents : list of int, optional
-        The agents drawn (0-based; :func:`mascot.simulate.agent_selection.select_agents`); default all.
+        The agents drawn (0-based; :func:`mascot.simulate.agent_selection.select_agents`); default all (of
+        FigureSamples: those it holds).
     metrics : Metrics, optional
         The run's metrics: with fewer ``agents`` than the run has, adds ``agents_summary.png``.
     early : SimulationResult or FigureSamples, optional
@@ -306,12 +307,12 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     """
     import matplotlib
 
-    from mascot.simulate.figure_samples import figure_samples
+    from mascot.simulate.figure_samples import figure_samples, held_agents
 
     out_dir = Path(out_dir)
     names, yu, uu = MODEL_LABELS.get(model or "", ((), "", ""))
-    N = result.n_agents if hasattr(result, "n_agents") else result.y.shape[1]
-    shown = list(range(N)) if agents is None else list(agents)
+    N, every = held_agents(result)
+    shown = every if agents is None else list(agents)
     # the drawn agents only (one streamed pass over each run), and the summary's bands from every agent
     samples = figure_samples(result, shown, metrics)
     held, run = samples.agents, samples.result

@@ -19,7 +19,7 @@ import numpy as np
 from .agent_selection import PERCENTILES, error_bands
 from .trajectory import SimulationResult, sample_chunks
 
-__all__ = ["FigureSamples", "figure_samples", "SERIES"]
+__all__ = ["FigureSamples", "figure_samples", "held_agents", "SERIES"]
 
 #: The summary's two error series: name -> the final errors of :class:`~.metrics.Metrics` that rank the agents.
 SERIES = {"tracking": "tracking_error_final", "consensus": "consensus_error_final"}
@@ -64,6 +64,15 @@ class FigureSamples:
 def _worst(final: np.ndarray) -> int:
     final = np.asarray(final, dtype=float)
     return int(np.argmax(np.where(np.isfinite(final), final, np.inf)))
+
+
+def held_agents(result) -> tuple[int, list[int]]:
+    """The run's N and the agents (0-based) ``result`` holds: every one of a SimulationResult, those of a
+    :class:`FigureSamples` (what the figures draw when no agents are given)."""
+    if isinstance(result, FigureSamples):
+        return result.n_agents, list(result.agents)
+    N = int(result.y.shape[1])
+    return N, list(range(N))
 
 
 def figure_samples(result: SimulationResult, agents: Sequence[int] | None = None, metrics=None) -> FigureSamples:
