@@ -74,3 +74,19 @@ def test_a_huge_function_stays_in_the_virtual_machine(tmp_path, monkeypatch) -> 
     f = ca.Function("mascot_test_huge", [x], [ca.sum1(e)])
     mapped(f, 10, work=0)(np.zeros((50, 10)))
     assert not (tmp_path / "functions").exists()
+
+
+def test_the_compiled_loop_takes_what_a_map_takes(tmp_path, monkeypatch) -> None:
+    """An input every sample shares ((n, 1)), a structurally zero output, and a wrong shape refused."""
+    monkeypatch.setenv("MASCOT_CACHE", str(tmp_path))
+    t, w = ca.SX.sym("t"), ca.SX.sym("w", 2)
+    f = ca.Function("mascot_test_shared", [t, w], [ca.vertcat(t * w[0], ca.cos(w[1])), ca.SX(2, 1)])
+    assert not f.sparsity_out(1).is_dense()  # stored as no values: the compiled loop writes zeros
+    K = 33
+    T = np.linspace(0.0, 1.0, K)[None, :]
+    W = np.array([[2.0], [0.5]])  # the same w for every sample
+    fast = mapped(f, K, work=0)
+    assert list((tmp_path / "functions").glob("mascot_test_shared-*.so"))
+    _agree(fast(T, W), [np.asarray(ca.densify(v)) for v in f.map(K)(T, W)])
+    with pytest.raises(ValueError, match=r"input 1 must have shape \(2, 33\) or \(2, 1\)"):
+        fast(T, np.zeros((2, 5)))
