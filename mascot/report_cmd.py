@@ -125,7 +125,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         if simulate and used == "c":
             _build_simulators(design, screen)
         section = functools.partial(simulation_section, agents=requested, method=method,
-                                    draw=None if figures is None else figures.later)
+                                    draw=None if figures is None else figures.offer)
         sim = (lambda work: _simulations(design, work, progress, used, screen, section)) if simulate else None
 
         def gen(work):
@@ -143,7 +143,8 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         data = build_report(design, text, out, force=force, simulation=sim, codegen=gen if simulate else None,
                             synthesis=lambda work: side.result(),
                             sweeps=[lambda work, t=t, i=i: sweep(work, t, i) for i, t in enumerate(tables, 1)],
-                            refute=(lambda work: _refute(design, work, screen)) if refute else None, report=report)
+                            refute=(lambda work: _refute(design, work, screen)) if refute else None, report=report,
+                            draw=None if figures is None else figures.offer)
     finally:
         side.stop()
         if figures is not None:

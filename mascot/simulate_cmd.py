@@ -30,6 +30,11 @@ from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
 from .figure_process import FigureProcess, draw_figures, light
+
+#: The figures of ``mascot simulate``'s first figure job (mascot.reports.paper_figures.FIGURES); each comparison is
+#: a job of its own.
+FIRST_FIGURES = ("outputs", "tracking_error", "consensus_error", "control_input", "agents_summary")
+COMPARISONS = ("compare_tracking", "compare_consensus")
 from .screen import Screen
 
 __all__ = ["run_simulate", "sanitise", "default_out_dir"]
@@ -141,9 +146,7 @@ def run_simulate(design_path, *, variant: str | None, observer: bool, network: b
     ahead: dict[bool, Any] = {}  # compiled runs started before their turn (two at once on two cores)
     try:
         audit_planned = lyapunov and not design.faults
-        from mascot.simulate.compiled.backend import AHEAD_WORK
-
-        if used == "c" and len(configs) == 2 and T / h * design.state_size >= AHEAD_WORK:
+        if used == "c" and len(configs) == 2:  # the two compiled runs at once, one core each (_start_ahead)
             _start_ahead(design, variant, network, configs, T, h, dt, method, screen, ahead, full_trajectory)
         main_size = None  # the first run's loop size: whether the trajectories store w (_keeps_states)
         for obs, fname in configs:
@@ -359,6 +362,9 @@ def _start_ahead(design, variant, network: bool, configs, T: float, h: float, dt
 
     ``ahead[observer]`` = (loop, project, started run) for the runs started here: the
     second one; the first is started by the caller as usual. Handles are closed by the caller.
+    Measured on the paper example (2 cores, warm, three runs each, alternated, session 12): 5.03-5.21 s
+    against 5.21-6.21 s one run after the other; on the 1000-agent ring over 1 s the runs take 10 s
+    against 2 × 9.3 s.
     """
     from mascot.simulate.backends import start_compiled
     from mascot.simulate.compiled.build_cache import cached_build
@@ -476,7 +482,11 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     figures_task = None
     try:
         if figures is not None:
-            drawn = figures.later(draw_figures, *args)
+            # offered one group at a time: the second process draws them in this order while this one audits, and
+            # this one then draws those it has not begun, from the last (FigureProcess.offer)
+            groups = [(None, FIRST_FIGURES)] + ([(comparison, (name,)) for name in COMPARISONS]
+                                                 if comparison is not None else [])
+            takes = [figures.offer(draw_figures, out, res, comp, *args[3:], only=names) for comp, names in groups]
             figures_task = screen.start("drawing the figures (second process)")
             try:
                 from mascot.simulate.lyapunov_audit import run_audit
@@ -494,7 +504,8 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
 
                 with screen.phase("drawing the Lyapunov figure"):
                     draw_lyapunov(lyap, out / "lyapunov.png", f"{title}: Lyapunov audit, V of (68) and (77)")
-            drawn()
+            for take in reversed(takes):  # here those the second process has not begun; then wait for its own
+                take()
         else:
             figures_task = screen.start("drawing the figures")
             draw_figures(*args)

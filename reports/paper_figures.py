@@ -29,7 +29,7 @@ deterministic: Agg canvas, fixed sizes and 150 dpi, no software/date metadata, a
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +37,11 @@ import numpy as np
 from mascot.design.values import figure_text
 from .small_multiples import MODEL_LABELS, envelope
 
-__all__ = ["write_figures", "warm_up", "MODEL_LABELS", "DPI"]
+__all__ = ["write_figures", "warm_up", "FIGURES", "MODEL_LABELS", "DPI"]
+
+FIGURES = ("outputs", "tracking_error", "consensus_error", "control_input", "compare_tracking", "compare_consensus",
+           "agents_summary")
+"""The figures :func:`write_figures` can write (file stems, in the order it draws them)."""
 
 DPI = 150
 _MAX_POINTS = 20000
@@ -147,7 +151,8 @@ def warm_up() -> None:
 
 def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, model: str | None = None,
                   bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
-                  formats: tuple[str, ...] = ("png",), agents: Sequence | None = None, metrics=None) -> list[Path]:
+                  formats: tuple[str, ...] = ("png",), agents: Sequence | None = None, metrics=None,
+                  only: Collection[str] | None = None) -> list[Path]:
     """Write the figures of ``result`` (and of the comparison with ``comparison``) to ``out_dir``.
 
     Parameters
@@ -176,12 +181,19 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
         The agents drawn (0-based indices); default all (of FigureSamples: those it holds).
     metrics : Metrics, optional
         The run's metrics; with fewer ``agents`` than the run has, adds ``agents_summary.png``.
+    only : collection of str, optional
+        Write only these of :data:`FIGURES` (of those the arguments give); default all. The same
+        figure has the same bytes whichever call (and process) draws it: ``mascot simulate`` shares
+        them out between two processes.
 
     Returns
     -------
     list of Path
     """
     title = figure_text(title)  # the design name is user text, never mathtext
+    wanted = set(FIGURES if only is None else only)
+    if wanted - set(FIGURES):
+        raise ValueError(f"write_figures: unknown figures {sorted(wanted - set(FIGURES))}; known: {', '.join(FIGURES)}")
     import matplotlib
 
     from mascot.simulate.figure_samples import figure_samples, held_agents
@@ -204,6 +216,8 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     z1, y, u, yd = run.z1[sl], run.y[sl], run.u[sl], run.yd[sl]
 
     def fig(name, what, data, ylabel, units, rows, labels, leader=False, band=None):
+        if name not in wanted:
+            return []
         panels = [[(data[:, k, j], style[k]) for k in at]
                   + ([(yd[:, j], {"color": "k", "linestyle": "--", "linewidth": 1.2, "label": "leader $y^d$"})]
                      if leader else []) for j in range(rows)]
@@ -221,10 +235,10 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
                        band="consensus")
         written += fig("control_input", f"control inputs $u_i$ (Fig. 6){of}", u, "$u$", uu, u.shape[2],
                        [f"input {k + 1}" for k in range(u.shape[2])])
-        if comparison is not None:
+        if comparison is not None and wanted & {"compare_tracking", "compare_consensus"}:
             written += _comparisons(out_dir, samples, figure_samples(comparison, samples.agents), title, shown, yu,
-                                    bands, window, formats)
-        if len(shown) < N and metrics is not None:
+                                    bands, window, formats, wanted)
+        if len(shown) < N and metrics is not None and "agents_summary" in wanted:
             from .agent_summary_figure import draw_agent_summary
 
             written.append(draw_agent_summary(out_dir / "agents_summary.png", samples, metrics, bands,
@@ -232,7 +246,8 @@ def write_figures(out_dir: str | Path, result, *, title: str, comparison=None, m
     return written
 
 
-def _comparisons(out_dir, with_obs, without, title, shown, yu, bands, window, formats) -> list[Path]:
+def _comparisons(out_dir, with_obs, without, title, shown, yu, bands, window, formats,
+                 wanted=frozenset(FIGURES)) -> list[Path]:
     """compare_tracking.png and compare_consensus.png: one row per drawn agent (module notes).
 
     ``with_obs``, ``without``: the two runs' :class:`~mascot.simulate.figure_samples.FigureSamples`
@@ -254,6 +269,8 @@ def _comparisons(out_dir, with_obs, without, title, shown, yu, bands, window, fo
     }
     written = []
     for key, (get, what, figs, ylabel, band) in series.items():
+        if f"compare_{key}" not in wanted:
+            continue
         a = get(a_run, [with_obs.position(i) for i in shown])
         b = get(b_run, [without.position(i) for i in shown])
         panels = [[(a[:, k], red), (b[:, k], blue)] for k in range(len(shown))]

@@ -25,6 +25,7 @@ from mascot.kernel.files import atomic_file, check_replaceable
 from mascot.design.values import describe
 from mascot.verify.check import check_design
 from .context import report_context
+from .figure_jobs import draw_here
 from .graph_figure import draw_graph
 from .schedule_figure import draw_schedule
 
@@ -72,6 +73,7 @@ def build_report(
     sweeps: Sequence[Callable[[Path], dict[str, Any]]] = (),
     refute: Callable[[Path], dict[str, Any]] | None = None,
     report: Any = None,
+    draw: Callable[..., Callable[[], Any]] | None = None,
 ) -> dict[str, Any]:
     """Write the stability report of ``design`` to ``out`` (PDF).
 
@@ -90,6 +92,11 @@ def build_report(
         :func:`.sweep_section.sweep_section`'s data (empty: the section says none was given).
     report : CheckReport, optional
         ``check_design(design)`` when the caller has it (its region certificate can take seconds).
+    draw : callable, optional
+        ``draw(function, *args, **kwargs)`` takes the graph figure's job and returns a function that gives
+        its result, asked for before the PDF is typeset (``mascot report``: its figure process's
+        :meth:`~mascot.figure_process.FigureProcess.offer`, so that the graph is drawn there while this
+        process simulates); default here, at once.
 
     Returns
     -------
@@ -105,7 +112,8 @@ def build_report(
     report = check_design(design) if report is None else report
     with tempfile.TemporaryDirectory(prefix="mascot-report-") as tmp:
         work = Path(tmp)
-        figures = {"graph": draw_graph(design.graph.adjacency, design.graph.pinning, work / "graph.png").name}
+        graph = (draw or draw_here)(draw_graph, design.graph.adjacency, design.graph.pinning, work / "graph.png")
+        figures = {"graph": ""}  # its name once drawn (below)
         if report.switching is not None and report.switching.schedule:  # the mode sequence (docs/check.md §5b)
             horizon = max(design.simulation.t_final, *(e for _, e, _ in report.switching.schedule if e < float("inf")))
             figures["schedule"] = draw_schedule(report.switching, horizon, work / "schedule.png").name
@@ -117,6 +125,7 @@ def build_report(
         if ref:
             figures.update({f"refute{i}": f["file"] for i, f in enumerate(ref["figures"])})
         figures.update({s["figure"]: s["figure_file"] for s in swp if s.get("figure")})
+        figures["graph"] = graph().name  # after the sections' own figures (they are taken from the last job back)
         if sim:
             figures.update({f["name"]: f["file"] for f in sim.get("figures", [])})
             if sim.get("lyapunov") and sim["lyapunov"].get("file"):

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .figure_jobs import draw_here
 from .mathfmt import num, num_column, sentence
 
 __all__ = ["simulation_section", "planned_runs", "check_runs", "diverged_text"]
@@ -83,13 +84,13 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     started before this variant's audit and figures (:func:`_start_ahead`). ``agents`` (from
     :func:`mascot.simulate.agent_selection.parse_agents`) picks the agents the figures and the
     per-agent table show (default: :func:`~mascot.simulate.agent_selection.select_agents`). ``draw``:
-    ``draw(function, *args, **kwargs)`` runs a figure job and returns a function that waits for its result
-    (``mascot report`` passes its figure process's :meth:`~mascot.figure_process.FigureProcess.later`, so the
-    figures are drawn while the audit runs); default here, at once.
+    ``draw(function, *args, **kwargs)`` takes a figure job and returns a function that gives its result
+    (``mascot report`` passes its figure process's :meth:`~mascot.figure_process.FigureProcess.offer`, so the
+    figures are drawn while the audit runs, and this process draws those the figure process has not begun
+    when the section ends: the section asks for the results from the last job back); default here, at once.
     """
     from mascot.simulate.agent_selection import select_agents
     from mascot.simulate.backends import simulate_design
-    from mascot.simulate.compiled.backend import AHEAD_WORK
     from mascot.simulate.fault_run import phase_metrics
     from mascot.simulate.metrics import claims_audit, compute_metrics
     from mascot.simulate.output_grid import output_step_for
@@ -98,9 +99,9 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
 
     from mascot.simulate.figure_samples import figure_samples
 
-    from .small_multiples import EARLY_SAMPLES, LOG_START_STEPS, MODEL_LABELS, report_figures
+    from .small_multiples import EARLY_SAMPLES, LOG_START_STEPS, MODEL_LABELS
 
-    draw = draw or _draw_here
+    draw = draw or draw_here
 
     T, h = design.simulation.t_final, design.simulation.step
     plan = planned_runs(design, backend)
@@ -126,12 +127,11 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     switches = (True, False) if has_observer else (True,)
     ahead: dict[bool, Any] = {}  # the next variant's compiled runs, started before this one's audit and figures
     pending: list[tuple] = []  # per variant, what its figures' entries need, and the wait for its drawing
-    lyap_drawn: Callable[[], Any] = lambda: None  # the wait for the Lyapunov figure (when there is an audit)
+    takes: list[Callable[[], Any]] = []  # every figure job's wait, in the order the jobs were given to ``draw``
     try:
         for v_index, variant in enumerate(variants):
             runs, early, loops = {}, {}, {}
-            if (backend == "c" and not design.faults and has_observer and False not in ahead
-                    and T / h * design.state_size >= AHEAD_WORK):  # a large design: the two runs at once
+            if backend == "c" and not design.faults and has_observer and False not in ahead:  # the two runs at once
                 _start_ahead(design, variant, v_index, (False,), plan, T, h, dt, method, ahead)
             for obs in switches:
                 loop = loops[obs] = build_closed_loop(design, variant, observer=obs, network=True)
@@ -182,12 +182,13 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
             # the figures' samples (the drawn agents, the summary's bands: small), drawn by ``draw`` (the report's
             # figure process) while the audit runs here
             samples = figure_samples(res, [a.index for a in shown], met)
-            drawn = draw(report_figures, sub, samples,
-                         figure_samples(res0, samples.agents) if has_observer else None, model=design.system.model,
-                         bands=bands, window=met.window, agents=[a.index for a in shown], metrics=met,
-                         early=figure_samples(early[True], samples.agents) if True in early else None)
+            drawn = _figure_jobs(draw, sub, samples, figure_samples(res0, samples.agents) if has_observer else None,
+                                 figure_samples(early[True], samples.agents) if True in early else None,
+                                 design.system.model, bands, met, [a.index for a in shown], len(design.agents))
+            takes += drawn
             if v_index == 0 and not design.faults:
                 lyap, lyap_drawn = _lyapunov(design, loops[True], res, work, draw)  # the loop the run simulated
+                takes.append(lyap_drawn)
             N = len(design.agents)
             which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
                                                 + f" of {N}; the summary figure covers all.")
@@ -249,11 +250,14 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                              f"final tracking error {ending(res, met)} of the leader's amplitude")
                            + (f" (without the observer: {ending(res0, met0)})" if has_observer else ""))
     finally:
-        for handle in ahead.values():  # started and never waited for (an error, a Ctrl-C)
+        for _, handle in ahead.values():  # started and never waited for (an error, a Ctrl-C)
             handle.close()
-    lyap_drawn()  # the Lyapunov figure is in ``work`` before the section returns
+    for take in reversed(takes):  # every figure is in ``work`` before the section returns; see FigureProcess.offer
+        take()
     for v_index, variant, sub, captions, drawn in pending:
-        drawn = drawn()
+        parts = [take() for take in drawn]
+        drawn = {"paths": [p for part in parts for p in part["paths"]],
+                 "observer": [d for part in parts for d in part["observer"]]}
         for p in drawn["paths"]:
             figures.append({"name": f"sim{v_index}-{p.stem}", "file": f"{sub.name}/{p.name}",
                             "caption": captions[p.stem], "variant": variant})
@@ -301,10 +305,20 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     }
 
 
-def _draw_here(fn: Callable, *args, **kwargs) -> Callable[[], Any]:
-    """Run a figure job now; return its result as the wait for it."""
-    value = fn(*args, **kwargs)
-    return lambda: value
+def _figure_jobs(draw: Callable, sub: Path, samples, comparison, early, model, bands: dict, met, agents: list[int],
+                 N: int) -> list[Callable[[], Any]]:
+    """One :func:`~.small_multiples.report_figures` job per figure of a variant, each with only what it draws, given to
+    ``draw`` in print order; their waits."""
+    from .small_multiples import report_figures
+
+    common = {"model": model, "bands": bands, "window": met.window, "agents": agents}
+    jobs = [(("overview",), None, early, None), (("errors",), None, early, None)]  # both read the early transient
+    if comparison is not None:
+        jobs.append((("observer",), comparison, None, None))
+    if len(agents) < N:
+        jobs.append((("agents_summary",), None, None, met))
+    return [draw(report_figures, sub, samples, comp, early=e, metrics=m, only=names, **common)
+            for names, comp, e, m in jobs]
 
 
 def _start_ahead(design, variant: str, v_index: int, observers, plan, T: float, h: float, dt: float, method: str,
@@ -313,11 +327,12 @@ def _start_ahead(design, variant: str, v_index: int, observers, plan, T: float, 
     and with each other): ``variant``'s runs with each of ``observers`` but the audited one;
     ``ahead[observer]`` = (project, started run).
 
-    Two uses: the next variant's runs before this one's audit and figures, and for a large design
-    (:data:`~mascot.simulate.compiled.backend.AHEAD_WORK`) the run without the observer beside the one with it.
+    Two uses: the next variant's runs before this one's audit and figures, and the run without the observer
+    beside the one with it.
 
     Measured on the paper example (2 cores, load about 1.1, warm, three runs each): ``mascot report`` 8.9-9.3 s
-    against 9.8-9.9 s with the tracking runs after the audit and figures of as-printed.
+    against 9.8-9.9 s with the tracking runs after the audit and figures of as-printed (session 11); with the run
+    without the observer beside the one with it too, 8.83-8.97 s against 9.09-9.47 s (session 12, alternated).
     """
     from mascot.simulate.backends import start_compiled
     from mascot.simulate.compiled.build_cache import cached_build

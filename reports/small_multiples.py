@@ -28,7 +28,10 @@ import numpy as np
 from mascot.design.values import figure_text
 from .decimate import envelope
 
-__all__ = ["envelope", "report_figures", "symlog_ticks", "PAGE_WIDTH", "MODEL_LABELS"]
+__all__ = ["envelope", "report_figures", "symlog_ticks", "PAGE_WIDTH", "MODEL_LABELS", "REPORT_FIGURES"]
+
+#: The figures :func:`report_figures` can draw (file stems, in print order).
+REPORT_FIGURES = ("overview", "errors", "observer", "agents_summary")
 
 #: Per built-in model: names of the output components, unit of y, unit of u.
 MODEL_LABELS = {"quadrotor_attitude": (("φ", "θ", "ψ"), "rad", "N·m")}
@@ -269,7 +272,8 @@ def _observer(path: Path, res, res0, agents: list[int], numbers: list[int] | Non
 
 def report_figures(out_dir: Path, result, comparison=None, *, model: str | None = None,
                    bands: dict[str, float] | None = None, window: tuple[float, float] | None = None,
-                   agents: list[int] | None = None, metrics=None, early=None) -> dict[str, object]:
+                   agents: list[int] | None = None, metrics=None, early=None,
+                   only: tuple[str, ...] | None = None) -> dict[str, object]:
     """Draw the report's figures of one run (see the module docstring) into ``out_dir``.
 
     Parameters
@@ -298,13 +302,20 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
         The same run over its first EARLY_SAMPLES output steps, sampled at every integration
         step: the log-time axes draw the early transient from it (from LOG_START_STEPS steps); as samples,
         of at least the agents of ``result``.
+    only : tuple of str, optional
+        Draw only these of :data:`REPORT_FIGURES` (of those the arguments give); default all. A figure has
+        the same bytes whichever call (and process) draws it: ``mascot report`` shares them out.
 
     Returns
     -------
     dict
         ``paths`` (list of Path, in print order) and ``observer`` (per agent the largest
-        |with − without| of both errors; empty without ``comparison``).
+        |with − without| of both errors; empty without ``comparison`` or when it is not drawn).
     """
+    wanted = set(REPORT_FIGURES if only is None else only)
+    if wanted - set(REPORT_FIGURES):
+        raise ValueError(f"report_figures: unknown figures {sorted(wanted - set(REPORT_FIGURES))}; known: "
+                         f"{', '.join(REPORT_FIGURES)}")
     import matplotlib
 
     from mascot.simulate.figure_samples import figure_samples, held_agents
@@ -323,12 +334,14 @@ def report_figures(out_dir: Path, result, comparison=None, *, model: str | None 
     paths: list[Path] = []
     stats: list[dict[str, float]] = []
     with matplotlib.rc_context(_RC):
-        paths.append(_overview(out_dir / "overview.png", run, comp, yu, uu, at, early, shown))
-        paths.append(_errors(out_dir / "errors.png", run, comp, yu, bands or {}, window, at, early, shown))
-        if comparison is not None:
+        if "overview" in wanted:
+            paths.append(_overview(out_dir / "overview.png", run, comp, yu, uu, at, early, shown))
+        if "errors" in wanted:
+            paths.append(_errors(out_dir / "errors.png", run, comp, yu, bands or {}, window, at, early, shown))
+        if comparison is not None and "observer" in wanted:
             p, stats = _observer(out_dir / "observer.png", run, figure_samples(comparison, held).result, at, shown)
             paths.append(p)
-        if len(shown) < N and metrics is not None:
+        if len(shown) < N and metrics is not None and "agents_summary" in wanted:
             from .agent_summary_figure import draw_agent_summary
 
             paths.append(draw_agent_summary(out_dir / "agents_summary.png", samples, metrics, bands, width=PAGE_WIDTH,

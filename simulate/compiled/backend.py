@@ -31,8 +31,7 @@ from ..trajectory import SimulationResult
 from .raw_trajectory import DEFAULT_SIGNALS, RawBlock, RawRun
 from .simulator_process import SimulatorProcess, run_simulator, simulator_command
 
-__all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "default_threads", "THREADS_MIN_AGENTS", "AHEAD_WORK",
-           "SIGNALS_ONLY",
+__all__ = ["METHODS", "ADAPTIVE", "adaptive_options", "default_threads", "THREADS_MIN_AGENTS", "SIGNALS_ONLY",
            "StartedRun",
            "start_c", "simulate_c"]
 
@@ -50,11 +49,6 @@ ADAPTIVE = ("rk45", "rodas5p", "auto", "vern6")
 THREADS_MIN_AGENTS = 100
 #: At most this many threads (a run's agents are shared out statically; more threads, more barriers).
 THREADS_MAX = 8
-#: Steps × states from which a command runs its two compiled runs (with and without the observer) at once, one
-#: thread each (``mascot simulate``; ``mascot report`` for each variant): 2 × 9.3 s → 10 s for 1000 agents over
-#: 1 s. Below, as for the paper example (2.9e7), the figure process starting meanwhile takes the second core and
-#: nothing was gained.
-AHEAD_WORK = 1e8
 
 
 def default_threads(n_agents: int) -> int:
