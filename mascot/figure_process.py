@@ -69,8 +69,9 @@ def _claim(claims, slot: int, who: int) -> bool:
         return claims[slot] == who
 
 
-#: Jobs whose arrays hold more bytes than this go through a file (:func:`_message`), not the pipe.
-INLINE_BYTES = 1 << 20
+#: Jobs whose arrays hold more bytes than this go through a file (:func:`_message`), not the pipe (whose buffer,
+#: a Unix socket's, holds about 200 kB here: the 1000-agent ring's figure jobs of 0.3-1 MB waited 1.9 s in it).
+INLINE_BYTES = 1 << 16
 
 
 def _message(entries: list) -> tuple[tuple, str | None]:

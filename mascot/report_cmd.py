@@ -125,7 +125,7 @@ def run_report(design_path: Path | None, out: Path | None, *, force: bool, simul
         if simulate and used == "c":
             _build_simulators(design, screen)
         section = functools.partial(simulation_section, agents=requested, method=method,
-                                    draw=None if figures is None else figures.offer)
+                                    draw=None if figures is None else figures.offer, check=report)
         sim = (lambda work: _simulations(design, work, progress, used, screen, section)) if simulate else None
 
         def gen(work):

@@ -72,7 +72,8 @@ def check_runs(design, backend: str) -> None:
 
 def simulation_section(design, work: Path, progress: Callable[[str, float, float], None] | None,
                        backend: str = "python", agents: list[int] | str | None = None,
-                       method: str = "rk4", draw: Callable[..., Callable[[], Any]] | None = None) -> dict[str, Any]:
+                       method: str = "rk4", draw: Callable[..., Callable[[], Any]] | None = None,
+                       check=None) -> dict[str, Any]:
     """Run the section's simulations, draw its figures into ``work``; return the section's data.
 
     The design's own variant with and without the observer, and ``tracking`` too when
@@ -88,6 +89,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     (``mascot report`` passes its figure process's :meth:`~mascot.figure_process.FigureProcess.offer`, so the
     figures are drawn while the audit runs, and this process draws those the figure process has not begun
     when the section ends: the section asks for the results from the last job back); default here, at once.
+    ``check``: the :class:`~mascot.verify.check.CheckReport` of ``design`` when the caller has it (the audit of
+    a run of the design as it is reuses it: 2.7 s for the 1000-agent ring).
     """
     from mascot.simulate.agent_selection import select_agents
     from mascot.simulate.backends import simulate_design
@@ -130,11 +133,16 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
     takes: list[Callable[[], Any]] = []  # every figure job's wait, in the order the jobs were given to ``draw``
     try:
         for v_index, variant in enumerate(variants):
-            runs, early, loops = {}, {}, {}
+            runs, early = {}, {}
+            loops = {obs: build_closed_loop(design, variant, observer=obs, network=True) for obs in switches}
+            prepared = None  # the audit's Functions, built while the audited run ends (prepare_audit)
+            order = switches
             if backend == "c" and not design.faults and has_observer and False not in ahead:  # the two runs at once
-                _start_ahead(design, variant, v_index, (False,), plan, T, h, dt, method, ahead)
-            for obs in switches:
-                loop = loops[obs] = build_closed_loop(design, variant, observer=obs, network=True)
+                _start_ahead(design, variant, v_index, switches, plan, T, h, dt, method, ahead, loops)
+                if True in ahead and False in ahead:  # the run without the observer ends first (it has fewer states)
+                    order = (False, True)
+            for obs in order:
+                loop = loops[obs]
                 label = f"{variant}, {'with' if obs else 'without'} observer"
                 cb = (lambda t, lab=label: progress(lab, t, T)) if progress else None
                 # the compiled simulator records the signals, and w only at the samples the audit evaluates
@@ -165,6 +173,12 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                     num(p['metrics']['consensus_error_percent'], 4)]
                                    for p, (a, b) in zip(phase_metrics(res, run.phases), run.phases)]
                 runs[obs] = (res, compute_metrics(res))
+                if not obs and True in ahead and audited_run(design, v_index, True):
+                    # the audited run goes on: build what its audit needs on the core the run without it has left
+                    # (1000-agent ring over 20 s: about 13 s of the 17 s between their ends)
+                    from mascot.simulate.lyapunov_audit import prepare_audit
+
+                    prepared = prepare_audit(design, loops[True], _own_check(design, loops[True], check))
             if not has_observer:  # the run is its own "without the observer" (the network-only claim reads it)
                 runs[False] = runs[True]
             if backend == "c" and not design.faults and v_index + 1 < len(variants):
@@ -187,7 +201,8 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                  design.system.model, bands, met, [a.index for a in shown], len(design.agents))
             takes += drawn
             if v_index == 0 and not design.faults:
-                lyap, lyap_drawn = _lyapunov(design, loops[True], res, work, draw)  # the loop the run simulated
+                lyap, lyap_drawn = _lyapunov(design, loops[True], res, work, draw,  # the loop the run simulated
+                                             prepared or _own_check(design, loops[True], check))
                 takes.append(lyap_drawn)
             N = len(design.agents)
             which = "" if len(shown) == N else (" Agents drawn: " + "; ".join(f"{a.index + 1} ({a.why})" for a in shown)
@@ -322,13 +337,14 @@ def _figure_jobs(draw: Callable, sub: Path, samples, comparison, early, model, b
 
 
 def _start_ahead(design, variant: str, v_index: int, observers, plan, T: float, h: float, dt: float, method: str,
-                 ahead: dict) -> None:
+                 ahead: dict, loops: dict | None = None) -> None:
     """Start compiled runs of the section now, one thread each (they share the machine with this process's work
-    and with each other): ``variant``'s runs with each of ``observers`` but the audited one;
-    ``ahead[observer]`` = (project, started run).
+    and with each other): ``variant``'s runs with each of ``observers``; the audited one only with ``loops`` (its
+    loop gives the stride of the states it records for the audit); ``ahead[observer]`` = (project, started run).
 
-    Two uses: the next variant's runs before this one's audit and figures, and the run without the observer
-    beside the one with it.
+    Two uses: the next variant's runs before this one's audit and figures, and a variant's two runs side by side
+    (the section then finishes the one without the observer first and builds the audit's Functions while the
+    audited one ends).
 
     Measured on the paper example (2 cores, load about 1.1, warm, three runs each): ``mascot report`` 8.9-9.3 s
     against 9.8-9.9 s with the tracking runs after the audit and figures of as-printed (session 11); with the run
@@ -338,12 +354,17 @@ def _start_ahead(design, variant: str, v_index: int, observers, plan, T: float, 
     from mascot.simulate.compiled.build_cache import cached_build
 
     for obs in observers:
-        if audited_run(design, v_index, obs):  # an audited run records w at the audit's samples: not started ahead
-            continue
+        every = None
+        if audited_run(design, v_index, obs):  # it records w at the audit's samples: their stride from its loop
+            if loops is None or obs not in loops:
+                continue
+            from mascot.simulate.lyapunov_audit import planned_stride
+
+            every = planned_stride(T, h, dt, loops[obs].size)
         project = cached_build(design, variant=variant, observer=obs, network=True)
         states = plan[2 * v_index + (0 if obs else 1)][2]
         ahead[obs] = (project, start_compiled(design, T, h, project=project, output_step=dt, method=method,
-                                              states=states))
+                                              states=states, states_every=every))
 
 
 def _column(values: list) -> list[str]:
@@ -353,14 +374,27 @@ def _column(values: list) -> list[str]:
     return [v if isinstance(v, str) else next(typeset) for v in values]
 
 
-def _lyapunov(design, loop, res, work: Path, draw: Callable) -> tuple[dict[str, Any], Callable[[], Any]]:
-    """The Lyapunov audit of the first run: a paragraph, and the wait for its figure (drawn by ``draw``)."""
-    from mascot.simulate.lyapunov_audit import audited_samples, run_audit
+def _own_check(design, loop, check):
+    """``check`` (of ``design``) when ``loop`` runs the design as it is, else None (the audit checks what it runs)."""
+    return check if check is not None and design.as_run(loop.variant, observer=loop.observer,
+                                                         network=loop.network) is design else None
+
+
+def _lyapunov(design, loop, res, work: Path, draw: Callable, ready=None) -> tuple[dict[str, Any], Callable[[], Any]]:
+    """The Lyapunov audit of the first run: a paragraph, and the wait for its figure (drawn by ``draw``).
+
+    ``ready``: the audit's :class:`~mascot.simulate.lyapunov_audit.PreparedAudit`, or the check of the design
+    as ``loop`` runs it, or None.
+    """
+    from mascot.simulate.lyapunov_audit import PreparedAudit, audited_samples, run_audit
 
     from .lyapunov_figure import draw_lyapunov
 
     t, w, thinned = audited_samples(res)  # those the compiled run recorded for the audit, else w thinned
-    audit = run_audit(design, loop, t, w, thinned=thinned)
+    if isinstance(ready, PreparedAudit):
+        audit = run_audit(design, loop, t, w, thinned=thinned, prepared=ready)
+    else:
+        audit = run_audit(design, loop, t, w, thinned=thinned, report=ready)
     drawn = draw(draw_lyapunov, audit, work / "lyapunov.png", f"{design.name}, variant {loop.variant}: V of (68) and (77)")
     spacing = num(float(res.t[1] - res.t[0]), 3) if res.t.size > 1 else "—"
     parts = [f"Along the run with the observer (variant {loop.variant}), evaluated on its {res.t.size} samples "

@@ -246,7 +246,7 @@ def _dispatch(design, *, variant, observer, network, t_final, step, output_step,
 
 
 def start_compiled(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
-                   method: str = "rk4", states: bool = True):
+                   method: str = "rk4", states: bool = True, states_every: int | None = None):
     """Start a compiled run now (it runs in its own process while the caller works); pass the handle to
     :func:`simulate_design` as ``started=`` (with ``backend="c"`` and the same options) to finish it.
 
@@ -255,7 +255,8 @@ def start_compiled(design, t_final: float, step: float, *, project: Path, output
     from .compiled.backend import start_c
 
     check_backend(design, "c", method)
-    return start_c(design, t_final, step, project=project, output_step=output_step, method=method, states=states)
+    return start_c(design, t_final, step, project=project, output_step=output_step, method=method, states=states,
+                   states_every=states_every)
 
 
 def run_compiled_batch(project: Path, inputs: list[Path], folder: Path, *, t_final: float, step: float,

@@ -33,7 +33,8 @@ from mascot.symbolic.lyapunov import TERM_NAMES, LyapunovFunctions
 
 from .compiled.function_cache import mapped
 
-__all__ = ["BoundCheck", "LyapunovAudit", "audit", "audit_values", "violation_intervals", "summary", "run_audit"]
+__all__ = ["BoundCheck", "LyapunovAudit", "PreparedAudit", "audit", "audit_values", "violation_intervals", "summary",
+           "prepare_audit", "run_audit"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +172,7 @@ def audit_values(t: np.ndarray, V: np.ndarray, Vdot: np.ndarray, kappa: float | 
 
 def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | None,
           kappa_rigorous: float | None, M: float | None, *, M_rigorous: float | None = None,
-          atol: float = 0.0) -> LyapunovAudit:
+          atol: float = 0.0, evaluator=None) -> LyapunovAudit:
     """V, its components, V̇ and the check of (77) along a trajectory.
 
     Parameters
@@ -184,6 +185,9 @@ def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | 
     kappa, kappa_rigorous, M, M_rigorous, atol
         As in :func:`audit_values` (e.g. ``check_design(design).kappa``, ``.kappa_rigorous``,
         ``.bounds.M``, ``.bounds_rigorous.M``).
+    evaluator : casadi.Function, optional
+        The terms of V and V̇ in one Function of (t, w), built from ``lyap`` before (:func:`prepare_audit`);
+        default: built here.
     """
     t = _vector(t, "t")
     w = np.asarray(w, dtype=float)
@@ -191,7 +195,8 @@ def audit(lyap: LyapunovFunctions, t: np.ndarray, w: np.ndarray, kappa: float | 
         raise ValueError(f"w must have shape ({t.size}, {lyap.size}); found {w.shape}")
     K = t.size
     with np.errstate(all="ignore"):
-        *out, Vdot = (np.array(v).ravel() for v in mapped(_evaluator(lyap), K)(t[None, :], w.T))
+        fun = _evaluator(lyap) if evaluator is None else evaluator
+        *out, Vdot = (np.array(v).ravel() for v in mapped(fun, K)(t[None, :], w.T))
     comps = dict(zip(TERM_NAMES[:-1], out[:-1]))
     return audit_values(t, out[-1], Vdot, kappa, kappa_rigorous, M, M_rigorous=M_rigorous, components=comps,
                         atol=atol)
@@ -296,23 +301,28 @@ def audited_samples(result) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     return thin_for_audit(result.t, result.w)
 
 
-def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
-              thinned: tuple[int, int] | None = None) -> LyapunovAudit:
-    """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
+@dataclass(frozen=True, eq=False)
+class PreparedAudit:
+    """What :func:`run_audit` builds before it reads a sample (:func:`prepare_audit`)."""
 
-    ``report``: the :class:`~mascot.verify.check.CheckReport` of the design as ``loop`` runs it
-    (:meth:`~mascot.design.resolved.Design.as_run`: its variant and switches) when the caller has
-    it already (default: :func:`~mascot.verify.check.check_design` of that; for the paper example a
-    second check in one process takes about 10 ms, its cost is the first import of python-control).
-    Runs longer than :data:`AUDIT_WORK` are audited on every k-th sample (:func:`audit_stride`)
-    and the last; the notes say how many. ``thinned`` = (k, samples of the run): ``t``, ``w``
-    were thinned already (:func:`thin_for_audit`).
+    design: object
+    """The design as the loop runs it (:meth:`~mascot.design.resolved.Design.as_run`)."""
+    report: object
+    """Its :class:`~mascot.verify.check.CheckReport`."""
+    lyap: LyapunovFunctions
+    evaluator: object
+    """V's terms and V̇ in one SX Function of (t, w) (:func:`_evaluator`)."""
+
+
+def prepare_audit(design, loop, report=None) -> PreparedAudit:
+    """The check, V's Functions and their evaluator for auditing runs of ``loop``: all of :func:`run_audit` that does
+    not need the samples.
+
+    It can be built while the run goes on: for the 1000-agent ring about 13 s (building V and V̇ for 36,000
+    states 4.8 s, expanding them to one SX Function 6.0 s, the check 2.7 s), which ``mascot report`` spends
+    while the run with the observer ends, after the one without it. ``report``: as :func:`run_audit`'s.
     """
     from mascot.symbolic.lyapunov import lyapunov_terms
-
-    if thinned is None:
-        t, w, thinned = thin_for_audit(t, w)
-    stride, K = thinned
 
     design = design.as_run(loop.variant, observer=loop.observer, network=loop.network)  # the laws simulated
     if report is None:
@@ -321,9 +331,31 @@ def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
         report = check_design(design)
     P = {(o.agent, o.subsystem): o.check.P for o in report.observers if o.check.P is not None}
     lyap = lyapunov_terms(design, loop, P=P or None)
+    return PreparedAudit(design, report, lyap, _evaluator(lyap))
+
+
+def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,
+              thinned: tuple[int, int] | None = None, prepared: PreparedAudit | None = None) -> LyapunovAudit:
+    """Audit a simulated trajectory with the checker's κ (printed, rigorous) and M (when bounded).
+
+    ``report``: the :class:`~mascot.verify.check.CheckReport` of the design as ``loop`` runs it
+    (:meth:`~mascot.design.resolved.Design.as_run`: its variant and switches) when the caller has
+    it already (default: :func:`~mascot.verify.check.check_design` of that; for the paper example a
+    second check in one process takes about 10 ms, its cost is the first import of python-control).
+    Runs longer than :data:`AUDIT_WORK` are audited on every k-th sample (:func:`audit_stride`)
+    and the last; the notes say how many. ``thinned`` = (k, samples of the run): ``t``, ``w``
+    were thinned already (:func:`thin_for_audit`). ``prepared``: :func:`prepare_audit` of ``design`` and
+    ``loop``, built before (then ``report`` is not used).
+    """
+    if thinned is None:
+        t, w, thinned = thin_for_audit(t, w)
+    stride, K = thinned
+    prepared = prepare_audit(design, loop, report) if prepared is None else prepared
+    design, report, lyap = prepared.design, prepared.report, prepared.lyap
     M = report.bounds.M if report.bounds is not None else None
     M_rigorous = report.bounds_rigorous.M if report.bounds_rigorous is not None else None  # its own M, (c)
-    result = audit(lyap, t, w, report.kappa, report.kappa_rigorous, M, M_rigorous=M_rigorous)
+    result = audit(lyap, t, w, report.kappa, report.kappa_rigorous, M, M_rigorous=M_rigorous,
+                   evaluator=prepared.evaluator)
     notes = list(result.notes)
     if stride > 1:
         notes.append(f"audited on every {_ordinal(stride)} sample and the last ({t.size} of {K}): the audit's cost grows "

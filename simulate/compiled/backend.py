@@ -132,11 +132,11 @@ class StartedRun:
 
     def __init__(self, design, t_final: float, step: float, *, project: Path, output_step: float | None,
                  method: str, state_limit: float, rtol: float, atol: float, states: bool = True,
-                 threads: int = 1) -> None:
+                 threads: int = 1, states_every: int | None = None) -> None:
         from .runtime_inputs import runtime_inputs, write_inputs
 
         self.output_step, self.every, self.samples = sample_grid(t_final, step, output_step)
-        self.key = (t_final, step, output_step, method, state_limit, bool(states))
+        self.key = (t_final, step, output_step, method, state_limit, bool(states), states_every)
         self.project = Path(project)
         self.start = time.perf_counter()
         self._tmp = tempfile.TemporaryDirectory(prefix="mascot-csim-")
@@ -146,9 +146,9 @@ class StartedRun:
         signals = DEFAULT_SIGNALS if states else SIGNALS_ONLY
         cmd = simulator_command(project / "mascot_sim", tmp / "traj.bin", step, self.every, self.samples, state_limit,
                        max(1, 5000 // self.every), tol.get("rtol"), tol.get("atol"), inputs, method, signals,
-                       threads)
+                       threads, states_every)
         shape = (len(design.agents), design.system.dim)
-        self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape)
+        self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape, states_every is not None)
 
     def wait(self, progress: Callable[[float], None] | None, lazy: bool = False) -> tuple[RawRun, bool]:
         """The run, once it has ended; ``lazy``: its blocks read from the file, which they then keep."""
@@ -169,17 +169,26 @@ class StartedRun:
 
 def start_c(design, t_final: float, step: float, *, project: Path, output_step: float | None = None,
             method: str = "rk4", state_limit: float = 1e6, rtol: float = TOLERANCES["rtol"],
-            atol: float = TOLERANCES["atol"], states: bool = True, threads: int = 1) -> StartedRun:
+            atol: float = TOLERANCES["atol"], states: bool = True, threads: int = 1,
+            states_every: int | None = None) -> StartedRun:
     """Start the compiled run of :func:`simulate_c` now; pass the handle as its ``started`` to finish it.
 
     The caller must :meth:`StartedRun.close` a handle it does not finish (``try``/``finally``). A run
-    started ahead shares the machine with the caller's, so ``threads`` defaults to 1.
+    started ahead shares the machine with the caller's, so ``threads`` defaults to 1. ``states_every``:
+    as :func:`simulate_c`'s (given to both calls).
     """
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}",
                          option="--method")
+    _check_states_every(states, states_every)
     return StartedRun(design, t_final, step, project=project, output_step=output_step, method=method,
-                      state_limit=state_limit, rtol=rtol, atol=atol, states=states, threads=threads)
+                      state_limit=state_limit, rtol=rtol, atol=atol, states=states, threads=threads,
+                      states_every=states_every)
+
+
+def _check_states_every(states: bool, states_every: int | None) -> None:
+    if states_every is not None and (states or int(states_every) < 1):
+        raise ValueError("simulate_c: states_every (>= 1) is for a run without its states")
 
 
 def simulate_c(design, t_final: float, step: float, *, variant: str | None = None, observer: bool = True,
@@ -215,10 +224,9 @@ def simulate_c(design, t_final: float, step: float, *, variant: str | None = Non
 
     if method not in METHODS:
         raise UsageError(f"unknown method {method!r} for the c backend, expected one of {', '.join(METHODS)}", option="--method")
-    if states_every is not None and (states or started is not None or int(states_every) < 1):
-        raise ValueError("simulate_c: states_every (>= 1) is for a run without its states, not started ahead")
+    _check_states_every(states, states_every)
     if started is not None:
-        if started.key != (t_final, step, output_step, method, state_limit, bool(states)) or \
+        if started.key != (t_final, step, output_step, method, state_limit, bool(states), states_every) or \
                 (project is not None and Path(project) != started.project):
             started.close()
             raise ValueError("simulate_c: the started run has other options than this call")

@@ -170,6 +170,32 @@ def test_the_audit_evaluator_equals_the_mx_functions_of_v_and_vdot() -> None:
         np.testing.assert_allclose(g, v, rtol=1e-10, atol=1e-12 * max(1.0, float(np.abs(v).max())))
 
 
+def test_an_audit_prepared_before_its_samples_is_the_audit_built_with_them() -> None:
+    """``prepare_audit`` (what the report builds while the audited run ends) then ``run_audit(prepared=...)``: the
+    audit of ``run_audit`` alone, value for value; the check it is given is the one it uses."""
+    from mascot.design.loader import load_design
+    from mascot.simulate.lyapunov_audit import prepare_audit, run_audit
+    from mascot.symbolic.closed_loop import build_closed_loop
+    from mascot.verify.check import check_design
+
+    design = load_design(None)
+    loop = build_closed_loop(design, "tracking", observer=True, network=True)
+    rng = np.random.default_rng(12)
+    K = 9
+    t = np.linspace(0.0, 2.0, K)
+    w = np.asarray(loop.w0, dtype=float)[None, :] + rng.normal(0, 0.05, (K, loop.size))
+    alone = run_audit(design, loop, t, w)
+    report = check_design(design.as_run("tracking"))
+    prepared = prepare_audit(design, loop, report)
+    assert prepared.report is report and prepared.lyap.size == loop.size
+    ahead = run_audit(design, loop, t, w, prepared=prepared)
+    for a, b in [(alone.V, ahead.V), (alone.Vdot, ahead.Vdot), *((alone.components[k], ahead.components[k])
+                                                                  for k in alone.components)]:
+        assert np.array_equal(a, b, equal_nan=True)
+    assert alone.notes == ahead.notes and alone.verdict == ahead.verdict
+    assert [c.M_required for c in alone.checks] == [c.M_required for c in ahead.checks]
+
+
 # --- progress lines -----------------------------------------------------------------------------------------------
 
 def test_screen_keeps_long_phases_drops_short_ones_and_is_silent_when_quiet_or_not_a_terminal(monkeypatch) -> None:

@@ -144,6 +144,21 @@ def test_a_run_without_states_records_the_audited_samples_states(paper, setup, e
     assert simulate_c(paper, 0.3, 1e-4, states=False, **kw).audit_samples is None
 
 
+def test_a_run_started_ahead_records_the_audited_samples_states(paper, setup) -> None:
+    """``start_c(..., states_every=k)``, finished by ``simulate_c(started=...)``: the samples of the run in one call."""
+    from mascot.simulate.compiled.backend import start_c
+
+    loop, project = setup
+    kw = dict(variant="tracking", loop=loop, project=project)
+    once = simulate_c(paper, 0.3, 1e-4, states=False, states_every=7, **kw).audit_samples
+    started = start_c(paper, 0.3, 1e-4, project=project, states=False, states_every=7)
+    ahead = simulate_c(paper, 0.3, 1e-4, states=False, states_every=7, started=started, **kw).audit_samples
+    assert ahead[2] == once[2] == (7, 301) and np.array_equal(ahead[0], once[0]) and np.array_equal(ahead[1], once[1])
+    other = start_c(paper, 0.3, 1e-4, project=project, states=False, states_every=7)
+    with pytest.raises(ValueError, match="the started run has other options than this call"):
+        simulate_c(paper, 0.3, 1e-4, states=False, states_every=3, started=other, **kw)
+
+
 def test_a_stopped_run_keeps_the_audited_states_before_its_stop(paper, setup) -> None:
     loop, project = setup
     kw = dict(variant="tracking", loop=loop, project=project, state_limit=20000.0)  # stops mid-run (test_signals_only)
