@@ -174,11 +174,15 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                                    for p, (a, b) in zip(phase_metrics(res, run.phases), run.phases)]
                 runs[obs] = (res, compute_metrics(res))
                 if not obs and True in ahead and audited_run(design, v_index, True):
-                    # the audited run goes on: build what its audit needs on the core the run without it has left
-                    # (1000-agent ring over 20 s: about 13 s of the 17 s between their ends)
+                    # the audited run goes on: build what its audit needs on the core the run without it has left,
+                    # V and V̇ first, then (if it still runs) their SX Function; once it has ended its figures come
+                    # first (1000-agent ring over 20 s: 4.8 s and 6.0 s, in the 6.5 s between the runs' ends)
                     from mascot.simulate.lyapunov_audit import prepare_audit
 
-                    prepared = prepare_audit(design, loops[True], _own_check(design, loops[True], check))
+                    prepared = prepare_audit(design, loops[True], _own_check(design, loops[True], check),
+                                             evaluator=False)
+                    if ahead[True][1].running():
+                        prepared = prepared.complete()
             if not has_observer:  # the run is its own "without the observer" (the network-only claim reads it)
                 runs[False] = runs[True]
             if backend == "c" and not design.faults and v_index + 1 < len(variants):

@@ -310,13 +310,17 @@ class PreparedAudit:
     report: object
     """Its :class:`~mascot.verify.check.CheckReport`."""
     lyap: LyapunovFunctions
-    evaluator: object
-    """V's terms and V̇ in one SX Function of (t, w) (:func:`_evaluator`)."""
+    evaluator: object = None
+    """V's terms and V̇ in one SX Function of (t, w) (:func:`_evaluator`), or None: not built yet."""
+
+    def complete(self) -> "PreparedAudit":
+        """This with its evaluator built."""
+        return self if self.evaluator is not None else dataclasses.replace(self, evaluator=_evaluator(self.lyap))
 
 
-def prepare_audit(design, loop, report=None) -> PreparedAudit:
-    """The check, V's Functions and their evaluator for auditing runs of ``loop``: all of :func:`run_audit` that does
-    not need the samples.
+def prepare_audit(design, loop, report=None, *, evaluator: bool = True) -> PreparedAudit:
+    """The check, V's Functions and (with ``evaluator``) their evaluator for auditing runs of ``loop``: all of
+    :func:`run_audit` that does not need the samples.
 
     It can be built while the run goes on: for the 1000-agent ring about 13 s (building V and V̇ for 36,000
     states 4.8 s, expanding them to one SX Function 6.0 s, the check 2.7 s), which ``mascot report`` spends
@@ -331,7 +335,8 @@ def prepare_audit(design, loop, report=None) -> PreparedAudit:
         report = check_design(design)
     P = {(o.agent, o.subsystem): o.check.P for o in report.observers if o.check.P is not None}
     lyap = lyapunov_terms(design, loop, P=P or None)
-    return PreparedAudit(design, report, lyap, _evaluator(lyap))
+    prepared = PreparedAudit(design, report, lyap)
+    return prepared.complete() if evaluator else prepared
 
 
 def run_audit(design, loop, t: np.ndarray, w: np.ndarray, report=None,

@@ -150,6 +150,10 @@ class StartedRun:
         shape = (len(design.agents), design.system.dim)
         self.process = SimulatorProcess(cmd, tmp / "traj.bin", shape, states_every is not None)
 
+    def running(self) -> bool:
+        """Whether the run's process has not ended yet."""
+        return self.process.running()
+
     def wait(self, progress: Callable[[float], None] | None, lazy: bool = False) -> tuple[RawRun, bool]:
         """The run, once it has ended; ``lazy``: its blocks read from the file, which they then keep."""
         try:

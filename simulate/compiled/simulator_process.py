@@ -96,6 +96,10 @@ class SimulatorProcess:
         self.states = states  # the command has -a: the run writes OUT.bin.states
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
+    def running(self) -> bool:
+        """Whether the process has not ended yet (its output may still be unread)."""
+        return self.proc.poll() is None
+
     def wait(self, progress: Callable[[float], None] | None = None, owner=None) -> tuple[RawRun, bool]:
         """Read the progress lines until the process ends; return the raw run and whether it was interrupted.
 
