@@ -8,10 +8,9 @@ fresh ``python`` process; the split drawing runs in another fresh process, last 
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+
+from _fresh_figures import draw_fresh
 
 SCRIPT = """
 import sys
@@ -39,12 +38,7 @@ else:
 
 
 def test_figures_drawn_one_at_a_time_are_the_same_bytes(tmp_path) -> None:
-    files = {}
-    for mode in ("whole", "split"):
-        out = tmp_path / mode
-        out.mkdir()
-        subprocess.run([sys.executable, "-c", SCRIPT, str(out), mode], check=True, capture_output=True, timeout=300)
-        files[mode] = {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*.png"))}
+    files = draw_fresh(SCRIPT, tmp_path, ("whole", "split"))
     assert sorted(files["whole"]) == ["compare_consensus.png", "compare_tracking.png", "consensus_error.png",
                                       "control_input.png", "outputs.png", "report/errors.png",
                                       "report/observer.png", "report/overview.png", "tracking_error.png"]

@@ -6,8 +6,7 @@ Reference: the same figures drawn in a fresh process without the warm-up. Each d
 
 from __future__ import annotations
 
-import subprocess
-import sys
+from _fresh_figures import draw_fresh
 
 SCRIPT = """
 import sys
@@ -26,12 +25,7 @@ paper_figures.write_figures(sys.argv[1], with_obs, comparison=without, title="wa
 
 
 def test_figures_drawn_after_the_warm_up_are_the_same_bytes(tmp_path) -> None:
-    files = {}
-    for mode in ("cold", "warm"):
-        out = tmp_path / mode
-        out.mkdir()
-        subprocess.run([sys.executable, "-c", SCRIPT, str(out), mode], check=True, capture_output=True, timeout=300)
-        files[mode] = {p.name: p.read_bytes() for p in sorted(out.glob("*.png"))}
+    files = draw_fresh(SCRIPT, tmp_path, ("cold", "warm"))
     assert sorted(files["cold"]) == ["compare_consensus.png", "compare_tracking.png", "consensus_error.png",
                                      "control_input.png", "outputs.png", "tracking_error.png"]
     assert files["warm"] == files["cold"]
