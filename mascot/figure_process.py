@@ -69,7 +69,7 @@ def _claim(claims, slot: int, who: int) -> bool:
         return claims[slot] == who
 
 
-#: Jobs whose arrays hold more bytes than this go through a file (:func:`_message`), not the pipe (whose buffer,
+#: Jobs whose pickle holds more bytes than this go through a file (:func:`_message`), not the pipe (whose buffer,
 #: a Unix socket's, holds about 200 kB here: the 1000-agent ring's figure jobs of 0.3-1 MB waited 1.9 s in it).
 INLINE_BYTES = 1 << 16
 
@@ -79,10 +79,10 @@ def _message(entries: list) -> tuple[tuple, str | None]:
 
     Sent whole through the pipe, a message larger than the pipe's buffer blocks the sender until
     the child has read it, and the child reads only between jobs: the report's second variant's
-    figures held the parent 2 s this way while the child drew the first's. So the arrays (pickle
-    protocol 5's out-of-band buffers) of a large message go to a file (in ``/dev/shm``, in memory,
-    where there is one) and the pipe carries the rest: ``("file", pickle, path, sizes)``, else
-    ``("inline", entries)``.
+    figures held the parent 2 s this way while the child drew the first's. So a large message
+    (its pickle, protocol 5, then the arrays' buffers out of band) goes to a file, in ``/dev/shm``
+    (in memory) where there is one, and the pipe carries ``("file", path, pickle size, buffer sizes)``;
+    a small one, or one no file can take, is ``("inline", entries)``.
     """
     import os
     import pickle
@@ -91,7 +91,7 @@ def _message(entries: list) -> tuple[tuple, str | None]:
     buffers: list = []
     data = pickle.dumps(entries, protocol=5, buffer_callback=buffers.append)
     raws = [b.raw() for b in buffers]
-    if sum(r.nbytes for r in raws) <= INLINE_BYTES:
+    if len(data) + sum(r.nbytes for r in raws) <= INLINE_BYTES:
         return ("inline", entries), None
     shm = "/dev/shm"
     try:
@@ -101,12 +101,13 @@ def _message(entries: list) -> tuple[tuple, str | None]:
         return ("inline", entries), None
     try:
         with open(fd, "wb") as f:
+            f.write(data)
             for r in raws:
                 f.write(r)
     except OSError:  # full (a container's /dev/shm is 64 MB by default)
         os.unlink(path)
         return ("inline", entries), None
-    return ("file", data, path, [r.nbytes for r in raws]), path
+    return ("file", path, len(data), [r.nbytes for r in raws]), path
 
 
 def _receive(message: tuple) -> list:
@@ -116,16 +117,16 @@ def _receive(message: tuple) -> list:
     import os
     import pickle
 
-    _, data, path, sizes = message
-    blob = bytearray(sum(sizes))  # writable: the arrays are as the parent's were
+    _, path, size, sizes = message
+    blob = bytearray(size + sum(sizes))  # writable: the arrays are as the parent's were
     with open(path, "rb") as f:
         f.readinto(blob)
     os.unlink(path)
-    view, buffers, at = memoryview(blob), [], 0
+    view, buffers, at = memoryview(blob), [], size
     for n in sizes:
         buffers.append(view[at:at + n])
         at += n
-    return pickle.loads(data, buffers=buffers)
+    return pickle.loads(view[:size], buffers=buffers)
 
 
 def _figures_child(conn, claims) -> None:

@@ -30,14 +30,13 @@ from mascot.design.values import as_option_number
 from mascot.simulate.trajectory import json_safe
 
 from .figure_process import FigureProcess, draw_figures, light
-
-#: The figures of ``mascot simulate``'s first figure job (mascot.reports.paper_figures.FIGURES); each comparison is
-#: a job of its own.
-FIRST_FIGURES = ("outputs", "tracking_error", "consensus_error", "control_input", "agents_summary")
-COMPARISONS = ("compare_tracking", "compare_consensus")
 from .screen import Screen
 
 __all__ = ["run_simulate", "sanitise", "default_out_dir"]
+
+#: The figures of one run (mascot.reports.paper_figures.FIGURES, each a job of its own), and those of both.
+RUN_FIGURES = ("outputs", "tracking_error", "consensus_error", "control_input")
+COMPARISONS = ("compare_tracking", "compare_consensus")
 
 _BANDS = {"tracking_error_percent": "tracking", "consensus_error_percent": "consensus",
           "network_only_error_percent": "network_only"}
@@ -482,11 +481,12 @@ def _write(out: Path, design, runs, claims, summary: dict, backend: str = "pytho
     figures_task = None
     try:
         if figures is not None:
-            # offered one group at a time: the second process draws them in this order while this one audits, and
-            # this one then draws those it has not begun, from the last (FigureProcess.offer)
-            groups = [(None, FIRST_FIGURES)] + ([(comparison, (name,)) for name in COMPARISONS]
-                                                 if comparison is not None else [])
-            takes = [figures.offer(draw_figures, out, res, comp, *args[3:], only=names) for comp, names in groups]
+            # one job per figure: the second process draws them in this order while this one audits, and this one
+            # then draws those it has not begun, from the last (FigureProcess.offer)
+            jobs = [(None, name) for name in RUN_FIGURES + (("agents_summary",) if len(res.agents) < len(design.agents)
+                                                            else ())]
+            jobs += [(comparison, name) for name in COMPARISONS] if comparison is not None else []
+            takes = [figures.offer(draw_figures, out, res, comp, *args[3:], only=(name,)) for comp, name in jobs]
             figures_task = screen.start("drawing the figures (second process)")
             try:
                 from mascot.simulate.lyapunov_audit import run_audit

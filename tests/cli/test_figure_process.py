@@ -99,12 +99,14 @@ def test_large_jobs_do_not_wait_for_a_busy_child(tmp_path, monkeypatch) -> None:
         blocked = figures.later(waits_for, str(go))
         big = np.arange(4_000_000, dtype=float).reshape(2000, 2000)  # 32 MB
         waits = [figures.later(total, big), figures.later(total, 2.0 * big)]
-        assert not go.exists()  # both sent while the child waits, not after it was let go
+        many = figures.later(len, [0.5 + k for k in range(300_000)])  # 2.7 MB of pickle, no array at all
+        assert not go.exists()  # all sent while the child waits, not after it was let go
         go.touch()
         assert blocked() == "released"
         assert waits[0]() == (float(big.sum()), (2000, 2000), True)
         assert waits[1]() == (2.0 * float(big.sum()), (2000, 2000), True)
-        assert len(made) == 2 and not any(os.path.exists(p) for p in made)  # read, then removed by the child
+        assert many() == 300_000
+        assert len(made) == 3 and not any(os.path.exists(p) for p in made)  # read, then removed by the child
     finally:
         fallback.cancel()
         figures.stop()
