@@ -241,7 +241,8 @@ class FigureProcess:
         raise RuntimeError(f"the figure process ended with exit code {self._proc.exitcode}") from None
 
     def stop(self) -> None:
-        """End the child if it still runs (it is ours: by its handle), close the pipe, remove the files it did not read."""
+        """End the child if it still runs (it is ours: by its handle), close the pipe, and remove the files of the
+        messages it did not read."""
         if self._proc.is_alive():
             self._proc.terminate()
         self._proc.join()

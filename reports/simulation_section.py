@@ -176,7 +176,7 @@ def simulation_section(design, work: Path, progress: Callable[[str, float, float
                 if not obs and True in ahead and audited_run(design, v_index, True):
                     # the audited run goes on: build what its audit needs on the core the run without it has left,
                     # V and V̇ first, then (if it still runs) their SX Function; once it has ended its figures come
-                    # first (1000-agent ring over 20 s: 4.8 s and 6.0 s, in the 6.5 s between the runs' ends)
+                    # first (the 1000-agent ring: 4.8 s and 6.0 s; its run without the observer ends about 11 % sooner)
                     from mascot.simulate.lyapunov_audit import prepare_audit
 
                     prepared = prepare_audit(design, loops[True], _own_check(design, loops[True], check),
