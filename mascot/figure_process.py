@@ -82,7 +82,7 @@ def _message(entries: list) -> tuple[tuple, str | None]:
     figures held the parent 2 s this way while the child drew the first's. So a large message
     (its pickle, protocol 5, then the arrays' buffers out of band) goes to a file, in ``/dev/shm``
     (in memory) where there is one, and the pipe carries ``("file", path, pickle size, buffer sizes)``;
-    a small one, or one no file can take, is ``("inline", entries)``.
+    a small one, or one no file can take, is ``("inline", pickle, buffers)``: pickled once either way.
     """
     import os
     import pickle
@@ -91,14 +91,18 @@ def _message(entries: list) -> tuple[tuple, str | None]:
     buffers: list = []
     data = pickle.dumps(entries, protocol=5, buffer_callback=buffers.append)
     raws = [b.raw() for b in buffers]
+
+    def inline():
+        return ("inline", data, [bytes(r) for r in raws]), None
+
     if len(data) + sum(r.nbytes for r in raws) <= INLINE_BYTES:
-        return ("inline", entries), None
+        return inline()
     shm = "/dev/shm"
     try:
         fd, path = tempfile.mkstemp(prefix="mascot-figure-job-", dir=shm if os.path.isdir(shm) and os.access(
             shm, os.W_OK) else None)
     except OSError:  # no temporary folder to write: the pipe, blocking while the child is busy
-        return ("inline", entries), None
+        return inline()
     try:
         with open(fd, "wb") as f:
             f.write(data)
@@ -106,16 +110,17 @@ def _message(entries: list) -> tuple[tuple, str | None]:
                 f.write(r)
     except OSError:  # full (a container's /dev/shm is 64 MB by default)
         os.unlink(path)
-        return ("inline", entries), None
+        return inline()
     return ("file", path, len(data), [r.nbytes for r in raws]), path
 
 
 def _receive(message: tuple) -> list:
     """The jobs of a :func:`_message` (its file read, then removed)."""
-    if message[0] == "inline":
-        return message[1]
     import os
     import pickle
+
+    if message[0] == "inline":
+        return pickle.loads(message[1], buffers=[bytearray(b) for b in message[2]])  # writable, as the parent's
 
     _, path, size, sizes = message
     blob = bytearray(size + sum(sizes))  # writable: the arrays are as the parent's were
